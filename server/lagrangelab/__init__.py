@@ -1,0 +1,14 @@
+"""Lagrange Lab: derive, simulate and teach the dynamics of mechanical systems.
+
+>>> import lagrangelab as ll
+>>> spec = ll.load_system("inverted_pendulum")
+>>> der = ll.derive(spec, cache=False)
+>>> der.equations[0] - der.generalized_forces[0]
+l**2*m*theta_ddot - g*l*m*sin(theta) + f*l*cos(theta)
+"""
+
+from .mechanics import Derivation, SpecError, SystemSpec, derive
+from .systems import list_systems, load_system
+
+__all__ = ["Derivation", "SpecError", "SystemSpec", "derive", "list_systems", "load_system"]
+__version__ = "0.1.0"

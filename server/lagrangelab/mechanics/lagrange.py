@@ -1,0 +1,344 @@
+"""The Lagrangian derivation: from T and V to D(q) q̈ + C(q, q̇) q̇ + g(q) = B(q) u.
+
+``derive(spec)`` follows the lecture's order and records every step:
+
+1. ``L = T − V`` (Spong 6.3.2)
+2. ``∂L/∂q̇_k`` (6.3.3), ``d/dt ∂L/∂q̇_k`` by the chain rule on symbols (6.3.4),
+   ``∂L/∂q_k`` (6.3.5) and the Euler–Lagrange equations ``d/dt ∂L/∂q̇ − ∂L/∂q = τ`` (2.11)
+3. ``D(q)``, the Hessian of T in q̇ (6.3.1)
+4. Christoffel symbols ``c_ijk = ½(∂d_kj/∂q_i + ∂d_ki/∂q_j − ∂d_ij/∂q_k)`` (6.3.9) and
+   the Murray–Li–Sastry ``Γ_ijk = ½(∂M_ij/∂θ_k + ∂M_ik/∂θ_j − ∂M_jk/∂θ_i)`` (so Γ_kji = c_ijk)
+5. ``C_kj = Σ_i c_ijk q̇_i`` (6.3.13), ``g_k = ∂V/∂q_k`` (6.3.10)
+6. the checks: EL residual = D q̈ + C q̇ + g − τ, D symmetric positive definite,
+   Ḋ − 2C skew-symmetric (Theorem 6.3.1)
+7. the regressor ``Y(q, q̇, q̈) θ = τ`` (see :mod:`.regressor`).
+
+>>> import sympy as sp
+>>> from lagrangelab.mechanics.spec import SystemSpec, Coordinate, Parameter
+>>> h, h_dot, m, g = sp.symbols("h h_dot m g")
+>>> spec = SystemSpec(id="drop", title="Falling mass",
+...     coordinates=(Coordinate("h", "h", "m"),),
+...     parameters=(Parameter("m", "m", 1.0, 0.01, 10.0, "kg", positive=True),
+...                 Parameter("g", "g", 9.81, 0.0, 30.0, "m/s^2")),
+...     kinetic=m * h_dot**2 / 2, potential=m * g * h)
+>>> der = derive(spec, cache=False)
+>>> der.mass_matrix, der.gravity.T
+(Matrix([[m]]), Matrix([[g*m]]))
+>>> der.checks["euler_lagrange_residual"].ok
+True
+"""
+
+from __future__ import annotations
+
+import logging
+import random
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import sympy as sp
+
+from .regressor import BaseParameters, RegressorResult, base_parameters, regressor, regressor_for
+from .simplify import collect_by, is_small, tidy
+from .spec import Body, SpecError, SystemSpec
+
+log = logging.getLogger(__name__)
+
+__all__ = ["Check", "Derivation", "Step", "derive", "derive_uncached"]
+
+Progress = Callable[[str, float], None]
+"""``progress(stage, fraction)`` — called as the derivation advances (0 … 1)."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of the derivation as the lesson shows it."""
+
+    id: str
+    title: str
+    latex: str
+    text: str
+
+
+@dataclass(frozen=True)
+class Check:
+    """The outcome of one property check, and how it was established."""
+
+    name: str
+    ok: bool
+    method: str
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class Derivation:
+    """Immutable result of :func:`derive`. Matrices are sympy ``ImmutableMatrix``.
+
+    ``christoffel[i][j][k]`` is Spong's ``c_ijk``; ``christoffel_mls[i][j][k]`` is MLS's
+    ``Γ_ijk``; both 0-based.
+    """
+
+    spec: SystemSpec
+    kinetic_energy: sp.Expr
+    potential_energy: sp.Expr
+    lagrangian: sp.Expr
+    dL_dqdot: sp.ImmutableMatrix
+    ddt_dL_dqdot: sp.ImmutableMatrix
+    dL_dq: sp.ImmutableMatrix
+    generalized_forces: sp.ImmutableMatrix
+    mass_matrix: sp.ImmutableMatrix
+    christoffel: tuple
+    christoffel_mls: tuple
+    coriolis_matrix: sp.ImmutableMatrix
+    gravity: sp.ImmutableMatrix
+    input_matrix: sp.ImmutableMatrix
+    regressor: RegressorResult | None
+    regressor_forms: tuple[RegressorResult, ...]
+    base: BaseParameters | None
+    checks: MappingProxyType
+    steps: tuple[Step, ...]
+    body_form: dict = field(default_factory=dict, compare=False)
+
+    @property
+    def q(self):
+        return self.spec.q
+
+    @property
+    def q_dot(self):
+        return self.spec.q_dot
+
+    @property
+    def q_ddot(self):
+        return self.spec.q_ddot
+
+    @property
+    def equations(self) -> sp.ImmutableMatrix:
+        """Left-hand side ``D q̈ + C q̇ + g`` of ``… = τ`` (Spong 6.3.12)."""
+        qdd = sp.Matrix(self.q_ddot)
+        qd = sp.Matrix(self.q_dot)
+        return sp.ImmutableMatrix(
+            self.mass_matrix * qdd + self.coriolis_matrix * qd + self.gravity
+        )
+
+    @property
+    def small(self) -> bool:
+        return all(is_small(e) for e in self.mass_matrix)
+
+
+# ---------------------------------------------------------------------------------------
+def derive(spec: SystemSpec, *, cache: bool = True, progress: Progress | None = None):
+    """Derive the equations of motion of ``spec``; cached on disk by a hash of the spec."""
+    if spec.kind == "free_body":
+        from .free_body import derive_free_body
+
+        return derive_free_body(spec)
+    if cache:
+        from .cache import load_or_derive
+
+        return load_or_derive(spec, lambda: derive_uncached(spec, progress=progress))
+    return derive_uncached(spec, progress=progress)
+
+
+def ddt(expr: sp.Expr, q, q_dot, q_ddot) -> sp.Expr:
+    """Total time derivative by the chain rule: ``Σ ∂f/∂q_i q̇_i + Σ ∂f/∂q̇_i q̈_i``."""
+    return sp.Add(
+        *[sp.diff(expr, a) * b for a, b in zip(q, q_dot, strict=True)],
+        *[sp.diff(expr, a) * b for a, b in zip(q_dot, q_ddot, strict=True)],
+    )
+
+
+def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
+    """``m Jᵥᵀ Jᵥ + J_ωᵀ R I Rᵀ J_ω`` of one body (Spong 6.2.21)."""
+    pos = sp.Matrix(body.position)
+    Jv = body.position_jacobian if body.position_jacobian is not None else pos.jacobian(q)
+    D = body.mass * (Jv.T * Jv)
+    if body.inertia is not None and body.inertia.is_zero_matrix is not True:
+        R = body.rotation if body.rotation is not None else sp.eye(3)
+        if body.omega_jacobian is not None:
+            Jw = body.omega_jacobian
+        else:
+            cols = []
+            for qi in q:
+                W = sp.Matrix(sp.diff(R, qi) * R.T).applyfunc(tidy)  # [ω]× = Ṙ Rᵀ
+                cols.append([W[2, 1], W[0, 2], W[1, 0]])
+            Jw = sp.Matrix(cols).T if cols else sp.zeros(3, n)
+        Jw_body = R.T * Jw  # body components: ω_b = Rᵀ ω_s
+        D += Jw_body.T * body.inertia * Jw_body
+    return D
+
+
+def _energies(spec: SystemSpec):
+    q, qd = spec.q, sp.Matrix(spec.q_dot)
+    n = spec.n
+    if spec.kinetic is not None:
+        T = sp.sympify(spec.kinetic)
+        D = sp.hessian(T, spec.q_dot)
+        if D.free_symbols & set(spec.q_dot):
+            raise SpecError(
+                f"{spec.id}: the kinetic energy is not quadratic in the velocities "
+                "(its Hessian in q̇ still depends on q̇)"
+            )
+        rest = sp.expand(T - (qd.T * D * qd)[0] / 2)
+        if rest != 0:
+            raise SpecError(
+                f"{spec.id}: the kinetic energy is not a quadratic form ½ q̇ᵀ D(q) q̇: "
+                f"it has terms of other degree in q̇: {rest}"
+            )
+        V = sp.sympify(spec.potential) if spec.potential is not None else sp.Integer(0)
+    else:
+        D = sp.zeros(n, n)
+        V = sp.Integer(0)
+        up = sp.Matrix([sp.nsimplify(u) for u in spec.up])
+        gsym = spec.gravity if spec.gravity is not None else sp.Integer(0)
+        for b in spec.bodies:
+            D += _body_mass_matrix(b, q, n)
+            V += b.mass * gsym * (up.T * sp.Matrix(b.position))[0]
+        if spec.potential is not None:
+            V += sp.sympify(spec.potential)
+        T = None
+    if spec.extra_mass_matrix is not None:
+        D += spec.extra_mass_matrix
+    small = all(is_small(e) for e in D)
+    masses = [p.symbol for p in spec.parameters if p.unit == "kg"]
+    if small:
+        D = D.applyfunc(lambda e: collect_by(tidy(e), masses))
+        V = collect_by(tidy(V), masses)
+    if T is None or spec.extra_mass_matrix is not None:
+        T = (qd.T * D * qd)[0] / 2
+        if small:
+            T = collect_by(sp.expand(T), masses)
+    if D != D.T:
+        raise SpecError(f"{spec.id}: the inertia matrix D(q) is not symmetric")
+    return T, V, D, small
+
+
+def _input_matrix(spec: SystemSpec) -> tuple[sp.Matrix, sp.Matrix]:
+    """``τ = ∂P/∂q̇`` and ``B = ∂τ/∂u`` from the input power ``P = τᵀ q̇``."""
+    n, m = spec.n, len(spec.inputs)
+    if spec.power is None:
+        if m == n:  # inputs are the generalized forces themselves
+            B = sp.eye(n)
+            return B * sp.Matrix(spec.u), B
+        if m == 0:
+            return sp.zeros(n, 1), sp.zeros(n, 0)
+        raise SpecError(f"{spec.id}: {m} inputs for {n} coordinates need an input power P")
+    P = sp.expand(sp.sympify(spec.power))
+    tau = sp.Matrix([sp.diff(P, v) for v in spec.q_dot])
+    if tau.free_symbols & set(spec.q_dot):
+        raise SpecError(f"{spec.id}: the input power must be linear in the velocities q̇")
+    if sp.expand(P - (tau.T * sp.Matrix(spec.q_dot))[0]) != 0:
+        raise SpecError(f"{spec.id}: the input power has terms without a velocity")
+    B = tau.jacobian(spec.u) if m else sp.zeros(n, 0)
+    if m and B.free_symbols & set(spec.u):
+        raise SpecError(f"{spec.id}: the input power must be linear in the inputs")
+    return tau.applyfunc(sp.factor_terms), B
+
+
+def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> Derivation:
+    """Derive without the disk cache (see :func:`derive`)."""
+    say = progress or (lambda stage, frac: None)
+    q, qd, qdd = spec.q, spec.q_dot, spec.q_ddot
+    n = spec.n
+    say("energies", 0.0)
+    T, V, D, small = _energies(spec)
+    L = T - V
+    tau, B = _input_matrix(spec)
+
+    say("Euler–Lagrange", 0.1)
+    # ∂D/∂q_i, once per unique entry (D symmetric): all later steps are sums of these.
+    dD = []
+    for qi in q:
+        M = sp.zeros(n, n)
+        for r in range(n):
+            for c in range(r, n):
+                M[r, c] = M[c, r] = sp.diff(D[r, c], qi)
+        dD.append(M)
+    qd_v = sp.Matrix(qd)
+    if small:
+        dL_dqd = sp.Matrix([sp.expand(sp.diff(L, v)) for v in qd])
+        ddt_dL = sp.Matrix([sp.expand(ddt(e, q, qd, qdd)) for e in dL_dqd])
+        dL_dq = sp.Matrix([sp.expand(sp.diff(L, qi)) for qi in q])
+    else:  # same quantities in structured form: ∂L/∂q̇ = D q̇, d/dt(D q̇) = D q̈ + Ḋ q̇
+        Ddot = sp.zeros(n, n)
+        for i in range(n):
+            Ddot += dD[i] * qd[i]
+        dL_dqd = D * qd_v
+        ddt_dL = D * sp.Matrix(qdd) + Ddot * qd_v
+        dL_dq = sp.Matrix([(qd_v.T * dD[k] * qd_v)[0] / 2 - sp.diff(V, q[k]) for k in range(n)])
+
+    say("Christoffel symbols", 0.3)
+    c = [[[sp.Integer(0)] * n for _ in range(n)] for _ in range(n)]
+    for i in range(n):
+        for j in range(i, n):
+            for k in range(n):
+                e = (dD[i][k, j] + dD[j][k, i] - dD[k][i, j]) / 2
+                if small:
+                    e = tidy(e)
+                c[i][j][k] = c[j][i][k] = e
+    gamma = [[[c[k][j][i] for k in range(n)] for j in range(n)] for i in range(n)]
+    C = sp.zeros(n, n)
+    for k in range(n):
+        for j in range(n):
+            C[k, j] = sp.Add(*[c[i][j][k] * qd[i] for i in range(n)])
+            if small:
+                C[k, j] = sp.factor_terms(tidy(C[k, j]))
+    g = sp.Matrix([sp.diff(V, qi) for qi in q])
+    if small:
+        g = g.applyfunc(lambda e: sp.factor_terms(tidy(e)))
+
+    say("checks", 0.5)
+    from .properties import run_checks
+
+    checks = run_checks(spec, D, C, g, dD, ddt_dL - dL_dq, small)
+
+    say("regressor", 0.7)
+    lhs = D * sp.Matrix(qdd) + C * qd_v + g
+    reg = forms = base = None
+    if small:
+        reg = regressor(spec, lhs)
+        base = base_parameters(spec, reg)
+        forms = tuple(regressor_for(spec, lhs, f, reg) for f in spec.regressor_forms)
+    say("steps", 0.9)
+    from .steps import build_steps
+
+    der = Derivation(
+        spec=spec,
+        kinetic_energy=T,
+        potential_energy=V,
+        lagrangian=L,
+        dL_dqdot=sp.ImmutableMatrix(dL_dqd),
+        ddt_dL_dqdot=sp.ImmutableMatrix(ddt_dL),
+        dL_dq=sp.ImmutableMatrix(dL_dq),
+        generalized_forces=sp.ImmutableMatrix(tau),
+        mass_matrix=sp.ImmutableMatrix(D),
+        christoffel=tuple(tuple(tuple(r) for r in m) for m in c),
+        christoffel_mls=tuple(tuple(tuple(r) for r in m) for m in gamma),
+        coriolis_matrix=sp.ImmutableMatrix(C),
+        gravity=sp.ImmutableMatrix(g),
+        input_matrix=sp.ImmutableMatrix(B),
+        regressor=reg,
+        regressor_forms=forms or (),
+        base=base,
+        checks=MappingProxyType(checks),
+        steps=(),
+    )
+    steps = build_steps(der)
+    object.__setattr__(der, "steps", tuple(steps))
+    say("done", 1.0)
+    return der
+
+
+def random_point(spec: SystemSpec, rng: random.Random, *, with_params: bool = True):
+    """A random state (q, q̇, q̈, u) and, optionally, random parameters inside their ranges."""
+    pt = {}
+    for s in (*spec.q, *spec.q_dot, *spec.q_ddot, *spec.u):
+        pt[s] = sp.Float(rng.uniform(-1.5, 1.5), 30)
+    for p in spec.parameters:
+        if with_params:
+            lo, hi = p.min, p.max
+            if p.positive:
+                lo = max(lo, 1e-3 * max(hi, 1e-3))
+            pt[p.symbol] = sp.Float(rng.uniform(lo, hi) if hi > lo else p.default, 30)
+        else:
+            pt[p.symbol] = sp.Float(p.default, 30)
+    return pt

@@ -1,0 +1,195 @@
+"""Linearity in the parameters: ``Y(q, q̇, q̈) θ = τ`` (Spong 7.5, the lecture's Property 2).
+
+Three parametrizations:
+
+* :func:`regressor` — found automatically: expand ``τ = D q̈ + C q̇ + g`` and take every
+  distinct product of parameters as one θ_j (for the planar elbow these are exactly the
+  lecture's θ₁ … θ₉).
+* :func:`regressor_for` — a hand-chosen θ (as a lecture writes it, e.g. the 6-parameter
+  form); Y is solved from the monomial regressor, and the result says whether this θ can
+  express the equations at all.
+* :func:`base_parameters` — the minimal base set: columns of Y that are identical or
+  linearly dependent (as functions of the state) are merged, and the relations say which
+  of the original parameters cannot be told apart from the motion.
+
+>>> import sympy as sp
+>>> from lagrangelab.systems import load_system
+>>> from lagrangelab.mechanics.lagrange import derive
+>>> der = derive(load_system("cartesian2"), cache=False)
+>>> der.regressor.theta
+(g*m1, g*m2, m1, m2)
+>>> der.base.theta
+(g*m1 + g*m2, m1 + m2, m2)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import sympy as sp
+
+from .spec import RegressorForm, SystemSpec
+
+__all__ = ["BaseParameters", "RegressorResult", "base_parameters", "regressor", "regressor_for"]
+
+
+@dataclass(frozen=True)
+class RegressorResult:
+    """``Y θ = τ``: ``Y`` is n×p, ``theta`` a p-tuple of parameter expressions."""
+
+    name: str
+    title: str
+    theta: tuple
+    Y: sp.ImmutableMatrix
+    ok: bool = True
+    message: str = ""
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    """A minimal set of identifiable parameter combinations.
+
+    ``theta[k] = Σ_j K[k, j] θ_full[j]`` and ``Y_base K = Y_full``; ``relations`` are
+    plain sentences naming the merged parameters.
+    """
+
+    theta: tuple
+    Y: sp.ImmutableMatrix
+    kept: tuple[int, ...]
+    K: sp.ImmutableMatrix
+    relations: tuple[str, ...]
+
+
+def _split(term: sp.Expr, state: set, params: set):
+    """``coeff * monomial``: the parameter part (without numbers) and the rest."""
+    num, rest_factors, par_factors = sp.Integer(1), [], []
+    for f in sp.Mul.make_args(term):
+        if f.is_number:
+            num *= f
+        elif f.free_symbols <= params:
+            par_factors.append(f)
+        else:
+            rest_factors.append(f)
+    return sp.Mul(*par_factors), num * sp.Mul(*rest_factors)
+
+
+def _columns(spec: SystemSpec, lhs: sp.Matrix, known: tuple[str, ...] = ()):
+    """Monomials in the parameters and the coefficient of each in every equation."""
+    params = {p.symbol for p in spec.parameters if p.name not in known}
+    state = set(spec.q) | set(spec.q_dot) | set(spec.q_ddot)
+    order: list[sp.Expr] = []
+    coeffs: dict[sp.Expr, list] = {}
+    for row in range(lhs.rows):
+        for term in sp.Add.make_args(sp.expand(lhs[row])):
+            mono, rest = _split(term, state, params)
+            if mono not in coeffs:
+                coeffs[mono] = [sp.Integer(0)] * lhs.rows
+                order.append(mono)
+            coeffs[mono][row] += rest
+    return order, coeffs
+
+
+def regressor(spec: SystemSpec, lhs: sp.Matrix) -> RegressorResult:
+    """The monomial regressor of ``lhs = D q̈ + C q̇ + g`` (see module doc)."""
+    order, coeffs = _columns(spec, lhs)
+    order.sort(key=sp.default_sort_key)
+    if sp.Integer(1) in coeffs:
+        return RegressorResult(
+            "monomials", "Y θ = τ", (), sp.ImmutableMatrix([]), False,
+            "the equations have a term that contains no parameter",
+        )
+    Y = sp.Matrix(lhs.rows, len(order), lambda r, c: sp.factor_terms(coeffs[order[c]][r]))
+    return RegressorResult(
+        "monomials", "every product of parameters as one θ_j", tuple(order),
+        sp.ImmutableMatrix(Y),
+    )
+
+
+def regressor_for(
+    spec: SystemSpec, lhs: sp.Matrix, form: RegressorForm, full: RegressorResult
+) -> RegressorResult:
+    """Solve ``Y_form`` with ``Y_form θ_form = τ`` for a hand-chosen θ.
+
+    Writes each θ_form,j as a combination of the monomials (matrix A, p×M), then looks
+    for ``Y_form A = Y_full`` — it exists iff every monomial's column is covered.
+    """
+    order, coeffs = _columns(spec, lhs, form.known)
+    params = {p.symbol for p in spec.parameters if p.name not in form.known}
+    state: set = set()
+    A = sp.zeros(len(form.theta), len(order))
+    index = {m: i for i, m in enumerate(order)}
+    extra: list[sp.Expr] = []
+    for j, th in enumerate(form.theta):
+        for term in sp.Add.make_args(sp.expand(th)):
+            mono, num = _split(term, state, params)
+            if mono not in index:
+                extra.append(mono)
+                continue
+            A[j, index[mono]] += num
+    Yfull = sp.Matrix(lhs.rows, len(order), lambda r, c: coeffs[order[c]][r])
+    Ysym = sp.Matrix(lhs.rows, len(form.theta), lambda r, c: sp.Symbol(f"__y{r}_{c}"))
+    sol = sp.solve(list(Ysym * A - Yfull), list(Ysym), dict=True)
+    if not sol:
+        missing = [str(m) for m in order if all(A[j, index[m]] == 0 for j in range(A.rows))]
+        msg = "this θ cannot express the equations of motion"
+        if missing:
+            msg += f": no θ_j contains {', '.join(missing)}"
+        return RegressorResult(form.name, form.title, form.theta, sp.ImmutableMatrix([]),
+                               False, msg, form.source)
+    Y = Ysym.xreplace(sol[0]).applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
+    # Free entries (θ_j not pinned down by τ) are set to zero: any choice is a valid Y.
+    Y = Y.xreplace({s: 0 for s in Y.free_symbols if s.name.startswith("__y")})
+    msg = f"θ_j with no monomial of τ: {', '.join(map(str, extra))}" if extra else ""
+    return RegressorResult(form.name, form.title, form.theta, sp.ImmutableMatrix(Y),
+                           True, msg, form.source)
+
+
+def base_parameters(
+    spec: SystemSpec, full: RegressorResult, *, samples: int = 40, seed: int = 0
+) -> BaseParameters | None:
+    """The minimal base parameter set of a regressor (see :class:`BaseParameters`).
+
+    Columns are taken in order and kept when they raise the rank of Y stacked at random
+    states; every dropped column is then an exact rational combination of kept ones,
+    verified symbolically.
+    """
+    if not full.ok or not full.theta:
+        return None
+    state = (*spec.q, *spec.q_dot, *spec.q_ddot)
+    f = sp.lambdify(state, full.Y, modules="numpy")
+    rng = np.random.default_rng(seed)
+    W = np.vstack([np.asarray(f(*rng.uniform(-2, 2, len(state))), float)
+                   for _ in range(samples)])
+    p = W.shape[1]
+    scale = np.linalg.norm(W, axis=0)
+    scale[scale == 0] = 1.0
+    Wn = W / scale
+    kept: list[int] = []
+    for j in range(p):
+        trial = Wn[:, [*kept, j]]
+        if np.linalg.matrix_rank(trial, tol=1e-9 * np.sqrt(W.shape[0])) > len(kept):
+            kept.append(j)
+    Kn, *_ = np.linalg.lstsq(W[:, kept], W, rcond=None)
+    K = sp.Matrix(len(kept), p, lambda a, b: sp.nsimplify(round(Kn[a, b], 9), rational=True))
+    Yb = full.Y[:, kept]
+    resid = (Yb * K - full.Y).applyfunc(sp.expand)
+    if any(e != 0 for e in resid):
+        return None
+    theta = tuple(sp.expand(sum(K[a, b] * full.theta[b] for b in range(p)))
+                  for a in range(len(kept)))
+    relations = []
+    for b in range(p):
+        if b in kept:
+            continue
+        combo = [(K[a, b], full.theta[kept[a]]) for a in range(len(kept)) if K[a, b] != 0]
+        if len(combo) == 1 and combo[0][0] == 1:
+            relations.append(f"{full.theta[b]} has the same column of Y as {combo[0][1]}: "
+                             "only their sum is identifiable")
+        else:
+            rhs = " + ".join(f"({k})·Y[{t}]" for k, t in combo) or "0"
+            relations.append(f"the column of {full.theta[b]} is {rhs}: it is not "
+                             "identifiable on its own")
+    return BaseParameters(theta, sp.ImmutableMatrix(Yb), tuple(kept), sp.ImmutableMatrix(K),
+                          tuple(relations))

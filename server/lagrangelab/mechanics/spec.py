@@ -1,0 +1,359 @@
+"""System specifications: what a mechanical system *is*, before anything is derived.
+
+A :class:`SystemSpec` names the generalized coordinates ``q``, the parameters with their
+allowed ranges, the inputs, and gives the energies either directly (``kinetic`` and
+``potential`` as sympy expressions in ``q``, ``q_dot`` and the parameters) or through
+``bodies`` (point masses and rigid bodies whose pose is a function of ``q``):
+
+    T = Σ ½ m v·v + ½ ωᵀ I ω,    V = Σ m g h.
+
+Inputs ``u`` act through the input power ``P(q, q̇, u)``; the generalized forces are
+``τ = ∂P/∂q̇`` and the input matrix is ``B = ∂τ/∂u`` (the lecture's rule: the generalized
+force and the coordinate rate are dual, ``τᵀ q̇ = P``).
+
+Symbol conventions (DESIGN.md): coordinates are plain Symbols, velocities and accelerations
+are Symbols named ``<name>_dot`` and ``<name>_ddot``.
+
+>>> import sympy as sp
+>>> th, th_dot = sp.symbols("theta theta_dot")
+>>> m, l, g, f = sp.symbols("m l g f")
+>>> spec = SystemSpec(
+...     id="pendulum", title="Pendulum",
+...     coordinates=(Coordinate("theta", r"\\theta", "rad"),),
+...     parameters=(Parameter("m", "m", 1.0, 0.01, 10.0, "kg", positive=True),
+...                 Parameter("l", "l", 1.0, 0.05, 5.0, "m", positive=True),
+...                 Parameter("g", "g", 9.81, 0.0, 30.0, "m/s^2")),
+...     kinetic=m * l**2 * th_dot**2 / 2, potential=m * g * l * sp.cos(th))
+>>> spec.n
+1
+>>> [s.name for s in spec.q_dot]
+['theta_dot']
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+__all__ = [
+    "Body",
+    "Coordinate",
+    "Input",
+    "LecturePart",
+    "Parameter",
+    "RegressorForm",
+    "SpecError",
+    "SystemSpec",
+    "acc_symbol",
+    "power_of_force",
+    "vel_symbol",
+]
+
+
+class SpecError(ValueError):
+    """A system specification is malformed; the message names the problem."""
+
+
+def vel_symbol(q: sp.Symbol) -> sp.Symbol:
+    """The velocity symbol of a coordinate: ``theta`` → ``theta_dot``."""
+    return sp.Symbol(f"{q.name}_dot")
+
+
+def acc_symbol(q: sp.Symbol) -> sp.Symbol:
+    """The acceleration symbol of a coordinate: ``theta`` → ``theta_ddot``."""
+    return sp.Symbol(f"{q.name}_ddot")
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    """A generalized coordinate: its name (a valid identifier), LaTeX and unit."""
+
+    name: str
+    latex: str
+    unit: str = "rad"
+    description: str = ""
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.name)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """A physical parameter with its default and allowed range ``[min, max]``.
+
+    ``positive`` marks quantities that must stay > 0 (masses, inertias, lengths).
+    """
+
+    name: str
+    latex: str
+    default: float
+    min: float
+    max: float
+    unit: str = ""
+    description: str = ""
+    positive: bool = False
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.name)
+
+
+@dataclass(frozen=True)
+class Input:
+    """A physical input ``u_a`` (a force or torque that a slider or controller sets)."""
+
+    name: str
+    latex: str
+    unit: str = ""
+    description: str = ""
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        return sp.Symbol(self.name)
+
+
+@dataclass(frozen=True)
+class Body:
+    """A point mass (no ``inertia``) or a rigid body.
+
+    ``position`` is the world position of the centre of mass as a 3-vector of expressions
+    in q; ``rotation`` is ``R_world_body`` (3×3) and ``inertia`` the inertia tensor about the
+    COM in body axes. ``omega_jacobian`` (3×n, world components) may be given when it is
+    known from the kinematics (joint axes of a chain); otherwise it is computed from
+    ``ω^ = Ṙ Rᵀ``. ``height`` is the coordinate that gravity acts against (index 0, 1, 2).
+    """
+
+    name: str
+    mass: sp.Expr
+    position: tuple[sp.Expr, sp.Expr, sp.Expr]
+    rotation: sp.Matrix | None = None
+    inertia: sp.Matrix | None = None
+    omega_jacobian: sp.Matrix | None = None
+    position_jacobian: sp.Matrix | None = None
+
+
+@dataclass(frozen=True)
+class RegressorForm:
+    """A hand-chosen parametrization ``θ = (θ_1 … θ_p)`` as a lecture writes it.
+
+    ``theta`` are expressions of the parameters; ``derive`` finds the ``Y`` with
+    ``Y θ = τ`` or reports that this θ cannot express the equations. Parameters named in
+    ``known`` (typically ``g``) stay inside Y, as the lecture's 6-parameter form keeps g.
+    """
+
+    name: str
+    title: str
+    theta: tuple[sp.Expr, ...]
+    source: str = ""
+    known: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class LecturePart:
+    """A formula the transcript prints, kept for the printed-vs-derived comparison."""
+
+    key: str
+    latex: str
+    source: str
+
+
+@dataclass(frozen=True)
+class SystemSpec:
+    """Everything ``derive`` needs to know about one mechanical system."""
+
+    id: str
+    title: str
+    coordinates: tuple[Coordinate, ...]
+    parameters: tuple[Parameter, ...]
+    description: str = ""
+    inputs: tuple[Input, ...] = ()
+    kinetic: sp.Expr | None = None
+    potential: sp.Expr | None = None
+    bodies: tuple[Body, ...] = ()
+    gravity: sp.Expr | None = None
+    up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    power: sp.Expr | None = None
+    extra_mass_matrix: sp.Matrix | None = None
+    regressor_forms: tuple[RegressorForm, ...] = ()
+    chain: object | None = None
+    source: str = ""
+    notes: tuple[str, ...] = ()
+    kind: str = "lagrangian"
+    symbol_latex: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    # --- symbols -------------------------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.coordinates)
+
+    @property
+    def q(self) -> tuple[sp.Symbol, ...]:
+        return tuple(c.symbol for c in self.coordinates)
+
+    @property
+    def q_dot(self) -> tuple[sp.Symbol, ...]:
+        return tuple(vel_symbol(s) for s in self.q)
+
+    @property
+    def q_ddot(self) -> tuple[sp.Symbol, ...]:
+        return tuple(acc_symbol(s) for s in self.q)
+
+    @property
+    def params(self) -> tuple[sp.Symbol, ...]:
+        return tuple(p.symbol for p in self.parameters)
+
+    @property
+    def u(self) -> tuple[sp.Symbol, ...]:
+        return tuple(i.symbol for i in self.inputs)
+
+    def parameter(self, name: str) -> Parameter:
+        for p in self.parameters:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    def defaults(self) -> dict[str, float]:
+        return {p.name: p.default for p in self.parameters}
+
+    def latex_names(self) -> dict[sp.Symbol, str]:
+        """``symbol_names`` for ``sympy.latex``: θ, \\dot{θ}, l_{c1} … for every symbol."""
+        names: dict[sp.Symbol, str] = {}
+        for c, s, sd, sdd in zip(self.coordinates, self.q, self.q_dot, self.q_ddot, strict=True):
+            names[s] = c.latex
+            names[sd] = rf"\dot{{{c.latex}}}"
+            names[sdd] = rf"\ddot{{{c.latex}}}"
+            if "_" in c.latex and not c.latex.startswith("{"):
+                base, sub = c.latex.split("_", 1)
+                names[sd] = rf"\dot{{{base}}}_{sub}"
+                names[sdd] = rf"\ddot{{{base}}}_{sub}"
+        for p in self.parameters:
+            names[p.symbol] = p.latex
+        for i in self.inputs:
+            names[i.symbol] = i.latex
+        for k, v in self.symbol_latex.items():
+            names[sp.Symbol(k)] = v
+        return names
+
+    # --- checks --------------------------------------------------------------------------
+    def validate(self) -> None:
+        """Raise :class:`SpecError` naming the first problem found."""
+        if not self.id.replace("_", "").isalnum():
+            raise SpecError(f"system id {self.id!r} must be letters, digits and '_'")
+        if not self.coordinates:
+            raise SpecError(f"{self.id}: a system needs at least one generalized coordinate")
+        names = [c.name for c in self.coordinates] + [p.name for p in self.parameters]
+        names += [i.name for i in self.inputs]
+        for nm in names:
+            if not nm.isidentifier():
+                raise SpecError(f"{self.id}: {nm!r} is not a valid symbol name")
+        dup = {nm for nm in names if names.count(nm) > 1}
+        if dup:
+            raise SpecError(f"{self.id}: names declared twice: {sorted(dup)}")
+        for p in self.parameters:
+            for bound in ("min", "max", "default"):
+                v = getattr(p, bound)
+                if v is None or not isinstance(v, int | float) or v != v:
+                    raise SpecError(
+                        f"{self.id}: parameter {p.name!r} needs a numeric {bound} "
+                        "(every parameter has a default and an allowed range)"
+                    )
+            if not p.min <= p.default <= p.max:
+                raise SpecError(
+                    f"{self.id}: parameter {p.name!r}: default {p.default} is outside "
+                    f"its range [{p.min}, {p.max}]"
+                )
+            if p.positive and p.min < 0:
+                raise SpecError(f"{self.id}: parameter {p.name!r} is positive but min < 0")
+        if self.kind == "lagrangian":
+            has_direct = self.kinetic is not None
+            if has_direct == bool(self.bodies):
+                raise SpecError(
+                    f"{self.id}: give the kinetic energy either directly (kinetic=…) "
+                    "or through bodies, not both and not neither"
+                )
+        allowed = set(self.q) | set(self.q_dot) | set(self.params) | set(self.u)
+        for label, expr in self._expressions():
+            free = getattr(expr, "free_symbols", set())
+            extra = {s for s in free if s not in allowed}
+            if extra:
+                raise SpecError(
+                    f"{self.id}: {label} uses undeclared symbol(s) "
+                    f"{', '.join(sorted(map(str, extra)))}; declare them as coordinates, "
+                    "parameters or inputs"
+                )
+        qd = set(self.q_dot)
+        if self.potential is not None and set(self.potential.free_symbols) & qd:
+            raise SpecError(
+                f"{self.id}: the potential energy V depends on velocities "
+                f"({', '.join(sorted(str(s) for s in self.potential.free_symbols & qd))}); "
+                "V must be a function of q only"
+            )
+        for b in self.bodies:
+            for label, e in (("mass", b.mass), *(("position", x) for x in b.position)):
+                if set(sp.sympify(e).free_symbols) & (qd | set(self.u)):
+                    raise SpecError(
+                        f"{self.id}: body {b.name!r}: {label} may depend on q and parameters only"
+                    )
+
+    def _expressions(self):
+        if self.kinetic is not None:
+            yield "kinetic energy T", sp.sympify(self.kinetic)
+        if self.potential is not None:
+            yield "potential energy V", sp.sympify(self.potential)
+        if self.power is not None:
+            yield "input power P", sp.sympify(self.power)
+        if self.gravity is not None:
+            yield "gravity", sp.sympify(self.gravity)
+        for b in self.bodies:
+            yield f"body {b.name} mass", sp.sympify(b.mass)
+            for x in b.position:
+                yield f"body {b.name} position", sp.sympify(x)
+            for M in (b.rotation, b.inertia):
+                if M is not None:
+                    for e in M:
+                        yield f"body {b.name}", sp.sympify(e)
+
+    def fingerprint(self) -> str:
+        """A stable hash of everything that changes the derivation (for the disk cache)."""
+        h = hashlib.sha256()
+        parts: list[str] = [self.id, self.kind, repr(self.up)]
+        parts += [repr(c) for c in self.coordinates]
+        parts += [repr((p.name, p.latex)) for p in self.parameters]
+        parts += [repr(i) for i in self.inputs]
+        parts += [sp.srepr(e) for _, e in self._expressions()]
+        for b in self.bodies:
+            for M in (b.omega_jacobian, b.position_jacobian):
+                parts.append(sp.srepr(M) if M is not None else "-")
+        if self.extra_mass_matrix is not None:
+            parts.append(sp.srepr(self.extra_mass_matrix))
+        parts += [f"{r.name}:{[sp.srepr(t) for t in r.theta]}" for r in self.regressor_forms]
+        parts.append(repr(sorted(self.symbol_latex.items())))
+        for p in parts:
+            h.update(p.encode())
+            h.update(b"\0")
+        return h.hexdigest()[:24]
+
+
+def power_of_force(
+    force: Sequence[sp.Expr],
+    point: Sequence[sp.Expr],
+    q: Sequence[sp.Symbol],
+) -> sp.Expr:
+    """Power ``P = F · dp/dt`` of a force ``F`` acting at a point ``p(q)``.
+
+    ``dp/dt = Σ ∂p/∂q_i q̇_i`` (chain rule on symbols), so ``P`` is linear in ``q̇``.
+
+    >>> import sympy as sp
+    >>> th, l, f = sp.symbols("theta l f")
+    >>> power_of_force([f, 0], [-l * sp.sin(th), l * sp.cos(th)], [th])
+    -f*l*theta_dot*cos(theta)
+    """
+    v = [sum(sp.diff(x, qi) * vel_symbol(qi) for qi in q) for x in point]
+    return sp.expand(sum(fi * vi for fi, vi in zip(force, v, strict=True)))
