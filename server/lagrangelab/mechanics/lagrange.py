@@ -34,7 +34,6 @@ import logging
 import random
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from types import MappingProxyType
 
 import sympy as sp
 
@@ -95,7 +94,7 @@ class Derivation:
     regressor: RegressorResult | None
     regressor_forms: tuple[RegressorResult, ...]
     base: BaseParameters | None
-    checks: MappingProxyType
+    checks: dict
     steps: tuple[Step, ...]
     body_form: dict = field(default_factory=dict, compare=False)
 
@@ -116,9 +115,7 @@ class Derivation:
         """Left-hand side ``D q̈ + C q̇ + g`` of ``… = τ`` (Spong 6.3.12)."""
         qdd = sp.Matrix(self.q_ddot)
         qd = sp.Matrix(self.q_dot)
-        return sp.ImmutableMatrix(
-            self.mass_matrix * qdd + self.coriolis_matrix * qd + self.gravity
-        )
+        return sp.ImmutableMatrix(self.mass_matrix * qdd + self.coriolis_matrix * qd + self.gravity)
 
     @property
     def small(self) -> bool:
@@ -157,10 +154,11 @@ def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
         if body.omega_jacobian is not None:
             Jw = body.omega_jacobian
         else:
+            # [ω]× = Ṙ Rᵀ = Σ (∂R/∂q_i Rᵀ) q̇_i; only the three entries of the vee are needed.
             cols = []
             for qi in q:
-                W = sp.Matrix(sp.diff(R, qi) * R.T).applyfunc(tidy)  # [ω]× = Ṙ Rᵀ
-                cols.append([W[2, 1], W[0, 2], W[1, 0]])
+                dR = sp.diff(R, qi)
+                cols.append([tidy((dR[r, :] * R[c, :].T)[0]) for r, c in ((2, 1), (0, 2), (1, 0))])
             Jw = sp.Matrix(cols).T if cols else sp.zeros(3, n)
         Jw_body = R.T * Jw  # body components: ω_b = Rᵀ ω_s
         D += Jw_body.T * body.inertia * Jw_body
@@ -319,7 +317,7 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         regressor=reg,
         regressor_forms=forms or (),
         base=base,
-        checks=MappingProxyType(checks),
+        checks=checks,
         steps=(),
     )
     steps = build_steps(der)

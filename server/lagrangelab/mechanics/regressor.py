@@ -17,7 +17,7 @@ Three parametrizations:
 >>> from lagrangelab.mechanics.lagrange import derive
 >>> der = derive(load_system("cartesian2"), cache=False)
 >>> der.regressor.theta
-(g*m1, g*m2, m1, m2)
+(m1, m2, g*m1, g*m2)
 >>> der.base.theta
 (g*m1 + g*m2, m1 + m2, m2)
 """
@@ -97,12 +97,18 @@ def regressor(spec: SystemSpec, lhs: sp.Matrix) -> RegressorResult:
     order.sort(key=sp.default_sort_key)
     if sp.Integer(1) in coeffs:
         return RegressorResult(
-            "monomials", "Y θ = τ", (), sp.ImmutableMatrix([]), False,
+            "monomials",
+            "Y θ = τ",
+            (),
+            sp.ImmutableMatrix([]),
+            False,
             "the equations have a term that contains no parameter",
         )
     Y = sp.Matrix(lhs.rows, len(order), lambda r, c: sp.factor_terms(coeffs[order[c]][r]))
     return RegressorResult(
-        "monomials", "every product of parameters as one θ_j", tuple(order),
+        "monomials",
+        "every product of parameters as one θ_j",
+        tuple(order),
         sp.ImmutableMatrix(Y),
     )
 
@@ -129,21 +135,22 @@ def regressor_for(
                 continue
             A[j, index[mono]] += num
     Yfull = sp.Matrix(lhs.rows, len(order), lambda r, c: coeffs[order[c]][r])
-    Ysym = sp.Matrix(lhs.rows, len(form.theta), lambda r, c: sp.Symbol(f"__y{r}_{c}"))
-    sol = sp.solve(list(Ysym * A - Yfull), list(Ysym), dict=True)
-    if not sol:
+    # Y_form A = Y_full has a solution iff Y_full A⁺ A = Y_full (A is a small rational
+    # matrix, so the pseudo-inverse is exact); Y_full A⁺ is then one solution.
+    Y = (Yfull * A.pinv()).applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
+    resid = (Y * A - Yfull).applyfunc(sp.expand)
+    if any(e != 0 for e in resid):
         missing = [str(m) for m in order if all(A[j, index[m]] == 0 for j in range(A.rows))]
         msg = "this θ cannot express the equations of motion"
         if missing:
             msg += f": no θ_j contains {', '.join(missing)}"
-        return RegressorResult(form.name, form.title, form.theta, sp.ImmutableMatrix([]),
-                               False, msg, form.source)
-    Y = Ysym.xreplace(sol[0]).applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
-    # Free entries (θ_j not pinned down by τ) are set to zero: any choice is a valid Y.
-    Y = Y.xreplace({s: 0 for s in Y.free_symbols if s.name.startswith("__y")})
+        return RegressorResult(
+            form.name, form.title, form.theta, sp.ImmutableMatrix([]), False, msg, form.source
+        )
     msg = f"θ_j with no monomial of τ: {', '.join(map(str, extra))}" if extra else ""
-    return RegressorResult(form.name, form.title, form.theta, sp.ImmutableMatrix(Y),
-                           True, msg, form.source)
+    return RegressorResult(
+        form.name, form.title, form.theta, sp.ImmutableMatrix(Y), True, msg, form.source
+    )
 
 
 def base_parameters(
@@ -160,8 +167,7 @@ def base_parameters(
     state = (*spec.q, *spec.q_dot, *spec.q_ddot)
     f = sp.lambdify(state, full.Y, modules="numpy")
     rng = np.random.default_rng(seed)
-    W = np.vstack([np.asarray(f(*rng.uniform(-2, 2, len(state))), float)
-                   for _ in range(samples)])
+    W = np.vstack([np.asarray(f(*rng.uniform(-2, 2, len(state))), float) for _ in range(samples)])
     p = W.shape[1]
     scale = np.linalg.norm(W, axis=0)
     scale[scale == 0] = 1.0
@@ -177,19 +183,24 @@ def base_parameters(
     resid = (Yb * K - full.Y).applyfunc(sp.expand)
     if any(e != 0 for e in resid):
         return None
-    theta = tuple(sp.expand(sum(K[a, b] * full.theta[b] for b in range(p)))
-                  for a in range(len(kept)))
+    theta = tuple(
+        sp.expand(sum(K[a, b] * full.theta[b] for b in range(p))) for a in range(len(kept))
+    )
     relations = []
     for b in range(p):
         if b in kept:
             continue
         combo = [(K[a, b], full.theta[kept[a]]) for a in range(len(kept)) if K[a, b] != 0]
         if len(combo) == 1 and combo[0][0] == 1:
-            relations.append(f"{full.theta[b]} has the same column of Y as {combo[0][1]}: "
-                             "only their sum is identifiable")
+            relations.append(
+                f"{full.theta[b]} has the same column of Y as {combo[0][1]}: "
+                "only their sum is identifiable"
+            )
         else:
             rhs = " + ".join(f"({k})·Y[{t}]" for k, t in combo) or "0"
-            relations.append(f"the column of {full.theta[b]} is {rhs}: it is not "
-                             "identifiable on its own")
-    return BaseParameters(theta, sp.ImmutableMatrix(Yb), tuple(kept), sp.ImmutableMatrix(K),
-                          tuple(relations))
+            relations.append(
+                f"the column of {full.theta[b]} is {rhs}: it is not identifiable on its own"
+            )
+    return BaseParameters(
+        theta, sp.ImmutableMatrix(Yb), tuple(kept), sp.ImmutableMatrix(K), tuple(relations)
+    )

@@ -73,59 +73,87 @@ def build_steps(der) -> list:
     def add(id_, title, latex, text):
         steps.append(Step(id_, title, latex, text))
 
-    coords = ", ".join(
-        f"{c.latex}\\ [\\mathrm{{{c.unit or '-'}}}]" for c in spec.coordinates
-    )
-    add("coordinates", "Generalized coordinates",
+    coords = ", ".join(f"{c.latex}\\ [\\mathrm{{{c.unit or '-'}}}]" for c in spec.coordinates)
+    add(
+        "coordinates",
+        "Generalized coordinates",
         rf"q = ({', '.join(qlat)})^T,\quad {coords}",
         f"Choose {n} generalized coordinate{'s' if n > 1 else ''}, one per degree of freedom; "
-        "velocities and accelerations are written with dots.")
-    add("kinetic_energy", "Kinetic energy",
+        "velocities and accelerations are written with dots.",
+    )
+    add(
+        "kinetic_energy",
+        "Kinetic energy",
         "T = " + latex_of(der.kinetic_energy, names, label="T"),
         "Add up ½ m v·v (and ½ ωᵀ I ω for rigid bodies) over the bodies; T is quadratic "
-        "in the velocities.")
-    add("potential_energy", "Potential energy",
+        "in the velocities.",
+    )
+    add(
+        "potential_energy",
+        "Potential energy",
         "V = " + latex_of(der.potential_energy, names, label="V"),
-        "Gravity contributes m g h for every mass, h its height; V depends on q only.")
-    add("lagrangian", "Lagrangian",
+        "Gravity contributes m g h for every mass, h its height; V depends on q only.",
+    )
+    add(
+        "lagrangian",
+        "Lagrangian",
         "L = T - V = " + latex_of(der.lagrangian, names, label="L"),
-        "The Lagrangian is the kinetic minus the potential energy (Spong 6.3.2).")
-    rows = [rf"\frac{{\partial L}}{{\partial {v}}} &= "
-            + latex_of(e, names, label=r"p") for v, e in zip(qdlat, der.dL_dqdot, strict=True)]
-    add("dL_dqdot", "Partial derivatives with respect to the velocities",
+        "The Lagrangian is the kinetic minus the potential energy (Spong 6.3.2).",
+    )
+    rows = [
+        rf"\frac{{\partial L}}{{\partial {v}}} &= " + latex_of(e, names, label=r"p")
+        for v, e in zip(qdlat, der.dL_dqdot, strict=True)
+    ]
+    add(
+        "dL_dqdot",
+        "Partial derivatives with respect to the velocities",
         r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
-        "Differentiate L with respect to each velocity (the generalized momenta, 6.3.3).")
-    rows = [rf"\frac{{d}}{{dt}}\frac{{\partial L}}{{\partial {v}}} &= "
-            + latex_of(e, names, label=r"\dot p")
-            for v, e in zip(qdlat, der.ddt_dL_dqdot, strict=True)]
-    add("ddt", "Time derivatives",
+        "Differentiate L with respect to each velocity (the generalized momenta, 6.3.3).",
+    )
+    rows = [
+        rf"\frac{{d}}{{dt}}\frac{{\partial L}}{{\partial {v}}} &= "
+        + latex_of(e, names, label=r"\dot p")
+        for v, e in zip(qdlat, der.ddt_dL_dqdot, strict=True)
+    ]
+    add(
+        "ddt",
+        "Time derivatives",
         r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
-        "Take d/dt by the chain rule: each q becomes q̇ and each q̇ becomes q̈ (6.3.4).")
-    rows = [rf"\frac{{\partial L}}{{\partial {v}}} &= " + latex_of(e, names, label="f")
-            for v, e in zip(qlat, der.dL_dq, strict=True)]
-    add("dL_dq", "Partial derivatives with respect to the coordinates",
+        "Take d/dt by the chain rule: each q becomes q̇ and each q̇ becomes q̈ (6.3.4).",
+    )
+    rows = [
+        rf"\frac{{\partial L}}{{\partial {v}}} &= " + latex_of(e, names, label="f")
+        for v, e in zip(qlat, der.dL_dq, strict=True)
+    ]
+    add(
+        "dL_dq",
+        "Partial derivatives with respect to the coordinates",
         r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
-        "Differentiate L with respect to each coordinate (6.3.5).")
+        "Differentiate L with respect to each coordinate (6.3.5).",
+    )
     tau = der.generalized_forces
     rows = []
     eqs = der.equations
     for k in range(n):
-        rows.append(latex_of(eqs[k], names, label="E") + " &= " + latex_of(tau[k], names, label=r"\tau"))
-    power = ""
+        lhs = latex_of(eqs[k], names, label="E")
+        rows.append(lhs + " &= " + latex_of(tau[k], names, label=r"\tau"))
+    forces = "τ = ∂P/∂q̇, found from the input power P = τᵀ q̇"
     if spec.power is not None:
-        power = (r" \quad\text{from the input power } P = "
-                 + latex_of(spec.power, names) + r" = \tau^T\dot q")
-    add("equations", "Euler–Lagrange equations",
+        forces += f" (P = {latex_free(spec.power)})"
+    add(
+        "equations",
+        "Euler–Lagrange equations",
         r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
-        "Set d/dt ∂L/∂q̇ − ∂L/∂q equal to the generalized forces τ = ∂P/∂q̇, found from the "
-        "input power P = τᵀ q̇" + (f" ({latex_free(spec.power)})" if spec.power is not None
-                                  else "") + ".")
-    _ = power
-    add("matrix_form", "Matrix form",
+        f"Set d/dt ∂L/∂q̇ − ∂L/∂q equal to the generalized forces {forces}.",
+    )
+    add(
+        "matrix_form",
+        "Matrix form",
         r"D(q)\ddot q + C(q,\dot q)\dot q + g(q) = B(q)u,\quad D(q) = "
         + latex_of(der.mass_matrix, names, label="d"),
         "Collect the q̈ terms into the inertia matrix D(q), the Hessian of T in q̇ (6.3.12); "
-        "it is symmetric and positive definite.")
+        "it is symmetric and positive definite.",
+    )
     nz = []
     for i in range(n):
         for j in range(i, n):
@@ -136,15 +164,21 @@ def build_steps(der) -> list:
                     if i != j:
                         pair += f" = c_{{{j + 1}{i + 1}{k + 1}}}"
                     nz.append(pair + " &= " + latex_of(e, names, label="c"))
-    nz_text = (r"\begin{aligned}" + r" \\ ".join(nz[:60]) + r"\end{aligned}") if nz else (
-        r"c_{ijk} = 0 \text{ for all } i, j, k")
+    nz_text = (
+        (r"\begin{aligned}" + r" \\ ".join(nz[:60]) + r"\end{aligned}")
+        if nz
+        else (r"c_{ijk} = 0 \text{ for all } i, j, k")
+    )
     if len(nz) > 60:
         nz_text += rf"\quad \text{{(and {len(nz) - 60} more)}}"
-    add("christoffel", "Christoffel symbols",
+    add(
+        "christoffel",
+        "Christoffel symbols",
         r"c_{ijk} = \tfrac12\left(\frac{\partial d_{kj}}{\partial q_i} + \frac{\partial d_{ki}}"
         r"{\partial q_j} - \frac{\partial d_{ij}}{\partial q_k}\right):\quad " + nz_text,
         "Christoffel symbols of the first kind (Spong 6.3.9), symmetric in i and j; in the "
-        "Murray–Li–Sastry indexing Γ_kji = c_ijk. Only the non-zero ones are listed.")
+        "Murray–Li–Sastry indexing Γ_kji = c_ijk. Only the non-zero ones are listed.",
+    )
     # centrifugal / Coriolis labelling of C q̇
     Cqd = der.coriolis_matrix * sp.Matrix(qd)
     labels = []
@@ -160,40 +194,63 @@ def build_steps(der) -> list:
             rf"_{{\text{{centrifugal}}}} + \underbrace{{{sp.latex(co, symbol_names=names)}}}"
             r"_{\text{Coriolis}}"
         )
-    add("coriolis", "Coriolis matrix",
+    add(
+        "coriolis",
+        "Coriolis matrix",
         r"C_{kj} = \sum_i c_{ijk}\dot q_i,\quad C = "
         + latex_of(der.coriolis_matrix, names, label="C")
-        + r",\quad \begin{aligned}" + r" \\ ".join(labels) + r"\end{aligned}",
+        + r",\quad \begin{aligned}"
+        + r" \\ ".join(labels)
+        + r"\end{aligned}",
         "Build C from the Christoffel symbols (6.3.13). Terms in q̇_i² are centrifugal, terms "
-        "in q̇_i q̇_j with i ≠ j are Coriolis.")
-    add("gravity", "Gravity vector",
+        "in q̇_i q̇_j with i ≠ j are Coriolis.",
+    )
+    add(
+        "gravity",
+        "Gravity vector",
         r"g(q) = \frac{\partial V}{\partial q} = " + latex_of(der.gravity, names, label="g"),
-        "The potential energy gives g_k = ∂V/∂q_k (6.3.10), φ_k in Spong.")
+        "The potential energy gives g_k = ∂V/∂q_k (6.3.10), φ_k in Spong.",
+    )
     chk = der.checks["skew_symmetry"]
-    add("skew_symmetry", "Skew-symmetry of Ḋ − 2C",
+    add(
+        "skew_symmetry",
+        "Skew-symmetry of Ḋ − 2C",
         r"N = \dot D - 2C,\quad N^T = -N \quad"
-        + (r"\checkmark" if chk.ok else r"\times") + rf"\ \text{{({chk.method})}}",
+        + (r"\checkmark" if chk.ok else r"\times")
+        + rf"\ \text{{({chk.method})}}",
         "Theorem 6.3.1: with C built from Christoffel symbols, Ḋ − 2C is skew-symmetric, "
-        "so xᵀ(Ḋ − 2C)x = 0 for every x.")
+        "so xᵀ(Ḋ − 2C)x = 0 for every x.",
+    )
     reg = der.regressor
     if reg is not None and reg.ok:
         theta = ",\\ ".join(sp.latex(t, symbol_names=names) for t in reg.theta)
-        text = (f"τ is linear in {len(reg.theta)} products of parameters θ_j, Y(q, q̇, q̈) "
-                "holds the rest.")
-        lat = (r"Y(q,\dot q,\ddot q)\,\theta = \tau,\quad \theta = (" + theta + r")^T,\quad Y = "
-               + latex_of(reg.Y, names, label="y"))
+        text = (
+            f"τ is linear in {len(reg.theta)} products of parameters θ_j, Y(q, q̇, q̈) "
+            "holds the rest."
+        )
+        lat = (
+            r"Y(q,\dot q,\ddot q)\,\theta = \tau,\quad \theta = ("
+            + theta
+            + r")^T,\quad Y = "
+            + latex_of(reg.Y, names, label="y")
+        )
         if der.base is not None:
             btheta = ",\\ ".join(sp.latex(t, symbol_names=names) for t in der.base.theta)
             lat += r",\quad \theta_{\text{base}} = (" + btheta + r")^T"
-            text += (f" A minimal base set has {len(der.base.theta)} parameters"
-                     + (": " + "; ".join(der.base.relations) if der.base.relations else "")
-                     + ".")
+            text += (
+                f" A minimal base set has {len(der.base.theta)} parameters"
+                + (": " + "; ".join(der.base.relations) if der.base.relations else "")
+                + "."
+            )
         add("regressor", "Linearity in the parameters", lat, text)
     else:
-        add("regressor", "Linearity in the parameters",
+        add(
+            "regressor",
+            "Linearity in the parameters",
             r"Y(q,\dot q,\ddot q)\,\theta = \tau",
             "The symbolic regressor of this system is not expanded here (too large); see "
-            "the numeric regressor of the numeric stage.")
+            "the numeric regressor of the numeric stage.",
+        )
     return steps
 
 

@@ -20,14 +20,21 @@ def spec() -> SystemSpec:
         title="Cart-pole",
         description="A cart of mass M on a horizontal rail carries a pole with a point mass m "
         "at distance l (massless rod); θ from the upright, CCW; a force f pushes the cart.",
-        coordinates=(Coordinate("x", "x", "m", "cart position on the rail"),
-                     Coordinate("theta", r"\theta", "rad", "pole angle from the upright")),
-        parameters=(mass("M", "M", 1.0, "mass of the cart"),
-                    mass("m", "m", 0.1, "mass at the tip of the pole"),
-                    length("l", "l", 0.5, "length of the pole"), gravity()),
+        coordinates=(
+            Coordinate("x", "x", "m", "cart position on the rail"),
+            Coordinate("theta", r"\theta", "rad", "pole angle from the upright"),
+        ),
+        parameters=(
+            mass("M", "M", 1.0, "mass of the cart"),
+            mass("m", "m", 0.1, "mass at the tip of the pole"),
+            length("l", "l", 0.5, "length of the pole"),
+            gravity(),
+        ),
         inputs=(Input("f", "f", "N", "horizontal force on the cart"),),
-        bodies=(Body("cart", M, (x, sp.Integer(0), sp.Integer(0))),
-                Body("bob", m, (x - l * sp.sin(th), l * sp.cos(th), sp.Integer(0)))),
+        bodies=(
+            Body("cart", M, (x, sp.Integer(0), sp.Integer(0))),
+            Body("bob", m, (x - l * sp.sin(th), l * sp.cos(th), sp.Integer(0))),
+        ),
         gravity=g,
         up=(0.0, 1.0, 0.0),
         power=power_of_force([f, 0, 0], [x, 0, 0], [x, th]),

@@ -23,15 +23,16 @@ def spec() -> SystemSpec:
         "measured from the upright, counter-clockwise positive, and a horizontal force f "
         "pushes the mass.",
         coordinates=(Coordinate("theta", r"\theta", "rad", "angle from the upright, CCW"),),
-        parameters=(mass("m", "m", 1.0, "mass of the bob"),
-                    length("l", "l", 1.0, "length of the rod"), gravity()),
+        parameters=(
+            mass("m", "m", 1.0, "mass of the bob"),
+            length("l", "l", 1.0, "length of the rod"),
+            gravity(),
+        ),
         inputs=(Input("f", "f", "N", "horizontal force on the mass, +x"),),
         bodies=(Body("bob", m, pos),),
         gravity=g,
         up=(0.0, 1.0, 0.0),
         power=power_of_force([f, 0, 0], pos, [th]),
         source="Lecture L9, 'Example: Inverted Pendulum'",
-        notes=(
-            "The lecture prints m l θ̈ = −f cos θ + m g sin θ, i.e. the equation divided by l.",
-        ),
+        notes=("The lecture prints m l θ̈ = −f cos θ + m g sin θ, i.e. the equation divided by l.",),
     )

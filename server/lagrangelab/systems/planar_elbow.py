@@ -38,11 +38,15 @@ def spec() -> SystemSpec:
         title="Planar elbow manipulator",
         description="Two revolute links in a vertical plane: q1 from the horizontal, q2 "
         "relative to link 1; joint torques τ1, τ2 (Spong Ex. 6.4.2).",
-        coordinates=(Coordinate("q1", "q_1", "rad", "shoulder angle from +x"),
-                     Coordinate("q2", "q_2", "rad", "elbow angle relative to link 1")),
+        coordinates=(
+            Coordinate("q1", "q_1", "rad", "shoulder angle from +x"),
+            Coordinate("q2", "q_2", "rad", "elbow angle relative to link 1"),
+        ),
         parameters=arm_parameters(),
-        inputs=(Input("tau1", r"\tau_1", "N m", "shoulder torque"),
-                Input("tau2", r"\tau_2", "N m", "elbow torque")),
+        inputs=(
+            Input("tau1", r"\tau_1", "N m", "shoulder torque"),
+            Input("tau2", r"\tau_2", "N m", "elbow torque"),
+        ),
         bodies=(
             Body("link1", m1, com1, rot_z(q1), sp.diag(0, 0, I1)),
             Body("link2", m2, com2, rot_z(q1 + q2), sp.diag(0, 0, I2)),
@@ -51,15 +55,32 @@ def spec() -> SystemSpec:
         up=(0.0, 1.0, 0.0),
         regressor_forms=(
             RegressorForm(
-                "lecture9", "the lecture's nine parameters θ1 … θ9",
-                (m1 * lc1**2, m2 * l1**2, m2 * lc2**2, m2 * l1 * lc2, I1, I2,
-                 m1 * lc1 * g, m2 * l1 * g, m2 * lc2 * g),
+                "lecture9",
+                "the lecture's nine parameters θ1 … θ9",
+                (
+                    m1 * lc1**2,
+                    m2 * l1**2,
+                    m2 * lc2**2,
+                    m2 * l1 * lc2,
+                    I1,
+                    I2,
+                    m1 * lc1 * g,
+                    m2 * l1 * g,
+                    m2 * lc2 * g,
+                ),
                 "Lecture L9, 'Defining parameters θ1, …, θ9'",
             ),
             RegressorForm(
-                "lecture6", "the lecture's six parameters (g kept in Y)",
-                (m1 * lc1**2 + m2 * l1**2 + I1, m2 * lc2**2 + I2, m2 * l1 * lc2,
-                 m1 * lc1, m2 * l1, m2 * lc2),
+                "lecture6",
+                "the lecture's six parameters (g kept in Y)",
+                (
+                    m1 * lc1**2 + m2 * l1**2 + I1,
+                    m2 * lc2**2 + I2,
+                    m2 * l1 * lc2,
+                    m1 * lc1,
+                    m2 * l1,
+                    m2 * lc2,
+                ),
                 "Lecture L9, 'θ ∈ R^6 … on Spong paper'",
                 known=("g",),
             ),

@@ -24,11 +24,15 @@ def spec() -> SystemSpec:
         title="Elbow manipulator with remotely driven link",
         description="The planar elbow arm with both motors at the base: p1 and p2 are the "
         "absolute angles of the links, driven by base torques τ1, τ2 (Spong Ex. 6.4.3).",
-        coordinates=(Coordinate("p1", "p_1", "rad", "absolute angle of link 1"),
-                     Coordinate("p2", "p_2", "rad", "absolute angle of link 2")),
+        coordinates=(
+            Coordinate("p1", "p_1", "rad", "absolute angle of link 1"),
+            Coordinate("p2", "p_2", "rad", "absolute angle of link 2"),
+        ),
         parameters=arm_parameters(),
-        inputs=(Input("tau1", r"\tau_1", "N m", "base motor 1 torque"),
-                Input("tau2", r"\tau_2", "N m", "base motor 2 torque (through the belt)")),
+        inputs=(
+            Input("tau1", r"\tau_1", "N m", "base motor 1 torque"),
+            Input("tau2", r"\tau_2", "N m", "base motor 2 torque (through the belt)"),
+        ),
         bodies=(
             Body("link1", m1, com1, rot_z(p1), sp.diag(0, 0, I1)),
             Body("link2", m2, com2, rot_z(p2), sp.diag(0, 0, I2)),
