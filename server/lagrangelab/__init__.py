@@ -8,7 +8,18 @@ l**2*m*theta_ddot - g*l*m*sin(theta) + f*l*cos(theta)
 """
 
 from .mechanics import Derivation, SpecError, SystemSpec, derive
+from .numeric.model import CompiledModel
+from .numeric.model import compile_model as compile  # noqa: A001 — DESIGN's ll.compile
 from .systems import list_systems, load_system
 
-__all__ = ["Derivation", "SpecError", "SystemSpec", "derive", "list_systems", "load_system"]
+__all__ = [
+    "CompiledModel",
+    "Derivation",
+    "SpecError",
+    "SystemSpec",
+    "compile",
+    "derive",
+    "list_systems",
+    "load_system",
+]
 __version__ = "0.1.0"

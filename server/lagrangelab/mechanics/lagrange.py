@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from .kinematics import Chain, mass_matrix_body_jacobians
 from .regressor import BaseParameters, RegressorResult, base_parameters, regressor, regressor_for
 from .simplify import collect_by, is_small, tidy
 from .spec import Body, SpecError, SystemSpec
@@ -97,6 +98,8 @@ class Derivation:
     checks: dict
     steps: tuple[Step, ...]
     body_form: dict = field(default_factory=dict, compare=False)
+    velocity_symbols: tuple = ()
+    """Generalized velocities when they are not q̇ (the free body's v_b, ω_b); else ()."""
 
     @property
     def q(self):
@@ -188,8 +191,12 @@ def _energies(spec: SystemSpec):
         V = sp.Integer(0)
         up = sp.Matrix([sp.nsimplify(u) for u in spec.up])
         gsym = spec.gravity if spec.gravity is not None else sp.Integer(0)
+        chain = spec.chain if isinstance(spec.chain, Chain) else None
+        if chain is not None:  # D = Σ J_bᵀ 𝔐_b J_b: body-frame columns stay short (MLS 4.19)
+            D = mass_matrix_body_jacobians(chain, armature=False)
         for b in spec.bodies:
-            D += _body_mass_matrix(b, q, n)
+            if chain is None:
+                D += _body_mass_matrix(b, q, n)
             V += b.mass * gsym * (up.T * sp.Matrix(b.position))[0]
         if spec.potential is not None:
             V += sp.sympify(spec.potential)

@@ -19,7 +19,7 @@ Three parametrizations:
 >>> der.regressor.theta
 (m1, m2, g*m1, g*m2)
 >>> der.base.theta
-(g*m1 + g*m2, m1 + m2, m2)
+(m1, m2, g*m1 + g*m2)
 """
 
 from __future__ import annotations

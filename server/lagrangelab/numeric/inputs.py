@@ -1,0 +1,217 @@
+"""Inputs that a lesson's sliders drive: time functions and controllers.
+
+An input returns the physical inputs ``u`` (one per ``spec.inputs``) at ``(t, q, q̇)``;
+the simulation applies the generalized forces ``τ = B(q) u``.
+
+Time functions (per input): ``constant``, ``step`` (0 before ``t0``), ``ramp``
+(``slope (t − t0)``), ``sine`` (``offset + amplitude sin(2π f t + phase)``).
+
+Controllers (set point ``target``, gains per coordinate):
+
+* ``pd``: τ = K_p (q* − q) − K_d q̇
+* ``pd_gravity``: τ = K_p (q* − q) − K_d q̇ + g(q) (exact gravity compensation)
+* ``computed_torque``: τ = D(q)(K_p e − K_d q̇) + C(q, q̇) q̇ + g(q)
+* ``lqr``: u = −K (x − x*), K from the continuous Riccati equation of the symbolic
+  linearization about the equilibrium q* (the cart-pole upright), x = (q, q̇).
+
+The first three need the inputs to *be* the generalized forces (B = I); ``lqr`` works
+through B.
+
+>>> import numpy as np, lagrangelab as ll
+>>> model = ll.compile(ll.derive(ll.load_system("planar_elbow"), cache=False))
+>>> ctrl = make_input(model, {"type": "pd_gravity", "kp": 50, "kd": 10, "target": [0.5, 0]})
+>>> q = np.array([0.5, 0.0])
+>>> bool(np.allclose(ctrl(0.0, q, np.zeros(2)), model.gravity(q)))
+True
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+import sympy as sp
+
+__all__ = ["INPUT_TYPES", "InputError", "make_input"]
+
+TIME_FUNCTIONS = ("none", "constant", "step", "ramp", "sine")
+CONTROLLERS = ("pd", "pd_gravity", "computed_torque", "lqr")
+INPUT_TYPES = TIME_FUNCTIONS + CONTROLLERS
+
+
+class InputError(ValueError):
+    """An input description is malformed; ``field`` names the offending key."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(message)
+        self.field = field
+
+
+def _vector(cfg: Mapping, key: str, size: int, default: float | None = None) -> np.ndarray:
+    if key not in cfg:
+        if default is None:
+            raise InputError(key, f"'{key}' is required")
+        return np.full(size, float(default))
+    raw = cfg[key]
+    arr = np.full(size, float(raw)) if np.isscalar(raw) else np.asarray(raw, float)
+    if arr.shape != (size,):
+        raise InputError(key, f"'{key}' must be a number or a list of {size} numbers")
+    if not np.all(np.isfinite(arr)):
+        raise InputError(key, f"'{key}' must be finite")
+    return arr
+
+
+def _scalar(cfg: Mapping, key: str, default: float) -> float:
+    v = float(cfg.get(key, default))
+    if not np.isfinite(v):
+        raise InputError(key, f"'{key}' must be finite")
+    return v
+
+
+class _Input:
+    """Base: ``u = input(t, q, qd)`` (physical inputs, shape (m,))."""
+
+    kind = "none"
+    uses_state = False
+
+    def __init__(self, model, params):
+        self.model, self.params, self.m = model, params, len(model.input_names)
+
+    def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        return np.zeros(self.m)
+
+
+class _TimeFunction(_Input):
+    def __init__(self, model, params, cfg: Mapping):
+        super().__init__(model, params)
+        self.kind = cfg.get("type", "none")
+        m = self.m
+        if self.kind == "constant":
+            self.values = _vector(cfg, "values", m)
+        elif self.kind == "step":
+            self.values = _vector(cfg, "values", m)
+            self.t0 = _scalar(cfg, "t0", 0.0)
+        elif self.kind == "ramp":
+            self.slope = _vector(cfg, "slope", m)
+            self.t0 = _scalar(cfg, "t0", 0.0)
+        elif self.kind == "sine":
+            self.amplitude = _vector(cfg, "amplitude", m)
+            self.offset = _vector(cfg, "offset", m, 0.0)
+            self.frequency = _scalar(cfg, "frequency", 1.0)
+            self.phase = _scalar(cfg, "phase", 0.0)
+
+    def __call__(self, t, q, qd):
+        k = self.kind
+        if k == "constant":
+            return self.values
+        if k == "step":
+            return self.values if t >= self.t0 else np.zeros(self.m)
+        if k == "ramp":
+            return self.slope * max(0.0, t - self.t0)
+        if k == "sine":
+            w = 2 * np.pi * self.frequency
+            return self.offset + self.amplitude * np.sin(w * t + self.phase)
+        return np.zeros(self.m)
+
+
+def _fully_actuated(model) -> bool:
+    B = sp.Matrix(model.der.input_matrix)
+    return B.shape == (model.n, model.n) and B == sp.eye(model.n)
+
+
+class _Joint(_Input):
+    uses_state = True
+
+    def __init__(self, model, params, cfg: Mapping):
+        super().__init__(model, params)
+        self.kind = cfg["type"]
+        if not _fully_actuated(model):
+            raise InputError(
+                "type",
+                f"controller '{self.kind}' needs a fully actuated system whose inputs are "
+                f"its generalized forces (B = I); {model.system_id} is not — use 'lqr' or a "
+                "time function",
+            )
+        n = model.n
+        self.kp = _vector(cfg, "kp", n, 25.0)
+        self.kd = _vector(cfg, "kd", n, 10.0)
+        self.target = _vector(cfg, "target", n, 0.0)
+        if np.any(self.kp < 0) or np.any(self.kd < 0):
+            raise InputError("kp", "gains kp and kd must be ≥ 0")
+
+    def __call__(self, t, q, qd):
+        e = self.target - q
+        if self.kind == "pd":
+            return self.kp * e - self.kd * qd
+        if self.kind == "pd_gravity":
+            return self.kp * e - self.kd * qd + self.model.gravity(q, self.params)
+        D = self.model.mass_matrix(q, self.params)
+        return D @ (self.kp * e - self.kd * qd) + self.model.bias(q, qd, self.params)
+
+
+class _LQR(_Input):
+    """u = −K (x − x*) about an equilibrium of g(q*) = B(q*) u* with u* = 0."""
+
+    uses_state = True
+    kind = "lqr"
+
+    def __init__(self, model, params, cfg: Mapping):
+        super().__init__(model, params)
+        from scipy.linalg import solve_continuous_are
+
+        n, m = model.n, self.m
+        if m == 0:
+            raise InputError("type", f"{model.system_id} has no inputs to control")
+        self.target = _vector(cfg, "target", n, 0.0)
+        Qd = _vector(cfg, "Q", 2 * n, 1.0)
+        Rd = _vector(cfg, "R", m, 1.0)
+        if np.any(Qd < 0) or np.any(Rd <= 0):
+            raise InputError("Q", "LQR weights: Q ≥ 0 and R > 0")
+        A, Bl = linearize(model, self.target, params)
+        try:
+            P = solve_continuous_are(A, Bl, np.diag(Qd), np.diag(Rd))
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            raise InputError("target", f"no stabilizing LQR gain about this state: {exc}") from exc
+        self.K = np.linalg.solve(np.diag(Rd), Bl.T @ P)
+        self.A, self.B = A, Bl
+
+    def __call__(self, t, q, qd):
+        x = np.concatenate([q - self.target, qd])
+        return -self.K @ x
+
+
+def linearize(model, q_eq: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
+    """A, B of ẋ = A x + B u about (q*, 0) from the symbolic ∂g/∂q (C q̇ is 2nd order)."""
+    der = model.der
+    spec = der.spec
+    key = "_dg_dq"
+    fn = getattr(model, key, None)
+    if fn is None:
+        fn = sp.lambdify((spec.q, spec.params), der.gravity.jacobian(spec.q), "numpy")
+        setattr(model, key, fn)
+    p = model.params_array(params)
+    dg = np.asarray(fn(list(q_eq), list(p)), float)
+    D = model.mass_matrix(q_eq, p)
+    Bq = model.input_matrix(q_eq, p)
+    n = model.n
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:, :n] = -np.linalg.solve(D, dg)
+    Bl = np.zeros((2 * n, Bq.shape[1]))
+    Bl[n:] = np.linalg.solve(D, Bq)
+    return A, Bl
+
+
+def make_input(model, cfg: Mapping | None, params=None) -> _Input:
+    """Build an input from its description (see module doc); raises InputError."""
+    p = model.params_array(params)
+    if not cfg:
+        return _Input(model, p)
+    kind = cfg.get("type", "none")
+    if kind not in INPUT_TYPES:
+        raise InputError("type", f"unknown input type {kind!r}; allowed: {', '.join(INPUT_TYPES)}")
+    if kind in TIME_FUNCTIONS:
+        return _TimeFunction(model, p, cfg)
+    if kind == "lqr":
+        return _LQR(model, p, cfg)
+    return _Joint(model, p, cfg)

@@ -1,0 +1,192 @@
+"""Simulate a compiled model: ``simulate(model, q0, qd0, duration, dt, …) → Trajectory``.
+
+The state is (q, q̇); the acceleration is the forward dynamics with the generalized forces
+``τ = B(q) u(t, q, q̇)``. Samples are returned at most every ``duration / max_samples``
+seconds (physics always runs at ``dt``). A run that blows up — a non-finite state, a
+singular D, or energy growing by more than 10 % without any input — stops and returns what
+it has, with a ``warning``; it never raises for a numerical failure.
+
+>>> import numpy as np, lagrangelab as ll
+>>> model = ll.compile(ll.derive(ll.load_system("inverted_pendulum"), cache=False))
+>>> tr = simulate(model, [3.1], [0.0], duration=1.0, dt=1e-3)
+>>> tr.q.shape, tr.warning
+((1001, 1), None)
+>>> E = tr.kinetic_energy + tr.potential_energy
+>>> bool(abs(E[-1] - E[0]) < 1e-9)
+True
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from .inputs import make_input
+from .integrators import INTEGRATORS, dopri45, midpoint_step, rk4_step
+from .model import CompiledModel, SingularMassMatrix
+
+__all__ = ["Trajectory", "simulate"]
+
+MAX_STEPS = 2_000_000
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled motion: arrays with one row per sample time ``t``."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    kinetic_energy: np.ndarray
+    potential_energy: np.ndarray
+    power: np.ndarray
+    work: np.ndarray
+    u: np.ndarray
+    integrator: str
+    dt: float
+    warning: str | None = None
+
+    @property
+    def energy(self) -> np.ndarray:
+        return self.kinetic_energy + self.potential_energy
+
+    def energy_drift(self) -> float:
+        """max |E − E₀ − W| / max(|E₀|, max T): the relative energy balance error."""
+        E = self.energy - self.work
+        scale = max(abs(self.energy[0]), float(np.max(np.abs(self.kinetic_energy))), 1e-12)
+        return float(np.max(np.abs(E - E[0])) / scale)
+
+
+def simulate(
+    model: CompiledModel,
+    q0,
+    qd0,
+    duration: float,
+    dt: float = 1e-3,
+    params=None,
+    integrator: str = "rk4",
+    input: dict | None = None,  # noqa: A002 — the name the API uses
+    *,
+    max_samples: int = 5000,
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    progress: Callable[[float], None] | None = None,
+) -> Trajectory:
+    """Integrate from (q0, q̇0) for ``duration`` seconds (see module doc)."""
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {integrator!r}; allowed: {', '.join(INTEGRATORS)}")
+    p = model.params_array(params)
+    ctrl = make_input(model, input, p)
+    n, nq = model.n, model.nq
+    q = np.asarray(q0, float).copy()
+    v = np.asarray(qd0, float).copy()
+    steps = max(1, math.ceil(round(duration / dt, 9)))
+    if steps > MAX_STEPS:
+        raise ValueError(f"duration / dt = {steps} steps exceeds the cap of {MAX_STEPS}")
+    every = max(1, math.ceil(steps / max(1, max_samples - 1)))
+    dt_user = dt
+    if integrator == "rk45":  # adaptive: step from sample to sample
+        dt, steps, every = dt * every, math.ceil(round(steps / every, 9)), 1
+    rate = getattr(model, "position_rate", None)  # free body: q̇ ≠ v
+    renorm = getattr(model, "normalize", None)
+    no_input = not input or input.get("type", "none") == "none"
+
+    def tau_of(t, qq, vv):
+        u = ctrl(t, qq, vv)
+        if model.input_names:
+            return model.input_matrix(qq, p) @ u, u
+        return np.zeros(n), u
+
+    def f(t, x):
+        qq, vv = x[:nq], x[nq:]
+        tau, _ = tau_of(t, qq, vv)
+        a = model.forward_dynamics(qq, vv, tau, p)
+        return np.concatenate([rate(qq, vv) if rate else vv, a])
+
+    def f_hamilton(t, z):  # z = (q, p_mom), p_mom = D(q) q̇; ṗ = ∂L/∂q + τ
+        qq, mom = z[:nq], z[nq:]
+        D = model.mass_matrix(qq, p)
+        vv = np.linalg.solve(D, mom)
+        tau, _ = tau_of(t, qq, vv)
+        return np.concatenate([vv, model.dL_dq(qq, vv, p) + tau])
+
+    ts, qs, vs, us, Ts, Vs, Ps = [], [], [], [], [], [], []
+
+    def record(t):
+        T, V = model.energies(q, v, p)
+        tau, u = tau_of(t, q, v)
+        ts.append(t)
+        qs.append(q.copy())
+        vs.append(v.copy())
+        us.append(np.asarray(u, float).copy())
+        Ts.append(float(T))
+        Vs.append(float(V))
+        Ps.append(float(tau @ v))
+
+    warning = None
+    record(0.0)
+    E0 = Ts[0] + Vs[0]
+    h_adapt = None
+    t = 0.0
+    for k in range(1, steps + 1):
+        t_next = min(k * dt, duration) if k < steps else duration
+        h = t_next - t
+        try:
+            with np.errstate(over="raise", invalid="raise"):
+                if integrator == "rk4":
+                    x = rk4_step(f, t, np.concatenate([q, v]), h)
+                    q, v = x[:nq], x[nq:]
+                elif integrator == "rk45":
+                    x, h_adapt = dopri45(
+                        f, t, np.concatenate([q, v]), t_next, rtol=rtol, atol=atol, h=h_adapt
+                    )
+                    q, v = x[:nq], x[nq:]
+                else:
+                    if rate is not None:
+                        raise ValueError("the midpoint integrator needs q̇ = v (not free_body)")
+                    z = np.concatenate([q, model.mass_matrix(q, p) @ v])
+                    z = midpoint_step(f_hamilton, t, z, h)
+                    q = z[:nq]
+                    v = np.linalg.solve(model.mass_matrix(q, p), z[nq:])
+        except (FloatingPointError, SingularMassMatrix, np.linalg.LinAlgError) as exc:
+            warning = f"stopped at t = {t:.4g} s: {exc}"
+            break
+        if renorm is not None:
+            q = renorm(q)
+        t = t_next
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            warning = f"stopped at t = {t:.4g} s: the state became non-finite (blow-up)"
+            break
+        if k % every == 0 or k == steps:
+            record(t)
+            if no_input:
+                E = Ts[-1] + Vs[-1]
+                scale = max(abs(E0), max(Ts), 1e-9)
+                if E - E0 > 0.1 * scale:
+                    warning = (
+                        f"stopped at t = {t:.4g} s: the energy grew by "
+                        f"{(E - E0) / scale:.0%} without any input — the motion is "
+                        "too fast for this dt; reduce dt or use 'rk45'"
+                    )
+                    break
+            if progress is not None:
+                progress(k / steps)
+    P = np.array(Ps)
+    tt = np.array(ts)
+    work = np.concatenate([[0.0], np.cumsum(np.diff(tt) * (P[1:] + P[:-1]) / 2)])
+    return Trajectory(
+        t=tt,
+        q=np.array(qs),
+        qd=np.array(vs),
+        kinetic_energy=np.array(Ts),
+        potential_energy=np.array(Vs),
+        power=P,
+        work=work,
+        u=np.array(us).reshape(len(ts), -1),
+        integrator=integrator,
+        dt=dt_user,
+        warning=warning,
+    )

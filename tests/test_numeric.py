@@ -1,0 +1,265 @@
+"""Numeric dynamics: compiled equations vs symbolic, FD/ID round trips, integrators, inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import lagrangelab as ll
+from lagrangelab.numeric.inputs import InputError, make_input
+from lagrangelab.numeric.model import SingularMassMatrix
+from lagrangelab.numeric.simulate import simulate
+
+LAGRANGIAN = [
+    "falling_mass",
+    "inverted_pendulum",
+    "cartpole",
+    "cartesian2",
+    "planar_elbow",
+    "planar_elbow_remote",
+]
+EXTRA = [s for s in ("mls_3link", "puma560") if s in ll.systems.SYSTEM_IDS]
+
+
+def model_of(system_id):
+    return ll.compile(ll.derive(ll.load_system(system_id)))
+
+
+def random_state(n, rng, batch=()):
+    return (
+        rng.uniform(-2, 2, batch + (n,)),
+        rng.uniform(-2, 2, batch + (n,)),
+        rng.uniform(-2, 2, batch + (n,)),
+    )
+
+
+def random_params(spec, rng):
+    return {
+        p.name: rng.uniform(max(p.min, 0.2 * p.max) if p.positive else p.min, p.max)
+        if p.max > p.min
+        else p.default
+        for p in spec.parameters
+    }
+
+
+@pytest.mark.parametrize("system_id", LAGRANGIAN)
+def test_inverse_of_forward_dynamics_is_identity(system_id):
+    model = model_of(system_id)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        q, qd, tau = random_state(model.n, rng)
+        params = random_params(model.der.spec, rng)
+        qdd = model.forward_dynamics(q, qd, tau, params)
+        assert np.allclose(model.inverse_dynamics(q, qd, qdd, params), tau, atol=1e-9)
+        assert np.allclose(
+            model.forward_dynamics(q, qd, model.inverse_dynamics(q, qd, qdd, params), params),
+            qdd,
+            atol=1e-9,
+        )
+
+
+@pytest.mark.parametrize("system_id", LAGRANGIAN)
+def test_compiled_equals_symbolic_substitution(system_id):
+    model = model_of(system_id)
+    der = model.der
+    spec = der.spec
+    rng = np.random.default_rng(2)
+    q, qd, qdd = random_state(model.n, rng)
+    params = random_params(spec, rng)
+    point = dict(zip(spec.q, q, strict=True)) | dict(zip(spec.q_dot, qd, strict=True))
+    point |= dict(zip(spec.q_ddot, qdd, strict=True))
+    point |= {sp.Symbol(k): v for k, v in params.items()}
+
+    def ev(M):
+        return np.array(sp.Matrix(M).subs(point).evalf(), dtype=float)
+
+    assert np.allclose(model.mass_matrix(q, params), ev(der.mass_matrix))
+    assert np.allclose(model.coriolis_matrix(q, qd, params), ev(der.coriolis_matrix))
+    assert np.allclose(model.gravity(q, params), ev(der.gravity).ravel())
+    assert np.allclose(model.inverse_dynamics(q, qd, qdd, params), ev(der.equations).ravel())
+    T, V = model.energies(q, qd, params)
+    assert np.isclose(T, float(der.kinetic_energy.subs(point)))
+    assert np.isclose(V, float(der.potential_energy.subs(point)))
+    c = model.christoffel(q, params)
+    n = model.n
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                assert np.isclose(
+                    c[i, j, k], float(sp.sympify(der.christoffel[i][j][k]).subs(point))
+                )
+    Y = model.regressor(q, qd, qdd, params)
+    assert np.allclose(Y @ model.theta(params), ev(der.equations).ravel())
+
+
+@pytest.mark.parametrize("system_id", LAGRANGIAN)
+def test_batched_equals_unbatched(system_id):
+    model = model_of(system_id)
+    rng = np.random.default_rng(3)
+    q, qd, tau = random_state(model.n, rng, batch=(4, 3))
+    qdd = model.forward_dynamics(q, qd, tau)
+    assert qdd.shape == (4, 3, model.n)
+    for a in range(4):
+        for b in range(3):
+            one = model.forward_dynamics(q[a, b], qd[a, b], tau[a, b])
+            assert np.allclose(one, qdd[a, b], atol=1e-12)
+    assert model.mass_matrix(q).shape == (4, 3, model.n, model.n)
+    assert model.kinetic_energy(q, qd).shape == (4, 3)
+
+
+def test_singular_mass_matrix_is_a_clear_error():
+    model = model_of("cartesian2")
+    with pytest.raises(SingularMassMatrix, match="not positive definite"):
+        model.forward_dynamics(np.zeros(2), np.zeros(2), np.zeros(2), {"m1": 0.0, "m2": 0.0})
+
+
+def test_unknown_parameter_is_named():
+    model = model_of("cartpole")
+    with pytest.raises(KeyError, match="unknown parameter 'mass'"):
+        model.mass_matrix(np.zeros(2), {"mass": 1.0})
+
+
+# --- integrators ------------------------------------------------------------------------------
+def rel_energy_error(tr):
+    E = tr.energy
+    return np.max(np.abs(E - E[0])) / abs(E[0])
+
+
+def test_rk4_energy_error_on_the_pendulum_at_1ms_is_below_1e_9():
+    model = model_of("inverted_pendulum")
+    tr = simulate(model, [2.5], [0.0], duration=10.0, dt=1e-3, integrator="rk4")
+    assert tr.warning is None
+    assert rel_energy_error(tr) < 1e-9
+
+
+def test_rk45_energy_error_on_the_planar_elbow_is_below_1e_7():
+    model = model_of("planar_elbow")
+    tr = simulate(
+        model,
+        [0.3, 1.0],
+        [1.0, -1.0],
+        duration=10.0,
+        dt=1e-2,
+        integrator="rk45",
+        rtol=1e-9,
+        atol=1e-11,
+    )
+    assert tr.warning is None
+    assert rel_energy_error(tr) < 1e-7
+
+
+def test_midpoint_energy_error_is_bounded_and_does_not_grow():
+    """Symplectic: the error oscillates (bounded), it does not drift over 100 s."""
+    model = model_of("planar_elbow")
+    tr = simulate(
+        model,
+        [0.3, 1.0],
+        [0.5, -0.5],
+        duration=100.0,
+        dt=1e-2,
+        integrator="midpoint",
+        max_samples=10001,
+    )
+
+    def err(tr):
+        return np.abs(tr.energy - tr.energy[0]) / tr.kinetic_energy.max()
+
+    e = err(tr)
+    tenth = len(e) // 10
+    assert e.max() < 2e-2  # 2nd order at a coarse 10 ms step on a chaotic double pendulum
+    assert e[-tenth:].max() < 2 * e[:tenth].max()  # bounded: no secular growth
+    # RK4 at the same large step drifts instead
+    tr4 = simulate(model, [0.3, 1.0], [0.5, -0.5], duration=100.0, dt=1e-2, integrator="rk4")
+    e4 = err(tr4)
+    assert e4[-tenth:].max() > 2 * e4[:tenth].max()
+
+
+def test_small_angle_pendulum_period_is_2pi_sqrt_l_over_g():
+    model = model_of("inverted_pendulum")
+    l, g = 0.7, 9.81
+    tr = simulate(model, [np.pi - 0.02], [0.0], duration=10.0, dt=1e-3, params={"l": l, "g": g})
+    th = tr.q[:, 0] - np.pi
+    up = np.where((th[:-1] < 0) & (th[1:] >= 0))[0]
+    # interpolate the zero crossings
+    tc = tr.t[up] - th[up] * (tr.t[up + 1] - tr.t[up]) / (th[up + 1] - th[up])
+    period = np.mean(np.diff(tc))
+    assert abs(period - 2 * np.pi * np.sqrt(l / g)) / period < 1e-4
+
+
+def test_cartpole_lqr_balances_from_0_2_rad():
+    model = model_of("cartpole")
+    tr = simulate(model, [0.0, 0.2], [0.0, 0.0], duration=8.0, dt=1e-3, input={"type": "lqr"})
+    assert tr.warning is None
+    assert np.max(np.abs(tr.q[:, 1])) < 0.35
+    assert abs(tr.q[-1, 1]) < 1e-2 and abs(tr.q[-1, 0]) < 5e-2
+    # without control it falls
+    free = simulate(model, [0.0, 0.2], [0.0, 0.0], duration=3.0, dt=1e-3)
+    assert np.max(np.abs(free.q[:, 1])) > 1.0
+
+
+def test_gravity_compensation_holds_the_planar_elbow_still():
+    model = model_of("planar_elbow")
+    target = [0.4, 0.7]
+    tr = simulate(
+        model,
+        target,
+        [0, 0],
+        duration=3.0,
+        dt=1e-3,
+        input={"type": "pd_gravity", "kp": 0.0, "kd": 0.0, "target": target},
+    )
+    assert np.max(np.abs(tr.q - target)) < 1e-9
+
+
+def test_pd_gravity_and_computed_torque_reach_the_set_point():
+    model = model_of("planar_elbow")
+    for kind in ("pd_gravity", "computed_torque"):
+        tr = simulate(
+            model,
+            [0, 0],
+            [0, 0],
+            duration=6.0,
+            dt=1e-3,
+            input={"type": kind, "kp": 60, "kd": 15, "target": [0.5, -0.3]},
+        )
+        assert np.allclose(tr.q[-1], [0.5, -0.3], atol=1e-3), kind
+
+
+def test_input_power_balances_the_energy():
+    model = model_of("cartpole")
+    tr = simulate(
+        model,
+        [0.0, 0.3],
+        [0.0, 0.0],
+        duration=3.0,
+        dt=1e-3,
+        input={"type": "sine", "amplitude": 2.0, "frequency": 1.0},
+    )
+    assert tr.energy_drift() < 1e-5  # E(t) − E(0) = ∫ P dt
+
+
+def test_time_functions():
+    model = model_of("cartpole")
+    step = make_input(model, {"type": "step", "values": [3.0], "t0": 1.0})
+    assert step(0.5, None, None)[0] == 0 and step(1.5, None, None)[0] == 3
+    ramp = make_input(model, {"type": "ramp", "slope": [2.0], "t0": 1.0})
+    assert ramp(2.0, None, None)[0] == 2.0
+
+
+def test_bad_inputs_name_the_field():
+    model = model_of("cartpole")
+    with pytest.raises(InputError, match="fully actuated") as e:
+        make_input(model, {"type": "pd"})
+    assert e.value.field == "type"
+    with pytest.raises(InputError, match="list of 1 numbers"):
+        make_input(model, {"type": "constant", "values": [1, 2]})
+    with pytest.raises(InputError, match="unknown input type"):
+        make_input(model, {"type": "magic"})
+
+
+def test_blow_up_stops_with_a_warning_not_an_exception():
+    model = model_of("planar_elbow")
+    tr = simulate(model, [0.0, 0.0], [80.0, -120.0], duration=5.0, dt=0.05)
+    assert tr.warning is not None and "stopped" in tr.warning
+    assert len(tr.t) >= 1 and np.all(np.isfinite(tr.q))
