@@ -28,9 +28,9 @@ def model_of(system_id):
 
 def random_state(n, rng, batch=()):
     return (
-        rng.uniform(-2, 2, batch + (n,)),
-        rng.uniform(-2, 2, batch + (n,)),
-        rng.uniform(-2, 2, batch + (n,)),
+        rng.uniform(-2, 2, (*batch, n)),
+        rng.uniform(-2, 2, (*batch, n)),
+        rng.uniform(-2, 2, (*batch, n)),
     )
 
 

@@ -9,7 +9,7 @@ l**2*m*theta_ddot - g*l*m*sin(theta) + f*l*cos(theta)
 
 from .mechanics import Derivation, SpecError, SystemSpec, derive
 from .numeric.model import CompiledModel
-from .numeric.model import compile_model as compile  # noqa: A001 — DESIGN's ll.compile
+from .numeric.model import compile_model as compile
 from .systems import list_systems, load_system
 
 __all__ = [

@@ -117,7 +117,7 @@ def build_kernel(name: str, outputs: dict[str, sp.MatrixBase | sp.Expr], args: A
         lines.append("    return {" + ", ".join(results) + "}")
         return lines
 
-    source = "\n".join(body(npp, unpack_b, True) + [""] + body(pyp, unpack_s, False)).replace(
+    source = "\n".join([*body(npp, unpack_b, True), "", *body(pyp, unpack_s, False)]).replace(
         "math.", "_m."
     )
     ops = sum(sp.count_ops(rhs) for _, rhs in repl) + sum(sp.count_ops(e) for e in reduced)

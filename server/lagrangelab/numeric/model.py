@@ -184,7 +184,7 @@ class CompiledModel:
         return self._kernel("energies")(q, qd, self.params_array(params))["T"]
 
     def potential_energy(self, q, params=None, qd=None) -> np.ndarray:
-        qd = np.zeros(np.shape(q)[:-1] + (self.n,)) if qd is None else qd
+        qd = np.zeros((*np.shape(q)[:-1], self.n)) if qd is None else qd
         return self._kernel("energies")(q, qd, self.params_array(params))["V"]
 
     def energies(self, q, qd, params=None) -> tuple[np.ndarray, np.ndarray]:
@@ -199,7 +199,7 @@ class CompiledModel:
         """Spong's c_ijk, shape (..., n, n, n) indexed [i, j, k]."""
         n = self.n
         c = self._kernel("christoffel")(q, self.params_array(params))["c"]
-        return c.reshape(c.shape[:-2] + (n, n, n))
+        return c.reshape((*c.shape[:-2], n, n, n))
 
     def regressor(self, q, qd, qdd, params=None) -> np.ndarray:
         """Y(q, q̇, q̈), shape (..., n, p); ``Y @ theta(params) = τ``."""

@@ -68,7 +68,7 @@ def simulate(
     dt: float = 1e-3,
     params=None,
     integrator: str = "rk4",
-    input: dict | None = None,  # noqa: A002 — the name the API uses
+    input: dict | None = None,
     *,
     max_samples: int = 5000,
     rtol: float = 1e-8,
