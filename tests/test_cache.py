@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import time
 
-import lagrangelab as ll
 import pytest
+
+import lagrangelab as ll
 from lagrangelab.mechanics import cache
 
 

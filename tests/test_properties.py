@@ -8,12 +8,13 @@ Euler–Lagrange residual vanishes. Evaluated in float64 through ``lambdify``.
 
 from __future__ import annotations
 
-import lagrangelab as ll
 import numpy as np
 import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import lagrangelab as ll
 from lagrangelab.mechanics.lagrange import ddt
 
 SMALL = [

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 import sympy as sp
+
 from lagrangelab.mechanics import Coordinate, Parameter, SpecError, SystemSpec, derive
 
 x, x_dot, y, y_dot = sp.symbols("x x_dot y y_dot")

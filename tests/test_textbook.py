@@ -7,9 +7,10 @@ transcript misprints a formula, the test uses the corrected form and says what w
 
 from __future__ import annotations
 
-import lagrangelab as ll
 import pytest
 import sympy as sp
+
+import lagrangelab as ll
 
 
 def same(a, b) -> bool:
