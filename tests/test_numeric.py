@@ -263,3 +263,25 @@ def test_blow_up_stops_with_a_warning_not_an_exception():
     tr = simulate(model, [0.0, 0.0], [80.0, -120.0], duration=5.0, dt=0.05)
     assert tr.warning is not None and "stopped" in tr.warning
     assert len(tr.t) >= 1 and np.all(np.isfinite(tr.q))
+
+
+@pytest.mark.parametrize("system_id", LAGRANGIAN)
+def test_c_backend_equals_numpy_backend(system_id):
+    model = model_of(system_id)
+    if model.c is None:
+        pytest.skip("no C compiler on this machine")
+    py = model.with_backend("numpy")
+    rng = np.random.default_rng(7)
+    q, qd, tau = random_state(model.n, rng, batch=(50,))
+    assert np.allclose(
+        model.forward_dynamics(q, qd, tau), py.forward_dynamics(q, qd, tau), rtol=1e-12, atol=1e-12
+    )
+    assert np.allclose(
+        model.forward_dynamics(q[0], qd[0], tau[0]),
+        py.forward_dynamics(q[0], qd[0], tau[0]),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+    a = simulate(model, q[0], qd[0], duration=1.0, dt=1e-3)
+    b = simulate(py, q[0], qd[0], duration=1.0, dt=1e-3)
+    assert np.allclose(a.q, b.q, atol=1e-9) and np.allclose(a.qd, b.qd, atol=1e-8)

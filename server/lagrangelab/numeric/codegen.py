@@ -48,7 +48,10 @@ class Kernel:
 
     def __call__(self, *args):
         """Dispatch: 1-D arguments → scalar code, anything batched → numpy code."""
-        if all(numpy.ndim(a) <= 1 for a in args):
+        for a in args:
+            if numpy.ndim(a) > 1:
+                break
+        else:
             return self.scalar(*args)
         return self.batched(*(numpy.asarray(a, float) for a in args))
 

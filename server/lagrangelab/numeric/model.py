@@ -59,6 +59,8 @@ class CompiledModel:
     parameter_names: tuple[str, ...]
     input_names: tuple[str, ...]
     defaults: np.ndarray
+    backend: str = "auto"
+    """``auto`` (C where a compiler exists, else numpy), ``c`` or ``numpy``."""
     _kernels: dict = field(default_factory=dict, repr=False)
     _sources: dict = field(default_factory=dict, repr=False)
 
@@ -126,6 +128,8 @@ class CompiledModel:
             args = Q
         elif name == "energies":
             outputs, args = {"T": der.kinetic_energy, "V": der.potential_energy}, QV
+        elif name == "velocity_map":
+            outputs, args = {"J": der.body_form["velocity_map"]}, Q
         elif name == "dL_dq":
             outputs, args = {"dL_dq": der.dL_dq}, QV
         elif name == "christoffel":
@@ -152,13 +156,31 @@ class CompiledModel:
         return k
 
     def _symbols(self):
-        spec = self.der.spec
-        vel = getattr(self.der, "velocity_symbols", None)
-        if vel:
-            return spec.q, tuple(vel), tuple(sp.Symbol(f"{s.name}_dot") for s in vel)
-        return spec.q, spec.q_dot, spec.q_ddot
+        # the free body's velocities are its twist ξ, not q̇: the derivation says which
+        return self.der.q, self.der.q_dot, self.der.q_ddot
 
     # --- the numeric API -------------------------------------------------------------------
+    @property
+    def has_pose_map(self) -> bool:
+        """Whether q̇ ≠ velocity (the free body: q̇ = J(q) ξ with a unit quaternion in q)."""
+        return "velocity_map" in getattr(self.der, "body_form", {})
+
+    def position_rate(self, q, v, params=None) -> np.ndarray:
+        """q̇ = J(q) v (the identity for ordinary coordinates)."""
+        if not self.has_pose_map:
+            return np.asarray(v, float)
+        J = self._kernel("velocity_map")(q, self.params_array(params))["J"]
+        return J @ v if J.ndim == 2 else np.einsum("...ij,...j->...i", J, v)
+
+    def normalize(self, q) -> np.ndarray:
+        """Project q back on its manifold: renormalise the free body's quaternion."""
+        if not self.has_pose_map:
+            return q
+        q = np.array(q, float)
+        quat = q[..., 3:7]
+        q[..., 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+        return q
+
     def mass_matrix(self, q, params=None) -> np.ndarray:
         """D(q), shape (..., n, n)."""
         return self._kernel("mass_matrix")(q, self.params_array(params))["D"]
@@ -174,6 +196,11 @@ class CompiledModel:
     def bias(self, q, qd, params=None) -> np.ndarray:
         """C(q, q̇) q̇ + g(q), shape (..., n)."""
         return self._kernel("dynamics")(q, qd, self.params_array(params))["h"][..., 0]
+
+    @property
+    def constant_input_matrix(self) -> bool:
+        """B does not depend on q (joint torques, the cart-pole's [1, 0]ᵀ)."""
+        return not (self.der.input_matrix.free_symbols & set(self.der.q))
 
     def input_matrix(self, q, params=None) -> np.ndarray:
         """B(q) with τ = B u, shape (..., n, m)."""
@@ -218,11 +245,52 @@ class CompiledModel:
         out = self._kernel("dynamics")(q, qd, self.params_array(params))
         return np.einsum("...ij,...j->...i", out["D"], qdd) + out["h"][..., 0]
 
+    @property
+    def c(self):
+        """The compiled C forward dynamics (:mod:`.cgen`), or ``None`` (no compiler, or
+        ``backend="numpy"``). Built on first use, cached on disk."""
+        if "_c" not in self._kernels:
+            c = None
+            if self.backend in ("auto", "c"):
+                from .cgen import build_c_dynamics
+
+                q, v, _ = self._symbols()
+                c = build_c_dynamics(self.der, q, v, self.der.spec.params)
+                if c is None and self.backend == "c":
+                    raise RuntimeError("backend 'c' requested but no C compiler is available")
+            self._kernels["_c"] = c
+        return self._kernels["_c"]
+
     def forward_dynamics(self, q, qd, tau, params=None) -> np.ndarray:
         """q̈ = D⁻¹(τ − C q̇ − g), by Cholesky; raises SingularMassMatrix if D is not SPD."""
-        out = self._kernel("dynamics")(q, qd, self.params_array(params))
+        p = self.params_array(params)
+        c = self.c
+        if c is not None:
+            qdd = c.forward_dynamics(q, qd, tau, p)
+            if qdd is None:
+                raise SingularMassMatrix(
+                    "the inertia matrix D(q) is singular or not positive definite at this "
+                    "state (check that masses and inertias are positive)"
+                )
+            return qdd
+        out = self._kernel("dynamics")(q, qd, p)
         rhs = np.asarray(tau, float) - out["h"][..., 0]
         return solve_spd(out["D"], rhs)
+
+    def with_backend(self, backend: str) -> CompiledModel:
+        """The same model evaluated with another backend (shares the generated kernels)."""
+        other = CompiledModel(
+            self.der,
+            self.coordinate_names,
+            self.velocity_names,
+            self.parameter_names,
+            self.input_names,
+            self.defaults,
+            backend,
+        )
+        other._sources = self._sources
+        other._kernels = {k: v for k, v in self._kernels.items() if k != "_c"}
+        return other
 
 
 def solve_spd(D: np.ndarray, rhs: np.ndarray) -> np.ndarray:
@@ -234,28 +302,25 @@ def solve_spd(D: np.ndarray, rhs: np.ndarray) -> np.ndarray:
             "the inertia matrix D(q) is singular or not positive definite at this state "
             "(check that masses and inertias are positive)"
         ) from exc
+    if D.ndim == 2:
+        return _cholesky_solve(L.tolist(), np.broadcast_to(rhs, D.shape[:-1]).tolist())
     rhs = np.broadcast_to(rhs, D.shape[:-1])
-    if D.ndim == 2 and D.shape[0] <= 3:
-        y = _forward_sub(L, rhs)
-        return _back_sub(L, y)
     y = np.linalg.solve(L, rhs[..., None])
     return np.linalg.solve(np.swapaxes(L, -1, -2), y)[..., 0]
 
 
-def _forward_sub(L, b):
+def _cholesky_solve(L: list, b: list) -> np.ndarray:
+    """L Lᵀ x = b by forward and back substitution on Python floats (one small system:
+    cheaper than two numpy solves)."""
     n = len(b)
-    y = np.empty(n)
+    y = [0.0] * n
     for i in range(n):
-        y[i] = (b[i] - L[i, :i] @ y[:i]) / L[i, i]
-    return y
-
-
-def _back_sub(L, y):
-    n = len(y)
-    x = np.empty(n)
+        row = L[i]
+        y[i] = (b[i] - sum(row[j] * y[j] for j in range(i))) / row[i]
+    x = [0.0] * n
     for i in reversed(range(n)):
-        x[i] = (y[i] - L[i + 1 :, i] @ x[i + 1 :]) / L[i, i]
-    return x
+        x[i] = (y[i] - sum(L[j][i] * x[j] for j in range(i + 1, n))) / L[i][i]
+    return np.array(x)
 
 
 # --- cache of generated sources ---------------------------------------------------------------
@@ -291,21 +356,23 @@ def _store_sources(model: CompiledModel) -> None:
 _MODELS: dict = {}
 
 
-def compile_model(der, *, cache: bool = True) -> CompiledModel:
+def compile_model(der, *, cache: bool = True, backend: str = "auto") -> CompiledModel:
     """Compile a derivation to numeric functions (kernels are generated on first use and
     cached on disk with the derivation, keyed by the spec's hash)."""
+    if backend not in ("auto", "c", "numpy"):
+        raise ValueError(f"unknown backend {backend!r}; allowed: auto, c, numpy")
     spec = der.spec
-    key = (spec.id, spec.fingerprint())
+    key = (spec.id, spec.fingerprint(), backend)
     if cache and key in _MODELS:
         return _MODELS[key]
-    vel = getattr(der, "velocity_symbols", None)
     model = CompiledModel(
         der=der,
         coordinate_names=tuple(s.name for s in spec.q),
-        velocity_names=tuple(s.name for s in (vel or spec.q_dot)),
+        velocity_names=tuple(s.name for s in der.q_dot),
         parameter_names=tuple(p.name for p in spec.parameters),
         input_names=tuple(i.name for i in spec.inputs),
         defaults=np.array([p.default for p in spec.parameters], float),
+        backend=backend,
     )
     if cache:
         model._sources.update(_load_sources(der))

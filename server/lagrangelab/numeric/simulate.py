@@ -90,15 +90,19 @@ def simulate(
     dt_user = dt
     if integrator == "rk45":  # adaptive: step from sample to sample
         dt, steps, every = dt * every, math.ceil(round(steps / every, 9)), 1
-    rate = getattr(model, "position_rate", None)  # free body: q̇ ≠ v
-    renorm = getattr(model, "normalize", None)
+    # free body: q̇ = J(q) ξ and the quaternion is renormalised after every step
+    rate = (lambda qq, vv: model.position_rate(qq, vv, p)) if model.has_pose_map else None
+    renorm = model.normalize if model.has_pose_map else None
     no_input = not input or input.get("type", "none") == "none"
+
+    B_const = model.input_matrix(q, p) if model.constant_input_matrix else None
 
     def tau_of(t, qq, vv):
         u = ctrl(t, qq, vv)
-        if model.input_names:
-            return model.input_matrix(qq, p) @ u, u
-        return np.zeros(n), u
+        if not model.input_names:
+            return np.zeros(n), u
+        B = B_const if B_const is not None else model.input_matrix(qq, p)
+        return B @ u, u
 
     def f(t, x):
         qq, vv = x[:nq], x[nq:]
@@ -131,6 +135,38 @@ def simulate(
     E0 = Ts[0] + Vs[0]
     h_adapt = None
     t = 0.0
+    # Fast path: a whole run of RK4 steps inside C when τ is constant between samples.
+    c = model.c if integrator == "rk4" and not model.has_pose_map else None
+    const_tau = c is not None and (no_input or input.get("type") == "constant")
+    if const_tau:
+        tau_c, _ = tau_of(0.0, q, v)
+        k = 0
+        while k < steps:
+            m = min(every, steps - k)
+            res = c.rk4(q, v, tau_c, p, dt, m)
+            if res is None:
+                warning = f"stopped at t = {k * dt:.4g} s: D(q) became singular"
+                break
+            q, v = res
+            k += m
+            t = k * dt if k < steps else duration
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                warning = f"stopped at t = {t:.4g} s: the state became non-finite (blow-up)"
+                break
+            record(t)
+            if no_input:
+                E = Ts[-1] + Vs[-1]
+                scale = max(abs(E0), max(Ts), 1e-9)
+                if E - E0 > 0.1 * scale:
+                    warning = (
+                        f"stopped at t = {t:.4g} s: the energy grew by "
+                        f"{(E - E0) / scale:.0%} without any input — the motion is "
+                        "too fast for this dt; reduce dt or use 'rk45'"
+                    )
+                    break
+            if progress is not None:
+                progress(k / steps)
+        steps = 0  # skip the Python loop
     for k in range(1, steps + 1):
         t_next = min(k * dt, duration) if k < steps else duration
         h = t_next - t

@@ -1,0 +1,249 @@
+"""Optional C backend: the same CSE'd expressions compiled by the system's C compiler.
+
+Python-level code costs ~50 ns per operation; the PUMA 560's D(q) and C q̇ + g take
+thousands of operations, so single-state forward dynamics in C (D, the bias, a Cholesky
+solve, all in one call) is ~50× faster, and a whole RK4 step is done in C too.
+Built with ``cc -O2 -shared -fPIC`` into the per-user cache, keyed by a hash of the source;
+loaded with ctypes. Where no compiler exists (``cc`` not on PATH, or ``LAGRANGELAB_NO_CC``
+set) :func:`build_c_dynamics` returns ``None`` and the numpy/math code is used.
+
+Generated functions (n = velocities, nq = coordinates, P = parameters):
+
+* ``fd(q, v, tau, p, qdd) -> int`` — q̈ = D⁻¹(τ − C v − g); returns 1 if D is not SPD;
+* ``fd_batch(N, q, v, tau, p, qdd) -> int`` — the same over N contiguous states;
+* ``rk4(q, v, tau, p, h, steps, q_out, v_out) -> int`` — ``steps`` RK4 steps with constant τ
+  (only for systems with q̇ = v).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import logging
+import os
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+
+from ..mechanics.cache import cache_dir
+
+log = logging.getLogger(__name__)
+
+__all__ = ["CDynamics", "build_c_dynamics"]
+
+_P = ctypes.c_void_p
+
+
+class _Printer(C99CodePrinter):
+    """C99 with integer powers as products (``pow`` is slow for x²)."""
+
+    def _print_Pow(self, expr):
+        b, e = expr.as_base_exp()
+        if e.is_Integer and 1 < int(e) <= 4:
+            s = self.parenthesize(b, 100)
+            return "(" + "*".join([s] * int(e)) + ")"
+        if e.is_Integer and e == -1:
+            return f"(1.0/{self.parenthesize(b, 100)})"
+        return super()._print_Pow(expr)
+
+
+def _c_source(D: sp.MatrixBase, h: sp.MatrixBase, q, v, p) -> str:
+    n = len(v)
+    rename = {}
+    lines = []
+    for arr, syms in (("q", q), ("v", v), ("p", p)):
+        for j, s in enumerate(syms):
+            ident = f"a{len(rename)}"
+            rename[s] = sp.Symbol(ident)
+            lines.append(f"  const double {ident} = {arr}[{j}];")
+    flat = [D[i, j] for i in range(n) for j in range(i, n)] + list(h)
+    repl, reduced = sp.cse(
+        [e.xreplace(rename) for e in flat], symbols=sp.numbered_symbols("x"), optimizations="basic"
+    )
+    pr = _Printer()
+    lines += [f"  const double {lhs} = {pr.doprint(rhs)};" for lhs, rhs in repl]
+    k = 0
+    for i in range(n):
+        for j in range(i, n):
+            lines.append(f"  D[{i * n + j}] = {pr.doprint(reduced[k])};")
+            if i != j:
+                lines.append(f"  D[{j * n + i}] = D[{i * n + j}];")
+            k += 1
+    for i in range(n):
+        lines.append(f"  hv[{i}] = {pr.doprint(reduced[k])};")
+        k += 1
+    body = "\n".join(lines)
+    nq = len(q)
+    return f"""#include <math.h>
+#define N {n}
+#define NQ {nq}
+static void dyn(const double* q, const double* v, const double* p, double* D, double* hv) {{
+{body}
+}}
+/* q̈ = D⁻¹(τ − h): Cholesky D = L Lᵀ in place, then two triangular solves. */
+static int solve(double* D, const double* rhs, double* x) {{
+  for (int j = 0; j < N; j++) {{
+    double s = D[j * N + j];
+    for (int k = 0; k < j; k++) s -= D[j * N + k] * D[j * N + k];
+    if (!(s > 0.0)) return 1;
+    double d = sqrt(s);
+    D[j * N + j] = d;
+    for (int i = j + 1; i < N; i++) {{
+      double t = D[i * N + j];
+      for (int k = 0; k < j; k++) t -= D[i * N + k] * D[j * N + k];
+      D[i * N + j] = t / d;
+    }}
+  }}
+  double y[N];
+  for (int i = 0; i < N; i++) {{
+    double t = rhs[i];
+    for (int k = 0; k < i; k++) t -= D[i * N + k] * y[k];
+    y[i] = t / D[i * N + i];
+  }}
+  for (int i = N - 1; i >= 0; i--) {{
+    double t = y[i];
+    for (int k = i + 1; k < N; k++) t -= D[k * N + i] * x[k];
+    x[i] = t / D[i * N + i];
+  }}
+  return 0;
+}}
+int fd(const double* q, const double* v, const double* tau, const double* p, double* qdd) {{
+  double D[N * N], hv[N], r[N];
+  dyn(q, v, p, D, hv);
+  for (int i = 0; i < N; i++) r[i] = tau[i] - hv[i];
+  return solve(D, r, qdd);
+}}
+int fd_batch(long count, const double* q, const double* v, const double* tau,
+             const double* p, long p_stride, double* qdd) {{
+  int bad = 0;
+  for (long s = 0; s < count; s++)
+    bad |= fd(q + s * NQ, v + s * N, tau + s * N, p + s * p_stride, qdd + s * N);
+  return bad;
+}}
+int dynamics(const double* q, const double* v, const double* p, double* D, double* hv) {{
+  dyn(q, v, p, D, hv);
+  return 0;
+}}
+int rk4(double* q, double* v, const double* tau, const double* p, double h, long steps) {{
+  double k1q[N], k1v[N], k2q[N], k2v[N], k3q[N], k3v[N], k4q[N], k4v[N], tq[N], tv[N];
+  for (long s = 0; s < steps; s++) {{
+    for (int i = 0; i < N; i++) k1q[i] = v[i];
+    if (fd(q, v, tau, p, k1v)) return 1;
+    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + 0.5 * h * k1q[i]; tv[i] = v[i] + 0.5 * h * k1v[i]; }}
+    for (int i = 0; i < N; i++) k2q[i] = tv[i];
+    if (fd(tq, tv, tau, p, k2v)) return 1;
+    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + 0.5 * h * k2q[i]; tv[i] = v[i] + 0.5 * h * k2v[i]; }}
+    for (int i = 0; i < N; i++) k3q[i] = tv[i];
+    if (fd(tq, tv, tau, p, k3v)) return 1;
+    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h * k3q[i]; tv[i] = v[i] + h * k3v[i]; }}
+    for (int i = 0; i < N; i++) k4q[i] = tv[i];
+    if (fd(tq, tv, tau, p, k4v)) return 1;
+    for (int i = 0; i < N; i++) {{
+      q[i] += h / 6.0 * (k1q[i] + 2 * k2q[i] + 2 * k3q[i] + k4q[i]);
+      v[i] += h / 6.0 * (k1v[i] + 2 * k2v[i] + 2 * k3v[i] + k4v[i]);
+    }}
+  }}
+  return 0;
+}}
+"""
+
+
+class CDynamics:
+    """ctypes handles of the compiled forward dynamics of one system."""
+
+    def __init__(self, lib: ctypes.CDLL, n: int, nq: int):
+        self.lib, self.n, self.nq = lib, n, nq
+        for name in ("fd", "dynamics"):
+            getattr(lib, name).argtypes = [_P] * 5
+            getattr(lib, name).restype = ctypes.c_int
+        lib.fd_batch.argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, _P]
+        lib.fd_batch.restype = ctypes.c_int
+        lib.rk4.argtypes = [_P, _P, _P, _P, ctypes.c_double, ctypes.c_long]
+        lib.rk4.restype = ctypes.c_int
+
+    @staticmethod
+    def _c(a) -> np.ndarray:
+        return np.ascontiguousarray(a, dtype=np.float64)
+
+    def forward_dynamics(self, q, v, tau, p) -> np.ndarray | None:
+        """q̈ for one state or a batch; ``None`` when D is not positive definite."""
+        q, v, tau, p = self._c(q), self._c(v), self._c(tau), self._c(p)
+        if q.ndim == 1 and v.ndim == 1 and tau.ndim == 1:
+            out = np.empty(self.n)
+            bad = self.lib.fd(
+                q.ctypes.data, v.ctypes.data, tau.ctypes.data, p.ctypes.data, out.ctypes.data
+            )
+            return None if bad else out
+        shape = np.broadcast_shapes(q.shape[:-1], v.shape[:-1], tau.shape[:-1], p.shape[:-1])
+        q = self._c(np.broadcast_to(q, (*shape, self.nq)))
+        v = self._c(np.broadcast_to(v, (*shape, self.n)))
+        tau = self._c(np.broadcast_to(tau, (*shape, self.n)))
+        p_stride = 0 if p.ndim == 1 else p.shape[-1]
+        if p.ndim > 1:
+            p = self._c(np.broadcast_to(p, (*shape, p.shape[-1])))
+        out = np.empty((*shape, self.n))
+        count = int(np.prod(shape)) if shape else 1
+        bad = self.lib.fd_batch(
+            count,
+            q.ctypes.data,
+            v.ctypes.data,
+            tau.ctypes.data,
+            p.ctypes.data,
+            p_stride,
+            out.ctypes.data,
+        )
+        return None if bad else out
+
+    def rk4(self, q, v, tau, p, h: float, steps: int):
+        """``steps`` RK4 steps with constant τ; returns (q, v) or None if D went singular."""
+        q, v = np.array(q, float), np.array(v, float)
+        tau, p = self._c(tau), self._c(p)
+        bad = self.lib.rk4(
+            q.ctypes.data, v.ctypes.data, tau.ctypes.data, p.ctypes.data, float(h), int(steps)
+        )
+        return None if bad else (q, v)
+
+
+def _compiler() -> str | None:
+    if os.environ.get("LAGRANGELAB_NO_CC"):
+        return None
+    return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+
+
+def build_c_dynamics(der, q, v, p) -> CDynamics | None:
+    """Compile (or load from the cache) the C forward dynamics; ``None`` without a compiler."""
+    cc = _compiler()
+    if cc is None:
+        return None
+    D, hv = der.mass_matrix, der.coriolis_matrix * sp.Matrix(v) + der.gravity
+    src = _c_source(D, hv, q, v, p)
+    digest = hashlib.sha256(src.encode()).hexdigest()[:20]
+    folder = cache_dir() / "compiled"
+    lib_path = folder / f"{der.spec.id}-{digest}.so"
+    if not lib_path.exists():
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryDirectory(dir=folder) as tmp:
+                c_file = Path(tmp) / "dyn.c"
+                c_file.write_text(src)
+                out = Path(tmp) / "dyn.so"
+                subprocess.run(
+                    [cc, "-O2", "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"],
+                    check=True,
+                    capture_output=True,
+                    timeout=300,
+                )
+                os.replace(out, lib_path)
+        except (OSError, subprocess.SubprocessError) as exc:
+            log.warning("C backend unavailable for %s (%s); using numpy", der.spec.id, exc)
+            return None
+    try:
+        return CDynamics(ctypes.CDLL(str(lib_path)), len(v), len(q))
+    except OSError as exc:
+        log.warning("cannot load %s (%s); using numpy", lib_path, exc)
+        return None
