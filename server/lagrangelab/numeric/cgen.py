@@ -134,10 +134,12 @@ int rk4(double* q, double* v, const double* tau, const double* p, double h, long
   for (long s = 0; s < steps; s++) {{
     for (int i = 0; i < N; i++) k1q[i] = v[i];
     if (fd(q, v, tau, p, k1v)) return 1;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + 0.5 * h * k1q[i]; tv[i] = v[i] + 0.5 * h * k1v[i]; }}
+    for (int i = 0; i < N; i++) tq[i] = q[i] + 0.5 * h * k1q[i];
+    for (int i = 0; i < N; i++) tv[i] = v[i] + 0.5 * h * k1v[i];
     for (int i = 0; i < N; i++) k2q[i] = tv[i];
     if (fd(tq, tv, tau, p, k2v)) return 1;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + 0.5 * h * k2q[i]; tv[i] = v[i] + 0.5 * h * k2v[i]; }}
+    for (int i = 0; i < N; i++) tq[i] = q[i] + 0.5 * h * k2q[i];
+    for (int i = 0; i < N; i++) tv[i] = v[i] + 0.5 * h * k2v[i];
     for (int i = 0; i < N; i++) k3q[i] = tv[i];
     if (fd(tq, tv, tau, p, k3v)) return 1;
     for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h * k3q[i]; tv[i] = v[i] + h * k3v[i]; }}
