@@ -1,0 +1,138 @@
+"""Dependencies of the routes: the system named in the path and the shared derivation store.
+
+``SystemDep`` turns ``{system_id}`` into a :class:`~lagrangelab.mechanics.spec.SystemSpec`
+(or a 404 that lists the known ids); ``DerivationsDep`` is the app's
+:class:`DerivationStore`, which derives each system once per process — concurrent requests
+for the same system wait for that one derivation instead of starting their own.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable, Iterable
+from typing import Annotated, Any
+
+from fastapi import Depends, HTTPException, Request
+
+from ..export import derivation_to_dict
+from ..mechanics import SystemSpec, derive
+from ..systems import SYSTEM_IDS, UnknownSystem, load_system
+
+log = logging.getLogger(__name__)
+
+__all__ = [
+    "DerivationStore",
+    "DerivationsDep",
+    "SystemDep",
+    "get_derivations",
+    "get_system",
+    "load_available",
+]
+
+
+def get_system(system_id: str) -> SystemSpec:
+    """The built-in system ``system_id``; 404 with the list of known ids otherwise."""
+    try:
+        return load_system(system_id)
+    except UnknownSystem as exc:
+        raise HTTPException(status_code=404, detail=str(exc)) from exc
+    except ModuleNotFoundError as exc:
+        if exc.name != f"lagrangelab.systems.{system_id}":
+            raise
+        raise HTTPException(
+            status_code=404, detail=f"system {system_id!r} is declared but not written yet"
+        ) from exc
+
+
+def load_available(ids: Iterable[str] = SYSTEM_IDS) -> list[SystemSpec]:
+    """The specs of ``ids`` in order, skipping (with a warning) those whose module is missing.
+
+    A system module that exists but fails to import or validate still raises: only a
+    declared-but-unwritten system is skipped, so the list endpoint keeps working while a
+    system is being written.
+    """
+    specs = []
+    for system_id in ids:
+        try:
+            specs.append(load_system(system_id))
+        except ModuleNotFoundError as exc:
+            if exc.name != f"lagrangelab.systems.{system_id}":
+                raise
+            log.warning("system %r is declared in SYSTEM_IDS but has no module", system_id)
+    return specs
+
+
+class DerivationStore:
+    """Derivation dicts (:func:`lagrangelab.export.derivation_to_dict`) by system, built once.
+
+    ``get(spec)`` blocks: call it from a worker thread (the route uses a threadpool, the
+    warm-up its own thread). One lock per system id makes a second caller wait for the
+    derivation the first one started; different systems derive in parallel.
+    """
+
+    def __init__(self, *, cache: bool = True, derive_fn: Callable[..., Any] | None = None):
+        self.cache = cache
+        self._derive = derive_fn or derive
+        self._guard = threading.Lock()
+        self._locks: dict[str, threading.Lock] = {}
+        # spec.id → (spec, dict); the spec is kept to check identity: load_system returns
+        # the same object every time, and a changed spec must not get an old answer.
+        self._done: dict[str, tuple[SystemSpec, dict[str, Any]]] = {}
+
+    def _lock(self, system_id: str) -> threading.Lock:
+        with self._guard:
+            return self._locks.setdefault(system_id, threading.Lock())
+
+    def peek(self, spec: SystemSpec) -> dict[str, Any] | None:
+        """The finished dict of ``spec`` if there is one (never blocks, never derives)."""
+        hit = self._done.get(spec.id)
+        return hit[1] if hit is not None and hit[0] is spec else None
+
+    def get(self, spec: SystemSpec) -> dict[str, Any]:
+        """The derivation dict of ``spec``, deriving it (disk-cached) on first use."""
+        done = self.peek(spec)
+        if done is not None:
+            return done
+        with self._lock(spec.id):
+            done = self.peek(spec)  # another thread finished while we waited
+            if done is not None:
+                return done
+            start = time.perf_counter()
+            der = self._derive(spec, cache=self.cache)
+            result = derivation_to_dict(der)
+            self._done[spec.id] = (spec, result)
+            log.info("derivation of %s ready in %.2f s", spec.id, time.perf_counter() - start)
+            return result
+
+    def warm(self, specs: Iterable[SystemSpec], stop: threading.Event | None = None) -> None:
+        """Derive ``specs`` one after another, smallest first, logging progress.
+
+        Size is the number of parameters, then of coordinates — a fair proxy for the size
+        of the expressions: the textbook systems are ready within a second or two, the PUMA
+        560 (78 parameters) last. ``stop`` ends the loop between two systems (a running
+        derivation cannot be interrupted).
+        """
+        order = sorted(specs, key=lambda s: (len(s.parameters), s.n))
+        total = len(order)
+        start = time.perf_counter()
+        for k, spec in enumerate(order, 1):
+            if stop is not None and stop.is_set():
+                log.info("warm-up stopped after %d of %d systems", k - 1, total)
+                return
+            log.info("warm-up %d/%d: %s", k, total, spec.id)
+            try:
+                self.get(spec)
+            except Exception:  # one broken system must not stop the others
+                log.exception("warm-up: derivation of %s failed", spec.id)
+        log.info("warm-up done: %d systems in %.1f s", total, time.perf_counter() - start)
+
+
+def get_derivations(request: Request) -> DerivationStore:
+    """The app's store (``app.state.derivations``, made by ``create_app``)."""
+    return request.app.state.derivations
+
+
+SystemDep = Annotated[SystemSpec, Depends(get_system)]
+DerivationsDep = Annotated[DerivationStore, Depends(get_derivations)]

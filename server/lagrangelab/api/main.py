@@ -1,0 +1,11 @@
+"""``api_router``: every resource's router, mounted by :func:`lagrangelab.app.create_app`."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from .routes import dynamics, systems
+
+api_router = APIRouter(prefix="/api")
+api_router.include_router(systems.router)
+api_router.include_router(dynamics.router)

@@ -1,0 +1,1 @@
+"""One module per resource: ``systems`` (built-in systems and their derivations)."""

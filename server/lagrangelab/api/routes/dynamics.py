@@ -1,0 +1,261 @@
+"""``/api/systems/{id}/dynamics`` and ``/simulate``: numbers from the compiled equations.
+
+Validation answers 422 ``{detail: [{loc, msg}]}`` naming the field and the allowed range:
+arrays of the coordinate count, finite numbers, parameters inside their declared ranges
+(masses and inertias > 0), ``0 < dt ≤ 0.05``, ``duration ≤ 60 s``, at most 600 000 steps
+and 5 000 returned samples. A simulation that blows up returns what it has with a
+``warning`` (never a 500).
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from fastapi import APIRouter, HTTPException
+from pydantic import BaseModel, ConfigDict, Field
+
+from ...mechanics import SystemSpec, derive
+from ...numeric.inputs import InputError, make_input
+from ...numeric.model import CompiledModel, SingularMassMatrix, compile_model
+from ...numeric.simulate import simulate
+from ..deps import SystemDep
+from ..schemas import ErrorOut
+
+router = APIRouter(prefix="/systems", tags=["dynamics"])
+
+MAX_DURATION = 60.0
+MAX_DT = 0.05
+MAX_STEPS = 600_000
+MAX_SAMPLES = 5000
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Vector = list[Finite]
+
+
+class DynamicsIn(BaseModel):
+    """A state (q, q̇) and optionally q̈ (→ inverse dynamics) or τ (→ forward dynamics)."""
+
+    model_config = ConfigDict(extra="forbid")
+    params: dict[str, Finite] | None = Field(
+        None, description="parameter values by name; missing ones take their defaults"
+    )
+    q: Vector = Field(description="generalized coordinates, in the system's order")
+    qd: Vector = Field(description="generalized velocities")
+    qdd: Vector | None = Field(None, description="accelerations: returns τ (inverse dynamics)")
+    tau: Vector | None = Field(None, description="generalized forces: returns q̈ (forward)")
+
+
+class DynamicsOut(BaseModel):
+    mass_matrix: list[list[float]]
+    coriolis_matrix: list[list[float]]
+    gravity: list[float]
+    input_matrix: list[list[float]]
+    bias: list[float] = Field(description="C(q, q̇) q̇ + g(q)")
+    kinetic_energy: float
+    potential_energy: float
+    tau: list[float] | None = None
+    qdd: list[float] | None = None
+
+
+class SimulateIn(BaseModel):
+    """An initial state, a duration and the integrator and input to use."""
+
+    model_config = ConfigDict(extra="forbid")
+    params: dict[str, Finite] | None = None
+    q0: Vector
+    qd0: Vector
+    duration: Finite = Field(gt=0, le=MAX_DURATION, description="seconds, at most 60")
+    dt: Finite = Field(1e-3, gt=0, le=MAX_DT, description="physics step, 0 < dt ≤ 0.05 s")
+    integrator: Literal["rk4", "midpoint", "rk45"] = Field(
+        "rk4", description="rk4 (fixed step), midpoint (symplectic), rk45 (adaptive)"
+    )
+    input: dict[str, Any] | None = Field(
+        None,
+        description="{type: none|constant|step|ramp|sine|pd|pd_gravity|computed_torque|lqr, …}",
+    )
+    samples: int = Field(1000, ge=2, le=MAX_SAMPLES, description="returned samples, ≤ 5000")
+
+
+class SimulateOut(BaseModel):
+    t: list[float]
+    q: list[list[float]]
+    qd: list[list[float]]
+    kinetic_energy: list[float]
+    potential_energy: list[float]
+    power: list[float] = Field(description="input power τ·q̇")
+    work: list[float] = Field(description="∫ power dt")
+    u: list[list[float]] = Field(description="physical inputs applied")
+    energy_drift: float = Field(description="max |E − E₀ − W| / max(|E₀|, max T)")
+    integrator: str
+    dt: float
+    warning: str | None = None
+
+
+def _error(loc: list, msg: str) -> HTTPException:
+    return HTTPException(
+        status_code=422, detail=[{"loc": ["body", *loc], "msg": msg, "type": "value_error"}]
+    )
+
+
+def check_params(spec: SystemSpec, params: dict[str, float] | None) -> dict[str, float]:
+    """Unknown names, values outside [min, max] and non-positive masses → 422."""
+    out = spec.defaults()
+    for name, value in (params or {}).items():
+        try:
+            p = spec.parameter(name)
+        except KeyError:
+            known = ", ".join(x.name for x in spec.parameters)
+            raise _error(["params", name], f"unknown parameter {name!r}; known: {known}") from None
+        if not p.min <= value <= p.max or (p.positive and value <= 0):
+            unit = f" {p.unit}" if p.unit else ""
+            raise _error(
+                ["params", name],
+                f"{name} must be in [{p.min:g}, {p.max:g}]{unit}"
+                + (" and > 0" if p.positive else "")
+                + f"; got {value:g}",
+            )
+        out[name] = float(value)
+    return out
+
+
+def check_vector(name: str, value: list[float] | None, size: int, what: str) -> np.ndarray | None:
+    if value is None:
+        return None
+    if len(value) != size:
+        raise _error([name], f"{name} must have {size} entries ({what}); got {len(value)}")
+    return np.asarray(value, float)
+
+
+class ModelStore:
+    """One compiled model per system (derivations come from the disk cache)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._locks: dict[str, threading.Lock] = {}
+        self._models: dict[str, CompiledModel] = {}
+
+    def get(self, spec: SystemSpec) -> CompiledModel:
+        model = self._models.get(spec.id)
+        if model is not None and model.der.spec is spec:
+            return model
+        with self._lock:
+            lock = self._locks.setdefault(spec.id, threading.Lock())
+        with lock:
+            model = self._models.get(spec.id)
+            if model is None or model.der.spec is not spec:
+                model = compile_model(derive(spec))
+                self._models[spec.id] = model
+            return model
+
+
+MODELS = ModelStore()
+ERRORS = {
+    404: {"model": ErrorOut, "description": "unknown system id"},
+    422: {"description": "a field is missing, has the wrong length or is out of range"},
+}
+
+
+def _names(model: CompiledModel, velocities: bool = False) -> str:
+    return ", ".join(model.velocity_names if velocities else model.coordinate_names)
+
+
+def _lists(x) -> Any:
+    return np.asarray(x, float).tolist()
+
+
+@router.post(
+    "/{system_id}/dynamics",
+    response_model=DynamicsOut,
+    responses=ERRORS,
+    summary="D, C, g at a state; forward or inverse dynamics",
+)
+def dynamics(spec: SystemDep, body: DynamicsIn) -> dict[str, Any]:
+    """Evaluate D(q), C(q, q̇), g(q), B(q) and the energies at one state; with ``qdd`` also
+    τ = D q̈ + C q̇ + g, with ``tau`` also q̈ = D⁻¹(τ − C q̇ − g)."""
+    model = MODELS.get(spec)
+    p = model.params_array(check_params(spec, body.params))
+    q = check_vector("q", body.q, model.nq, _names(model))
+    qd = check_vector("qd", body.qd, model.n, _names(model, True))
+    qdd = check_vector("qdd", body.qdd, model.n, "accelerations")
+    tau = check_vector("tau", body.tau, model.n, "generalized forces")
+    q = model.normalize(q)
+    T, V = model.energies(q, qd, p)
+    out: dict[str, Any] = {
+        "mass_matrix": _lists(model.mass_matrix(q, p)),
+        "coriolis_matrix": _lists(model.coriolis_matrix(q, qd, p)),
+        "gravity": _lists(model.gravity(q, p)),
+        "input_matrix": _lists(model.input_matrix(q, p)),
+        "bias": _lists(model.bias(q, qd, p)),
+        "kinetic_energy": float(T),
+        "potential_energy": float(V),
+    }
+    if qdd is not None:
+        out["tau"] = _lists(model.inverse_dynamics(q, qd, qdd, p))
+    if tau is not None:
+        try:
+            out["qdd"] = _lists(model.forward_dynamics(q, qd, tau, p))
+        except SingularMassMatrix as exc:
+            raise _error(["params"], str(exc)) from exc
+    return out
+
+
+@router.post(
+    "/{system_id}/simulate",
+    response_model=SimulateOut,
+    responses=ERRORS,
+    summary="Simulate from an initial state",
+)
+def simulate_route(spec: SystemDep, body: SimulateIn) -> dict[str, Any]:
+    """Integrate the equations of motion from (q0, q̇0); returns at most ``samples`` samples
+    of t, q, q̇, T, V, the input power and its work. A blow-up stops the run early and
+    says so in ``warning``."""
+    model = MODELS.get(spec)
+    params = check_params(spec, body.params)
+    q0 = check_vector("q0", body.q0, model.nq, _names(model))
+    qd0 = check_vector("qd0", body.qd0, model.n, _names(model, True))
+    if model.has_pose_map and np.linalg.norm(q0[3:7]) < 1e-9:
+        raise _error(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
+    q0 = model.normalize(q0)
+    if model.has_pose_map and body.integrator == "midpoint":
+        raise _error(["integrator"], "the free body is integrated on SO(3): use rk4 or rk45")
+    steps = math.ceil(body.duration / body.dt - 1e-9)
+    if steps > MAX_STEPS:
+        raise _error(
+            ["dt"],
+            f"duration / dt = {steps} steps is above the cap of {MAX_STEPS}; "
+            "use a larger dt or a shorter duration",
+        )
+    try:
+        make_input(model, body.input, params)
+    except InputError as exc:
+        raise _error(["input", exc.field], str(exc)) from exc
+    except (TypeError, ValueError) as exc:
+        raise _error(["input"], f"malformed input: {exc}") from exc
+    tr = simulate(
+        model,
+        q0,
+        qd0,
+        body.duration,
+        body.dt,
+        params=params,
+        integrator=body.integrator,
+        input=body.input,
+        max_samples=body.samples,
+    )
+    return {
+        "t": _lists(tr.t),
+        "q": _lists(tr.q),
+        "qd": _lists(tr.qd),
+        "kinetic_energy": _lists(tr.kinetic_energy),
+        "potential_energy": _lists(tr.potential_energy),
+        "power": _lists(tr.power),
+        "work": _lists(tr.work),
+        "u": _lists(tr.u),
+        "energy_drift": tr.energy_drift() if len(tr.t) > 1 else 0.0,
+        "integrator": tr.integrator,
+        "dt": tr.dt,
+        "warning": tr.warning,
+    }

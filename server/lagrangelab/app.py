@@ -1,0 +1,169 @@
+"""The web application: ``create_app(settings)`` joins the API, the static pages and the warm-up.
+
+Routes:
+
+* ``/api/...`` — the JSON API (:mod:`lagrangelab.api`), documented at ``/docs``;
+* ``/`` — ``web/index.html``, ``/static/...`` — the other files of ``web/`` (ES modules, CSS).
+
+Settings come from the environment (:meth:`Settings.from_env`):
+
+=====================  ======================  ==============================================
+variable               default                 meaning
+=====================  ======================  ==============================================
+``LAGRANGELAB_HOST``   ``127.0.0.1``           interface ``lagrangelab serve`` binds to
+``LAGRANGELAB_PORT``   ``8000``                its port
+``LAGRANGELAB_WARM``   off (``serve``: on)     derive every built-in system at startup
+``LAGRANGELAB_WEB``    the repository's web/   folder of the static pages
+``LAGRANGELAB_CACHE``  ~/.cache/lagrangelab    derivation cache (read by ``mechanics.cache``)
+=====================  ======================  ==============================================
+
+>>> from fastapi.testclient import TestClient
+>>> client = TestClient(create_app(Settings(warm=False)))
+>>> client.get("/api/systems/cartpole").json()["title"]
+'Cart-pole'
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import threading
+from collections.abc import AsyncIterator, Mapping
+from contextlib import asynccontextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fastapi import FastAPI, HTTPException
+from fastapi.responses import FileResponse
+from fastapi.staticfiles import StaticFiles
+from starlette.middleware.gzip import GZipMiddleware
+
+from . import __version__
+from .api import api_router
+from .api.deps import DerivationStore, load_available
+from .api.errors import install_error_handlers
+
+log = logging.getLogger(__name__)
+
+__all__ = ["DEFAULT_WEB_DIR", "Settings", "create_app"]
+
+DEFAULT_WEB_DIR = Path(__file__).resolve().parents[2] / "web"
+"""``web/`` at the top of the repository (``server/lagrangelab/app.py`` → ``../../web``)."""
+
+_TRUE = {"1", "true", "yes", "on"}
+_FALSE = {"0", "false", "no", "off", ""}
+
+
+def _env_bool(env: Mapping[str, str], name: str, default: bool) -> bool:
+    """``1/true/yes/on`` or ``0/false/no/off`` (any case); ``default`` when unset.
+
+    >>> _env_bool({"X": "Off"}, "X", True), _env_bool({}, "X", True)
+    (False, True)
+    """
+    raw = env.get(name)
+    if raw is None:
+        return default
+    value = raw.strip().lower()
+    if value in _TRUE:
+        return True
+    if value in _FALSE:
+        return False
+    raise ValueError(f"{name}={raw!r}: expected one of 1, true, yes, on, 0, false, no, off")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How the app runs. Immutable; build one with :meth:`from_env` or directly.
+
+    ``warm`` derives every built-in system in a background thread at startup, so the first
+    student to open the PUMA 560 does not wait; ``cache`` uses the disk cache of
+    derivations (off only for benchmarks and tests of the engine itself).
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 8000
+    warm: bool = False
+    web_dir: Path = field(default=DEFAULT_WEB_DIR)
+    cache: bool = True
+
+    @classmethod
+    def from_env(
+        cls, env: Mapping[str, str] | None = None, *, warm_default: bool = False
+    ) -> Settings:
+        """Settings from ``LAGRANGELAB_*`` variables (see the module doc).
+
+        >>> s = Settings.from_env({"LAGRANGELAB_PORT": "9000", "LAGRANGELAB_WARM": "1"})
+        >>> s.host, s.port, s.warm
+        ('127.0.0.1', 9000, True)
+        """
+        env = os.environ if env is None else env
+        port_raw = env.get("LAGRANGELAB_PORT", "8000")
+        try:
+            port = int(port_raw)
+        except ValueError:
+            raise ValueError(f"LAGRANGELAB_PORT={port_raw!r} is not a port number") from None
+        if not 0 <= port <= 65535:
+            raise ValueError(f"LAGRANGELAB_PORT={port} is outside 0 … 65535")
+        web = env.get("LAGRANGELAB_WEB")
+        return cls(
+            host=env.get("LAGRANGELAB_HOST", "127.0.0.1"),
+            port=port,
+            warm=_env_bool(env, "LAGRANGELAB_WARM", warm_default),
+            web_dir=Path(web).expanduser().resolve() if web else DEFAULT_WEB_DIR,
+        )
+
+
+def _lifespan(settings: Settings):
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        stop = threading.Event()
+        thread = None
+        if settings.warm:
+            # A daemon thread: a derivation cannot be interrupted, and a long one (PUMA)
+            # must not keep the process alive after Ctrl-C.
+            store: DerivationStore = app.state.derivations
+            thread = threading.Thread(
+                target=lambda: store.warm(load_available(), stop),
+                name="lagrangelab-warm",
+                daemon=True,
+            )
+            log.info("warming the derivation cache in the background")
+            thread.start()
+        try:
+            yield
+        finally:
+            stop.set()
+
+    return lifespan
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The FastAPI application (``settings`` defaults to :meth:`Settings.from_env`)."""
+    settings = settings or Settings.from_env()
+    app = FastAPI(
+        title="Lagrange Lab",
+        version=__version__,
+        summary="Equations of motion of robots and mechanical systems, derived step by step "
+        "with Lagrange's equations.",
+        lifespan=_lifespan(settings),
+    )
+    app.state.settings = settings
+    app.state.derivations = DerivationStore(cache=settings.cache)
+    # The PUMA 560's derivation is ~6 MB of JSON, mostly repetitive sympy text: gzip ~10×.
+    app.add_middleware(GZipMiddleware, minimum_size=2048, compresslevel=6)
+    install_error_handlers(app)
+    app.include_router(api_router)
+
+    web = settings.web_dir
+    if not (web / "index.html").is_file():
+        log.warning("no web pages at %s (set LAGRANGELAB_WEB); serving the API only", web)
+
+    @app.get("/", include_in_schema=False)
+    def home() -> FileResponse:
+        index = web / "index.html"
+        if not index.is_file():
+            raise HTTPException(404, f"no web/index.html at {web}; set LAGRANGELAB_WEB")
+        return FileResponse(index)
+
+    app.mount("/static", StaticFiles(directory=web, check_dir=False), name="static")
+    return app

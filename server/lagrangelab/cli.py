@@ -1,0 +1,289 @@
+"""The ``lagrangelab`` command: ``serve``, ``derive SYSTEM`` and ``cache clear``.
+
+::
+
+    lagrangelab serve [--host 127.0.0.1] [--port 8000] [--no-warm]
+    lagrangelab derive planar_elbow [--format text|latex|json] [--no-cache]
+    lagrangelab cache clear
+
+``derive`` writes the result on stdout and nothing else there; progress (for derivations
+longer than a second) and errors go to stderr. Exit codes: 0 success, 2 bad usage or an
+unknown system.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import logging
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import TextIO
+
+import sympy as sp
+
+from .export import derivation_to_dict
+from .mechanics import Derivation, derive
+from .mechanics.simplify import is_small
+from .mechanics.steps import LATEX_OPS
+from .systems import SYSTEM_IDS, UnknownSystem, load_system
+
+__all__ = ["Progress", "main"]
+
+PROG = "lagrangelab"
+
+
+# --- progress --------------------------------------------------------------------------------
+class Progress:
+    """A progress display on a stream, shown only once the work has lasted ``delay`` seconds.
+
+    Use as the ``progress=`` callback of :func:`lagrangelab.derive` (``cb(stage, fraction)``)
+    inside a ``with`` block. On a terminal a bar is redrawn in place with a spinner; on a
+    pipe or a log file one plain line is written per stage. A cached derivation returns
+    before the delay and prints nothing.
+    """
+
+    SPIN = "|/-\\"
+    WIDTH = 24
+
+    def __init__(self, label: str, stream: TextIO | None = None, *, delay: float = 1.0):
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.delay = delay
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.stage = "starting"
+        self.fraction = 0.0
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._shown = False
+        self._last_stage: str | None = None
+        self._start = 0.0
+        self._thread = threading.Thread(target=self._run, name="lagrangelab-progress", daemon=True)
+
+    def __call__(self, stage: str, fraction: float) -> None:
+        with self._lock:
+            self.stage, self.fraction = stage, max(0.0, min(1.0, float(fraction)))
+
+    def __enter__(self) -> Progress:
+        self._start = time.perf_counter()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+        if self._shown:
+            elapsed = time.perf_counter() - self._start
+            end = "done" if exc[0] is None else "failed"
+            if self.tty:
+                self.stream.write("\r\x1b[K")
+            self.stream.write(f"{self.label}: {end} in {elapsed:.1f} s\n")
+            self.stream.flush()
+
+    def _run(self) -> None:
+        if self._stop.wait(self.delay):
+            return
+        self._shown = True
+        for spin in itertools.cycle(self.SPIN):
+            self._draw(spin)
+            if self._stop.wait(0.1 if self.tty else 0.5):
+                return
+
+    def _draw(self, spin: str) -> None:
+        with self._lock:
+            stage, fraction = self.stage, self.fraction
+        elapsed = time.perf_counter() - self._start
+        if self.tty:
+            filled = round(fraction * self.WIDTH)
+            bar = "#" * filled + "-" * (self.WIDTH - filled)
+            self.stream.write(
+                f"\r\x1b[K{spin} {self.label} [{bar}] {fraction:4.0%} {stage} ({elapsed:.0f} s)"
+            )
+            self.stream.flush()
+        elif stage != self._last_stage:
+            self.stream.write(f"{self.label}: {stage} ({fraction:.0%}, {elapsed:.0f} s)\n")
+            self.stream.flush()
+        self._last_stage = stage
+
+
+# --- output formats --------------------------------------------------------------------------
+def _plain(e: sp.Basic) -> str:
+    if is_small(e, LATEX_OPS):
+        return str(e)
+    return f"<{sp.count_ops(e)} operations; --format json has the full expression>"
+
+
+def _matrix_lines(name: str, M: sp.MatrixBase) -> list[str]:
+    if 0 in M.shape:
+        return [f"{name} = (empty, {M.rows}x{M.cols})"]
+    if M.cols == 1:
+        body = [f"  [{_plain(e)}]" for e in M]
+    else:
+        body = [
+            "  [" + ", ".join(_plain(M[r, c]) for c in range(M.cols)) + "]" for r in range(M.rows)
+        ]
+    return [f"{name} =", *body]
+
+
+def format_text(der: Derivation) -> str:
+    """Steps as title + sentence, then D, C, g, B, the equations and the checks."""
+    spec = der.spec
+    out = [f"{spec.title} ({spec.id})"]
+    out.append("coordinates: " + ", ".join(f"{c.name} [{c.unit}]" for c in spec.coordinates))
+    out.append(
+        "parameters: "
+        + ", ".join(
+            f"{p.name} = {p.default:g}" + (f" {p.unit}" if p.unit else "") for p in spec.parameters
+        )
+    )
+    out.append("inputs: " + (", ".join(f"{i.name} [{i.unit}]" for i in spec.inputs) or "none"))
+    out.append("")
+    for k, step in enumerate(der.steps, 1):
+        out += [f"{k}. {step.title}", f"   {step.text}"]
+    out += ["", "Results: D(q) q_ddot + C(q, q_dot) q_dot + g(q) = tau = B(q) u", ""]
+    out += _matrix_lines("D(q)", der.mass_matrix)
+    out += _matrix_lines("C(q, q_dot)", der.coriolis_matrix)
+    out += _matrix_lines("g(q)", der.gravity)
+    out += _matrix_lines("B(q)", der.input_matrix)
+    try:
+        lhs = der.equations
+    except (ValueError, TypeError):
+        lhs = None
+    if lhs is not None:
+        out.append("equations (left = right):")
+        for e, t in zip(lhs, der.generalized_forces, strict=True):
+            out.append(f"  {_plain(e)} = {_plain(t)}")
+    if der.regressor is not None and der.regressor.ok:
+        out.append("theta = (" + ", ".join(map(str, der.regressor.theta)) + ")")
+    out += ["", "Checks:"]
+    for c in der.checks.values():
+        mark = "ok  " if c.ok else "FAIL"
+        out.append(f"  [{mark}] {c.name} ({c.method}{'; ' + c.detail if c.detail else ''})")
+    return "\n".join(out) + "\n"
+
+
+def format_latex(der: Derivation) -> str:
+    """Each step as a ``%`` comment (title and sentence) and a display-math block."""
+    out = [f"% {der.spec.title} ({der.spec.id}) — Lagrange Lab"]
+    for step in der.steps:
+        out += ["", f"% {step.title}: {step.text}", r"\[", step.latex, r"\]"]
+    return "\n".join(out) + "\n"
+
+
+# --- commands --------------------------------------------------------------------------------
+def _unknown(system_id: str) -> int:
+    print(f"{PROG}: {UnknownSystem(system_id)}", file=sys.stderr)
+    return 2
+
+
+def _cmd_derive(args: argparse.Namespace) -> int:
+    try:
+        spec = load_system(args.system)
+    except UnknownSystem:
+        return _unknown(args.system)
+    except ModuleNotFoundError as exc:
+        if exc.name != f"lagrangelab.systems.{args.system}":
+            raise
+        print(f"{PROG}: system {args.system!r} is declared but not written yet", file=sys.stderr)
+        return 2
+    with Progress(spec.id) as progress:
+        der = derive(spec, cache=not args.no_cache, progress=progress)
+    if args.format == "json":
+        text = json.dumps(derivation_to_dict(der), indent=2, ensure_ascii=False) + "\n"
+    elif args.format == "latex":
+        text = format_latex(der)
+    else:
+        text = format_text(der)
+    sys.stdout.write(text)
+    return 0
+
+
+def _cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn  # only here: `derive` should not pay for the web stack
+
+    from .app import Settings, create_app
+
+    base = Settings.from_env(warm_default=True)
+    settings = Settings(
+        host=args.host or base.host,
+        port=args.port if args.port is not None else base.port,
+        warm=False if args.no_warm else base.warm,
+        web_dir=base.web_dir,
+    )
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s:     %(name)s: %(message)s")
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port)
+    return 0
+
+
+def _cmd_cache(args: argparse.Namespace) -> int:
+    from .mechanics import cache
+
+    if args.action == "clear":
+        n = cache.clear()
+        print(f"removed {n} cached derivation{'s' if n != 1 else ''} from {cache.cache_dir()}")
+    else:
+        print(cache.cache_dir())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (subcommands ``serve``, ``derive``, ``cache``)."""
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Derive, simulate and teach the dynamics of mechanical systems."
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    serve = sub.add_parser("serve", help="run the web app (http://127.0.0.1:8000 by default)")
+    serve.add_argument(
+        "--host", default=None, help="interface to bind (default $LAGRANGELAB_HOST or 127.0.0.1)"
+    )
+    serve.add_argument(
+        "--port", type=int, default=None, help="port (default $LAGRANGELAB_PORT or 8000)"
+    )
+    serve.add_argument(
+        "--no-warm",
+        action="store_true",
+        help="do not derive the built-in systems in the background at startup",
+    )
+    serve.set_defaults(run=_cmd_serve)
+
+    der = sub.add_parser(
+        "derive",
+        help="derive the equations of motion of a built-in system",
+        epilog="systems: " + ", ".join(SYSTEM_IDS),
+    )
+    der.add_argument("system", metavar="SYSTEM", help="a system id, e.g. planar_elbow")
+    der.add_argument(
+        "--format",
+        choices=("text", "latex", "json"),
+        default="text",
+        help="text: steps and results; latex: the steps' LaTeX; json: as the API",
+    )
+    der.add_argument(
+        "--no-cache",
+        action="store_true",
+        help="derive from scratch instead of using the disk cache",
+    )
+    der.set_defaults(run=_cmd_derive)
+
+    cache = sub.add_parser("cache", help="manage the derivation cache")
+    cache.add_argument(
+        "action",
+        choices=("clear", "path"),
+        help="clear: delete every cached derivation; path: print the folder",
+    )
+    cache.set_defaults(run=_cmd_cache)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (``console_scripts`` exits with it)."""
+    args = build_parser().parse_args(argv)
+    return args.run(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
