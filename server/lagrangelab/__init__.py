@@ -3,8 +3,8 @@
 >>> import lagrangelab as ll
 >>> spec = ll.load_system("inverted_pendulum")
 >>> der = ll.derive(spec, cache=False)
->>> der.equations[0] - der.generalized_forces[0]
-l**2*m*theta_ddot - g*l*m*sin(theta) + f*l*cos(theta)
+>>> der.mass_matrix, der.generalized_forces
+(Matrix([[l**2*m]]), Matrix([[-f*l*cos(theta)]]))
 """
 
 from .mechanics import Derivation, SpecError, SystemSpec, derive

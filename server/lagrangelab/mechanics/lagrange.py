@@ -98,8 +98,6 @@ class Derivation:
     checks: dict
     steps: tuple[Step, ...]
     body_form: dict = field(default_factory=dict, compare=False)
-    velocity_symbols: tuple = ()
-    """Generalized velocities when they are not q̇ (the free body's v_b, ω_b); else ()."""
 
     @property
     def q(self):
@@ -122,7 +120,7 @@ class Derivation:
 
     @property
     def small(self) -> bool:
-        return all(is_small(e) for e in self.mass_matrix)
+        return all(_expands_small(e) for e in self.mass_matrix)
 
 
 # ---------------------------------------------------------------------------------------
@@ -147,6 +145,53 @@ def ddt(expr: sp.Expr, q, q_dot, q_ddot) -> sp.Expr:
     )
 
 
+def diff_tree(x: sp.Symbol) -> Callable[[sp.Expr, sp.Symbol], sp.Expr]:
+    """``∂/∂x`` for large unexpanded expressions (sums, products, powers, sin, cos).
+
+    The same product and chain rules as ``sympy.diff``, memoized on the expression DAG
+    and without sympy's ``is_zero`` query on every intermediate result (which dominates
+    ``diff`` of a PUMA 560 inertia matrix, 10× slower). Other functions fall back to
+    ``sympy.diff``. Returns ``d(expr, x)``; its memo is for this x only.
+    """
+    zero, one = sp.Integer(0), sp.Integer(1)
+    memo: dict[int, tuple[sp.Basic, sp.Expr]] = {}  # id → (expr kept alive, derivative)
+
+    def d(e: sp.Basic) -> sp.Expr:
+        hit = memo.get(id(e))
+        if hit is not None:
+            return hit[1]
+        if not e.args:
+            r = one if e == x else zero
+        elif e.is_Add:
+            r = sp.Add(*[d(a) for a in e.args])
+        elif e.is_Mul:
+            args, terms = e.args, []
+            for i, a in enumerate(args):
+                da = d(a)
+                if da != 0:
+                    terms.append(sp.Mul(*args[:i], da, *args[i + 1 :]))
+            r = sp.Add(*terms)
+        elif e.is_Pow and not e.exp.has(x):
+            db = d(e.base)
+            r = zero if db == 0 else e.exp * e.base ** (e.exp - 1) * db
+        elif isinstance(e, sp.sin | sp.cos) and len(e.args) == 1:
+            u = e.args[0]
+            du = d(u)
+            outer = sp.cos(u) if isinstance(e, sp.sin) else -sp.sin(u)
+            r = zero if du == 0 else outer * du
+        else:
+            r = sp.diff(e, x)
+        memo[id(e)] = (e, r)
+        return r
+
+    def derivative(expr: sp.Expr, var: sp.Symbol) -> sp.Expr:
+        if var != x:
+            raise ValueError(f"this derivative is with respect to {x}, not {var}")
+        return d(sp.sympify(expr))
+
+    return derivative
+
+
 def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
     """``m Jᵥᵀ Jᵥ + J_ωᵀ R I Rᵀ J_ω`` of one body (Spong 6.2.21)."""
     pos = sp.Matrix(body.position)
@@ -166,6 +211,30 @@ def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
         Jw_body = R.T * Jw  # body components: ω_b = Rᵀ ω_s
         D += Jw_body.T * body.inertia * Jw_body
     return D
+
+
+SMALL_TERMS = 400
+"""Most terms ``expand`` may produce in an entry of D for the small (tidied) path."""
+
+
+def _expanded_terms(e: sp.Basic) -> int:
+    """An upper bound on the number of terms of ``expand(e)``: sums add, products multiply."""
+    if e.is_Add:
+        return sum(_expanded_terms(a) for a in e.args)
+    if e.is_Mul:
+        out = 1
+        for a in e.args:
+            out *= _expanded_terms(a)
+        return out
+    if e.is_Pow and e.exp.is_Integer and e.exp > 0:
+        return _expanded_terms(e.base) ** int(e.exp)
+    return 1
+
+
+def _expands_small(e: sp.Basic) -> bool:
+    """Small to print *and* to expand: a compact D of a 6-link arm (short products of sums,
+    MLS 4.19) counts few operations but expands to thousands of terms."""
+    return _expanded_terms(e) <= SMALL_TERMS and is_small(e)
 
 
 def _energies(spec: SystemSpec):
@@ -203,7 +272,7 @@ def _energies(spec: SystemSpec):
         T = None
     if spec.extra_mass_matrix is not None:
         D += spec.extra_mass_matrix
-    small = all(is_small(e) for e in D)
+    small = all(_expands_small(e) for e in D)
     masses = [p.symbol for p in spec.parameters if p.unit == "kg"]
     if small:
         D = D.applyfunc(lambda e: collect_by(tidy(e), masses))
@@ -254,9 +323,10 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
     dD = []
     for qi in q:
         M = sp.zeros(n, n)
+        d = sp.diff if small else diff_tree(qi)  # one memo per q_i: D's entries share terms
         for r in range(n):
             for c in range(r, n):
-                M[r, c] = M[c, r] = sp.diff(D[r, c], qi)
+                M[r, c] = M[c, r] = d(D[r, c], qi)
         dD.append(M)
     qd_v = sp.Matrix(qd)
     if small:

@@ -12,11 +12,39 @@ from __future__ import annotations
 
 import sympy as sp
 
-from .simplify import is_small
-
 __all__ = ["build_steps", "latex_of", "velocity_terms"]
 
 LATEX_OPS = 600
+
+
+def count_ops_fast(expr) -> int:
+    """The operation count of the expression tree, like ``sympy.count_ops`` (±1 per node).
+
+    Memoized on the DAG: a shared subexpression is counted as often as it occurs but walked
+    once, so the size of a PUMA 560 entry (10⁵ operations) costs milliseconds, not seconds.
+    """
+    memo: dict[int, int] = {}
+
+    def ops(e) -> int:
+        hit = memo.get(id(e))
+        if hit is not None:
+            return hit
+        args = e.args
+        if not args:
+            n = 0 if (e.is_Atom and not e.is_Rational) or e.is_Integer else 1
+        elif e.is_Add or e.is_Mul:
+            n = len(args) - 1 + sum(ops(a) for a in args)
+        else:
+            n = 1 + sum(ops(a) for a in args)
+        memo[id(e)] = n
+        return n
+
+    return ops(sp.sympify(expr))
+
+
+def is_small(expr, limit: int = LATEX_OPS) -> bool:
+    """Whether an expression is small enough to print in full."""
+    return count_ops_fast(expr) <= limit
 
 
 def latex_of(expr, names: dict, *, label: str = "") -> str:
@@ -32,13 +60,13 @@ def latex_of(expr, names: dict, *, label: str = "") -> str:
                 if is_small(e, LATEX_OPS):
                     cells.append(sp.latex(e, symbol_names=names))
                 else:
-                    ops = sp.count_ops(e)
+                    ops = count_ops_fast(e)
                     cells.append(rf"{label}_{{{r + 1}{c + 1}}}\,[{ops}\ \text{{ops}}]")
             rows.append(" & ".join(cells))
         return r"\begin{pmatrix}" + r" \\ ".join(rows) + r"\end{pmatrix}"
     if is_small(expr, LATEX_OPS):
         return sp.latex(expr, symbol_names=names)
-    return rf"{label or 'f'}\,[{sp.count_ops(expr)}\ \text{{operations}}]"
+    return rf"{label or 'f'}\,[{count_ops_fast(expr)}\ \text{{operations}}]"
 
 
 def velocity_terms(expr: sp.Expr, q_dot) -> dict[str, list[sp.Expr]]:
@@ -184,7 +212,7 @@ def build_steps(der) -> list:
     labels = []
     for k in range(n):
         if not is_small(Cqd[k], LATEX_OPS):
-            labels.append(rf"(C\dot q)_{{{k + 1}}} &: [{sp.count_ops(Cqd[k])}\ \text{{ops}}]")
+            labels.append(rf"(C\dot q)_{{{k + 1}}} &: [{count_ops_fast(Cqd[k])}\ \text{{ops}}]")
             continue
         parts = velocity_terms(Cqd[k], qd)
         cf = sp.Add(*parts["centrifugal"])

@@ -62,9 +62,7 @@ def _c_source(D: sp.MatrixBase, h: sp.MatrixBase, q, v, p) -> str:
             rename[s] = sp.Symbol(ident)
             lines.append(f"  const double {ident} = {arr}[{j}];")
     flat = [D[i, j] for i in range(n) for j in range(i, n)] + list(h)
-    repl, reduced = sp.cse(
-        [e.xreplace(rename) for e in flat], symbols=sp.numbered_symbols("x"), optimizations="basic"
-    )
+    repl, reduced = sp.cse([e.xreplace(rename) for e in flat], symbols=sp.numbered_symbols("x"))
     pr = _Printer()
     lines += [f"  const double {lhs} = {pr.doprint(rhs)};" for lhs, rhs in repl]
     k = 0

@@ -68,7 +68,10 @@ def build_kernel(name: str, outputs: dict[str, sp.MatrixBase | sp.Expr], args: A
         shapes[out] = (M.rows, M.cols) if isinstance(value, sp.MatrixBase) else ()
         names.append(out)
         flat.extend(list(M))
-    repl, reduced = sp.cse(flat, symbols=sp.numbered_symbols("_x"), optimizations="basic")
+    repl, reduced = sp.cse(
+        flat,
+        symbols=sp.numbered_symbols("_x"),
+    )
     # Rename argument symbols to safe identifiers (parameter names like `lambda` or `I`
     # must never reach the generated source as names).
     rename = {}
