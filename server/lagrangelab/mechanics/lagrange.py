@@ -124,17 +124,28 @@ class Derivation:
 
 
 # ---------------------------------------------------------------------------------------
-def derive(spec: SystemSpec, *, cache: bool = True, progress: Progress | None = None):
+def derive(spec: SystemSpec, *, cache: bool = True, progress: Progress | None = None) -> Derivation:
     """Derive the equations of motion of ``spec``; cached on disk by a hash of the spec."""
     if spec.kind == "free_body":
         from .free_body import derive_free_body
 
-        return derive_free_body(spec)
+        def build() -> Derivation:
+            if progress is not None:
+                progress("free body", 0.0)
+            der = derive_free_body(spec)
+            if progress is not None:
+                progress("done", 1.0)
+            return der
+    else:
+
+        def build() -> Derivation:
+            return derive_uncached(spec, progress=progress)
+
     if cache:
         from .cache import load_or_derive
 
-        return load_or_derive(spec, lambda: derive_uncached(spec, progress=progress))
-    return derive_uncached(spec, progress=progress)
+        return load_or_derive(spec, build)
+    return build()
 
 
 def ddt(expr: sp.Expr, q, q_dot, q_ddot) -> sp.Expr:
@@ -274,8 +285,10 @@ def _energies(spec: SystemSpec):
         D += spec.extra_mass_matrix
     small = all(_expands_small(e) for e in D)
     masses = [p.symbol for p in spec.parameters if p.unit == "kg"]
-    if small:
-        D = D.applyfunc(lambda e: collect_by(tidy(e), masses))
+    if small:  # tidy the upper triangle, mirror it (D is symmetric)
+        for r in range(n):
+            for c in range(r, n):
+                D[r, c] = D[c, r] = collect_by(tidy(D[r, c]), masses)
         V = collect_by(tidy(V), masses)
     if T is None or spec.extra_mass_matrix is not None:
         T = (qd.T * D * qd)[0] / 2
@@ -328,18 +341,19 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
             for c in range(r, n):
                 M[r, c] = M[c, r] = d(D[r, c], qi)
         dD.append(M)
+    # ∂L/∂q̇ = D q̇ (6.3.3), d/dt(D q̇) = D q̈ + Ḋ q̇ with Ḋ = Σ ∂D/∂q_i q̇_i (the chain rule,
+    # 6.3.4), ∂L/∂q_k = ½ q̇ᵀ ∂D/∂q_k q̇ − ∂V/∂q_k (6.3.5): the same derivatives of L, taken
+    # through the ∂D/∂q_i that the Christoffel symbols need anyway. (An independent
+    # differentiation of L itself is in the tests.)
     qd_v = sp.Matrix(qd)
+    Ddot = sp.zeros(n, n)
+    for i in range(n):
+        Ddot += dD[i] * qd[i]
+    dL_dqd = D * qd_v
+    ddt_dL = D * sp.Matrix(qdd) + Ddot * qd_v
+    dL_dq = sp.Matrix([(qd_v.T * dD[k] * qd_v)[0] / 2 - sp.diff(V, q[k]) for k in range(n)])
     if small:
-        dL_dqd = sp.Matrix([sp.expand(sp.diff(L, v)) for v in qd])
-        ddt_dL = sp.Matrix([sp.expand(ddt(e, q, qd, qdd)) for e in dL_dqd])
-        dL_dq = sp.Matrix([sp.expand(sp.diff(L, qi)) for qi in q])
-    else:  # same quantities in structured form: ∂L/∂q̇ = D q̇, d/dt(D q̇) = D q̈ + Ḋ q̇
-        Ddot = sp.zeros(n, n)
-        for i in range(n):
-            Ddot += dD[i] * qd[i]
-        dL_dqd = D * qd_v
-        ddt_dL = D * sp.Matrix(qdd) + Ddot * qd_v
-        dL_dq = sp.Matrix([(qd_v.T * dD[k] * qd_v)[0] / 2 - sp.diff(V, q[k]) for k in range(n)])
+        dL_dqd, ddt_dL, dL_dq = (M.applyfunc(sp.expand) for M in (dL_dqd, ddt_dL, dL_dq))
 
     say("Christoffel symbols", 0.3)
     c = [[[sp.Integer(0)] * n for _ in range(n)] for _ in range(n)]
@@ -347,8 +361,8 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         for j in range(i, n):
             for k in range(n):
                 e = (dD[i][k, j] + dD[j][k, i] - dD[k][i, j]) / 2
-                if small:
-                    e = tidy(e)
+                if small:  # D is tidy already, so are its derivatives: expand suffices
+                    e = sp.expand(e)
                 c[i][j][k] = c[j][i][k] = e
     gamma = [[[c[k][j][i] for k in range(n)] for j in range(n)] for i in range(n)]
     C = sp.zeros(n, n)
@@ -356,10 +370,10 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         for j in range(n):
             C[k, j] = sp.Add(*[c[i][j][k] * qd[i] for i in range(n)])
             if small:
-                C[k, j] = sp.factor_terms(tidy(C[k, j]))
+                C[k, j] = sp.factor_terms(sp.expand(C[k, j]))
     g = sp.Matrix([sp.diff(V, qi) for qi in q])
     if small:
-        g = g.applyfunc(lambda e: sp.factor_terms(tidy(e)))
+        g = g.applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
 
     say("checks", 0.5)
     from .properties import run_checks

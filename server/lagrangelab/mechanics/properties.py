@@ -130,7 +130,8 @@ def _zero(
     ``parts`` are matrices whose difference M is; their entries set the scale of "zero".
     """
     if small:
-        bad = [e for e in M if tidy(e) != 0]
+        # plain expansion first: the identities checked here are algebraic in D's entries
+        bad = [e for e in M if sp.expand(e) != 0 and tidy(e) != 0]
         if not bad:
             return True, "symbolic"
     values = _sample(spec, rng, N_POINTS)

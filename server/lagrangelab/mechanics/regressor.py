@@ -137,7 +137,7 @@ def regressor_for(
     Yfull = sp.Matrix(lhs.rows, len(order), lambda r, c: coeffs[order[c]][r])
     # Y_form A = Y_full has a solution iff Y_full A⁺ A = Y_full (A is a small rational
     # matrix, so the pseudo-inverse is exact); Y_full A⁺ is then one solution.
-    Y = (Yfull * A.pinv()).applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
+    Y = (Yfull * A.pinv()).applyfunc(sp.expand)
     resid = (Y * A - Yfull).applyfunc(sp.expand)
     if any(e != 0 for e in resid):
         missing = [str(m) for m in order if all(A[j, index[m]] == 0 for j in range(A.rows))]
@@ -164,10 +164,15 @@ def base_parameters(
     """
     if not full.ok or not full.theta:
         return None
+    from .properties import evaluate_many
+
     state = (*spec.q, *spec.q_dot, *spec.q_ddot)
-    f = sp.lambdify(state, full.Y, modules="numpy")
     rng = np.random.default_rng(seed)
-    W = np.vstack([np.asarray(f(*rng.uniform(-2, 2, len(state))), float) for _ in range(samples)])
+    values = {s: rng.uniform(-2, 2, samples) for s in state}
+    values |= {p.symbol: np.full(samples, p.default) for p in spec.parameters}
+    rows, cols = full.Y.shape
+    vals = evaluate_many(list(full.Y), values).reshape(rows, cols, samples)
+    W = vals.transpose(2, 0, 1).reshape(samples * rows, cols)  # Y stacked at the samples
     p = W.shape[1]
     scale = np.linalg.norm(W, axis=0)
     scale[scale == 0] = 1.0
@@ -180,9 +185,13 @@ def base_parameters(
     Kn, *_ = np.linalg.lstsq(W[:, kept], W, rcond=None)
     K = sp.Matrix(len(kept), p, lambda a, b: sp.nsimplify(round(Kn[a, b], 9), rational=True))
     Yb = full.Y[:, kept]
-    resid = (Yb * K - full.Y).applyfunc(sp.expand)
-    if any(e != 0 for e in resid):
-        return None
+    # exact check, column by column; a kept column is its own combination
+    for b in range(p):
+        if b in kept:
+            continue
+        combo = sum((K[a, b] * Yb[:, a] for a in range(len(kept))), sp.zeros(Yb.rows, 1))
+        if any(sp.expand(e) != 0 for e in combo - full.Y[:, b]):
+            return None
     theta = tuple(
         sp.expand(sum(K[a, b] * full.theta[b] for b in range(p))) for a in range(len(kept))
     )

@@ -50,6 +50,8 @@ def is_small(expr, limit: int = LATEX_OPS) -> bool:
 def latex_of(expr, names: dict, *, label: str = "") -> str:
     """LaTeX of an expression or matrix in the system's own symbols; summaries when huge."""
     if isinstance(expr, sp.MatrixBase):
+        if 0 in expr.shape:
+            return r"\text{(none)}"
         if all(is_small(e, LATEX_OPS) for e in expr):
             return sp.latex(expr, symbol_names=names, mat_delim="(")
         rows = []
@@ -61,7 +63,8 @@ def latex_of(expr, names: dict, *, label: str = "") -> str:
                     cells.append(sp.latex(e, symbol_names=names))
                 else:
                     ops = count_ops_fast(e)
-                    cells.append(rf"{label}_{{{r + 1}{c + 1}}}\,[{ops}\ \text{{ops}}]")
+                    index = f"{r + 1}" if expr.cols == 1 else f"{r + 1}{c + 1}"
+                    cells.append(rf"{label}_{{{index}}}\,[{ops}\ \text{{ops}}]")
             rows.append(" & ".join(cells))
         return r"\begin{pmatrix}" + r" \\ ".join(rows) + r"\end{pmatrix}"
     if is_small(expr, LATEX_OPS):
