@@ -25,6 +25,7 @@ Three parametrizations:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 import sympy as sp
@@ -153,6 +154,11 @@ def regressor_for(
     )
 
 
+def _rational(x: float) -> sp.Rational:
+    frac = Fraction(round(float(x), 9)).limit_denominator(10**6)
+    return sp.Rational(frac.numerator, frac.denominator)
+
+
 def base_parameters(
     spec: SystemSpec, full: RegressorResult, *, samples: int = 40, seed: int = 0
 ) -> BaseParameters | None:
@@ -183,7 +189,8 @@ def base_parameters(
         if np.linalg.matrix_rank(trial, tol=1e-9 * np.sqrt(W.shape[0])) > len(kept):
             kept.append(j)
     Kn, *_ = np.linalg.lstsq(W[:, kept], W, rcond=None)
-    K = sp.Matrix(len(kept), p, lambda a, b: sp.nsimplify(round(Kn[a, b], 9), rational=True))
+    # the relations are small rationals (sums of columns); the exact check below decides
+    K = sp.Matrix(len(kept), p, lambda a, b: _rational(Kn[a, b]))
     Yb = full.Y[:, kept]
     # exact check, column by column; a kept column is its own combination
     for b in range(p):
