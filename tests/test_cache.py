@@ -61,3 +61,41 @@ def test_clear_removes_entries(tmp_cache):
     ll.derive(ll.load_system("falling_mass"))
     assert cache.clear() >= 1
     assert not list((tmp_cache / "derivations").glob("*.pickle"))
+
+
+def test_large_fields_load_lazily_and_equal_the_original(tmp_cache):
+    import pickle
+
+    spec = ll.load_system("mls_3link")
+    first = ll.derive(spec)
+    again = ll.derive(spec)
+    lazy = set(again.__dict__["_lazy_blobs"])
+    assert lazy and not lazy & set(again.__dict__)  # still pickles until used
+    for name in lazy:
+        assert getattr(again, name) == getattr(first, name)
+    assert again.christoffel == first.christoffel
+    plain = pickle.loads(pickle.dumps(again))
+    assert type(plain) is type(first) and plain.mass_matrix == first.mass_matrix
+
+
+def test_corrupt_lazy_field_is_detected_and_rebuilt(tmp_cache):
+    import pickle
+
+    spec = ll.load_system("mls_3link")
+    ll.derive(spec)
+    path = cache.cache_path(spec)
+    outer = pickle.loads(path.read_bytes())
+    name, (digest, blob) = next(iter(outer["lazy"].items()))
+    outer["lazy"][name] = (digest, blob[:-10] + b"0123456789")
+    path.write_bytes(pickle.dumps(outer))
+    der = ll.derive(spec)
+    assert name in der.__dict__ or getattr(der, name) is not None
+    assert der.checks["skew_symmetry"].ok
+
+
+def test_free_body_is_cached_too(tmp_cache):
+    spec = ll.load_system("free_body")
+    first = ll.derive(spec)
+    assert cache.cache_path(spec).exists()
+    again = ll.derive(spec)
+    assert again.equations.shape == (6, 1) and again.mass_matrix == first.mass_matrix

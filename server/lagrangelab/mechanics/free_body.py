@@ -51,7 +51,6 @@ from __future__ import annotations
 import random
 from collections.abc import Sequence
 from dataclasses import dataclass
-from types import MappingProxyType
 
 import sympy as sp
 from sympy.polys.domains import QQ
@@ -474,7 +473,7 @@ def derive_free_body(spec: SystemSpec) -> FreeBodyDerivation:
         regressor=reg,
         regressor_forms=(),
         base=base,
-        checks=MappingProxyType(checks),
+        checks=checks,
         steps=(),
         body_form=body_form,
     )

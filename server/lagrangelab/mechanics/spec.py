@@ -321,7 +321,17 @@ class SystemSpec:
                         yield f"body {b.name}", sp.sympify(e)
 
     def fingerprint(self) -> str:
-        """A stable hash of everything that changes the derivation (for the disk cache)."""
+        """A stable hash of everything that changes the derivation (for the disk cache).
+
+        Memoized on the (immutable) spec: hashing the PUMA's bodies takes ~70 ms.
+        """
+        memo = self.__dict__.get("_fingerprint")
+        if memo is None:
+            memo = self._fingerprint_uncached()
+            object.__setattr__(self, "_fingerprint", memo)
+        return memo
+
+    def _fingerprint_uncached(self) -> str:
         h = hashlib.sha256()
         parts: list[str] = [self.id, self.kind, repr(self.up)]
         parts += [repr(c) for c in self.coordinates]
