@@ -19,7 +19,8 @@ LAGRANGIAN = [
     "planar_elbow",
     "planar_elbow_remote",
 ]
-EXTRA = [s for s in ("mls_3link", "puma560") if s in ll.systems.SYSTEM_IDS]
+CHAINS = ["mls_3link", "puma560"]
+ALL = [*LAGRANGIAN, *CHAINS, "free_body"]
 
 
 def model_of(system_id):
@@ -43,12 +44,18 @@ def random_params(spec, rng):
     }
 
 
-@pytest.mark.parametrize("system_id", LAGRANGIAN)
+def random_q(model, rng, batch=()):
+    q = rng.uniform(-2, 2, (*batch, model.nq))
+    return model.normalize(q)  # the free body's quaternion part must be a unit quaternion
+
+
+@pytest.mark.parametrize("system_id", ALL)
 def test_inverse_of_forward_dynamics_is_identity(system_id):
     model = model_of(system_id)
     rng = np.random.default_rng(1)
     for _ in range(10):
-        q, qd, tau = random_state(model.n, rng)
+        _, qd, tau = random_state(model.n, rng)
+        q = random_q(model, rng)
         params = random_params(model.der.spec, rng)
         qdd = model.forward_dynamics(q, qd, tau, params)
         assert np.allclose(model.inverse_dynamics(q, qd, qdd, params), tau, atol=1e-9)
@@ -59,7 +66,7 @@ def test_inverse_of_forward_dynamics_is_identity(system_id):
         )
 
 
-@pytest.mark.parametrize("system_id", LAGRANGIAN)
+@pytest.mark.parametrize("system_id", [*LAGRANGIAN, "mls_3link"])
 def test_compiled_equals_symbolic_substitution(system_id):
     model = model_of(system_id)
     der = model.der
@@ -93,11 +100,12 @@ def test_compiled_equals_symbolic_substitution(system_id):
     assert np.allclose(Y @ model.theta(params), ev(der.equations).ravel())
 
 
-@pytest.mark.parametrize("system_id", LAGRANGIAN)
+@pytest.mark.parametrize("system_id", ALL)
 def test_batched_equals_unbatched(system_id):
     model = model_of(system_id)
     rng = np.random.default_rng(3)
-    q, qd, tau = random_state(model.n, rng, batch=(4, 3))
+    _, qd, tau = random_state(model.n, rng, batch=(4, 3))
+    q = random_q(model, rng, batch=(4, 3))
     qdd = model.forward_dynamics(q, qd, tau)
     assert qdd.shape == (4, 3, model.n)
     for a in range(4):
@@ -106,6 +114,12 @@ def test_batched_equals_unbatched(system_id):
             assert np.allclose(one, qdd[a, b], atol=1e-12)
     assert model.mass_matrix(q).shape == (4, 3, model.n, model.n)
     assert model.kinetic_energy(q, qd).shape == (4, 3)
+    D = model.mass_matrix(q)
+    assert np.allclose(model.mass_matrix(q[1, 2]), D[1, 2])
+    assert np.allclose(
+        model.inverse_dynamics(q, qd, qdd)[2, 1],
+        model.inverse_dynamics(q[2, 1], qd[2, 1], qdd[2, 1]),
+    )
 
 
 def test_singular_mass_matrix_is_a_clear_error():
@@ -212,6 +226,30 @@ def test_gravity_compensation_holds_the_planar_elbow_still():
     assert np.max(np.abs(tr.q - target)) < 1e-9
 
 
+@pytest.mark.parametrize(
+    "system_id, pose",
+    [
+        ("mls_3link", [0.4, 0.6, -0.9]),
+        ("puma560", [0.3, 0.8, -1.2, 0.5, 0.7, -0.4]),
+    ],
+)
+def test_gravity_compensation_holds_the_arms_still(system_id, pose):
+    model = model_of(system_id)
+    zero = np.zeros(model.n)
+    tr = simulate(
+        model,
+        pose,
+        zero,
+        duration=2.0,
+        dt=1e-3,
+        input={"type": "pd_gravity", "kp": 0.0, "kd": 0.0, "target": pose},
+    )
+    assert tr.warning is None
+    assert np.max(np.abs(tr.q - pose)) < 1e-9
+    fall = simulate(model, pose, zero, duration=0.5, dt=1e-3)  # without it the arm falls
+    assert np.max(np.abs(fall.q - pose)) > 1e-2
+
+
 def test_pd_gravity_and_computed_torque_reach_the_set_point():
     model = model_of("planar_elbow")
     for kind in ("pd_gravity", "computed_torque"):
@@ -265,7 +303,7 @@ def test_blow_up_stops_with_a_warning_not_an_exception():
     assert len(tr.t) >= 1 and np.all(np.isfinite(tr.q))
 
 
-@pytest.mark.parametrize("system_id", LAGRANGIAN)
+@pytest.mark.parametrize("system_id", [*LAGRANGIAN, *CHAINS])
 def test_c_backend_equals_numpy_backend(system_id):
     model = model_of(system_id)
     if model.c is None:

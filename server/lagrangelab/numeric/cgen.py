@@ -11,6 +11,7 @@ Generated functions (n = velocities, nq = coordinates, P = parameters):
 
 * ``fd(q, v, tau, p, qdd) -> int`` — q̈ = D⁻¹(τ − C v − g); returns 1 if D is not SPD;
 * ``fd_batch(N, q, v, tau, p, qdd) -> int`` — the same over N contiguous states;
+* ``id(q, v, qdd, p, tau)`` and ``id_batch`` — τ = D q̈ + C q̇ + g;
 * ``rk4(q, v, tau, p, h, steps, q_out, v_out) -> int`` — ``steps`` RK4 steps with constant τ
   (only for systems with q̇ = v).
 """
@@ -123,6 +124,23 @@ int fd_batch(long count, const double* q, const double* v, const double* tau,
     bad |= fd(q + s * NQ, v + s * N, tau + s * N, p + s * p_stride, qdd + s * N);
   return bad;
 }}
+/* τ = D q̈ + C q̇ + g */
+int id(const double* q, const double* v, const double* a, const double* p, double* tau) {{
+  double D[N * N], hv[N];
+  dyn(q, v, p, D, hv);
+  for (int i = 0; i < N; i++) {{
+    double t = hv[i];
+    for (int j = 0; j < N; j++) t += D[i * N + j] * a[j];
+    tau[i] = t;
+  }}
+  return 0;
+}}
+int id_batch(long count, const double* q, const double* v, const double* a,
+             const double* p, long p_stride, double* tau) {{
+  for (long s = 0; s < count; s++)
+    id(q + s * NQ, v + s * N, a + s * N, p + s * p_stride, tau + s * N);
+  return 0;
+}}
 int dynamics(const double* q, const double* v, const double* p, double* D, double* hv) {{
   dyn(q, v, p, D, hv);
   return 0;
@@ -161,8 +179,11 @@ class CDynamics:
         for name in ("fd", "dynamics"):
             getattr(lib, name).argtypes = [_P] * 5
             getattr(lib, name).restype = ctypes.c_int
-        lib.fd_batch.argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, _P]
-        lib.fd_batch.restype = ctypes.c_int
+        for name in ("fd_batch", "id_batch"):
+            getattr(lib, name).argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, _P]
+            getattr(lib, name).restype = ctypes.c_int
+        lib.id.argtypes = [_P] * 5
+        lib.id.restype = ctypes.c_int
         lib.rk4.argtypes = [_P, _P, _P, _P, ctypes.c_double, ctypes.c_long]
         lib.rk4.restype = ctypes.c_int
 
@@ -172,27 +193,32 @@ class CDynamics:
 
     def forward_dynamics(self, q, v, tau, p) -> np.ndarray | None:
         """q̈ for one state or a batch; ``None`` when D is not positive definite."""
-        q, v, tau, p = self._c(q), self._c(v), self._c(tau), self._c(p)
-        if q.ndim == 1 and v.ndim == 1 and tau.ndim == 1:
+        return self._call(self.lib.fd, self.lib.fd_batch, q, v, tau, p)
+
+    def inverse_dynamics(self, q, v, qdd, p) -> np.ndarray:
+        """τ = D q̈ + C q̇ + g for one state or a batch."""
+        return self._call(self.lib.id, self.lib.id_batch, q, v, qdd, p)
+
+    def _call(self, one, many, q, v, x, p) -> np.ndarray | None:
+        q, v, x, p = self._c(q), self._c(v), self._c(x), self._c(p)
+        if q.ndim == 1 and v.ndim == 1 and x.ndim == 1:
             out = np.empty(self.n)
-            bad = self.lib.fd(
-                q.ctypes.data, v.ctypes.data, tau.ctypes.data, p.ctypes.data, out.ctypes.data
-            )
+            bad = one(q.ctypes.data, v.ctypes.data, x.ctypes.data, p.ctypes.data, out.ctypes.data)
             return None if bad else out
-        shape = np.broadcast_shapes(q.shape[:-1], v.shape[:-1], tau.shape[:-1], p.shape[:-1])
+        shape = np.broadcast_shapes(q.shape[:-1], v.shape[:-1], x.shape[:-1], p.shape[:-1])
         q = self._c(np.broadcast_to(q, (*shape, self.nq)))
         v = self._c(np.broadcast_to(v, (*shape, self.n)))
-        tau = self._c(np.broadcast_to(tau, (*shape, self.n)))
+        x = self._c(np.broadcast_to(x, (*shape, self.n)))
         p_stride = 0 if p.ndim == 1 else p.shape[-1]
         if p.ndim > 1:
             p = self._c(np.broadcast_to(p, (*shape, p.shape[-1])))
         out = np.empty((*shape, self.n))
         count = int(np.prod(shape)) if shape else 1
-        bad = self.lib.fd_batch(
+        bad = many(
             count,
             q.ctypes.data,
             v.ctypes.data,
-            tau.ctypes.data,
+            x.ctypes.data,
             p.ctypes.data,
             p_stride,
             out.ctypes.data,

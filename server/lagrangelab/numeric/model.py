@@ -242,6 +242,9 @@ class CompiledModel:
 
     def inverse_dynamics(self, q, qd, qdd, params=None) -> np.ndarray:
         """τ = D(q) q̈ + C(q, q̇) q̇ + g(q) (Spong 6.3.12), shape (..., n)."""
+        c = self.c
+        if c is not None:
+            return c.inverse_dynamics(q, qd, qdd, self.params_array(params))
         out = self._kernel("dynamics")(q, qd, self.params_array(params))
         return np.einsum("...ij,...j->...i", out["D"], qdd) + out["h"][..., 0]
 
