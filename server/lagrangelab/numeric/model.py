@@ -42,7 +42,7 @@ log = logging.getLogger(__name__)
 
 __all__ = ["CompiledModel", "SingularMassMatrix", "compile_model"]
 
-CODEGEN_FORMAT = 1
+CODEGEN_FORMAT = 2
 
 
 class SingularMassMatrix(np.linalg.LinAlgError):
