@@ -130,6 +130,17 @@ def simulate(
         Vs.append(float(V))
         Ps.append(float(tau @ v))
 
+    def energy_warning(t) -> str | None:
+        """A conservative run whose energy grew by > 10 % has gone unstable."""
+        E, scale = Ts[-1] + Vs[-1], max(abs(E0), max(Ts), 1e-9)
+        if E - E0 <= 0.1 * scale:
+            return None
+        return (
+            f"stopped at t = {t:.4g} s: the energy grew by {(E - E0) / scale:.0%} "
+            "without any input — the motion is too fast for this dt; reduce dt or use "
+            "'rk45'"
+        )
+
     warning = None
     record(0.0)
     E0 = Ts[0] + Vs[0]
@@ -154,16 +165,9 @@ def simulate(
                 warning = f"stopped at t = {t:.4g} s: the state became non-finite (blow-up)"
                 break
             record(t)
-            if no_input:
-                E = Ts[-1] + Vs[-1]
-                scale = max(abs(E0), max(Ts), 1e-9)
-                if E - E0 > 0.1 * scale:
-                    warning = (
-                        f"stopped at t = {t:.4g} s: the energy grew by "
-                        f"{(E - E0) / scale:.0%} without any input — the motion is "
-                        "too fast for this dt; reduce dt or use 'rk45'"
-                    )
-                    break
+            warning = energy_warning(t) if no_input else None
+            if warning:
+                break
             if progress is not None:
                 progress(k / steps)
         steps = 0  # skip the Python loop
@@ -198,16 +202,9 @@ def simulate(
             break
         if k % every == 0 or k == steps:
             record(t)
-            if no_input:
-                E = Ts[-1] + Vs[-1]
-                scale = max(abs(E0), max(Ts), 1e-9)
-                if E - E0 > 0.1 * scale:
-                    warning = (
-                        f"stopped at t = {t:.4g} s: the energy grew by "
-                        f"{(E - E0) / scale:.0%} without any input — the motion is "
-                        "too fast for this dt; reduce dt or use 'rk45'"
-                    )
-                    break
+            warning = energy_warning(t) if no_input else None
+            if warning:
+                break
             if progress is not None:
                 progress(k / steps)
     P = np.array(Ps)
