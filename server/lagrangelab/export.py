@@ -355,8 +355,53 @@ def derivation_to_dict(der: Derivation) -> dict[str, Any]:
     key = (spec.id, spec.fingerprint())
     cached = _CACHE.get(key)
     if cached is None:
-        cached = _CACHE[key] = _build(der)
+        cached = _load_disk(der)
+        if cached is None:
+            cached = _build(der)
+            _store_disk(der, cached)
+        _CACHE[key] = cached
     return cached
+
+
+EXPORT_FORMAT = 1
+
+
+def _disk_path(der: Derivation):
+    from .mechanics.cache import cache_dir
+
+    spec = der.spec
+    return cache_dir() / "exports" / f"{spec.id}-{spec.fingerprint()}-e{EXPORT_FORMAT}.json"
+
+
+def _load_disk(der: Derivation) -> dict[str, Any] | None:
+    """The exported dict from the disk cache (the PUMA's takes ~8 s to build), or None."""
+    import json
+
+    try:
+        data = json.loads(_disk_path(der).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError) as exc:
+        log.warning("export cache of %s not used (%s); rebuilding", der.spec.id, exc)
+        return None
+    ok = isinstance(data, dict) and {"steps", "results", "checks"} <= data.keys()
+    return data if ok else None
+
+
+def _store_disk(der: Derivation, data: dict[str, Any]) -> None:
+    import json
+    import os
+    import tempfile
+
+    path = _disk_path(der)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh)
+        os.replace(tmp, path)
+    except (OSError, TypeError, ValueError) as exc:
+        log.warning("cannot write the export cache of %s: %s", der.spec.id, exc)
 
 
 def _build(der: Derivation) -> dict[str, Any]:
