@@ -3,19 +3,23 @@
 Routes:
 
 * ``/api/...`` — the JSON API (:mod:`lagrangelab.api`), documented at ``/docs``;
-* ``/`` — ``web/index.html``, ``/static/...`` — the other files of ``web/`` (ES modules, CSS).
+* ``/`` — ``web/index.html``, ``/static/...`` — the other files of ``web/`` (ES modules, CSS);
+* ``/viewer/{session}/`` — the live 3D view of a session (viser's client, its websocket
+  proxied to the internal viser server, :mod:`lagrangelab.viewer`).
 
 Settings come from the environment (:meth:`Settings.from_env`):
 
-=====================  ======================  ==============================================
-variable               default                 meaning
-=====================  ======================  ==============================================
-``LAGRANGELAB_HOST``   ``127.0.0.1``           interface ``lagrangelab serve`` binds to
-``LAGRANGELAB_PORT``   ``8000``                its port
-``LAGRANGELAB_WARM``   off (``serve``: on)     derive every built-in system at startup
-``LAGRANGELAB_WEB``    the repository's web/   folder of the static pages
-``LAGRANGELAB_CACHE``  ~/.cache/lagrangelab    derivation cache (read by ``mechanics.cache``)
-=====================  ======================  ==============================================
+======================  ======================  ==============================================
+variable                default                 meaning
+======================  ======================  ==============================================
+``LAGRANGELAB_HOST``    ``127.0.0.1``           interface ``lagrangelab serve`` binds to
+``LAGRANGELAB_PORT``    ``8000``                its port
+``LAGRANGELAB_WARM``    off (``serve``: on)     derive every built-in system at startup
+``LAGRANGELAB_WEB``     the repository's web/   folder of the static pages
+``LAGRANGELAB_CACHE``   ~/.cache/lagrangelab    derivation cache (read by ``mechanics.cache``)
+``LAGRANGELAB_EXPIRY``  ``60``                  seconds a live session lasts unwatched
+``LAGRANGELAB_VIEWER``  on                      run the 3D viewer (viser, 127.0.0.1 only)
+======================  ======================  ==============================================
 
 >>> from fastapi.testclient import TestClient
 >>> client = TestClient(create_app(Settings(warm=False)))
@@ -42,6 +46,9 @@ from . import __version__
 from .api import api_router
 from .api.deps import DerivationStore, load_available
 from .api.errors import install_error_handlers
+from .scenes.hub import ViewerHub
+from .simulation import SessionManager
+from .viewer import router as viewer_router
 
 log = logging.getLogger(__name__)
 
@@ -85,6 +92,12 @@ class Settings:
     warm: bool = False
     web_dir: Path = field(default=DEFAULT_WEB_DIR)
     cache: bool = True
+    session_expiry: float = 60.0
+    """Seconds a live session survives with no viewer, no stream and no API call."""
+    viewer: bool = True
+    """Run the viser server of the 3D views (on 127.0.0.1, an internal port)."""
+    viewer_port: int = 0
+    """Its port (0: any free port; only the app's proxy talks to it)."""
 
     @classmethod
     def from_env(
@@ -105,11 +118,20 @@ class Settings:
         if not 0 <= port <= 65535:
             raise ValueError(f"LAGRANGELAB_PORT={port} is outside 0 … 65535")
         web = env.get("LAGRANGELAB_WEB")
+        expiry_raw = env.get("LAGRANGELAB_EXPIRY", "60")
+        try:
+            expiry = float(expiry_raw)
+        except ValueError:
+            raise ValueError(f"LAGRANGELAB_EXPIRY={expiry_raw!r} is not a number") from None
+        if not expiry > 0:
+            raise ValueError(f"LAGRANGELAB_EXPIRY={expiry} must be > 0 seconds")
         return cls(
             host=env.get("LAGRANGELAB_HOST", "127.0.0.1"),
             port=port,
             warm=_env_bool(env, "LAGRANGELAB_WARM", warm_default),
             web_dir=Path(web).expanduser().resolve() if web else DEFAULT_WEB_DIR,
+            session_expiry=expiry,
+            viewer=_env_bool(env, "LAGRANGELAB_VIEWER", True),
         )
 
 
@@ -129,10 +151,17 @@ def _lifespan(settings: Settings):
             )
             log.info("warming the derivation cache in the background")
             thread.start()
+        sessions: SessionManager = app.state.sessions
+        sessions.start()
+        hub: ViewerHub = app.state.viewer
+        if settings.viewer:
+            hub.start()
         try:
             yield
         finally:
             stop.set()
+            hub.stop()
+            sessions.stop()
 
     return lifespan
 
@@ -149,10 +178,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.derivations = DerivationStore(cache=settings.cache)
+    app.state.sessions = SessionManager(expiry=settings.session_expiry)
+    app.state.viewer = ViewerHub(app.state.sessions, port=settings.viewer_port)
     # The PUMA 560's derivation is ~6 MB of JSON, mostly repetitive sympy text: gzip ~10×.
     app.add_middleware(GZipMiddleware, minimum_size=2048, compresslevel=6)
     install_error_handlers(app)
     app.include_router(api_router)
+    app.include_router(viewer_router)
 
     web = settings.web_dir
     if not (web / "index.html").is_file():

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from .routes import dynamics, systems
+from .routes import dynamics, sessions, systems
 
 api_router = APIRouter(prefix="/api")
 api_router.include_router(systems.router)
 api_router.include_router(dynamics.router)
+api_router.include_router(sessions.router)

@@ -1,0 +1,310 @@
+"""Live sessions: PATCH-to-scene latency, CPU per session, sessions that keep 60 Hz.
+
+Runs the app under uvicorn in a child process (so its CPU time can be read from
+``/proc``) and, in this process, fake 3D viewers: websocket clients of ``/viewer/{id}``
+through the app's proxy, which introduce themselves to viser with one camera message, as
+a browser does, and then read every scene update (they do not render).
+
+1. **Latency**: a running planar_elbow session with one viewer; ``PATCH`` ``l1`` back and
+   forth; the time from sending the PATCH to the first websocket frame that carries the
+   resized link (a ``dimensions`` update) — HTTP, the wait for the next tick, drawing,
+   viser and the proxy included. Goal: p95 ≤ 50 ms.
+2. **CPU per live session** at 60 Hz (physics at 1 ms + energies + drawing for one
+   viewer + the proxy), for the pendulum, planar_elbow and the PUMA 560: the server's CPU
+   time over a window, minus its idle CPU, per session.
+3. **Capacity**: how many sessions with a viewer each keep 60 Hz with < 1 % late frames
+   (``GET /api/sessions``: frames and late frames of the shared ticker).
+
+    .venv/bin/python bench/sessions.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import os
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import websockets
+from websockets.asyncio.client import connect
+
+ROOT = Path(__file__).resolve().parents[1]
+TICKS = os.sysconf("SC_CLK_TCK")
+Q0 = {  # away from equilibria, so that every frame moves
+    "inverted_pendulum": [0.3],
+    "planar_elbow": [0.5, 0.3],
+    "puma560": [0.1, -0.4, 0.3, 0.2, 0.5, 0.1],
+}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _cpu_seconds(pid: int) -> float:
+    """utime + stime of a process and its threads (s), from /proc/<pid>/stat."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / TICKS
+
+
+def _camera_message() -> bytes:
+    # a browser's first message: its camera; viser registers the client on it
+    import msgspec
+    from viser import _messages
+
+    msg = _messages.ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(3.0, -3.0, 2.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=480,
+        image_width=640,
+        look_at=(0.0, 0.0, 0.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
+    return msgspec.msgpack.encode(msg.as_serializable_dict())
+
+
+def _payload(data: bytes | str) -> bytes:
+    """The msgpack part of one viser websocket frame: [8 bytes: size] [8 bytes:
+    compressed size] [zstd(msgpack)] [binary buffers] (viser's wire format)."""
+    import zstandard
+
+    if not isinstance(data, bytes) or len(data) < 16:
+        return b""
+    n = int.from_bytes(data[8:16], "little")
+    return zstandard.ZstdDecompressor().decompress(data[16 : 16 + n])
+
+
+class Server:
+    """The app in a child process on a free port."""
+
+    def __init__(self):
+        self.port = _free_port()
+        self.base = f"http://127.0.0.1:{self.port}"
+        env = dict(os.environ, LAGRANGELAB_EXPIRY="600", PYTHONUNBUFFERED="1")
+        self.proc = subprocess.Popen(
+            [
+                sys.executable, "-m", "uvicorn", "--factory", "lagrangelab.app:create_app",
+                "--host", "127.0.0.1", "--port", str(self.port), "--log-level", "warning",
+            ],
+            cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        self.http = httpx.Client(base_url=self.base, timeout=120)
+        deadline = time.monotonic() + 60
+        while True:
+            try:
+                if self.http.get("/api/sessions").status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            if time.monotonic() > deadline or self.proc.poll() is not None:
+                raise RuntimeError("the server did not start")
+            time.sleep(0.2)
+
+    def create(self, system: str, **body) -> str:
+        r = self.http.post("/api/sessions", json={"system": system, **body})
+        r.raise_for_status()
+        return r.json()["id"]
+
+    def delete_all(self, ids) -> None:
+        for sid in ids:
+            self.http.delete(f"/api/sessions/{sid}")
+
+    def stats(self) -> dict:
+        return self.http.get("/api/sessions").json()
+
+    def cpu(self) -> float:
+        return _cpu_seconds(self.proc.pid)
+
+    def close(self) -> None:
+        self.http.close()
+        self.proc.terminate()
+        try:
+            self.proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+
+
+class Viewer:
+    """A fake browser: reads every scene update of one session through the proxy."""
+
+    def __init__(self, base: str, sid: str):
+        import viser
+
+        self.url = base.replace("http", "ws", 1) + f"/viewer/{sid}"
+        self.protocol = f"viser-v{viser.__version__}"
+        self.messages = 0
+        self.watch: bytes | None = None
+        self.seen: asyncio.Future | None = None
+        self.ws = None
+        self.task: asyncio.Task | None = None
+
+    async def start(self) -> None:
+        self.ws = await connect(
+            self.url,
+            subprotocols=[self.protocol],
+            max_size=None,
+            compression=None,  # type: ignore[list-item]
+        )
+        await self.ws.send(_camera_message())
+        self.task = asyncio.create_task(self._read())
+
+    async def _read(self) -> None:
+        try:
+            async for data in self.ws:
+                self.messages += 1
+                if self.seen is not None and not self.seen.done():
+                    if self.watch is None or self.watch in _payload(data):
+                        self.seen.set_result(time.perf_counter())
+        except websockets.exceptions.ConnectionClosed:
+            pass
+
+    def expect(self, needle: bytes | None) -> asyncio.Future:
+        self.watch = needle
+        self.seen = asyncio.get_running_loop().create_future()
+        return self.seen
+
+    async def close(self) -> None:
+        if self.ws is not None:
+            await self.ws.close()
+        if self.task is not None:
+            await asyncio.gather(self.task, return_exceptions=True)
+
+
+async def _attach(server: Server, ids: list[str]) -> list[Viewer]:
+    viewers = [Viewer(server.base, sid) for sid in ids]
+    for i in range(0, len(viewers), 20):  # a few at a time, as a class would arrive
+        await asyncio.gather(*(v.start() for v in viewers[i : i + 20]))
+    deadline = time.monotonic() + 30
+    while any(server.http.get(f"/api/sessions/{sid}").json()["viewers"] < 1 for sid in ids):
+        if time.monotonic() > deadline:
+            raise RuntimeError("viewers did not attach")
+        await asyncio.sleep(0.2)
+    return viewers
+
+
+def _percentile(xs: list[float], q: float) -> float:
+    xs = sorted(xs)
+    k = min(len(xs) - 1, max(0, round(q / 100 * (len(xs) - 1))))
+    return xs[k]
+
+
+async def latency(server: Server, n: int) -> dict[str, float]:
+    sid = server.create("planar_elbow", q0=Q0["planar_elbow"])
+    (viewer,) = await _attach(server, [sid])
+    await asyncio.sleep(1.0)
+    out = []
+    async with httpx.AsyncClient(base_url=server.base, timeout=30) as http:
+        for k in range(n):
+            seen = viewer.expect(b"dimensions")  # the resized link: a geometry update
+            t0 = time.perf_counter()
+            r = await http.patch(
+                f"/api/sessions/{sid}", json={"params": {"l1": 1.0 + 0.2 * (k % 2 == 0)}}
+            )
+            r.raise_for_status()
+            t1 = await asyncio.wait_for(seen, timeout=5)
+            out.append(1e3 * (t1 - t0))
+            await asyncio.sleep(0.05 + 0.05 * (k % 3))  # not in phase with the ticker
+    await viewer.close()
+    server.delete_all([sid])
+    return {"p50": statistics.median(out), "p95": _percentile(out, 95), "max": max(out)}
+
+
+async def cpu_per_session(server: Server, system: str, n: int, window: float, *, viewers: bool):
+    ids = [server.create(system, q0=Q0[system]) for _ in range(n)]
+    vs = await _attach(server, ids) if viewers else []
+    await asyncio.sleep(1.5)
+    s0, c0, w0 = server.stats(), server.cpu(), time.perf_counter()
+    await asyncio.sleep(window)
+    s1, c1, w1 = server.stats(), server.cpu(), time.perf_counter()
+    for v in vs:
+        await v.close()
+    server.delete_all(ids)
+    frames = s1["frames"] - s0["frames"]
+    late = s1["late"] - s0["late"]
+    return {
+        "cpu": (c1 - c0) / (w1 - w0),
+        "late": late / frames if frames else 1.0,
+        "tick_ms": s1["mean_tick_ms"],
+        "fps": frames / (w1 - w0),
+    }
+
+
+async def idle_cpu(server: Server, window: float) -> float:
+    c0, w0 = server.cpu(), time.perf_counter()
+    await asyncio.sleep(window)
+    return (server.cpu() - c0) / (time.perf_counter() - w0)
+
+
+async def main(quick: bool) -> None:
+    server = Server()
+    try:
+        for system in ("inverted_pendulum", "planar_elbow", "puma560"):  # compile once
+            server.delete_all([server.create(system)])
+        window = 3.0 if quick else 5.0
+        base = await idle_cpu(server, window)
+        print(f"idle server CPU: {100 * base:.1f} % of one core\n")
+
+        lat = await latency(server, 40 if quick else 100)
+        print("PATCH of l1 → first scene update with the resized link (ms, end to end)")
+        print(
+            f"  p50 {lat['p50']:.1f}   p95 {lat['p95']:.1f}   max {lat['max']:.1f}"
+            "   (goal p95 ≤ 50)\n"
+        )
+
+        print("CPU per live session at 60 Hz (% of one core; physics 1 ms RK4)")
+        print(f"  {'system':<18}{'sessions':>9}{'viewer':>8}{'CPU/session':>13}{'late':>8}")
+        for system, n in (("inverted_pendulum", 10), ("planar_elbow", 10), ("puma560", 4)):
+            for with_viewer in (False, True):
+                r = await cpu_per_session(server, system, n, window, viewers=with_viewer)
+                per = 100 * (r["cpu"] - base) / n
+                print(
+                    f"  {system:<18}{n:>9}{'yes' if with_viewer else 'no':>8}"
+                    f"{per:>12.2f}%{100 * r['late']:>7.2f}%"
+                )
+        print()
+
+        print("Sessions that keep 60 Hz (< 1 % late frames of the shared ticker)")
+        print(
+            f"  {'system':<18}{'viewer':>7}{'sessions':>9}{'late':>8}{'tick ms':>9}"
+            f"{'fps':>6}{'CPU':>7}"
+        )
+        best: dict[tuple[str, bool], int] = {}
+        plans = (
+            (True, (20, 30, 40, 50) if quick else (20, 25, 30, 35, 40, 50)),
+            (False, (100, 200) if quick else (100, 200, 300, 400)),
+        )
+        for with_viewer, counts in plans:
+            for system in ("inverted_pendulum", "planar_elbow"):
+                for n in counts:
+                    r = await cpu_per_session(server, system, n, window, viewers=with_viewer)
+                    print(
+                        f"  {system:<18}{'yes' if with_viewer else 'no':>7}{n:>9}"
+                        f"{100 * r['late']:>7.2f}%{r['tick_ms']:>9.2f}{r['fps']:>6.1f}"
+                        f"{100 * r['cpu']:>6.0f}%"
+                    )
+                    if r["late"] >= 0.01:
+                        break
+                    best[system, with_viewer] = n
+        print()
+        for (system, with_viewer), n in best.items():
+            what = "with a viewer each" if with_viewer else "without a viewer (physics + energies)"
+            print(f"  {system}: {n} sessions {what} keep 60 Hz")
+    finally:
+        server.close()
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="shorter windows, fewer points")
+    asyncio.run(main(ap.parse_args().quick))

@@ -1,0 +1,291 @@
+"""``/api/sessions``: live simulations with a 3D view and a state stream.
+
+* ``POST /api/sessions {system, params?, q0?, qd0?, integrator?, input?, running?, speed?}``
+  → ``{id, viewer_url, stream_url, …state}``;
+* ``GET /api/sessions/{id}`` → ``{t, q, qd, kinetic_energy, potential_energy, running,
+  warning, …}``;
+* ``PATCH /api/sessions/{id}`` with any of ``{params, input, q0, qd0, running, reset,
+  speed}``: parameters and inputs change the running motion; ``q0``/``qd0``/``reset``
+  restart from the initial state;
+* ``DELETE /api/sessions/{id}``;
+* ``WS /api/sessions/{id}/stream``: the state as JSON text messages at the display rate.
+
+Validation as in the dynamics API: 422 ``{detail: [{loc, msg}]}`` naming the field and
+the allowed range; an unknown session id is a 404 (an unknown system too).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import json
+import logging
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from fastapi import APIRouter, Depends, HTTPException, Request, Response, WebSocket
+from pydantic import BaseModel, ConfigDict, Field
+from starlette.websockets import WebSocketDisconnect
+
+from ...numeric.inputs import InputError
+from ...simulation.manager import SessionLimit, SessionManager
+from ...simulation.session import MAX_SPEED, MIN_SPEED, Session, SessionError
+from ...viewer import viewer_url
+from ..deps import get_system
+from .dynamics import MODELS, Finite, Vector, _error, check_params, check_vector
+
+log = logging.getLogger(__name__)
+
+router = APIRouter(prefix="/sessions", tags=["sessions"])
+
+
+class SessionIn(BaseModel):
+    """A new live simulation."""
+
+    model_config = ConfigDict(extra="forbid")
+    system: str = Field(description="a built-in system id (GET /api/systems)")
+    params: dict[str, Finite] | None = Field(None, description="parameters by name")
+    q0: Vector | None = Field(None, description="initial coordinates (default: zeros)")
+    qd0: Vector | None = Field(None, description="initial velocities (default: zeros)")
+    integrator: Literal["rk4", "midpoint", "rk45"] = Field(
+        "rk4", description="rk4 (fixed 1 ms step), midpoint (symplectic), rk45 (adaptive)"
+    )
+    input: dict[str, Any] | None = Field(
+        None, description="{type: none|constant|step|ramp|sine|pd|pd_gravity|…, …}"
+    )
+    running: bool = Field(True, description="start playing at once")
+    speed: Finite = Field(1.0, ge=MIN_SPEED, le=MAX_SPEED, description="time scale, 0.01 … 10")
+
+
+class SessionPatch(BaseModel):
+    """Changes to a live simulation; every field is optional."""
+
+    model_config = ConfigDict(extra="forbid")
+    params: dict[str, Finite] | None = Field(None, description="parameters to change")
+    input: dict[str, Any] | None = Field(
+        None, description="the new input ({} or {type: none} removes it)"
+    )
+    q0: Vector | None = Field(None, description="new initial coordinates: restarts")
+    qd0: Vector | None = Field(None, description="new initial velocities: restarts")
+    running: bool | None = Field(None, description="play (true) or pause (false)")
+    reset: bool = Field(False, description="restart from the initial state")
+    speed: Finite | None = Field(None, ge=MIN_SPEED, le=MAX_SPEED, description="0.01 … 10")
+
+
+class SessionState(BaseModel):
+    id: str
+    system: str
+    t: float = Field(description="simulated time, s")
+    q: list[float]
+    qd: list[float]
+    u: list[float] = Field(description="physical inputs applied now")
+    kinetic_energy: float | None
+    potential_energy: float | None
+    running: bool
+    warning: str | None
+    speed: float
+    frame: int = Field(description="counts changes of the state")
+    params: dict[str, float]
+    input: dict[str, Any] | None
+    integrator: str
+    q0: list[float]
+    qd0: list[float]
+    viewers: int = Field(description="3D views attached now")
+    streams: int = Field(description="state streams attached now")
+    scene_updates: int = Field(description="frames drawn in the 3D views so far")
+
+
+class SessionCreated(SessionState):
+    viewer_url: str = Field(description="the 3D view of this session (for an iframe)")
+    stream_url: str = Field(description="websocket of the state at the display rate")
+
+
+def get_manager(request: Request) -> SessionManager:
+    return request.app.state.sessions
+
+
+ManagerDep = Annotated[SessionManager, Depends(get_manager)]
+ERRORS = {
+    404: {"description": "unknown session or system"},
+    422: {"description": "a field has the wrong length or is out of range"},
+}
+
+
+def _session(manager: SessionManager, session_id: str) -> Session:
+    s = manager.find(session_id)
+    if s is None:
+        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+    return s
+
+
+def _names(s: Session, velocities: bool = False) -> str:
+    return ", ".join(s.model.velocity_names if velocities else s.model.coordinate_names)
+
+
+def _check_q0(model, q0) -> np.ndarray | None:
+    q = check_vector("q0", q0, model.nq, ", ".join(model.coordinate_names))
+    if q is not None and model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
+        raise _error(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
+    return q
+
+
+def _input_error(exc: Exception) -> HTTPException:
+    if isinstance(exc, InputError):
+        return _error(["input", exc.field], str(exc))
+    return _error(["input"], f"malformed input: {exc}")
+
+
+@router.post(
+    "", response_model=SessionCreated, status_code=201, responses=ERRORS, summary="Start one"
+)
+def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> dict[str, Any]:
+    """Start a live simulation of a built-in system; open ``viewer_url`` to see it."""
+    spec = get_system(body.system)
+    model = MODELS.get(spec)
+    params = check_params(spec, body.params)
+    q0 = _check_q0(model, body.q0)
+    qd0 = check_vector("qd0", body.qd0, model.n, ", ".join(model.velocity_names))
+    try:
+        s = manager.create(
+            model,
+            params=params,
+            q0=q0,
+            qd0=qd0,
+            integrator=body.integrator,
+            input=body.input,
+            running=body.running,
+            speed=body.speed,
+        )
+    except SessionLimit as exc:
+        raise HTTPException(429, str(exc)) from exc
+    except SessionError as exc:
+        raise _error([exc.field], str(exc)) from exc
+    except (InputError, TypeError, ValueError) as exc:
+        raise _input_error(exc) from exc
+    out = s.details()
+    out["viewer_url"] = viewer_url(request, s.id)
+    base = str(request.base_url).rstrip("/").replace("http", "ws", 1)
+    out["stream_url"] = f"{base}/api/sessions/{s.id}/stream"
+    return out
+
+
+class TickerOut(BaseModel):
+    sessions: int = Field(description="live sessions")
+    frames: int = Field(description="display frames run since start")
+    late: int = Field(description="frames that ended after their deadline")
+    late_fraction: float
+    mean_tick_ms: float = Field(description="mean time one frame of all sessions took")
+    worst_tick_ms: float
+
+
+@router.get("", response_model=TickerOut, summary="How the session ticker keeps up")
+def ticker_stats(manager: ManagerDep) -> dict[str, Any]:
+    """Counts of the shared 60 Hz ticker (no session ids: they are the viewers' keys)."""
+    st = manager.stats
+    return {
+        "sessions": len(manager),
+        "frames": st.frames,
+        "late": st.late,
+        "late_fraction": st.late_fraction,
+        "mean_tick_ms": 1e3 * st.busy / st.frames if st.frames else 0.0,
+        "worst_tick_ms": 1e3 * st.worst,
+    }
+
+
+@router.get("/{session_id}", response_model=SessionState, responses=ERRORS, summary="State")
+def read_session(session_id: str, manager: ManagerDep) -> dict[str, Any]:
+    """The current state and settings."""
+    s = _session(manager, session_id)
+    s.touch()
+    return s.details()
+
+
+@router.patch("/{session_id}", response_model=SessionState, responses=ERRORS, summary="Change")
+def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> dict[str, Any]:
+    """Change parameters or input live, restart from a new initial state, play, pause."""
+    s = _session(manager, session_id)
+    spec = s.spec
+    params = None
+    if body.params:
+        checked = check_params(spec, body.params)  # 422 naming the parameter and range
+        params = {k: checked[k] for k in body.params}
+    q0 = _check_q0(s.model, body.q0)
+    qd0 = check_vector("qd0", body.qd0, s.model.n, _names(s, True))
+    fields = body.model_fields_set
+    try:
+        s.configure(
+            params=params,
+            input=(body.input or None) if "input" in fields else False,
+            q0=q0,
+            qd0=qd0,
+            running=body.running,
+            reset=body.reset,
+            speed=body.speed,
+        )
+    except SessionError as exc:
+        raise _error([exc.field], str(exc)) from exc
+    except (InputError, TypeError, ValueError) as exc:
+        raise _input_error(exc) from exc
+    return s.details()
+
+
+@router.delete("/{session_id}", status_code=204, responses=ERRORS, summary="End one")
+def delete_session(session_id: str, manager: ManagerDep) -> Response:
+    if not manager.delete(session_id):
+        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+    return Response(status_code=204)
+
+
+@router.websocket("/{session_id}/stream")
+async def stream_session(ws: WebSocket, session_id: str) -> None:
+    """Push the state (JSON, as ``GET`` without the settings) after every display frame
+    that changed it. An unknown id closes the socket with code 4404."""
+    manager: SessionManager = ws.app.state.sessions
+    s = manager.find(session_id)
+    if s is None:
+        await ws.close(code=4404, reason="no such session")
+        return
+    await ws.accept()
+    loop = asyncio.get_running_loop()
+    wake = asyncio.Event()
+
+    def notify() -> None:  # on the ticker thread, after a frame that changed the state
+        loop.call_soon_threadsafe(wake.set)
+
+    s.watchers.append(notify)
+    with s.lock:
+        s.streams += 1
+        s.touch()
+
+    async def drain() -> None:  # the browser may send nothing; this sees it leave
+        while True:
+            msg = await ws.receive()
+            if msg["type"] == "websocket.disconnect":
+                return
+
+    reader = asyncio.create_task(drain())
+    last = -1
+    try:
+        while not reader.done():
+            if manager.find(session_id) is None:
+                await ws.close(code=4404, reason="the session has ended")
+                break
+            snap = s.snapshot()
+            if snap["frame"] != last:
+                last = snap["frame"]
+                await ws.send_text(json.dumps(snap))
+            waiter = asyncio.create_task(wake.wait())
+            await asyncio.wait({waiter, reader}, return_when=asyncio.FIRST_COMPLETED)
+            waiter.cancel()
+            wake.clear()
+    except (WebSocketDisconnect, RuntimeError):
+        pass  # the client went away mid-send
+    finally:
+        reader.cancel()
+        with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, Exception):
+            await reader
+        with contextlib.suppress(ValueError):
+            s.watchers.remove(notify)
+        with s.lock:
+            s.streams = max(0, s.streams - 1)
+            s.touch()

@@ -1,0 +1,248 @@
+"""A system's viser scene for one client: handles built from a :class:`CompiledScene`.
+
+The scene tree mirrors the description: ``/lagrangelab`` turns the system's coordinates
+so that its ``up`` is viser's +z; under it one frame per moving frame (a body, a DH link
+frame, a rod between two points) whose pose is the only thing that changes while the
+system moves, and the shapes as children with fixed local poses. So a frame of motion
+costs two messages per moving frame (position, orientation) — not one per shape — and
+values that did not change since the last frame are not sent at all.
+
+Parameter changes (:meth:`SystemView.set_geometry`) resize the shapes in place: a longer
+``l1`` lengthens link 1's box, a heavier bob grows its sphere.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+
+from .description import CompiledScene, SceneGeometry, ScenePose, Shape
+
+log = logging.getLogger(__name__)
+
+__all__ = ["ROOT", "SystemView"]
+
+ROOT = "/lagrangelab"
+_ROUND = 5  # 10 µm / 1e-5 rad: finer changes are invisible, and not re-sent
+
+
+def _key(a) -> tuple[float, ...]:
+    """The values rounded to what is visible (plain Python floats: cheaper than numpy for
+    3 or 4 numbers, and this runs for every moving frame of every session, 60 times a
+    second)."""
+    flat = a.ravel().tolist() if isinstance(a, np.ndarray) else list(a)
+    return tuple(round(x, _ROUND) for x in flat)
+
+
+def _pose_sender(handle: Any, attr: str):
+    """A function that sends a new position or orientation of ``handle``.
+
+    The public setters (``handle.position = …``) compare the new value with the old one
+    by ``np.allclose`` and were most of the cost of a frame with many sessions; this view
+    already skips unchanged values, so it queues viser's own message directly. If viser's
+    internals differ from 1.1's, it falls back to the public setter.
+    """
+    try:
+        from viser import _messages
+
+        impl = handle._impl
+        current = impl.position if attr == "position" else impl.wxyz
+        make = (
+            _messages.SetPositionMessage if attr == "position" else _messages.SetOrientationMessage
+        )
+        queue = impl.api._queue_scene_message
+        if not callable(queue) or not isinstance(current, np.ndarray):
+            raise AttributeError(attr)
+    except (AttributeError, ImportError):
+
+        def public(value: tuple[float, ...]) -> None:
+            setattr(handle, attr, np.asarray(value, float))
+
+        return public
+
+    def fast(value: tuple[float, ...]) -> None:
+        current[:] = value  # keep the handle's own state right (e.g. for late joiners)
+        queue(make(impl.name, value))
+
+    return fast
+
+
+class SystemView:
+    """The handles of one system in one viser ``SceneApi`` (a client's ``client.scene``).
+
+    Not thread-safe by itself: one thread (the session ticker) calls :meth:`set_pose`,
+    parameter changes are applied from the same thread.
+    """
+
+    def __init__(self, scene: Any, compiled: CompiledScene, params: np.ndarray):
+        self.scene = scene
+        self.compiled = compiled
+        desc = compiled.desc
+        self._last: dict[str, tuple] = {}
+        self._senders: dict[str, Any] = {}
+        self._rod_length: dict[str, float] = {}
+        self.shape_handles: dict[str, Any] = {}
+        self.frame_handles: dict[str, Any] = {}
+        self.arrow_handles: dict[str, Any] = {}
+        self._shapes_on: dict[str, list[Shape]] = {}
+        self.root = scene.add_frame(ROOT, show_axes=False, wxyz=desc.root_wxyz)
+        r = max(desc.reach, 0.5)
+        scene.add_grid(
+            f"{ROOT}/grid",
+            width=2 * r,
+            height=2 * r,
+            plane="xy",
+            cell_size=0.1 if r < 2.5 else 0.25,
+            section_size=0.5 if r < 2.5 else 1.0,
+            position=(desc.center[0], desc.center[1], -0.002 if not desc.planar else -0.15),
+            shadow_opacity=0.0,
+        )
+        for f in desc.frames:
+            self.frame_handles[f.name] = scene.add_frame(f"{ROOT}/{f.name}", show_axes=False)
+        for s in desc.segments:
+            self.frame_handles[s.name] = scene.add_frame(f"{ROOT}/{s.name}", show_axes=False)
+        geometry = compiled.geometry(params)
+        for sh in desc.shapes:
+            self.shape_handles[sh.key] = self._add_shape(sh, geometry)
+            self._shapes_on.setdefault(sh.frame, []).append(sh)
+        for a in desc.arrows:
+            self.arrow_handles[a.name] = scene.add_arrows(
+                f"{ROOT}/arrows/{a.name}",
+                points=np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1e-3]]]),
+                colors=a.color,
+                shaft_radius=0.012,
+                head_radius=0.03,
+                head_length=0.06,
+                visible=False,
+            )
+        self.trace = None
+        if desc.trace is not None:
+            self.trace = scene.add_line_segments(
+                f"{ROOT}/trace",
+                points=np.zeros((1, 2, 3)),
+                colors=(230, 120, 40),
+                thickness=3.0,
+                thickness_units="screen",
+                visible=False,
+            )
+        self._geometry = geometry
+
+    # --- building -------------------------------------------------------------------------
+    def _path(self, sh: Shape) -> str:
+        return f"{ROOT}/{sh.frame}/{sh.name}" if sh.frame else f"{ROOT}/fixed/{sh.name}"
+
+    def _add_shape(self, sh: Shape, geometry: SceneGeometry):
+        size, pos, wxyz = geometry.shapes[sh.key]
+        path, scene = self._path(sh), self.scene
+        common = dict(position=pos, wxyz=wxyz)
+        if sh.kind in ("box", "inertia_box"):
+            return scene.add_box(
+                path, color=sh.color, dimensions=size, opacity=sh.opacity, **common
+            )
+        if sh.kind == "cylinder":
+            return scene.add_cylinder(
+                path, radius=size[0], height=size[1], color=sh.color, opacity=sh.opacity, **common
+            )
+        if sh.kind == "sphere":
+            return scene.add_icosphere(
+                path, radius=size[0], color=sh.color, subdivisions=3, opacity=sh.opacity, **common
+            )
+        if sh.kind == "axes":
+            return scene.add_frame(
+                path, show_axes=True, axes_length=size[0], axes_radius=size[0] * 0.06, **common
+            )
+        if sh.kind == "rod":  # height and position follow the segment's length
+            return scene.add_cylinder(
+                path, radius=size[0], height=1.0, color=sh.color, position=(0, 0, 0.5)
+            )
+        raise ValueError(f"unknown shape kind {sh.kind!r}")
+
+    # --- updates --------------------------------------------------------------------------
+    def set_geometry(self, geometry: SceneGeometry) -> None:
+        """Resize and re-place the shapes for new parameters (only those that changed)."""
+        for sh in self.compiled.desc.shapes:
+            size, pos, wxyz = geometry.shapes[sh.key]
+            old = self._geometry.shapes.get(sh.key)
+            if old is not None and old[0] == size and _key(old[1]) == _key(pos):
+                if _key(old[2]) == _key(wxyz):
+                    continue
+            h = self.shape_handles[sh.key]
+            if sh.kind in ("box", "inertia_box"):
+                h.dimensions = size
+            elif sh.kind == "cylinder":
+                h.radius, h.height = size
+            elif sh.kind == "sphere":
+                h.radius = size[0]
+            elif sh.kind == "axes":
+                h.axes_length, h.axes_radius = size[0], size[0] * 0.06
+            elif sh.kind == "rod":
+                h.radius = size[0]
+                continue
+            h.position, h.wxyz = pos, wxyz
+        self._geometry = geometry
+
+    def _set(self, key: str, handle: Any, attr: str, value: np.ndarray) -> None:
+        k = _key(value)
+        if self._last.get(key) != k:
+            self._last[key] = k
+            send = self._senders.get(key)
+            if send is None:
+                send = self._senders[key] = _pose_sender(handle, attr)
+            send(k)
+
+    def set_pose(self, pose: ScenePose) -> None:
+        """Move the frames, the rods and the arrows to one state (unchanged values are
+        skipped). Call it inside ``client.atomic()`` so the frame is applied at once."""
+        for name, (p, w) in pose.frames.items():
+            h = self.frame_handles[name]
+            self._set(name + ".p", h, "position", p)
+            self._set(name + ".q", h, "wxyz", w)
+        for name, (p, w, length) in pose.segments.items():
+            h = self.frame_handles[name]
+            self._set(name + ".p", h, "position", p)
+            self._set(name + ".q", h, "wxyz", w)
+            length = round(length, _ROUND)
+            if self._rod_length.get(name) != length:
+                self._rod_length[name] = length
+                for sh in self._shapes_on.get(name, ()):
+                    if sh.kind == "rod":
+                        rod = self.shape_handles[sh.key]
+                        rod.height = max(length, 1e-4)
+                        rod.position = (0.0, 0.0, length / 2)
+        for name, seg in pose.arrows.items():
+            h = self.arrow_handles[name]
+            visible = seg is not None
+            if self._last.get(name + ".v") != visible:
+                self._last[name + ".v"] = visible
+                h.visible = visible
+            if seg is not None:
+                pts = np.stack(seg)[None]
+                k = _key(pts)
+                if self._last.get(name + ".a") != k:
+                    self._last[name + ".a"] = k
+                    h.points = pts
+        # the trace is sent by set_trace, at a lower rate
+
+    def set_trace(self, points: np.ndarray) -> None:
+        """Draw the path of the trace point through ``points`` (shape (K, 3))."""
+        if self.trace is None:
+            return
+        if len(points) < 2:
+            if self._last.get("trace.v") is not False:
+                self._last["trace.v"] = False
+                self.trace.visible = False
+            return
+        segs = np.stack([points[:-1], points[1:]], axis=1).astype(np.float32)
+        self.trace.points = segs
+        if self._last.get("trace.v") is not True:
+            self._last["trace.v"] = True
+            self.trace.visible = True
+
+    def remove(self) -> None:
+        """Remove everything this view added (children go with the root)."""
+        try:
+            self.root.remove()
+        except Exception:  # the client may be gone already; nothing left to clean
+            log.debug("removing a scene of a disconnected client", exc_info=True)

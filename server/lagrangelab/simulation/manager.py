@@ -1,0 +1,267 @@
+"""All live sessions, stepped together by one ticker thread at the display rate.
+
+Each tick (1/60 s by default) the ticker
+
+1. advances every running session by the wall time since the previous tick
+   (:meth:`Session.advance`, physics at its own fine step);
+2. evaluates T and V of all sessions of one system in *one* batched call of the compiled
+   energies (the generated code takes arrays with a leading batch dimension), and runs
+   the energy part of the blow-up check;
+3. hands each system's group of sessions to the frame listeners — the 3D viewers
+   (:mod:`lagrangelab.scenes.hub`) and the state streams of the API — which draw or send
+   the new state.
+
+A tick that ends after its deadline counts as *late* (:attr:`SessionManager.stats`); the
+ticker then skips ahead instead of trying to catch up, so a slow moment shows as one
+longer frame, not as a burst.
+
+Sessions expire when no viewer and no stream has been attached, and the API has not
+touched them, for ``expiry`` seconds; :meth:`SessionManager.stop` ends the thread and
+drops every session (no thread, task or memory left behind).
+"""
+
+from __future__ import annotations
+
+import logging
+import secrets
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..numeric.model import CompiledModel
+from .session import Session
+
+log = logging.getLogger(__name__)
+
+__all__ = ["FrameListener", "SessionLimit", "SessionManager", "TickStats"]
+
+FrameListener = Callable[[CompiledModel, list[Session]], None]
+"""Called on the ticker thread with one system's sessions after each tick."""
+
+
+def _notify(session: Session) -> None:
+    for fn in tuple(session.watchers):
+        try:
+            fn()
+        except Exception:  # e.g. the stream's event loop has closed
+            log.debug("a session watcher failed", exc_info=True)
+
+
+class SessionLimit(RuntimeError):
+    """Too many live sessions (the API answers 429)."""
+
+
+@dataclass
+class TickStats:
+    """Counters of the ticker: frames run, frames late, time spent (s)."""
+
+    frames: int = 0
+    late: int = 0
+    busy: float = 0.0
+    worst: float = 0.0
+
+    @property
+    def late_fraction(self) -> float:
+        return self.late / self.frames if self.frames else 0.0
+
+
+class SessionManager:
+    """Create, find, change and delete sessions; step them at ``rate`` Hz."""
+
+    def __init__(
+        self,
+        *,
+        expiry: float = 60.0,
+        rate: float = 60.0,
+        max_sessions: int = 500,
+        physics_dt: float = 1e-3,
+    ):
+        self.expiry = float(expiry)
+        self.period = 1.0 / float(rate)
+        self.max_sessions = int(max_sessions)
+        self.physics_dt = float(physics_dt)
+        self._sessions: dict[str, Session] = {}
+        self._lock = threading.Lock()
+        self._listeners: list[FrameListener] = []
+        self._removed_listeners: list[Callable[[Session], None]] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.stats = TickStats()
+
+    # --- lifecycle --------------------------------------------------------------------------
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def start(self) -> None:
+        """Start the ticker thread (idempotent)."""
+        with self._lock:
+            if self.running:
+                return
+            self._stop.clear()
+            self._thread = threading.Thread(
+                target=self._run, name="lagrangelab-sessions", daemon=True
+            )
+            self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the ticker and drop every session."""
+        self._stop.set()
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout=5.0)
+            if thread.is_alive():
+                log.warning("the session ticker did not stop within 5 s")
+        self._thread = None
+        for sid in list(self._sessions):
+            self.delete(sid)
+
+    def add_listener(self, fn: FrameListener) -> None:
+        self._listeners.append(fn)
+
+    def on_removed(self, fn: Callable[[Session], None]) -> None:
+        """Call ``fn(session)`` when a session is deleted or expires."""
+        self._removed_listeners.append(fn)
+
+    # --- sessions ---------------------------------------------------------------------------
+    def create(self, model: CompiledModel, **settings) -> Session:
+        """A new session of ``model`` (settings as for :class:`Session`); starts the
+        ticker if it is not running. Raises :class:`SessionLimit` when full."""
+        with self._lock:
+            if len(self._sessions) >= self.max_sessions:
+                raise SessionLimit(
+                    f"{len(self._sessions)} live sessions: the limit is {self.max_sessions}; "
+                    "delete some (DELETE /api/sessions/{id}) or wait for idle ones to expire"
+                )
+            sid = secrets.token_urlsafe(12)
+        session = Session(sid, model, physics_dt=self.physics_dt, **settings)
+        with self._lock:
+            self._sessions[sid] = session
+        self.start()
+        log.info("session %s created (%s)", sid, model.system_id)
+        return session
+
+    def get(self, session_id: str) -> Session:
+        """The session with this id; ``KeyError`` if there is none (or it expired)."""
+        return self._sessions[session_id]
+
+    def find(self, session_id: str) -> Session | None:
+        return self._sessions.get(session_id)
+
+    def __len__(self) -> int:
+        return len(self._sessions)
+
+    def sessions(self) -> list[Session]:
+        return list(self._sessions.values())
+
+    def delete(self, session_id: str) -> bool:
+        """Remove a session; True if it existed."""
+        with self._lock:
+            session = self._sessions.pop(session_id, None)
+        if session is None:
+            return False
+        with session.lock:
+            session.running = False
+        for fn in tuple(self._removed_listeners):
+            try:
+                fn(session)
+            except Exception:
+                log.exception("a session-removed listener failed")
+        _notify(session)
+        log.info("session %s removed", session_id)
+        return True
+
+    def expire(self, now: float | None = None) -> list[str]:
+        """Delete sessions idle for more than ``expiry`` seconds; returns their ids."""
+        now = time.monotonic() if now is None else now
+        gone = []
+        for s in self.sessions():
+            if s.viewers > 0 or s.streams > 0:
+                s.last_active = now
+            elif now - s.last_active > self.expiry:
+                gone.append(s.id)
+        for sid in gone:
+            self.delete(sid)
+        return gone
+
+    # --- the ticker -------------------------------------------------------------------------
+    def tick(self, wall_dt: float) -> None:
+        """One display frame for every session (see the module doc)."""
+        groups: dict[int, tuple[CompiledModel, list[Session]]] = {}
+        for s in self.sessions():
+            try:
+                s.advance(wall_dt)
+            except Exception:  # one broken session must not stop the others
+                log.exception("session %s failed to step; pausing it", s.id)
+                with s.lock:
+                    s.running, s.warning = False, "paused: internal error while stepping"
+            groups.setdefault(id(s.model), (s.model, []))[1].append(s)
+        listeners = tuple(self._listeners)
+        for model, group in groups.values():
+            self._energies(model, group)
+            for fn in listeners:
+                try:
+                    fn(model, group)
+                except Exception:
+                    log.exception("a frame listener failed")
+            for s in group:
+                if s.watchers and s.frame != s.notified_frame:
+                    s.notified_frame = s.frame
+                    _notify(s)
+
+    @staticmethod
+    def _energies(model: CompiledModel, group: list[Session]) -> None:
+        moved = [s for s in group if s.running or s._E0 is None]
+        if not moved:
+            return
+        q = np.array([s.q for s in moved])
+        v = np.array([s.v for s in moved])
+        p = np.array([s.p for s in moved])
+        try:
+            with np.errstate(all="ignore"):
+                T, V = model.energies(q, v, p)
+            T = np.broadcast_to(T, (len(moved),))
+            V = np.broadcast_to(V, (len(moved),))
+        except Exception:
+            log.debug("batched energies failed; one by one", exc_info=True)
+            for s in moved:
+                s.update_energies()
+            return
+        for s, t_, v_ in zip(moved, T, V, strict=True):
+            s.set_energies(float(t_), float(v_))
+
+    def _run(self) -> None:
+        period = self.period
+        last = time.perf_counter()
+        deadline = last + period
+        next_expiry = time.monotonic() + 1.0
+        while not self._stop.is_set():
+            now = time.perf_counter()
+            if now < deadline:
+                self._stop.wait(deadline - now)
+                continue
+            start = time.perf_counter()
+            try:
+                self.tick(start - last)
+            except Exception:
+                log.exception("session tick failed")
+            last = start
+            end = time.perf_counter()
+            busy = end - start
+            st = self.stats
+            st.frames += 1
+            st.busy += busy
+            st.worst = max(st.worst, busy)
+            deadline += period
+            if end > deadline:
+                st.late += 1
+                deadline = end + period  # skip ahead: no burst of catch-up frames
+            if time.monotonic() >= next_expiry:
+                next_expiry = time.monotonic() + min(1.0, max(self.expiry / 4, 0.05))
+                try:
+                    self.expire()
+                except Exception:
+                    log.exception("session expiry failed")

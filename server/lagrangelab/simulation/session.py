@@ -1,0 +1,393 @@
+"""One live simulation: a system, its parameters and input, its state, play/pause, speed.
+
+Physics runs at a fixed step ``h`` (1 ms by default) however often the display asks: each
+display frame :meth:`Session.advance` integrates ``speed × (wall time since the last
+frame)`` in whole steps and carries the remainder, so simulated time keeps pace with the
+wall clock. RK4 with a constant input runs the whole frame inside the compiled C code
+(:mod:`lagrangelab.numeric.cgen`); inputs that change in time or with the state are
+sampled once per physics step (a zero-order hold, as a digital controller applies them).
+
+Parameter changes take effect at the next step of the running motion (the state is kept;
+the energy changes with them); a new ``q0``/``q̇0`` or ``reset`` restarts from that state.
+A blow-up — a non-finite state, a singular D(q), or the energy growing by more than 10 %
+with no input — pauses the session, keeps the last good state and sets ``warning``.
+
+>>> import lagrangelab as ll
+>>> model = ll.compile(ll.derive(ll.load_system("inverted_pendulum")))
+>>> s = Session("demo", model, q0=[0.1], qd0=[0.0])
+>>> for _ in range(30):             # 30 display frames of 1/60 s at speed 1
+...     moved = s.advance(1 / 60)
+>>> round(s.t, 3), bool(s.q[0] > 0.1)  # half a second later it has fallen further
+(0.5, True)
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from ..numeric.inputs import make_input
+from ..numeric.integrators import dopri45, midpoint_step, rk4_step
+from ..numeric.model import CompiledModel, SingularMassMatrix
+
+log = logging.getLogger(__name__)
+
+__all__ = ["INTEGRATORS", "MAX_SPEED", "MIN_SPEED", "Session", "SessionError"]
+
+INTEGRATORS = ("rk4", "midpoint", "rk45")
+MIN_SPEED, MAX_SPEED = 0.01, 10.0
+MAX_FRAME = 0.1
+"""Longest wall-clock gap one frame integrates (s): after a stall the motion slows down
+instead of computing seconds of physics in one go."""
+TRACE_SECONDS = 2.0
+
+
+class SessionError(ValueError):
+    """A setting is not allowed; ``field`` names it (the API answers 422)."""
+
+    def __init__(self, field: str, message: str):
+        super().__init__(message)
+        self.field = field
+
+
+def _finite(x: np.ndarray) -> bool:
+    return bool(np.all(np.isfinite(x)))
+
+
+class Session:
+    """State and settings of one live simulation (see the module doc).
+
+    Every public method takes the session's lock, so the API thread, the viewer's drag
+    callbacks and the ticker thread can call them concurrently.
+    """
+
+    def __init__(
+        self,
+        session_id: str,
+        model: CompiledModel,
+        *,
+        params: Mapping[str, float] | None = None,
+        q0=None,
+        qd0=None,
+        integrator: str = "rk4",
+        input: Mapping | None = None,
+        physics_dt: float = 1e-3,
+        running: bool = True,
+        speed: float = 1.0,
+    ):
+        if integrator not in INTEGRATORS:
+            raise SessionError("integrator", f"integrator must be one of {', '.join(INTEGRATORS)}")
+        if model.has_pose_map and integrator == "midpoint":
+            raise SessionError(
+                "integrator", "the free body is integrated on SO(3): use rk4 or rk45"
+            )
+        self.id = session_id
+        self.model = model
+        self.spec = model.der.spec
+        self.system_id = self.spec.id
+        self.integrator = integrator
+        self.h = float(physics_dt)
+        self.lock = threading.RLock()
+        self.params: dict[str, float] = dict(self.spec.defaults())
+        self.params.update(params or {})
+        self.p = model.params_array(self.params)
+        self.input_config: dict | None = dict(input) if input else None
+        self._input = make_input(model, self.input_config, self.p)
+        if q0 is None:
+            q0 = np.zeros(model.nq)
+            if model.has_pose_map:
+                q0[3] = 1.0  # the identity quaternion
+        self.q0 = model.normalize(np.array(q0, float))
+        self.qd0 = np.zeros(model.n) if qd0 is None else np.array(qd0, float)
+        self.q, self.v, self.t = self.q0.copy(), self.qd0.copy(), 0.0
+        self.running = running
+        self.speed = float(speed)
+        self.warning: str | None = None
+        self.u = np.zeros(len(model.input_names))
+        self.kinetic_energy = math.nan
+        self.potential_energy = math.nan
+        self._E0: float | None = None  # energy reference of the blow-up check
+        self._debt = 0.0  # simulated time owed to the wall clock, < h
+        self.frame = 0
+        """Counts changes of the state or settings; a viewer re-draws when it moves."""
+        self.geometry_version = 0
+        """Counts parameter changes; a viewer re-sizes its shapes when it moves."""
+        n_trace = max(2, int(TRACE_SECONDS * 60))
+        self.trace: deque[np.ndarray] = deque(maxlen=n_trace)
+        self.created = time.monotonic()
+        self.last_active = self.created
+        self.viewers = 0
+        self.streams = 0
+        self.scene_updates = 0
+        """Frames sent to this session's viewers (for tests and the benchmark)."""
+        self._drag_running: bool | None = None
+        self.watchers: list = []
+        """Callables run (on the ticker thread) after a frame that changed the state, and
+        when the session ends: the API's state streams."""
+        self.notified_frame = -1
+        self._B_const = model.input_matrix(self.q, self.p) if model.constant_input_matrix else None
+        self._c = model.c if integrator == "rk4" and not model.has_pose_map else None
+        self.u = self._input_now()
+        self.update_energies()
+
+    # --- settings ---------------------------------------------------------------------------
+    def configure(
+        self,
+        *,
+        params: Mapping[str, float] | None = None,
+        input: Mapping | bool | None = False,
+        q0=None,
+        qd0=None,
+        running: bool | None = None,
+        reset: bool = False,
+        speed: float | None = None,
+    ) -> None:
+        """Apply a PATCH: values are already validated against the spec's ranges.
+
+        ``input=False`` leaves the input alone, ``None`` or ``{}`` removes it. A bad input
+        description raises :class:`~lagrangelab.numeric.inputs.InputError` before
+        anything changes.
+        """
+        with self.lock:
+            new_params = dict(self.params)
+            new_params.update(params or {})
+            p = self.model.params_array(new_params)
+            cfg = self.input_config if input is False else (dict(input) if input else None)
+            # controllers depend on the parameters (gravity compensation, LQR): rebuild
+            ctrl = make_input(self.model, cfg, p) if (params or input is not False) else None
+            if speed is not None:
+                if not MIN_SPEED <= speed <= MAX_SPEED:
+                    raise SessionError("speed", f"speed must be in [{MIN_SPEED}, {MAX_SPEED}]")
+                self.speed = float(speed)
+            if params:
+                self.params, self.p = new_params, p
+                self._E0 = None  # the energy jumps with the parameters: new reference
+                if self.model.constant_input_matrix:
+                    self._B_const = self.model.input_matrix(self.q, self.p)
+                self.geometry_version += 1
+            if ctrl is not None:
+                self.input_config, self._input = cfg, ctrl
+                self._E0 = None
+            restart = reset or q0 is not None or qd0 is not None
+            if q0 is not None:
+                self.q0 = self.model.normalize(np.array(q0, float))
+            if qd0 is not None:
+                self.qd0 = np.array(qd0, float)
+            if restart:
+                self.q, self.v, self.t = self.q0.copy(), self.qd0.copy(), 0.0
+                self._debt, self._E0 = 0.0, None
+                self.warning = None
+                self.trace.clear()
+            if running is not None:
+                if running and not self.running:
+                    self.warning = None
+                self.running = bool(running)
+            self.u = self._input_now()
+            self.update_energies()
+            self.frame += 1
+            self.touch()
+
+    def touch(self) -> None:
+        """Mark the session as in use (it does not expire while touched)."""
+        self.last_active = time.monotonic()
+
+    # --- dragging (the viewer) ---------------------------------------------------------------
+    def begin_drag(self) -> None:
+        with self.lock:
+            if self._drag_running is None:
+                self._drag_running = self.running
+            self.running = False
+
+    def drag_to(self, q) -> None:
+        """Show the pose q at rest (while a body is dragged)."""
+        with self.lock:
+            q = self.model.normalize(np.array(q, float))
+            if not _finite(q):
+                return
+            self.q, self.v = q, np.zeros(self.model.n)
+            self.update_energies()
+            self.frame += 1
+
+    def end_drag(self) -> None:
+        """The dragged pose becomes the initial state (at rest); restart from it."""
+        with self.lock:
+            was_running = bool(self._drag_running)
+            self._drag_running = None
+            self.q0, self.qd0 = self.q.copy(), np.zeros(self.model.n)
+            self.configure(reset=True, running=was_running)
+
+    # --- stepping ---------------------------------------------------------------------------
+    def _input_now(self) -> np.ndarray:
+        if not self.model.input_names:
+            return np.zeros(0)
+        try:
+            return np.asarray(self._input(self.t, self.q, self.v), float)
+        except Exception:  # a controller that fails at a strange state shows no arrow
+            return np.zeros(len(self.model.input_names))
+
+    def _tau(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if not self.model.input_names:
+            return np.zeros(self.model.n)
+        u = self._input(t, q, v)
+        B = self._B_const if self._B_const is not None else self.model.input_matrix(q, self.p)
+        return B @ u
+
+    def _rhs(self, t: float, x: np.ndarray) -> np.ndarray:
+        m, nq = self.model, self.model.nq
+        q, v = x[:nq], x[nq:]
+        a = m.forward_dynamics(q, v, self._tau(t, q, v), self.p)
+        return np.concatenate([m.position_rate(q, v, self.p) if m.has_pose_map else v, a])
+
+    def _steps(self, steps: int) -> None:
+        """Integrate ``steps`` physics steps from (t, q, v); raises on a numerical failure."""
+        m, h = self.model, self.h
+        q, v, t = self.q, self.v, self.t
+        kind = self._input.kind
+        if self._c is not None:
+            if kind in ("none", "constant"):  # constant τ: the whole frame in one C call
+                res = self._c.rk4(q, v, self._tau(t, q, v), self.p, h, steps)
+                if res is None:
+                    raise SingularMassMatrix("D(q) became singular")
+                q, v = res
+            else:
+                for k in range(steps):
+                    res = self._c.rk4(q, v, self._tau(t + k * h, q, v), self.p, h, 1)
+                    if res is None:
+                        raise SingularMassMatrix("D(q) became singular")
+                    q, v = res
+        elif self.integrator == "rk45":
+            x, _ = dopri45(self._rhs, t, np.concatenate([q, v]), t + steps * h, h=h)
+            q, v = m.normalize(x[: m.nq]), x[m.nq :]
+        elif self.integrator == "midpoint":
+            for k in range(steps):
+                D = m.mass_matrix(q, self.p)
+                z = np.concatenate([q, D @ v])
+                z = midpoint_step(self._hamilton, t + k * h, z, h)
+                q = z[: m.nq]
+                v = np.linalg.solve(m.mass_matrix(q, self.p), z[m.nq :])
+        else:
+            x = np.concatenate([q, v])
+            for k in range(steps):
+                x = rk4_step(self._rhs, t + k * h, x, h)
+                if m.has_pose_map:
+                    x[: m.nq] = m.normalize(x[: m.nq])
+            q, v = x[: m.nq], x[m.nq :]
+        self.q, self.v, self.t = q, v, t + steps * h
+
+    def _hamilton(self, t: float, z: np.ndarray) -> np.ndarray:
+        """(q̇, ṗ) with p = D(q) q̇ and ṗ = ∂L/∂q + τ (the midpoint rule's form)."""
+        m, nq = self.model, self.model.nq
+        q, mom = z[:nq], z[nq:]
+        v = np.linalg.solve(m.mass_matrix(q, self.p), mom)
+        return np.concatenate([v, m.dL_dq(q, v, self.p) + self._tau(t, q, v)])
+
+    def advance(self, wall_dt: float) -> bool:
+        """Integrate ``speed × wall_dt`` seconds (whole steps); True if the state moved."""
+        with self.lock:
+            if not self.running:
+                return False
+            self._debt += min(max(wall_dt, 0.0), MAX_FRAME) * self.speed
+            steps = int(self._debt / self.h + 1e-9)
+            if steps <= 0:
+                return False
+            self._debt -= steps * self.h
+            q, v, t = self.q, self.v, self.t
+            try:
+                with np.errstate(over="raise", invalid="raise"):
+                    self._steps(steps)
+            except (FloatingPointError, SingularMassMatrix, np.linalg.LinAlgError) as exc:
+                self._stop(q, v, t, f"paused at t = {t:.4g} s: {exc}")
+                return True
+            if not (_finite(self.q) and _finite(self.v)):
+                self._stop(q, v, t, f"paused at t = {t:.4g} s: the state became non-finite")
+                return True
+            self.u = self._input_now()
+            self.frame += 1
+            return True
+
+    def _stop(self, q, v, t, warning: str) -> None:
+        """Pause at the last good state (q, v, t) and say why."""
+        self.q, self.v, self.t = q, v, t
+        self.running = False
+        self.warning = warning
+        self.frame += 1
+        log.info("session %s (%s): %s", self.id, self.system_id, warning)
+
+    def set_energies(self, T: float, V: float) -> None:
+        """Store T, V of the current state and run the energy part of the blow-up check."""
+        with self.lock:
+            self.kinetic_energy, self.potential_energy = float(T), float(V)
+            E = T + V
+            if not math.isfinite(E):
+                if self.running:  # velocities beyond any physical meaning
+                    self.running = False
+                    self.warning = f"paused at t = {self.t:.4g} s: the energy became non-finite"
+                    self.frame += 1
+                return
+            if self._E0 is None:
+                self._E0 = E
+                return
+            if self._input.kind == "none" and self.running:
+                scale = max(abs(self._E0), abs(T), 1e-9)
+                if E - self._E0 > 0.1 * scale:
+                    self.running = False
+                    self.warning = (
+                        f"paused at t = {self.t:.4g} s: the energy grew by "
+                        f"{(E - self._E0) / scale:.0%} without any input — the motion is too "
+                        "fast for this step; reset, or slow it down"
+                    )
+                    self.frame += 1
+
+    def update_energies(self) -> None:
+        """T and V of the current state, one state at a time (the ticker batches them)."""
+        try:
+            T, V = self.model.energies(self.q, self.v, self.p)
+            self.set_energies(float(T), float(V))
+        except Exception:  # energies of a strange state are not worth a crash
+            log.debug("energies failed", exc_info=True)
+
+    # --- reading ----------------------------------------------------------------------------
+    def snapshot(self) -> dict[str, Any]:
+        """The state as JSON-ready numbers (non-finite energies become ``None``)."""
+        with self.lock:
+
+            def num(x: float) -> float | None:
+                return float(x) if math.isfinite(x) else None
+
+            return {
+                "id": self.id,
+                "system": self.system_id,
+                "t": self.t,
+                "q": self.q.tolist(),
+                "qd": self.v.tolist(),
+                "u": self.u.tolist(),
+                "kinetic_energy": num(self.kinetic_energy),
+                "potential_energy": num(self.potential_energy),
+                "running": self.running,
+                "warning": self.warning,
+                "speed": self.speed,
+                "frame": self.frame,
+            }
+
+    def details(self) -> dict[str, Any]:
+        """:meth:`snapshot` plus the settings (parameters, input, initial state, counts)."""
+        out = self.snapshot()
+        with self.lock:
+            out.update(
+                params=dict(self.params),
+                input=self.input_config,
+                integrator=self.integrator,
+                q0=self.q0.tolist(),
+                qd0=self.qd0.tolist(),
+                viewers=self.viewers,
+                streams=self.streams,
+                scene_updates=self.scene_updates,
+            )
+        return out

@@ -1,0 +1,162 @@
+"""``/viewer/``: viser's web client, served by the app, and a websocket proxy to viser.
+
+One port serves everything. ``GET /viewer/{session_id}/`` returns viser's client
+(``viser/client/build/index.html`` from the installed wheel, a single self-contained
+file); the client opens its websocket on its own URL without the trailing slash,
+``/viewer/{session_id}``, which this module forwards to the internal viser server at
+``ws://127.0.0.1:{port}/session/{session_id}``. The session id in the path is how the
+viewer hub (:mod:`lagrangelab.scenes.hub`) knows whose scene to build, so a
+``viewer_url`` shows that session and no other.
+
+viser checks its client's version through the websocket subprotocol ``viser-v{version}``:
+the proxy offers the browser's subprotocols upstream and accepts the browser with the one
+viser chose (a version mismatch comes back as viser's close code 1002).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import re
+from functools import cache
+from pathlib import Path
+
+from fastapi import APIRouter, HTTPException, Request, WebSocket
+from fastapi.responses import HTMLResponse, RedirectResponse
+from starlette.websockets import WebSocketDisconnect, WebSocketState
+
+log = logging.getLogger(__name__)
+
+__all__ = ["VIEWER_PREFIX", "client_html", "router", "viewer_path"]
+
+VIEWER_PREFIX = "/viewer"
+_SESSION_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+router = APIRouter(prefix=VIEWER_PREFIX, include_in_schema=False)
+
+
+def viewer_path(session_id: str) -> str:
+    """The path of a session's 3D view: ``/viewer/{session_id}/``."""
+    return f"{VIEWER_PREFIX}/{session_id}/"
+
+
+@cache
+def client_html() -> str:
+    """viser's built client from the installed package (read once, ~0.8 MB)."""
+    import viser
+
+    path = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
+    return path.read_text(encoding="utf-8")
+
+
+def _page() -> HTMLResponse:
+    try:
+        html = client_html()
+    except OSError as exc:
+        raise HTTPException(503, f"viser's web client is not installed: {exc}") from exc
+    # the page is the same for every session; the URL carries the session
+    return HTMLResponse(html, headers={"Cache-Control": "public, max-age=3600"})
+
+
+@router.get("/")
+def viewer_index() -> HTMLResponse:
+    """The viewer without a session (it says how to get one)."""
+    return _page()
+
+
+@router.get("/{session_id}/")
+def viewer_page(session_id: str) -> HTMLResponse:
+    """The 3D view of one session."""
+    return _page()
+
+
+@router.get("/{session_id}")
+def viewer_redirect(session_id: str) -> RedirectResponse:
+    # the websocket URL is the page URL without the slash, so the page needs the slash
+    return RedirectResponse(viewer_path(session_id))
+
+
+async def _pump_browser_to_viser(ws: WebSocket, upstream) -> None:
+    while True:
+        msg = await ws.receive()
+        if msg["type"] == "websocket.disconnect":
+            return
+        data = msg.get("bytes")
+        await upstream.send(data if data is not None else msg.get("text", ""))
+
+
+async def _pump_viser_to_browser(ws: WebSocket, upstream) -> None:
+    async for data in upstream:
+        if isinstance(data, bytes):
+            await ws.send_bytes(data)
+        else:
+            await ws.send_text(data)
+
+
+async def _proxy(ws: WebSocket, upstream_path: str) -> None:
+    import websockets
+    from websockets.asyncio.client import connect
+
+    hub = getattr(ws.app.state, "viewer", None)
+    if hub is None or not hub.running:
+        await ws.close(code=1013, reason="the 3D viewer is not running")
+        return
+    offered = [p for p in ws.scope.get("subprotocols", []) if p.startswith("viser-v")]
+    url = f"ws://127.0.0.1:{hub.port}{upstream_path}"
+    try:
+        upstream = await connect(
+            url,
+            subprotocols=offered or None,  # type: ignore[arg-type]
+            max_size=None,
+            compression=None,
+            open_timeout=5,
+            ping_interval=None,  # viser does not ping; the browser side keeps it alive
+        )
+    except (OSError, websockets.exceptions.WebSocketException, TimeoutError) as exc:
+        log.warning("viewer proxy: cannot reach viser at %s: %s", url, exc)
+        await ws.close(code=1011, reason="the 3D viewer is not reachable")
+        return
+    try:
+        await ws.accept(subprotocol=upstream.subprotocol)
+        tasks = [
+            asyncio.create_task(_pump_browser_to_viser(ws, upstream)),
+            asyncio.create_task(_pump_viser_to_browser(ws, upstream)),
+        ]
+        try:
+            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for t in tasks:
+                t.cancel()
+            for t in tasks:
+                with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, Exception):
+                    await t
+    finally:
+        code = upstream.close_code
+        await upstream.close()
+        if ws.application_state == WebSocketState.CONNECTED:
+            with contextlib.suppress(Exception):
+                # pass viser's close code on (1002 = client and server versions differ)
+                await ws.close(code=code if code and code != 1006 else 1000)
+
+
+@router.websocket("/{session_id}")
+async def viewer_socket(ws: WebSocket, session_id: str) -> None:
+    """The viewer's websocket, forwarded to viser (see the module doc)."""
+    if not _SESSION_ID.match(session_id):
+        await ws.close(code=1008, reason="malformed session id")
+        return
+    from .scenes.hub import SESSION_PATH
+
+    await _proxy(ws, f"{SESSION_PATH}{session_id}")
+
+
+@router.websocket("")
+async def viewer_socket_no_session(ws: WebSocket) -> None:
+    """``/viewer/`` without a session: viser shows how to get one."""
+    await _proxy(ws, "/")
+
+
+def viewer_url(request: Request, session_id: str) -> str:
+    """The absolute URL of a session's view, on the origin the request came to."""
+    return str(request.base_url).rstrip("/") + viewer_path(session_id)

@@ -1,0 +1,203 @@
+"""``/api/sessions``: the lifecycle of a live simulation through the API.
+
+Create, time advances, PATCH of parameters reflected in the state and energies, reset and a
+new initial state, play/pause, speed, delete, expiry after the last stream left (with a
+short expiry), 404 and 422; the stream websocket; the viewer proxy's handshake.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+
+from lagrangelab.app import Settings, create_app
+
+EXPIRY = 0.6
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    import os
+
+    os.environ.setdefault("LAGRANGELAB_CACHE", str(tmp_path_factory.mktemp("cache")))
+    app = create_app(Settings(warm=False, session_expiry=EXPIRY))
+    with TestClient(app) as c:
+        yield c
+    # the lifespan stopped the ticker and the viewer: no thread of ours is left
+    names = {t.name for t in threading.enumerate()}
+    assert "lagrangelab-sessions" not in names
+
+
+def _create(client, **body):
+    r = client.post("/api/sessions", json={"system": "inverted_pendulum", **body})
+    assert r.status_code == 201, r.text
+    return r.json()
+
+
+def _wait(client, sid, pred, timeout=5.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        s = client.get(f"/api/sessions/{sid}").json()
+        if pred(s):
+            return s
+        time.sleep(0.02)
+    raise AssertionError(f"condition not reached: {s}")
+
+
+def test_create_returns_urls_and_the_state_advances(client):
+    out = _create(client, q0=[0.3])
+    sid = out["id"]
+    assert out["viewer_url"].endswith(f"/viewer/{sid}/")
+    assert out["stream_url"].startswith("ws") and out["stream_url"].endswith(f"/{sid}/stream")
+    assert out["t"] == 0.0 and out["q"] == [0.3] and out["running"] is True
+    s = _wait(client, sid, lambda s: s["t"] > 0.2)
+    assert s["q"][0] > 0.3  # it falls away from the upright
+    E = s["kinetic_energy"] + s["potential_energy"]
+    assert math.isclose(E, 9.81 * math.cos(0.3), rel_tol=1e-6)  # conserved (RK4, 1 ms)
+    client.delete(f"/api/sessions/{sid}")
+
+
+def test_patch_params_changes_the_energy_live(client):
+    sid = _create(client, q0=[0.5], running=False)["id"]
+    V1 = client.get(f"/api/sessions/{sid}").json()["potential_energy"]
+    r = client.patch(f"/api/sessions/{sid}", json={"params": {"m": 2.0, "l": 0.5}})
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert out["params"]["m"] == 2.0 and out["params"]["g"] == 9.81
+    assert math.isclose(out["potential_energy"], V1 * 2 * 0.5)  # V = m g l cos θ
+    assert out["q"] == [0.5] and out["t"] == 0.0  # the state is kept
+    # running, the new parameters act: a shorter pendulum falls faster
+    client.patch(f"/api/sessions/{sid}", json={"running": True})
+    s = _wait(client, sid, lambda s: s["t"] >= 0.3)
+    assert s["params"]["l"] == 0.5 and s["kinetic_energy"] > 0
+    client.delete(f"/api/sessions/{sid}")
+
+
+def test_reset_and_new_initial_state_restart(client):
+    sid = _create(client, q0=[0.2], speed=2.0)["id"]
+    _wait(client, sid, lambda s: s["t"] > 0.3)
+    out = client.patch(f"/api/sessions/{sid}", json={"reset": True, "running": False}).json()
+    assert out["t"] == 0.0 and out["q"] == [0.2] and out["running"] is False
+    out = client.patch(f"/api/sessions/{sid}", json={"q0": [-0.4], "qd0": [1.0]}).json()
+    assert out["t"] == 0.0 and out["q"] == [-0.4] and out["qd"] == [1.0]
+    assert out["q0"] == [-0.4] and out["speed"] == 2.0
+    time.sleep(0.2)
+    assert client.get(f"/api/sessions/{sid}").json()["t"] == 0.0  # paused stays put
+    client.delete(f"/api/sessions/{sid}")
+
+
+def test_input_shows_in_the_state_and_can_be_removed(client):
+    body = {"system": "planar_elbow", "input": {"type": "pd_gravity", "kp": 30, "target": [1, 0]}}
+    r = client.post("/api/sessions", json=body)
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    s = _wait(client, sid, lambda s: s["t"] > 1.5)
+    assert abs(s["q"][0] - 1.0) < 0.2  # the controller holds the arm near its target
+    out = client.patch(f"/api/sessions/{sid}", json={"input": {}}).json()
+    assert out["input"] is None and out["u"] == [0.0, 0.0]
+    client.delete(f"/api/sessions/{sid}")
+
+
+def test_blow_up_pauses_with_a_warning(client):
+    sid = _create(client, qd0=[1e200])["id"]
+    s = _wait(client, sid, lambda s: s["warning"] is not None)
+    assert s["running"] is False and "paused" in s["warning"]
+    assert all(math.isfinite(x) for x in s["q"])  # the last good state is kept
+    client.delete(f"/api/sessions/{sid}")
+
+
+def test_delete_then_404(client):
+    sid = _create(client)["id"]
+    assert client.delete(f"/api/sessions/{sid}").status_code == 204
+    for method in ("get", "delete"):
+        r = getattr(client, method)(f"/api/sessions/{sid}")
+        assert r.status_code == 404 and "no session" in r.json()["detail"]
+    r = client.patch(f"/api/sessions/{sid}", json={"running": False})
+    assert r.status_code == 404
+    assert client.post("/api/sessions", json={"system": "nope"}).status_code == 404
+
+
+@pytest.mark.parametrize(
+    "body, loc, text",
+    [
+        ({"params": {"m": -1}}, ["body", "params", "m"], "m must be in [0.001, 50] kg"),
+        ({"params": {"mass": 1}}, ["body", "params", "mass"], "unknown parameter"),
+        ({"q0": [0.1, 0.2]}, ["body", "q0"], "q0 must have 1 entries (theta)"),
+        ({"qd0": []}, ["body", "qd0"], "must have 1 entries"),
+        ({"speed": 100}, ["body", "speed"], "less than or equal to 10"),
+        ({"input": {"type": "warp"}}, ["body", "input", "type"], "unknown input type"),
+        ({"input": {"type": "pd"}}, ["body", "input", "type"], "fully actuated"),
+        ({"reset": "maybe"}, ["body", "reset"], "valid boolean"),
+        ({"colour": 1}, ["body", "colour"], "Extra inputs"),
+    ],
+)
+def test_patch_422_names_the_field(client, body, loc, text):
+    sid = _create(client, running=False)["id"]
+    before = client.get(f"/api/sessions/{sid}").json()
+    r = client.patch(f"/api/sessions/{sid}", json=body)
+    assert r.status_code == 422, r.text
+    err = r.json()["detail"][0]
+    assert err["loc"] == loc and text in err["msg"], err
+    after = client.get(f"/api/sessions/{sid}").json()
+    assert after["params"] == before["params"] and after["input"] == before["input"]
+    client.delete(f"/api/sessions/{sid}")
+
+
+@pytest.mark.parametrize(
+    "body, loc",
+    [
+        ({"system": "free_body", "integrator": "midpoint"}, ["body", "integrator"]),
+        ({"system": "free_body", "q0": [0, 0, 0, 0, 0, 0, 0]}, ["body", "q0"]),
+        ({"system": "cartpole", "q0": [0.0]}, ["body", "q0"]),
+        ({"system": "cartpole", "integrator": "euler"}, ["body", "integrator"]),
+        ({"system": "cartpole", "params": {"l": 99}}, ["body", "params", "l"]),
+    ],
+)
+def test_create_422(client, body, loc):
+    r = client.post("/api/sessions", json=body)
+    assert r.status_code == 422, r.text
+    assert r.json()["detail"][0]["loc"] == loc
+
+
+def test_non_finite_numbers_are_422_not_500(client):
+    raw = '{"system": "cartpole", "q0": [0.0, NaN]}'  # Python's JSON parser accepts NaN
+    r = client.post("/api/sessions", content=raw, headers={"content-type": "application/json"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "q0", "1"]
+
+
+def test_stream_pushes_the_state_and_expiry_follows_its_end(client):
+    sid = _create(client, q0=[0.3])["id"]
+    with client.websocket_connect(f"/api/sessions/{sid}/stream") as ws:
+        msgs = [json.loads(ws.receive_text()) for _ in range(6)]
+        assert client.get(f"/api/sessions/{sid}").json()["streams"] == 1
+        time.sleep(EXPIRY * 1.5)  # attached: it does not expire
+    ts = [m["t"] for m in msgs]
+    assert ts == sorted(ts) and ts[-1] > ts[0]
+    assert {"q", "qd", "kinetic_energy", "potential_energy", "running"} <= set(msgs[0])
+    time.sleep(EXPIRY + 1.0)  # gone for longer than the expiry (checked ≥ 4 times per expiry)
+    assert client.get(f"/api/sessions/{sid}").status_code == 404
+
+
+def test_stream_of_an_unknown_session_is_refused(client):
+    from starlette.websockets import WebSocketDisconnect
+
+    with pytest.raises(WebSocketDisconnect), client.websocket_connect("/api/sessions/x/stream"):
+        pass
+
+
+def test_viewer_page_and_proxy_handshake(client):
+    import viser
+
+    sid = _create(client, running=False)["id"]
+    page = client.get(f"/viewer/{sid}/")
+    assert page.status_code == 200 and "<html" in page.text[:200].lower()
+    protocol = f"viser-v{viser.__version__}"
+    with client.websocket_connect(f"/viewer/{sid}", subprotocols=[protocol]) as ws:
+        assert ws.accepted_subprotocol == protocol  # passed through from viser
+        assert ws.receive_bytes()  # viser's first messages arrive through the proxy
+    client.delete(f"/api/sessions/{sid}")
