@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import sympy as sp
 
-import lagrangelab as ll
 from lagrangelab.mechanics.kinematics import (
     DH,
     Chain,
@@ -31,18 +30,6 @@ from lagrangelab.mechanics.newton_euler import (
     rnea,
 )
 from lagrangelab.mechanics.properties import evaluate_many
-
-
-@pytest.fixture(scope="module")
-def derived():
-    cache: dict = {}
-
-    def get(system_id: str):
-        if system_id not in cache:
-            cache[system_id] = ll.derive(ll.load_system(system_id), cache=False)
-        return cache[system_id]
-
-    return get
 
 
 def lagrange_tau(der, q, qd, qdd, params) -> np.ndarray:

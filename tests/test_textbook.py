@@ -22,18 +22,6 @@ def same_matrix(A, B) -> bool:
     return A.shape == B.shape and all(same(x, y) for x, y in zip(A, B, strict=True))
 
 
-@pytest.fixture(scope="module")
-def derived():
-    cache: dict = {}
-
-    def get(system_id: str):
-        if system_id not in cache:
-            cache[system_id] = ll.derive(ll.load_system(system_id), cache=False)
-        return cache[system_id]
-
-    return get
-
-
 S = sp.symbols
 
 
