@@ -22,6 +22,7 @@ FORBIDDEN = {
     },
     "systems": {"fastapi", "viser", "uvicorn", "starlette", "lagrangelab.api"},
     "numeric": {"fastapi", "viser", "uvicorn", "starlette", "lagrangelab.api"},
+    "exercises": {"fastapi", "viser", "uvicorn", "starlette", "lagrangelab.api"},
 }
 
 

@@ -1,0 +1,171 @@
+"""The safe parser: what it accepts, what it refuses, and that it never runs code."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+import sympy as sp
+
+from lagrangelab.exercises.parser import MAX_LENGTH, ParseError, Parser, tokenize
+
+NAMES = [
+    "q1",
+    "q2",
+    "q1_dot",
+    "q2_dot",
+    "q1_ddot",
+    "m1",
+    "m2",
+    "l1",
+    "lc1",
+    "lc2",
+    "I1",
+    "g",
+    "theta",
+    "theta_dot",
+    "lambda",
+    "beta",
+    "E",
+    "N",
+]
+SYM = {n: sp.Symbol(n) for n in NAMES}
+P = Parser(SYM)
+S = SYM
+
+
+def same(a, b) -> bool:
+    return sp.simplify(a - b) == 0
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("2 l1 lc2 cos(q2)", 2 * S["l1"] * S["lc2"] * sp.cos(S["q2"])),
+        ("m1*lc1^2 + I1", S["m1"] * S["lc1"] ** 2 + S["I1"]),
+        ("m1 lc1**2", S["m1"] * S["lc1"] ** 2),
+        ("-x", None),
+        ("-q1^2", -(S["q1"] ** 2)),
+        ("2^3^2", sp.Integer(2) ** 9),
+        ("1/2 m1 q1_dot^2", S["m1"] * S["q1_dot"] ** 2 / 2),
+        ("0.5 m1", S["m1"] / 2),
+        ("1e-3 g", S["g"] / 1000),
+        ("l_c1 + l_{c2}", S["lc1"] + S["lc2"]),
+        ("sin(q1)^2 + cos(q1)^2", sp.sin(S["q1"]) ** 2 + sp.cos(S["q1"]) ** 2),
+        ("m2l1", S["m2"] * S["l1"]),
+        ("θ_dot + θ", S["theta_dot"] + S["theta"]),
+        ("sqrt(g/l1)", sp.sqrt(S["g"] / S["l1"])),
+        ("pi/2", sp.pi / 2),
+        ("lambda + beta + E + N", S["lambda"] + S["beta"] + S["E"] + S["N"]),
+        (r"\frac{1}{2} m_1 \dot{q}_1^2", S["m1"] * S["q1_dot"] ** 2 / 2),
+        (r"\left( m_1 + m_2 \right) g \cos q_1", (S["m1"] + S["m2"]) * S["g"] * sp.cos(S["q1"])),
+        (r"\ddot{q}_1 \cdot m_1", S["q1_ddot"] * S["m1"]),
+        (r"\sin^2 q_1", sp.sin(S["q1"]) ** 2),
+        (r"\sqrt{l_{1}}", sp.sqrt(S["l1"])),
+        (r"\dot{\theta}", S["theta_dot"]),
+        ("2(q1 + q2)", 2 * (S["q1"] + S["q2"])),
+        ("(q1)(q2)", S["q1"] * S["q2"]),
+    ],
+)
+def test_accepted_expressions(text, expected):
+    if expected is None:
+        with pytest.raises(ParseError, match="unknown name 'x'"):
+            P.parse(text)
+        return
+    assert same(P.parse(text), expected)
+
+
+def test_equations_vectors_and_matrices():
+    eq = P.parse("m1 q1_ddot + m1 g = 0")
+    assert isinstance(eq, sp.Eq) and same(eq.lhs, S["m1"] * S["q1_ddot"] + S["m1"] * S["g"])
+    v = P.parse("[q1, 2 q2]")
+    assert v == sp.ImmutableMatrix([[S["q1"]], [2 * S["q2"]]])
+    M = P.parse("[[m1 + m2, 0], [0, m2]]")
+    assert M == sp.ImmutableMatrix([[S["m1"] + S["m2"], 0], [0, S["m2"]]])
+    assert P.parse("[m1 + m2, 0; 0, m2]") == M
+    assert P.parse("2 [[1, 0], [0, 1]]") == 2 * sp.eye(2)
+
+
+def test_sympy_default_names_are_not_special():
+    """I is not the imaginary unit, E not Euler's number, unless the lesson says so."""
+    assert P.parse("I1") == S["I1"]
+    with pytest.raises(ParseError, match="unknown name 'I'"):
+        P.parse("I")
+    assert P.parse("E") == S["E"] and P.parse("E").is_Symbol
+    with pytest.raises(ParseError, match="unknown name 'S'"):
+        P.parse("S")
+    with pytest.raises(ParseError, match="unknown name 'gamma'"):
+        P.parse("gamma")
+
+
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("__import__('os').system('true')", "unexpected character"),
+        ("q1.__class__", "unexpected character"),
+        ("lambda: 1", "unexpected character"),
+        ("exec(q1)", "unknown name 'exec'"),
+        ("eval", "unknown name 'eval'"),
+        ("open(q1)", "unknown name 'open'"),
+        ("Symbol(q1)", "unknown name 'Symbol'"),
+        ("q1 +", "unexpected the end"),
+        ("(q1", "expected ')'"),
+        ("q1)", "unexpected ')'"),
+        ("q1 / 0", "division by zero"),
+        ("2^1000", "exponents are limited"),
+        ("q1^(10^10)", "exponents are limited"),
+        ("9" * 60, "too many digits"),
+        ("[q1, q2; q1]", "different lengths"),
+        ("", "empty"),
+        (r"\input{x}", "not supported"),
+        ("q1'", "primes"),
+        ("sin", "needs an argument"),
+        ("[1, 2] / [1, 2]", "cannot divide"),
+    ],
+)
+def test_refused_with_a_message(text, message):
+    with pytest.raises(ParseError, match=re.escape(message)):
+        P.parse(text)
+
+
+def test_bounded_input():
+    with pytest.raises(ParseError, match=f"longer than {MAX_LENGTH}"):
+        P.parse("q1+" * 1000 + "q1")
+    with pytest.raises(ParseError, match="nested deeper"):
+        P.parse("(" * 200 + "q1" + ")" * 200)
+
+
+def test_error_names_the_column():
+    with pytest.raises(ParseError) as e:
+        P.parse("m1 + foo")
+    assert e.value.column == 6 and "allowed: " in str(e.value)
+
+
+def test_never_calls_sympify_or_parse_expr(monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("sympify/parse_expr must never be called")
+
+    import sympy.parsing.sympy_parser as spp
+
+    monkeypatch.setattr(sp, "sympify", boom)
+    monkeypatch.setattr(spp, "parse_expr", boom)
+    monkeypatch.setattr(sp, "parse_expr", boom, raising=False)
+    assert same(P.parse(r"\frac{m_1}{2} \dot{q}_1^2"), S["m1"] * S["q1_dot"] ** 2 / 2)
+    assert P.parse("[[m1, 0], [0, m2]] = [[m1, 0], [0, m2]]") is not None
+
+
+def test_tokens():
+    toks = [(t.kind, t.text) for t in tokenize(r"2 l_{c1} \cos(q_2)")]
+    assert toks == [
+        ("num", "2"),
+        ("name", "l"),
+        ("op", "_"),
+        ("op", "{"),
+        ("name", "c1"),
+        ("op", "}"),
+        ("latex", r"\cos"),
+        ("op", "("),
+        ("name", "q_2"),
+        ("op", ")"),
+        ("end", ""),
+    ]
