@@ -1,0 +1,72 @@
+"""Answer checking by meaning, with the specific feedback a tutor would give."""
+
+from __future__ import annotations
+
+import sympy as sp
+
+import lagrangelab as ll
+from lagrangelab.exercises.checker import Checker, FeedbackRule
+
+q2, l1, lc2, m2, I2 = sp.symbols("q2 l1 lc2 m2 I2")
+RANGES = {"q2": (-3, 3), "l1": (0.2, 2), "lc2": (0.1, 1), "m2": (0.1, 5), "I2": (0.01, 1)}
+C = Checker(RANGES)
+D12 = m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2  # Spong 6.4.18
+
+
+def test_correct_in_any_form():
+    for text in (
+        "m2 (lc2^2 + l1 lc2 cos(q2)) + I2",
+        "I2 + m2 lc2^2 + m2 l1 lc2 cos(q2)",
+        r"m_2 \ell_{c2}^2 + I_2 + m_2 l_1 l_{c2} \cos q_2".replace(r"\ell_{c2}", "l_{c2}"),
+    ):
+        v = C.check(text, D12)
+        assert v.correct and v.score == 1.0, (text, v)
+
+
+def test_specific_feedback():
+    assert C.check("-(m2 (lc2^2 + l1 lc2 cos(q2)) + I2)", D12).diagnosis == "sign"
+    v = C.check("2 m2 (lc2^2 + l1 lc2 cos(q2)) + 2 I2", D12)
+    assert v.diagnosis == "factor" and "2 times" in v.message
+    v = C.check("m2 (lc2^2 + l1 lc2 cos(q2))", D12)
+    assert v.diagnosis == "missing-term" and v.score == 0.5
+    v = C.check("m2 lc2^2 + I2 + q2", D12)
+    assert v.diagnosis == "symbols" and "l1" in v.message
+    assert C.check("m2 (", D12).diagnosis == "parse"
+    assert C.check("[m2, I2]", D12).diagnosis == "kind"
+
+
+def test_instructor_rules_with_partial_score():
+    wrong_cos = m2 * (lc2**2 + l1 * lc2 * sp.sin(q2)) + I2
+    rule = FeedbackRule(wrong_cos, "d12 involves cos q2: check J_v2.", 0.3)
+    v = C.check("m2 (lc2^2 + l1 lc2 sin(q2)) + I2", D12, rules=[rule])
+    assert not v.correct and v.score == 0.3 and "cos q2" in v.message
+
+
+def test_equations_up_to_a_constant_factor():
+    th, thdd, m, l, g, f = sp.symbols("theta theta_ddot m l g f")
+    c = Checker(
+        {
+            "theta": (-3, 3),
+            "theta_ddot": (-5, 5),
+            "m": (0.1, 3),
+            "l": (0.1, 2),
+            "g": (1, 20),
+            "f": (-5, 5),
+        }
+    )
+    expected = sp.Eq(m * l * thdd, -f * sp.cos(th) + m * g * sp.sin(th))  # the lecture's
+    assert c.check("m l^2 theta_ddot + f l cos(theta) - m g l sin(theta) = 0", expected).correct
+    assert not c.check("m l theta_ddot = f cos(theta) + m g sin(theta)", expected).correct
+
+
+def test_matrix_answers_name_the_wrong_entries():
+    der = ll.derive(ll.load_system("planar_elbow"))
+    c = Checker(
+        {n: (0.1, 2) for n in ("q1", "q2", "m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2", "g")}
+    )
+    d22 = "m2 lc2^2 + I2"
+    d12 = "m2 (lc2^2 + l1 lc2 cos(q2)) + I2"
+    d11 = "m1 lc1^2 + m2 (l1^2 + lc2^2 + 2 l1 lc2 cos(q2)) + I1 + I2"
+    assert c.check(f"[[{d11}, {d12}], [{d12}, {d22}]]", der.mass_matrix).correct
+    v = c.check(f"[[{d11}, {d12}], [{d12}, m2 lc2^2]]", der.mass_matrix)
+    assert not v.correct and "(2, 2)" in v.message and v.score == 0.75
