@@ -23,6 +23,7 @@ FORBIDDEN = {
     "systems": {"fastapi", "viser", "uvicorn", "starlette", "lagrangelab.api"},
     "numeric": {"fastapi", "viser", "uvicorn", "starlette", "lagrangelab.api"},
     "exercises": {"fastapi", "viser", "uvicorn", "starlette", "lagrangelab.api"},
+    "content": {"fastapi", "viser", "uvicorn", "starlette", "lagrangelab.api"},
 }
 
 

@@ -1,0 +1,215 @@
+"""Systems defined in YAML by an instructor — no Python — parsed with the safe parser.
+
+A file names the coordinates, the parameters (default, range, unit), the inputs, and
+either the energies ``kinetic`` / ``potential`` as expressions, or ``bodies`` (point masses
+with a ``position`` [x, y, z] and optionally a planar ``angle`` and ``inertia``), plus
+``gravity`` (a parameter name) and ``up``. Every expression goes through
+:class:`lagrangelab.exercises.parser.Parser` with exactly the declared names (and the
+coordinates' ``_dot`` rates) allowed; nothing is ever given to ``sympify``.
+
+Errors name the file and line: ``spring_pendulum.yaml:14: potential: unknown name 'k2' …``.
+
+>>> spec = load_system_yaml(EXAMPLES / "spring_pendulum.yaml")
+>>> spec.id, [c.name for c in spec.coordinates]
+('spring_pendulum', ['r', 'theta'])
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import sympy as sp
+import yaml
+
+from ..exercises.parser import ParseError, Parser
+from ..mechanics.spec import Body, Coordinate, Input, Parameter, SpecError, SystemSpec
+
+__all__ = ["EXAMPLES", "ContentError", "load_system_yaml"]
+
+EXAMPLES = Path(__file__).resolve().parents[3] / "lessons" / "systems"
+
+
+class ContentError(ValueError):
+    """A mistake in a content file: ``file:line: message``."""
+
+    def __init__(self, path: Path | str, line: int | None, message: str):
+        self.path, self.line = str(path), line
+        super().__init__(f"{Path(path).name}:{line if line is not None else '?'}: {message}")
+
+
+class _LineLoader(yaml.SafeLoader):
+    """SafeLoader (no Python tags) that remembers the line of every mapping."""
+
+
+def _construct_mapping(loader: _LineLoader, node: yaml.MappingNode) -> dict:
+    mapping = yaml.SafeLoader.construct_mapping(loader, node, deep=True)
+    mapping["__line__"] = node.start_mark.line + 1
+    mapping["__lines__"] = {k.value: v.start_mark.line + 1 for k, v in node.value}
+    return mapping
+
+
+_LineLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
+def _line(d: dict, key: str | None = None) -> int | None:
+    if key is not None and key in d.get("__lines__", {}):
+        return d["__lines__"][key]
+    return d.get("__line__")
+
+
+def load_system_yaml(path: str | Path) -> SystemSpec:
+    """Read, validate and build the :class:`SystemSpec` of a YAML system file."""
+    path = Path(path)
+    try:
+        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_LineLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise ContentError(
+            path, mark.line + 1 if mark else None, f"not valid YAML: {exc}"
+        ) from None
+    except OSError as exc:
+        raise ContentError(path, None, f"cannot read: {exc}") from None
+    if not isinstance(data, dict):
+        raise ContentError(path, 1, "a system file is a mapping (id:, title:, coordinates: …)")
+    return _build(path, data)
+
+
+def _req(path, d: dict, key: str, kind: type | tuple = str):
+    if key not in d:
+        raise ContentError(path, _line(d), f"'{key}' is required")
+    value = d[key]
+    if not isinstance(value, kind):
+        name = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
+        raise ContentError(path, _line(d, key), f"'{key}' must be a {name}")
+    return value
+
+
+def _number(path, d: dict, key: str, default=None) -> float:
+    value = d.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ContentError(path, _line(d, key), f"'{key}' must be a number")
+    return float(value)
+
+
+def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
+    sid = _req(path, data, "id")
+    title = _req(path, data, "title")
+    coords, params, inputs = [], [], []
+    for c in _req(path, data, "coordinates", list):
+        if not isinstance(c, dict):
+            raise ContentError(path, _line(data, "coordinates"), "each coordinate is a mapping")
+        coords.append(
+            Coordinate(
+                _req(path, c, "name"),
+                str(c.get("latex", c["name"])),
+                str(c.get("unit", "")),
+                str(c.get("description", "")),
+            )
+        )
+    for p in data.get("parameters", []) or []:
+        if not isinstance(p, dict):
+            raise ContentError(path, _line(data, "parameters"), "each parameter is a mapping")
+        name = _req(path, p, "name")
+        for key in ("default", "min", "max"):
+            if key not in p:
+                raise ContentError(
+                    path,
+                    _line(p),
+                    f"parameter {name!r} needs '{key}' "
+                    "(every parameter has a default and an allowed range)",
+                )
+        params.append(
+            Parameter(
+                name,
+                str(p.get("latex", name)),
+                _number(path, p, "default"),
+                _number(path, p, "min"),
+                _number(path, p, "max"),
+                str(p.get("unit", "")),
+                str(p.get("description", "")),
+                bool(p.get("positive", False)),
+            )
+        )
+    for i in data.get("inputs", []) or []:
+        inputs.append(
+            Input(
+                _req(path, i, "name"),
+                str(i.get("latex", i["name"])),
+                str(i.get("unit", "")),
+                str(i.get("description", "")),
+            )
+        )
+    names: dict[str, sp.Symbol] = {}
+    for c in coords:
+        names[c.name] = sp.Symbol(c.name)
+        names[f"{c.name}_dot"] = sp.Symbol(f"{c.name}_dot")
+    for x in (*params, *inputs):
+        names[x.name] = sp.Symbol(x.name)
+    parser = Parser(names)
+
+    def expr(d: dict, key: str):
+        raw = d[key]
+        if isinstance(raw, bool) or not isinstance(raw, str | int | float):
+            raise ContentError(path, _line(d, key), f"'{key}' must be an expression")
+        try:
+            value = parser.parse(str(raw))
+        except ParseError as exc:
+            raise ContentError(path, _line(d, key), f"{key}: {exc}") from None
+        if not isinstance(value, sp.Expr):
+            raise ContentError(path, _line(d, key), f"'{key}' must be a scalar expression")
+        return value
+
+    kw: dict[str, Any] = {}
+    if "kinetic" in data:
+        kw["kinetic"] = expr(data, "kinetic")
+    if "potential" in data:
+        kw["potential"] = expr(data, "potential")
+    if "power" in data:
+        kw["power"] = expr(data, "power")
+    if "gravity" in data:
+        kw["gravity"] = expr(data, "gravity")
+    if "up" in data:
+        up = data["up"]
+        if not (isinstance(up, list) and len(up) == 3):
+            raise ContentError(path, _line(data, "up"), "'up' is a list of 3 numbers")
+        kw["up"] = tuple(float(u) for u in up)
+    bodies = []
+    for b in data.get("bodies", []) or []:
+        pos = b.get("position")
+        if not (isinstance(pos, list) and len(pos) in (2, 3)):
+            raise ContentError(path, _line(b), "a body needs 'position': [x, y] or [x, y, z]")
+        holder = {"__lines__": {str(k): _line(b, "position") for k in range(3)}}
+        xyz = []
+        for k, v in enumerate([*pos, 0][:3]):
+            holder[str(k)] = v
+            xyz.append(expr(holder, str(k)))
+        rotation = inertia = None
+        if "angle" in b:  # a planar rigid body turning about +z
+            a = expr(b, "angle")
+            rotation = sp.Matrix([[sp.cos(a), -sp.sin(a), 0], [sp.sin(a), sp.cos(a), 0], [0, 0, 1]])
+            inertia = sp.diag(0, 0, expr(b, "inertia")) if "inertia" in b else None
+        bodies.append(
+            Body(
+                str(b.get("name", f"body{len(bodies) + 1}")),
+                expr(b, "mass"),
+                tuple(xyz),
+                rotation,
+                inertia,
+            )
+        )
+    if bodies:
+        kw["bodies"] = tuple(bodies)
+    try:
+        return SystemSpec(
+            id=sid,
+            title=title,
+            description=str(data.get("description", "")),
+            coordinates=tuple(coords),
+            parameters=tuple(params),
+            inputs=tuple(inputs),
+            source=str(path.name),
+            **kw,
+        )
+    except SpecError as exc:
+        raise ContentError(path, _line(data), str(exc)) from None
