@@ -71,3 +71,20 @@ def test_mistakes_name_file_and_line(tmp_path, text, line, message):
     assert str(e.value).startswith("broken.yaml:")
     if line is not None:
         assert e.value.line == line, str(e.value)
+
+
+def test_yaml_system_through_the_api(tmp_path, monkeypatch):
+    from fastapi.testclient import TestClient
+
+    from lagrangelab.app import Settings, create_app
+
+    monkeypatch.setenv("LAGRANGELAB_CACHE", str(tmp_path))
+    with TestClient(create_app(Settings(warm=False))) as client:
+        r = client.get("/api/systems/spring_pendulum/derivation")
+        assert r.status_code == 200, r.text
+        assert r.json()["checks"]["skew_symmetry"]["ok"]
+        r = client.post(
+            "/api/systems/spring_pendulum/simulate",
+            json={"q0": [1.2, 0.4], "qd0": [0, 0], "duration": 1.0},
+        )
+        assert r.status_code == 200 and r.json()["warning"] is None

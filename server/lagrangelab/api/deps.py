@@ -16,6 +16,7 @@ from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
 
+from ..content.system_yaml import ContentError
 from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
 from ..systems import SYSTEM_IDS, UnknownSystem, load_system
@@ -38,6 +39,10 @@ def get_system(system_id: str) -> SystemSpec:
         return load_system(system_id)
     except UnknownSystem as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from exc
+    except ContentError as exc:  # an instructor's YAML system with a mistake: say where
+        raise HTTPException(
+            status_code=422, detail=f"the system file has a mistake: {exc}"
+        ) from exc
     except ModuleNotFoundError as exc:
         if exc.name != f"lagrangelab.systems.{system_id}":
             raise

@@ -37,16 +37,46 @@ class UnknownSystem(KeyError):
         self.system_id = system_id
 
     def __str__(self) -> str:
-        return f"unknown system {self.system_id!r}; known systems: {', '.join(SYSTEM_IDS)}"
+        known = ", ".join([*SYSTEM_IDS, *sorted(content_systems())])
+        return f"unknown system {self.system_id!r}; known systems: {known}"
+
+
+@cache
+def content_systems() -> dict[str, str]:
+    """Systems defined in YAML under ``lessons/systems/``: ``{id: path}``.
+
+    A file whose id cannot be read is skipped here (``lagrangelab lessons check`` reports
+    it); the built-in ids always win.
+    """
+    from ..content.system_yaml import EXAMPLES
+
+    out: dict[str, str] = {}
+    for f in sorted(EXAMPLES.glob("*.yaml")) if EXAMPLES.is_dir() else ():
+        for line in f.read_text(encoding="utf-8").splitlines():
+            if line.startswith("id:"):
+                sid = line.split(":", 1)[1].strip().strip("'\"")
+                if sid and sid not in SYSTEM_IDS:
+                    out.setdefault(sid, str(f))
+                break
+    return out
 
 
 @cache
 def load_system(system_id: str) -> SystemSpec:
-    """The spec of a built-in system by its id (``UnknownSystem`` if there is none)."""
-    if system_id not in SYSTEM_IDS:
+    """The spec of a built-in or YAML-defined system by its id (``UnknownSystem`` if none).
+
+    A YAML system with a mistake raises :class:`~lagrangelab.content.system_yaml.
+    ContentError` naming its file and line.
+    """
+    if system_id in SYSTEM_IDS:
+        module = importlib.import_module(f"{__name__}.{system_id}")
+        return module.spec()
+    path = content_systems().get(system_id)
+    if path is None:
         raise UnknownSystem(system_id)
-    module = importlib.import_module(f"{__name__}.{system_id}")
-    return module.spec()
+    from ..content.system_yaml import load_system_yaml
+
+    return load_system_yaml(path)
 
 
 def list_systems() -> list[SystemSpec]:
