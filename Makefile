@@ -3,10 +3,14 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+# npm writes node_modules/.package-lock.json on every install: newer than package-lock.json
+# means node_modules matches the lock file, so `npm ci` runs only after the lock changes.
+NPM_STAMP := node_modules/.package-lock.json
+NPM    ?= npm
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 
-.PHONY: serve test lint bench clean
+.PHONY: serve test lint jscheck bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,14 +20,26 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
-serve: $(STAMP)
+$(NPM_STAMP): package.json package-lock.json
+	@command -v $(NPM) >/dev/null 2>&1 || { \
+	  echo "error: npm is not installed; the pages need KaTeX and uPlot from npm." >&2; \
+	  echo "       Install Node.js 20+ with npm (e.g. apt-get install nodejs npm), then rerun." >&2; \
+	  exit 1; }
+	$(NPM) ci --no-audit --no-fund
+	@touch $(NPM_STAMP)
+
+serve: $(STAMP) $(NPM_STAMP)
 	$(BIN)/lagrangelab serve --host $(HOST) --port $(PORT)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
-test: lint
+# the ES modules of web/ type-checked against KaTeX's and uPlot's own .d.ts (jsconfig.json)
+jscheck: $(NPM_STAMP)
+	node_modules/.bin/tsc -p jsconfig.json
+
+test: lint jscheck $(NPM_STAMP)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
@@ -32,4 +48,4 @@ bench: $(STAMP)
 	$(BIN)/python bench/dynamics.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis node_modules

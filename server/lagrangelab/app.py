@@ -4,6 +4,11 @@ Routes:
 
 * ``/api/...`` — the JSON API (:mod:`lagrangelab.api`), documented at ``/docs``;
 * ``/`` — ``web/index.html``, ``/static/...`` — the other files of ``web/`` (ES modules, CSS);
+* ``/systems/{id}`` — ``web/system.html``, the page of one built-in system (an HTML 404 page
+  for an unknown id);
+* ``/vendor/katex/...``, ``/vendor/uplot/...`` — the ``dist/`` folders of the npm packages in
+  ``node_modules/`` (``npm ci`` installs them from ``package-lock.json``; never committed, and
+  never fetched from a CDN, so the pages work offline);
 * ``/viewer/{session}/`` — the live 3D view of a session (viser's client, its websocket
   proxied to the internal viser server, :mod:`lagrangelab.viewer`).
 
@@ -16,6 +21,8 @@ variable                default                 meaning
 ``LAGRANGELAB_PORT``    ``8000``                its port
 ``LAGRANGELAB_WARM``    off (``serve``: on)     derive every built-in system at startup
 ``LAGRANGELAB_WEB``     the repository's web/   folder of the static pages
+``LAGRANGELAB_NODE``    the repository's        ``node_modules`` folder of the pages' npm
+                        node_modules/           dependencies (KaTeX, uPlot)
 ``LAGRANGELAB_CACHE``   ~/.cache/lagrangelab    derivation cache (read by ``mechanics.cache``)
 ``LAGRANGELAB_EXPIRY``  ``60``                  seconds a live session lasts unwatched
 ``LAGRANGELAB_VIEWER``  on                      run the 3D viewer (viser, 127.0.0.1 only)
@@ -35,10 +42,11 @@ import threading
 from collections.abc import AsyncIterator, Mapping
 from contextlib import asynccontextmanager
 from dataclasses import dataclass, field
+from html import escape
 from pathlib import Path
 
 from fastapi import FastAPI, HTTPException
-from fastapi.responses import FileResponse
+from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.middleware.gzip import GZipMiddleware
 
@@ -48,14 +56,21 @@ from .api.deps import DerivationStore, load_available
 from .api.errors import install_error_handlers
 from .scenes.hub import ViewerHub
 from .simulation import SessionManager
+from .systems import SYSTEM_IDS
 from .viewer import router as viewer_router
 
 log = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_WEB_DIR", "Settings", "create_app"]
+__all__ = ["DEFAULT_NODE_MODULES", "DEFAULT_WEB_DIR", "Settings", "create_app"]
 
 DEFAULT_WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 """``web/`` at the top of the repository (``server/lagrangelab/app.py`` → ``../../web``)."""
+
+DEFAULT_NODE_MODULES = Path(__file__).resolve().parents[2] / "node_modules"
+"""``node_modules/`` next to ``package.json`` at the top of the repository."""
+
+VENDOR_DIRS = {"katex": "katex/dist", "uplot": "uplot/dist"}
+"""``/vendor/<name>`` → the folder of ``node_modules`` it serves (only built files)."""
 
 _TRUE = {"1", "true", "yes", "on"}
 _FALSE = {"0", "false", "no", "off", ""}
@@ -91,6 +106,8 @@ class Settings:
     port: int = 8000
     warm: bool = False
     web_dir: Path = field(default=DEFAULT_WEB_DIR)
+    node_modules: Path = field(default=DEFAULT_NODE_MODULES)
+    """Where ``npm ci`` put KaTeX and uPlot (served at ``/vendor/...``)."""
     cache: bool = True
     session_expiry: float = 60.0
     """Seconds a live session survives with no viewer, no stream and no API call."""
@@ -118,6 +135,7 @@ class Settings:
         if not 0 <= port <= 65535:
             raise ValueError(f"LAGRANGELAB_PORT={port} is outside 0 … 65535")
         web = env.get("LAGRANGELAB_WEB")
+        node = env.get("LAGRANGELAB_NODE")
         expiry_raw = env.get("LAGRANGELAB_EXPIRY", "60")
         try:
             expiry = float(expiry_raw)
@@ -130,6 +148,7 @@ class Settings:
             port=port,
             warm=_env_bool(env, "LAGRANGELAB_WARM", warm_default),
             web_dir=Path(web).expanduser().resolve() if web else DEFAULT_WEB_DIR,
+            node_modules=Path(node).expanduser().resolve() if node else DEFAULT_NODE_MODULES,
             session_expiry=expiry,
             viewer=_env_bool(env, "LAGRANGELAB_VIEWER", True),
         )
@@ -197,5 +216,41 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             raise HTTPException(404, f"no web/index.html at {web}; set LAGRANGELAB_WEB")
         return FileResponse(index)
 
+    @app.get("/systems/{system_id}", include_in_schema=False, response_model=None)
+    def system_page(system_id: str) -> FileResponse | HTMLResponse:
+        # The page itself is static; its modules fetch the system from the API. Checking
+        # the id here gives a real 404 for a mistyped link instead of a page that fails later.
+        if system_id not in SYSTEM_IDS:
+            return HTMLResponse(_not_found_page(system_id), status_code=404)
+        page = web / "system.html"
+        if not page.is_file():
+            raise HTTPException(404, f"no web/system.html at {web}; set LAGRANGELAB_WEB")
+        return FileResponse(page)
+
+    if not (settings.node_modules / "katex").is_dir():
+        log.warning(
+            "no KaTeX in %s: run `npm ci` (or `make serve`); pages will show raw LaTeX",
+            settings.node_modules,
+        )
+    for name, sub in VENDOR_DIRS.items():
+        folder = settings.node_modules / sub
+        app.mount(f"/vendor/{name}", StaticFiles(directory=folder, check_dir=False), name=name)
     app.mount("/static", StaticFiles(directory=web, check_dir=False), name="static")
     return app
+
+
+def _not_found_page(system_id: str) -> str:
+    """A small HTML page for an unknown system id, with links to the known ones.
+
+    >>> "cartpole" in _not_found_page("nope")
+    True
+    """
+    links = "".join(f'<li><a href="/systems/{i}">{i}</a></li>' for i in SYSTEM_IDS)
+    return (
+        '<!doctype html><html lang="en"><head><meta charset="utf-8" />'
+        "<title>Unknown system · Lagrange Lab</title>"
+        '<link rel="stylesheet" href="/static/css/style.css" /></head>'
+        '<body><main class="wrap"><h1>No such system</h1>'
+        f"<p>There is no built-in system <code>{escape(system_id)}</code>. The known ones:</p>"
+        f'<ul>{links}</ul><p><a href="/">Back to Lagrange Lab</a></p></main></body></html>'
+    )

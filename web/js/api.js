@@ -25,10 +25,31 @@ export class ApiError extends Error {
   }
 }
 
-async function getJson(url, { signal } = {}) {
+/** URL of one system's page (derivation, 3D view, sliders, plots). */
+export function systemPageUrl(id) {
+  return `/systems/${encodeURIComponent(id)}`;
+}
+
+function sessionUrl(id) {
+  return `${API}/sessions/${encodeURIComponent(id)}`;
+}
+
+/**
+ * @param {string} url
+ * @param {{signal?: AbortSignal, method?: string, body?: unknown}} [options]
+ */
+async function getJson(url, { signal, method = "GET", body } = {}) {
   let response;
+  /** @type {Record<string, string>} */
+  const headers = { Accept: "application/json" };
+  if (body !== undefined) headers["Content-Type"] = "application/json";
   try {
-    response = await fetch(url, { headers: { Accept: "application/json" }, signal });
+    response = await fetch(url, {
+      method,
+      headers,
+      signal,
+      body: body === undefined ? undefined : JSON.stringify(body),
+    });
   } catch (err) {
     if (err.name === "AbortError") throw err;
     throw new ApiError(`cannot reach the server (${err.message})`, 0);
@@ -38,12 +59,15 @@ async function getJson(url, { signal } = {}) {
     try {
       const body = await response.json();
       if (typeof body.detail === "string") detail = body.detail;
-      else if (Array.isArray(body.detail)) detail = body.detail.map((d) => d.msg).join("; ");
+      else if (Array.isArray(body.detail)) {
+        detail = body.detail.map((/** @type {{msg: string}} */ d) => d.msg).join("; ");
+      }
     } catch {
       // not JSON: keep the status text
     }
     throw new ApiError(`${url} answered ${response.status}: ${detail}`, response.status);
   }
+  if (response.status === 204) return null;
   return response.json();
 }
 
@@ -60,4 +84,35 @@ export function getSystem(id, options) {
 /** One system's derivation (may take a few seconds the first time for large systems). */
 export function getDerivation(id, options) {
   return getJson(derivationUrl(id), options);
+}
+
+/** Numbers at one state: `{mass_matrix, coriolis_matrix, gravity, bias, kinetic_energy, …}`. */
+export function postDynamics(id, body, options) {
+  return getJson(`${systemUrl(id)}/dynamics`, { ...options, method: "POST", body });
+}
+
+/** Start a live session: `{id, viewer_url, stream_url, …state}`. */
+export function createSession(body, options) {
+  return getJson(`${API}/sessions`, { ...options, method: "POST", body });
+}
+
+/** Change a live session (`{params, input, q0, qd0, running, reset, speed}`, any subset). */
+export function patchSession(id, body, options) {
+  return getJson(sessionUrl(id), { ...options, method: "PATCH", body });
+}
+
+/** End a session when the page goes away; `keepalive` lets the request outlive the page. */
+export function endSession(id) {
+  return fetch(sessionUrl(id), { method: "DELETE", keepalive: true }).catch(() => null);
+}
+
+/**
+ * The session's state stream (the server sends `stream_url`; only this module opens it).
+ * `onState` gets each parsed message; `onClose` the close event.
+ */
+export function openStream(streamUrl, onState, onClose) {
+  const ws = new WebSocket(streamUrl);
+  ws.addEventListener("message", (event) => onState(JSON.parse(event.data)));
+  if (onClose) ws.addEventListener("close", onClose);
+  return ws;
 }

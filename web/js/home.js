@@ -1,6 +1,6 @@
 // The home page: one card per built-in system (the list comes from api.js).
 
-import { DOCS_URL, derivationUrl, listSystems, systemUrl } from "./api.js";
+import { DOCS_URL, derivationUrl, listSystems, systemPageUrl, systemUrl } from "./api.js";
 
 // Enough of LaTeX to show symbol names on a card (no KaTeX on this page): \theta → θ,
 // q_1 → q with a subscript 1.
@@ -71,7 +71,7 @@ function fact(label, value) {
 
 function systemCard(system) {
   const n = system.coordinates.length;
-  const title = el("h3", { text: system.title });
+  const title = el("h3", {}, el("a", { href: systemPageUrl(system.id), text: system.title }));
   const badge = el("code", { class: "badge", text: system.id });
   return el(
     "article",
@@ -89,7 +89,8 @@ function systemCard(system) {
     el(
       "nav",
       { class: "card-links", "aria-label": `${system.title} links` },
-      el("a", { href: derivationUrl(system.id), class: "primary", text: "Derivation JSON" }),
+      el("a", { href: systemPageUrl(system.id), class: "primary", text: "Open" }),
+      el("a", { href: derivationUrl(system.id), text: "Derivation JSON" }),
       el("a", { href: systemUrl(system.id), text: "System JSON" }),
       el("a", { href: DOCS_URL, class: "quiet", text: "API docs" }),
     ),

@@ -1,0 +1,319 @@
+"""The system pages ``/systems/{id}``: served by the app, and working in a real browser.
+
+The non-browser tests check the routes (200 for every built-in id, an HTML 404 for an
+unknown one, KaTeX served from ``node_modules`` at ``/vendor``). The browser tests run
+the app under uvicorn and open each page in headless Debian Chromium through Playwright
+(as :mod:`test_viewer_browser` does): no console errors, KaTeX rendered, one slider per
+parameter; on the planar elbow, a mass slider moved with the keyboard changes the numbers
+view and the energy, and the share link reopens the same parameter value. Screenshots go
+to ``$LAGRANGELAB_ARTIFACTS`` (default ``<tmp>/lagrangelab-artifacts``).
+
+Skipped when ``/usr/bin/chromium`` or ``node_modules`` (``npm ci``) is missing.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import tempfile
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from lagrangelab.app import DEFAULT_NODE_MODULES, Settings, create_app
+from lagrangelab.systems import SYSTEM_IDS, load_system
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--enable-unsafe-swiftshader",  # WebGL on the CPU for the viewer iframe
+]
+HAVE_NPM = (DEFAULT_NODE_MODULES / "katex" / "dist" / "katex.mjs").is_file()
+needs_npm = pytest.mark.skipif(not HAVE_NPM, reason="node_modules is missing: run `npm ci`")
+needs_browser = pytest.mark.skipif(
+    not CHROMIUM.exists(), reason="Debian's Chromium is not installed at /usr/bin/chromium"
+)
+
+
+# A full-page screenshot costs 2–4 s with the software-WebGL viewer on the page; these
+# two cover a small system and the large one (grouped sliders, long matrices).
+SCREENSHOTS = {"planar_elbow", "puma560"}
+
+
+def _artifact(name: str) -> Path:
+    folder = Path(
+        os.environ.get("LAGRANGELAB_ARTIFACTS")
+        or Path(tempfile.gettempdir()) / "lagrangelab-artifacts"
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / name
+
+
+# --- routes, no browser -------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    yield TestClient(create_app(Settings(warm=False, viewer=False)))
+
+
+@pytest.mark.parametrize("system_id", SYSTEM_IDS)
+def test_system_page_is_served(client: TestClient, system_id: str) -> None:
+    r = client.get(f"/systems/{system_id}")
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"].startswith("text/html")
+    assert '<script type="module" src="/static/js/system.js">' in r.text
+
+
+def test_unknown_system_page_is_a_404_page(client: TestClient) -> None:
+    r = client.get("/systems/no_such_robot")
+    assert r.status_code == 404
+    assert r.headers["content-type"].startswith("text/html")
+    assert "no_such_robot" in r.text and 'href="/systems/planar_elbow"' in r.text
+
+
+def test_unknown_system_page_escapes_the_id(client: TestClient) -> None:
+    r = client.get("/systems/%3Cscript%3E")
+    assert r.status_code == 404
+    assert "<script>" not in r.text and "&lt;script&gt;" in r.text
+
+
+@needs_npm
+def test_katex_and_uplot_are_served_from_node_modules(client: TestClient) -> None:
+    r = client.get("/vendor/katex/katex.min.js")
+    assert r.status_code == 200, r.text
+    assert "katex" in r.text[:2000].lower()
+    for path in ("/vendor/katex/katex.mjs", "/vendor/katex/katex.min.css"):
+        assert client.get(path).status_code == 200, path
+    assert client.get("/vendor/uplot/uPlot.esm.js").status_code == 200
+    # only the built files: package metadata and sources stay private
+    assert client.get("/vendor/katex/../package.json").status_code == 404
+
+
+def test_home_page_links_to_the_system_pages() -> None:
+    home = (Path(__file__).resolve().parents[1] / "web" / "js" / "home.js").read_text()
+    assert "systemPageUrl(system.id)" in home
+
+
+# --- in the browser -----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def base_url() -> Iterator[str]:
+    pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    import uvicorn
+
+    app = create_app(Settings(warm=False, session_expiry=30.0))
+    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    sock.bind(("127.0.0.1", 0))
+    port = sock.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
+    thread.start()
+    deadline = time.monotonic() + 20
+    while not server.started:
+        assert time.monotonic() < deadline, "uvicorn did not start"
+        time.sleep(0.05)
+    yield f"http://127.0.0.1:{port}"
+    server.should_exit = True
+    thread.join(timeout=15)
+    sock.close()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+class _Page:
+    """A page with its console errors collected from the start."""
+
+    def __init__(self, browser, url: str):
+        self.errors: list[str] = []
+        self.page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        self.page.on(
+            "console",
+            lambda m: self.errors.append(f"console: {m.text}") if m.type == "error" else None,
+        )
+        self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
+        # not "load": that waits for the viewer iframe's whole WebGL client as well
+        self.page.goto(url, wait_until="domcontentloaded")
+        # the page says when the session, sliders and stream are up, and when the
+        # equations are on screen (body data attributes set by system.js)
+        self.page.wait_for_selector("body[data-ready][data-equations]", timeout=30_000)
+        self.session = self.page.locator("body").get_attribute("data-session")
+        self.base = url.split("/systems/")[0]
+
+    def close(self) -> None:
+        # page.close() fires no pagehide, so the page's own DELETE may not go out; a
+        # session left running would slow every later page down.
+        self.page.close()
+        httpx.delete(f"{self.base}/api/sessions/{self.session}", timeout=10)
+
+
+@needs_npm
+@needs_browser
+@pytest.mark.parametrize("system_id", SYSTEM_IDS)
+def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
+    spec = load_system(system_id)
+    p = _Page(browser, f"{base_url}/systems/{system_id}")
+    try:
+        page = p.page
+        n_params = len(spec.parameters)
+        assert page.locator("#parameters input[type=range]").count() == n_params
+        # every slider has an accessible name (its <label for=…>)
+        for name in [par.name for par in spec.parameters][:5]:
+            assert page.locator(f"label[for='param-{name}']").count() == 1
+        if system_id == "puma560":  # 6 links × 12 (m, r, I, Jm, G), collapsed per link
+            groups = page.locator("details.link-group")
+            assert groups.count() == 6
+            assert page.locator("details.link-group[open]").count() == 0
+            assert groups.first.locator("input[type=range]").count() == 12
+        n_katex = page.locator(".katex").count()
+        assert n_katex >= 8 + n_params, n_katex
+        assert page.locator("#checks .check").count() >= 1
+        assert page.locator(".katex .katex-error, .katex-error").count() == 0
+        # the stream reaches the plots
+        page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0")
+        if system_id in SCREENSHOTS:
+            page.wait_for_timeout(300)  # a few plotted frames
+            shot = _artifact(f"system-{system_id}.png")
+            page.screenshot(path=str(shot), full_page=True)
+            assert shot.stat().st_size > 20_000
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
+def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
+    base_url: str, browser
+) -> None:
+    p = _Page(browser, f"{base_url}/systems/planar_elbow?q0=0.6,0.4")
+    page = p.page
+    try:
+        numbers = page.locator("#numbers")
+        page.wait_for_function("document.getElementById('numbers').dataset.d00 !== undefined")
+        # pause, so that only the parameter changes what the numbers and energy show
+        page.locator("#play").click()
+        assert page.locator("#play").inner_text() == "Play"
+        page.wait_for_timeout(800)  # the last streamed state reaches the numbers view
+        d00 = float(numbers.get_attribute("data-d00"))
+        energy = float(page.locator("#energy-total").inner_text())
+        slider = page.locator("#param-m2")
+        assert slider.get_attribute("data-value") == "0.8"  # the default, not snapped
+        slider.focus()
+        for _ in range(20):  # keyboard only: ArrowRight steps the range input
+            page.keyboard.press("ArrowRight")
+        m2 = float(slider.get_attribute("data-value"))
+        assert m2 > 0.8
+        page.wait_for_function(
+            f"Number(document.getElementById('numbers').dataset.d00) > {d00} + 1e-6",
+            timeout=10_000,
+        )
+        # T and V both depend on m2 (V's sign of change depends on the pose): T + V moves
+        page.wait_for_function(
+            "Math.abs(Number(document.getElementById('energy-total').textContent) - "
+            f"{energy}) > 1e-3",
+            timeout=10_000,
+        )
+        # D₁₁ = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2 cos q2) + I1 + I2 grows with m2 (Spong 6.4.2)
+        assert float(numbers.get_attribute("data-d00")) > d00
+        page.screenshot(path=str(_artifact("system-planar_elbow-m2.png")), full_page=True)
+
+        link = page.locator("#share-link").get_attribute("href")
+        assert link and "m2=" in link and "q0=0.6%2C0.4" in link, link
+        q = _Page(browser, link)
+        try:
+            assert float(q.page.locator("#param-m2").get_attribute("data-value")) == m2
+            assert q.page.locator("#share-link").get_attribute("href") == link
+            assert q.errors == [], q.errors
+        finally:
+            q.close()
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
+def test_page_weight_and_first_render(base_url: str, browser) -> None:
+    """Not a limit, a measurement for the notes: bytes over the wire and time to equations."""
+    context = browser.new_context()  # a fresh HTTP cache: a first visit
+    page = context.new_page()
+    session = None
+    try:
+        page.goto(f"{base_url}/systems/planar_elbow")
+        page.wait_for_selector("body[data-ready][data-equations]", timeout=30_000)
+        session = page.locator("body").get_attribute("data-session")
+        stats = page.evaluate(
+            """() => {
+              const nav = performance.getEntriesByType('navigation')[0];
+              const res = performance.getEntriesByType('resource');
+              const sum = (xs, k) => xs.reduce((s, r) => s + (r[k] || 0), 0);
+              return {
+                transferred: nav.transferSize + sum(res, 'transferSize'),
+                decoded: nav.decodedBodySize + sum(res, 'decodedBodySize'),
+                requests: res.length + 1,
+                equations_ms: Number(document.body.dataset.equations),
+              };
+            }"""
+        )
+        _artifact("system-planar_elbow-weight.json").write_text(json.dumps(stats, indent=1))
+        print(f"planar_elbow page: {stats}")
+        assert stats["equations_ms"] < 5000, stats
+    finally:
+        context.close()
+        if session:
+            httpx.delete(f"{base_url}/api/sessions/{session}", timeout=10)
+
+
+NO_WEBGL = """(() => {
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
+    return /webgl/.test(kind) ? null : getContext.call(this, kind, ...rest);
+  };
+})()"""
+
+
+@needs_npm
+@needs_browser
+def test_without_webgl_the_page_says_so_and_still_plots(base_url: str, browser) -> None:
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.add_init_script(NO_WEBGL)  # as a browser without WebGL: getContext answers null
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    session = None
+    try:
+        page.goto(f"{base_url}/systems/cartpole", wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-ready][data-equations]", timeout=30_000)
+        session = page.locator("body").get_attribute("data-session")
+        assert page.locator("#viewer .no-webgl").is_visible()
+        assert "no WebGL" in page.locator("#viewer").inner_text()
+        assert page.locator("#viewer iframe").count() == 0
+        # the simulation and its plots go on without the 3D view
+        page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0.2")
+        assert page.locator(".katex").count() > 10
+        page.screenshot(path=str(_artifact("system-cartpole-no-webgl.png")))
+        assert errors == [], errors
+    finally:
+        page.close()
+        if session:
+            httpx.delete(f"{base_url}/api/sessions/{session}", timeout=10)
