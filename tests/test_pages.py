@@ -15,10 +15,7 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import tempfile
-import threading
-import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -30,15 +27,6 @@ from lagrangelab.app import DEFAULT_NODE_MODULES, Settings, create_app
 from lagrangelab.systems import SYSTEM_IDS, load_system
 
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--enable-unsafe-swiftshader",  # WebGL on the CPU for the viewer iframe
-]
 HAVE_NPM = (DEFAULT_NODE_MODULES / "katex" / "dist" / "katex.mjs").is_file()
 needs_npm = pytest.mark.skipif(not HAVE_NPM, reason="node_modules is missing: run `npm ci`")
 needs_browser = pytest.mark.skipif(
@@ -107,38 +95,6 @@ def test_home_page_links_to_the_system_pages() -> None:
 
 
 # --- in the browser -----------------------------------------------------------------------
-
-
-@pytest.fixture(scope="module")
-def base_url() -> Iterator[str]:
-    pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    import uvicorn
-
-    app = create_app(Settings(warm=False, session_expiry=30.0))
-    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not server.started:
-        assert time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}"
-    server.should_exit = True
-    thread.join(timeout=15)
-    sock.close()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 class _Page:

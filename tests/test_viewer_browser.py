@@ -15,28 +15,14 @@ from __future__ import annotations
 
 import json
 import os
-import socket
 import tempfile
-import threading
 import time
 from pathlib import Path
 
 import httpx
 import pytest
 
-from lagrangelab.app import Settings, create_app
-
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    # WebGL on the CPU (SwiftShader): newer Chromium asks for this explicitly
-    "--enable-unsafe-swiftshader",
-]
 
 pytestmark = pytest.mark.skipif(
     not CHROMIUM.exists(), reason="Debian's Chromium is not installed at /usr/bin/chromium"
@@ -61,39 +47,6 @@ JS_SCREEN_POINT = """(name) => {
   const r = c.getBoundingClientRect();
   return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
 }"""
-
-
-@pytest.fixture(scope="module")
-def base_url(tmp_path_factory):
-    pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    import uvicorn
-
-    os.environ.setdefault("LAGRANGELAB_CACHE", str(tmp_path_factory.mktemp("cache")))
-    app = create_app(Settings(warm=False, session_expiry=30.0))
-    sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    sock.bind(("127.0.0.1", 0))
-    port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, log_level="warning", lifespan="on"))
-    thread = threading.Thread(target=server.run, kwargs={"sockets": [sock]}, daemon=True)
-    thread.start()
-    deadline = time.monotonic() + 20
-    while not server.started:
-        assert time.monotonic() < deadline, "uvicorn did not start"
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}"
-    server.should_exit = True
-    thread.join(timeout=15)
-    sock.close()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 def _artifact(name: str) -> Path:
