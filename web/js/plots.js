@@ -36,44 +36,40 @@ export function createPlots(container, coordinates) {
   /** @type {number[][]} */
   let eData = [[], [], [], []];
   const axis = { stroke: "#555", grid: { stroke: "#eee" }, ticks: { stroke: "#ddd" } };
+  /**
+   * The options both charts share; only the title and the series differ.
+   * @param {string} title
+   * @param {object[]} series the y series (t is prepended)
+   */
+  const options = (title, series) => ({
+    title,
+    width: width(),
+    height: 180,
+    scales: { x: { time: false } },
+    // values under the cursor only: with no cursor, a live legend shows "--"
+    legend: { live: false },
+    axes: [{ ...axis, label: "t (s)" }, { ...axis }],
+    series: [{ label: "t" }, ...series],
+  });
   const qPlot = new uPlot(
-    {
-      title: "Coordinates q(t)",
-      width: width(),
-      height: 180,
-      scales: { x: { time: false } },
-      // values under the cursor only: with no cursor, a live legend shows "--"
-      legend: { live: false },
-      axes: [{ ...axis, label: "t (s)" }, { ...axis }],
-      series: [
-        { label: "t" },
-        ...coordinates.map((c, i) => ({
-          // uPlot legends are plain text: the coordinate's name, not its LaTeX
-          label: c.name + (c.unit && c.unit !== "-" ? ` (${c.unit})` : ""),
-          stroke: COLORS[i % COLORS.length],
-          width: 1.5,
-        })),
-      ],
-    },
+    options(
+      "Coordinates q(t)",
+      coordinates.map((c, i) => ({
+        // uPlot legends are plain text: the coordinate's name, not its LaTeX
+        label: c.name + (c.unit && c.unit !== "-" ? ` (${c.unit})` : ""),
+        stroke: COLORS[i % COLORS.length],
+        width: 1.5,
+      })),
+    ),
     /** @type {any} */ (qData),
     qBox,
   );
   const ePlot = new uPlot(
-    {
-      title: "Energies (J)",
-      width: width(),
-      height: 180,
-      scales: { x: { time: false } },
-      // values under the cursor only: with no cursor, a live legend shows "--"
-      legend: { live: false },
-      axes: [{ ...axis, label: "t (s)" }, { ...axis }],
-      series: [
-        { label: "t" },
-        { label: "T", stroke: COLORS[0], width: 1.5 },
-        { label: "V", stroke: COLORS[1], width: 1.5 },
-        { label: "T + V", stroke: "#111", width: 2 },
-      ],
-    },
+    options("Energies (J)", [
+      { label: "T", stroke: COLORS[0], width: 1.5 },
+      { label: "V", stroke: COLORS[1], width: 1.5 },
+      { label: "T + V", stroke: "#111", width: 2 },
+    ]),
     /** @type {any} */ (eData),
     eBox,
   );
