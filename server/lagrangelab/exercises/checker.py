@@ -178,16 +178,10 @@ class Checker:
 
     def _diagnose(self, a, e, answer, rules, *, equation: bool = False) -> Verdict:
         for rule in rules:  # the instructor's anticipated mistakes come first
-            if (
-                self._equal(answer, rule.answer)
-                if not equation
-                else self._equal(
-                    a,
-                    rule.answer.lhs - rule.answer.rhs
-                    if isinstance(rule.answer, sp.Eq)
-                    else rule.answer,
-                )
-            ):
+            target = rule.answer
+            if equation and isinstance(target, sp.Eq):
+                target = target.lhs - target.rhs
+            if self._equal(a, target):  # a is the answer (lhs − rhs for an equation)
                 return Verdict(False, rule.score, rule.message, "rule", answer)
         extra = set(a.free_symbols) - set(e.free_symbols)
         if extra:
