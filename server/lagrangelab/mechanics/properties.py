@@ -31,7 +31,7 @@ import sympy as sp
 from .simplify import tidy
 from .spec import SystemSpec
 
-__all__ = ["evaluate", "evaluate_many", "run_checks"]
+__all__ = ["evaluate_many", "run_checks"]
 
 N_POINTS = 4
 N_PD = 24
@@ -53,11 +53,6 @@ _UNARY = {
     sp.Abs: np.abs,
     sp.sign: np.sign,
 }
-
-
-def evaluate(M: sp.Matrix, point: dict) -> sp.Matrix:
-    """Evaluate a matrix at one numeric point (a dict Symbol → Float), 30 digits."""
-    return M.xreplace(point).evalf(30)
 
 
 def evaluate_many(
