@@ -10,12 +10,17 @@ const EAGER_LATEX = 4000;
 
 /**
  * Fill `container` with the steps. Returns after the open steps are rendered.
+ * `only` (step ids) keeps those steps, in the derivation's order, numbered 1, 2, …
+ * (a lesson shows the steps its text talks about).
  * @param {HTMLElement} container
  * @param {{steps: {id: string, title: string, latex: string, text: string}[]}} derivation
+ * @param {{only?: string[]}} [options]
  */
-export function renderSteps(container, derivation) {
+export function renderSteps(container, derivation, { only } = {}) {
   const list = el("ol", { class: "steps" });
-  derivation.steps.forEach((step, index) => {
+  const keep = only ? new Set(only) : null;
+  const steps = keep ? derivation.steps.filter((s) => keep.has(s.id)) : derivation.steps;
+  steps.forEach((step, index) => {
     const math = el("div", { class: "step-math" });
     const details = el(
       "details",

@@ -22,9 +22,9 @@ function vector(raw, n) {
 
 /**
  * The link to this view: only parameters that differ from their defaults, to keep it short.
- * @param {Location} location
+ * @param {string} base  the page's address without a query (origin + path)
  */
-export function shareUrl(location, parameters, params, q0, qd0) {
+export function shareUrl(base, parameters, params, q0, qd0) {
   const query = new URLSearchParams();
   for (const p of parameters) {
     if (params[p.name] !== undefined && params[p.name] !== p.default) {
@@ -34,5 +34,5 @@ export function shareUrl(location, parameters, params, q0, qd0) {
   if (q0 && q0.some((x) => x !== 0)) query.set("q0", q0.join(","));
   if (qd0 && qd0.some((x) => x !== 0)) query.set("qd0", qd0.join(","));
   const text = query.toString();
-  return `${location.origin}${location.pathname}${text ? `?${text}` : ""}`;
+  return `${base}${text ? `?${text}` : ""}`;
 }
