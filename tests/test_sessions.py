@@ -103,6 +103,62 @@ def test_input_shows_in_the_state_and_can_be_removed(client):
     client.delete(f"/api/sessions/{sid}")
 
 
+def test_input_power_and_work_balance_the_energy(client):
+    """Cart-pole with a constant force f on the cart: P = τᵀ q̇ = f ẋ (B = (1, 0)ᵀ) and
+    E(t) − E(0) = W(t) = ∫ P dt up to RK4's error at 1 ms."""
+    f = 2.0
+    body = {"system": "cartpole", "q0": [0.0, 0.3], "input": {"type": "constant", "values": [f]}}
+    r = client.post("/api/sessions", json=body)
+    assert r.status_code == 201, r.text
+    start = r.json()
+    sid = start["id"]
+    assert start["work"] == 0.0 and start["power"] == 0.0  # at rest: q̇ = 0
+    E0 = start["kinetic_energy"] + start["potential_energy"]
+    _wait(client, sid, lambda s: s["t"] > 0.5)
+    s = client.patch(f"/api/sessions/{sid}", json={"running": False}).json()
+    E = s["kinetic_energy"] + s["potential_energy"]
+    assert s["work"] > 0.05  # the force pushed the cart along +x
+    assert math.isclose(E - E0, s["work"], rel_tol=1e-6, abs_tol=1e-9), (E - E0, s["work"])
+    assert math.isclose(s["power"], f * s["qd"][0], rel_tol=1e-12)
+    # the stream carries them too, and a reset starts the work again from zero
+    with client.websocket_connect(f"/api/sessions/{sid}/stream") as ws:
+        msg = json.loads(ws.receive_text())
+    assert msg["work"] == s["work"] and msg["power"] == s["power"]
+    out = client.patch(f"/api/sessions/{sid}", json={"reset": True}).json()
+    assert out["work"] == 0.0 and out["t"] == 0.0
+    client.delete(f"/api/sessions/{sid}")
+
+
+@pytest.mark.parametrize("integrator, tol", [("rk4", 1e-9), ("midpoint", 1e-4), ("rk45", 1e-8)])
+@pytest.mark.parametrize(
+    "system_id, input",
+    [
+        ("cartpole", {"type": "constant", "values": [2.0]}),
+        ("inverted_pendulum", {"type": "constant", "values": [1.5]}),  # τ = −f l cos θ moves
+        ("planar_elbow", {"type": "pd", "kp": 20, "kd": 2, "target": [1, 0]}),
+    ],
+)
+def test_session_work_matches_the_energy_change(system_id, input, integrator, tol):
+    """W is integrated with the motion on every stepping path: |E − E₀ − W| ≤ tol·|W|
+    (the implicit midpoint rule is second order: its energy error is the larger)."""
+    import numpy as np
+
+    import lagrangelab as ll
+    from lagrangelab.simulation.session import Session
+
+    model = ll.compile(ll.derive(ll.load_system(system_id)))
+    q0 = np.zeros(model.nq)
+    q0[-1] = 0.3
+    s = Session("w", model, q0=q0, qd0=np.full(model.n, 0.2), input=input, integrator=integrator)
+    E0 = s.kinetic_energy + s.potential_energy
+    for _ in range(30):  # half a second of display frames
+        s.advance(1 / 60)
+    st = s.snapshot()
+    residual = st["kinetic_energy"] + st["potential_energy"] - E0 - st["work"]
+    assert abs(st["work"]) > 0.05
+    assert abs(residual) <= tol * abs(st["work"]), (residual, st["work"])
+
+
 def test_blow_up_pauses_with_a_warning(client):
     sid = _create(client, qd0=[1e200])["id"]
     s = _wait(client, sid, lambda s: s["warning"] is not None)

@@ -217,6 +217,7 @@ class SessionManager:
         moved = [s for s in group if s.running or s._E0 is None]
         if not moved:
             return
+        frames = [s.frame for s in moved]
         q = np.array([s.q for s in moved])
         v = np.array([s.v for s in moved])
         p = np.array([s.p for s in moved])
@@ -230,8 +231,8 @@ class SessionManager:
             for s in moved:
                 s.update_energies()
             return
-        for s, t_, v_ in zip(moved, T, V, strict=True):
-            s.set_energies(float(t_), float(v_))
+        for s, t_, v_, f in zip(moved, T, V, frames, strict=True):
+            s.set_energies(float(t_), float(v_), frame=f)
 
     def _run(self) -> None:
         period = self.period

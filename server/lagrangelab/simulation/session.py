@@ -12,6 +12,14 @@ the energy changes with them); a new ``q0``/``q̇0`` or ``reset`` restarts from 
 A blow-up — a non-finite state, a singular D(q), or the energy growing by more than 10 %
 with no input — pauses the session, keeps the last good state and sets ``warning``.
 
+The inputs' power ``P = τᵀ q̇`` (τ = B(q) u; for the free body the wrench on the body
+twist) and their work ``W = ∫ P dt`` since the last restart are part of the state, so
+that the energy balance ``E(t) − E(0) = W(t)`` can be watched. W is accumulated with
+the integration itself, not sampled at the display rate: where τ is held over a step
+(the C path's zero-order hold) ``ΔW = τᵀ Δq`` exactly; the Python Runge–Kutta paths carry
+W as one more state; the implicit midpoint rule adds ``τ(z_½)ᵀ Δq``. The residual
+``E(t) − E(0) − W(t)`` is then the integrator's own energy error.
+
 >>> import lagrangelab as ll
 >>> model = ll.compile(ll.derive(ll.load_system("inverted_pendulum")))
 >>> s = Session("demo", model, q0=[0.1], qd0=[0.0])
@@ -111,9 +119,14 @@ class Session:
         self.speed = float(speed)
         self.warning: str | None = None
         self.u = np.zeros(len(model.input_names))
+        self.power = 0.0
+        """Input power τᵀ q̇ at the current state (W)."""
+        self.work = 0.0
+        """Work of the inputs since the last restart, ∫ τᵀ q̇ dt (J)."""
         self.kinetic_energy = math.nan
         self.potential_energy = math.nan
         self._E0: float | None = None  # energy reference of the blow-up check
+        self._energy_frame = -1  # the frame T and V were computed at
         self._debt = 0.0  # simulated time owed to the wall clock, < h
         self.frame = 0
         """Counts changes of the state or settings; a viewer re-draws when it moves."""
@@ -135,6 +148,7 @@ class Session:
         self._B_const = model.input_matrix(self.q, self.p) if model.constant_input_matrix else None
         self._c = model.c if integrator == "rk4" and not model.has_pose_map else None
         self.u = self._input_now()
+        self.power = self._power_now()
         self.update_energies()
 
     # --- settings ---------------------------------------------------------------------------
@@ -183,6 +197,7 @@ class Session:
             if restart:
                 self.q, self.v, self.t = self.q0.copy(), self.qd0.copy(), 0.0
                 self._debt, self._E0 = 0.0, None
+                self.work = 0.0
                 self.warning = None
                 self.trace.clear()
             if running is not None:
@@ -190,8 +205,9 @@ class Session:
                     self.warning = None
                 self.running = bool(running)
             self.u = self._input_now()
-            self.update_energies()
+            self.power = self._power_now()
             self.frame += 1
+            self.update_energies()
             self.touch()
 
     def touch(self) -> None:
@@ -212,8 +228,9 @@ class Session:
             if not _finite(q):
                 return
             self.q, self.v = q, np.zeros(self.model.n)
-            self.update_energies()
+            self.power = 0.0
             self.frame += 1
+            self.update_energies()
 
     def end_drag(self) -> None:
         """The dragged pose becomes the initial state (at rest); restart from it."""
@@ -239,47 +256,80 @@ class Session:
         B = self._B_const if self._B_const is not None else self.model.input_matrix(q, self.p)
         return B @ u
 
-    def _rhs(self, t: float, x: np.ndarray) -> np.ndarray:
+    def _power_now(self) -> float:
+        """P = τᵀ q̇ with τ = B(q) u at the current state (u as applied, see :attr:`u`)."""
+        if not self.model.input_names or not self.u.any():
+            return 0.0
+        try:
+            B = (
+                self._B_const
+                if self._B_const is not None
+                else self.model.input_matrix(self.q, self.p)
+            )
+            return float((B @ self.u) @ self.v)
+        except Exception:  # as _input_now: a strange state shows no power
+            return 0.0
+
+    def _rhs_work(self, t: float, x: np.ndarray) -> np.ndarray:
+        """d/dt of (q, q̇, W): the equations of motion and the input power τᵀ q̇."""
         m, nq = self.model, self.model.nq
-        q, v = x[:nq], x[nq:]
-        a = m.forward_dynamics(q, v, self._tau(t, q, v), self.p)
-        return np.concatenate([m.position_rate(q, v, self.p) if m.has_pose_map else v, a])
+        q, v = x[:nq], x[nq:-1]
+        tau = self._tau(t, q, v)
+        a = m.forward_dynamics(q, v, tau, self.p)
+        qdot = m.position_rate(q, v, self.p) if m.has_pose_map else v
+        return np.concatenate([qdot, a, [tau @ v]])
 
     def _steps(self, steps: int) -> None:
-        """Integrate ``steps`` physics steps from (t, q, v); raises on a numerical failure."""
+        """Integrate ``steps`` physics steps from (t, q, v) and add the inputs' work to
+        :attr:`work`; raises on a numerical failure (nothing is changed then)."""
         m, h = self.model, self.h
         q, v, t = self.q, self.v, self.t
+        work = 0.0
         kind = self._input.kind
         if self._c is not None:
-            if kind in ("none", "constant"):  # constant τ: the whole frame in one C call
-                res = self._c.rk4(q, v, self._tau(t, q, v), self.p, h, steps)
+            # constant τ: the whole frame in one C call. A constant u through a B(q) that
+            # moves (the inverted pendulum's τ = −f l cos θ) is held per step instead.
+            if kind == "none" or (kind == "constant" and self._B_const is not None):
+                tau = self._tau(t, q, v)
+                res = self._c.rk4(q, v, tau, self.p, h, steps)
                 if res is None:
                     raise SingularMassMatrix("D(q) became singular")
+                work += float(tau @ (res[0] - q))  # τ held over the frame: ∫ τᵀ q̇ dt = τᵀ Δq
                 q, v = res
             else:
                 for k in range(steps):
-                    res = self._c.rk4(q, v, self._tau(t + k * h, q, v), self.p, h, 1)
+                    tau = self._tau(t + k * h, q, v)
+                    res = self._c.rk4(q, v, tau, self.p, h, 1)
                     if res is None:
                         raise SingularMassMatrix("D(q) became singular")
+                    work += float(tau @ (res[0] - q))
                     q, v = res
-        elif self.integrator == "rk45":
-            x, _ = dopri45(self._rhs, t, np.concatenate([q, v]), t + steps * h, h=h)
-            q, v = m.normalize(x[: m.nq]), x[m.nq :]
         elif self.integrator == "midpoint":
             for k in range(steps):
                 D = m.mass_matrix(q, self.p)
-                z = np.concatenate([q, D @ v])
-                z = midpoint_step(self._hamilton, t + k * h, z, h)
+                z0 = np.concatenate([q, D @ v])
+                z = midpoint_step(self._hamilton, t + k * h, z0, h)
+                if self.model.input_names:
+                    # z₁ = z₀ + h f(z_½): Δq = h q̇_½, so the work of the step is τ(z_½)ᵀ Δq
+                    zm = (z0 + z) / 2
+                    qm = zm[: m.nq]
+                    vm = np.linalg.solve(m.mass_matrix(qm, self.p), zm[m.nq :])
+                    work += float(self._tau(t + (k + 0.5) * h, qm, vm) @ (z[: m.nq] - q))
                 q = z[: m.nq]
                 v = np.linalg.solve(m.mass_matrix(q, self.p), z[m.nq :])
-        else:
-            x = np.concatenate([q, v])
-            for k in range(steps):
-                x = rk4_step(self._rhs, t + k * h, x, h)
-                if m.has_pose_map:
-                    x[: m.nq] = m.normalize(x[: m.nq])
-            q, v = x[: m.nq], x[m.nq :]
+        else:  # the Runge–Kutta paths in Python carry W as one more state
+            x = np.concatenate([q, v, [0.0]])
+            if self.integrator == "rk45":
+                x, _ = dopri45(self._rhs_work, t, x, t + steps * h, h=h)
+                x[: m.nq] = m.normalize(x[: m.nq])
+            else:
+                for k in range(steps):
+                    x = rk4_step(self._rhs_work, t + k * h, x, h)
+                    if m.has_pose_map:
+                        x[: m.nq] = m.normalize(x[: m.nq])
+            q, v, work = x[: m.nq], x[m.nq : -1], float(x[-1])
         self.q, self.v, self.t = q, v, t + steps * h
+        self.work += work
 
     def _hamilton(self, t: float, z: np.ndarray) -> np.ndarray:
         """(q̇, ṗ) with p = D(q) q̇ and ṗ = ∂L/∂q + τ (the midpoint rule's form)."""
@@ -309,20 +359,29 @@ class Session:
                 self._stop(q, v, t, f"paused at t = {t:.4g} s: the state became non-finite")
                 return True
             self.u = self._input_now()
+            self.power = self._power_now()
             self.frame += 1
             return True
 
     def _stop(self, q, v, t, warning: str) -> None:
         """Pause at the last good state (q, v, t) and say why."""
         self.q, self.v, self.t = q, v, t
+        self.power = self._power_now()
         self.running = False
         self.warning = warning
         self.frame += 1
         log.info("session %s (%s): %s", self.id, self.system_id, warning)
 
-    def set_energies(self, T: float, V: float) -> None:
-        """Store T, V of the current state and run the energy part of the blow-up check."""
+    def set_energies(self, T: float, V: float, frame: int | None = None) -> None:
+        """Store T, V of the current state and run the energy part of the blow-up check.
+
+        ``frame`` is the :attr:`frame` the energies were computed at (the ticker computes
+        them outside the lock); energies of a frame that has since moved on are dropped.
+        """
         with self.lock:
+            if frame is not None and frame != self.frame:
+                return
+            self._energy_frame = self.frame
             self.kinetic_energy, self.potential_energy = float(T), float(V)
             E = T + V
             if not math.isfinite(E):
@@ -348,15 +407,22 @@ class Session:
     def update_energies(self) -> None:
         """T and V of the current state, one state at a time (the ticker batches them)."""
         try:
-            T, V = self.model.energies(self.q, self.v, self.p)
-            self.set_energies(float(T), float(V))
+            with self.lock:
+                T, V = self.model.energies(self.q, self.v, self.p)
+                self.set_energies(float(T), float(V))
         except Exception:  # energies of a strange state are not worth a crash
             log.debug("energies failed", exc_info=True)
 
     # --- reading ----------------------------------------------------------------------------
     def snapshot(self) -> dict[str, Any]:
-        """The state as JSON-ready numbers (non-finite energies become ``None``)."""
+        """The state as JSON-ready numbers (non-finite energies become ``None``).
+
+        T and V are those of this very state (a reader between a step and the ticker's
+        batched energies gets them computed here), so E − E(0) − W is never off by a frame.
+        """
         with self.lock:
+            if self._energy_frame != self.frame:
+                self.update_energies()
 
             def num(x: float) -> float | None:
                 return float(x) if math.isfinite(x) else None
@@ -368,6 +434,8 @@ class Session:
                 "q": self.q.tolist(),
                 "qd": self.v.tolist(),
                 "u": self.u.tolist(),
+                "power": num(self.power),
+                "work": num(self.work),
                 "kinetic_energy": num(self.kinetic_energy),
                 "potential_energy": num(self.potential_energy),
                 "running": self.running,

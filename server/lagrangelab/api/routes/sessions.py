@@ -2,8 +2,9 @@
 
 * ``POST /api/sessions {system, params?, q0?, qd0?, integrator?, input?, running?, speed?}``
   → ``{id, viewer_url, stream_url, …state}``;
-* ``GET /api/sessions/{id}`` → ``{t, q, qd, kinetic_energy, potential_energy, running,
-  warning, …}``;
+* ``GET /api/sessions/{id}`` → ``{t, q, qd, u, power, work, kinetic_energy,
+  potential_energy, running, warning, …}`` (``power`` = τᵀ q̇ of the inputs, ``work`` =
+  ∫ power dt since the last restart);
 * ``PATCH /api/sessions/{id}`` with any of ``{params, input, q0, qd0, running, reset,
   speed}``: parameters and inputs change the running motion; ``q0``/``qd0``/``reset``
   restart from the initial state;
@@ -79,6 +80,11 @@ class SessionState(BaseModel):
     q: list[float]
     qd: list[float]
     u: list[float] = Field(description="physical inputs applied now")
+    power: float | None = Field(description="input power P = τᵀ q̇, τ = B(q) u (W)")
+    work: float | None = Field(
+        description="work of the inputs since the last restart, W = ∫ P dt (J); "
+        "E(t) − E(0) = W(t) up to the integrator's error"
+    )
     kinetic_energy: float | None
     potential_energy: float | None
     running: bool
