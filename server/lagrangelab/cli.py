@@ -229,8 +229,31 @@ def _cmd_cache(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_lessons(args: argparse.Namespace) -> int:
+    from .content.lessons import Course
+
+    course = Course(args.path)
+    if not course.files() and not course.system_files():
+        print(f"{PROG}: no lesson files (*.md) under {course.root}", file=sys.stderr)
+        return 2
+    total = len(course.files())
+    seen = []
+
+    def progress(slug: str) -> None:  # lessons derive their systems: that can take a while
+        seen.append(slug)
+        print(f"[{len(seen)}/{total}] {slug}", file=sys.stderr, flush=True)
+
+    count, errors = course.check(progress)
+    for e in errors:
+        print(e)
+    exercises = sum(len(s.exercise_ids) for s in course._sources_ok())
+    status = "ok" if not errors else f"{len(errors)} error{'s' if len(errors) != 1 else ''}"
+    print(f"{count} files, {exercises} exercises checked: {status}", file=sys.stderr)
+    return 1 if errors else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (subcommands ``serve``, ``derive``, ``cache``)."""
+    """The argument parser (subcommands ``serve``, ``derive``, ``cache``, ``lessons``)."""
     parser = argparse.ArgumentParser(
         prog=PROG, description="Derive, simulate and teach the dynamics of mechanical systems."
     )
@@ -276,6 +299,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="clear: delete every cached derivation; path: print the folder",
     )
     cache.set_defaults(run=_cmd_cache)
+
+    lessons = sub.add_parser("lessons", help="work with the course's lesson files")
+    lessons.add_argument(
+        "action",
+        choices=("check",),
+        help="check: validate lessons and systems and run every exercise's test answers",
+    )
+    lessons.add_argument(
+        "path",
+        nargs="?",
+        default=None,
+        metavar="PATH",
+        help="a lesson file or folder (default $LAGRANGELAB_LESSONS or the built-in lessons/)",
+    )
+    lessons.set_defaults(run=_cmd_lessons)
     return parser
 
 

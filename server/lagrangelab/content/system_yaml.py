@@ -16,6 +16,7 @@ Errors name the file and line: ``spring_pendulum.yaml:14: potential: unknown nam
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any
 
@@ -25,9 +26,15 @@ import yaml
 from ..exercises.parser import ParseError, Parser
 from ..mechanics.spec import Body, Coordinate, Input, Parameter, SpecError, SystemSpec
 
-__all__ = ["EXAMPLES", "ContentError", "load_system_yaml"]
+__all__ = ["EXAMPLES", "LESSONS", "ContentError", "lessons_root", "load_system_yaml"]
 
-EXAMPLES = Path(__file__).resolve().parents[3] / "lessons" / "systems"
+LESSONS = Path(__file__).resolve().parents[3] / "lessons"
+EXAMPLES = LESSONS / "systems"
+
+
+def lessons_root() -> Path:
+    """The folder of the course: ``$LAGRANGELAB_LESSONS`` or the repository's ``lessons/``."""
+    return Path(os.environ.get("LAGRANGELAB_LESSONS") or LESSONS)
 
 
 class ContentError(ValueError):

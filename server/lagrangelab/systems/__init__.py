@@ -43,21 +43,20 @@ class UnknownSystem(KeyError):
 
 @cache
 def content_systems() -> dict[str, str]:
-    """Systems defined in YAML under ``lessons/systems/``: ``{id: path}``.
+    """Systems defined in YAML anywhere under the lessons folder: ``{id: path}``.
 
     A file whose id cannot be read is skipped here (``lagrangelab lessons check`` reports
     it); the built-in ids always win.
     """
-    from ..content.system_yaml import EXAMPLES
+    from ..content.lessons import _yaml_id, yaml_systems
+    from ..content.system_yaml import lessons_root
 
+    root = lessons_root()
     out: dict[str, str] = {}
-    for f in sorted(EXAMPLES.glob("*.yaml")) if EXAMPLES.is_dir() else ():
-        for line in f.read_text(encoding="utf-8").splitlines():
-            if line.startswith("id:"):
-                sid = line.split(":", 1)[1].strip().strip("'\"")
-                if sid and sid not in SYSTEM_IDS:
-                    out.setdefault(sid, str(f))
-                break
+    for f in yaml_systems(root) if root.is_dir() else ():
+        sid = _yaml_id(f)
+        if sid and sid not in SYSTEM_IDS:
+            out.setdefault(sid, str(f))
     return out
 
 

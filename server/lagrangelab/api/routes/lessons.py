@@ -1,0 +1,121 @@
+"""``/api/lessons``: the course — lessons from ``lessons/`` (Markdown + front matter).
+
+Listing reads only the front matter of each file (fast, and a broken file is listed with
+its error instead of failing the list); one lesson is built on first request (its system
+is derived, disk-cached) in a worker thread.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Depends, HTTPException, Request
+from pydantic import BaseModel, Field
+from starlette.concurrency import run_in_threadpool
+
+from ...content.lessons import Course, UnknownLesson
+from ...content.system_yaml import ContentError
+from ..schemas import ErrorOut
+
+router = APIRouter(prefix="/lessons", tags=["lessons"])
+
+
+def get_course(request: Request) -> Course:
+    """The app's course (``app.state.course``; made from ``$LAGRANGELAB_LESSONS`` or the
+    repository's ``lessons/`` on first use)."""
+    course = getattr(request.app.state, "course", None)
+    if course is None:
+        course = request.app.state.course = Course()
+    return course
+
+
+CourseDep = Annotated[Course, Depends(get_course)]
+
+
+class LessonSummaryOut(BaseModel):
+    slug: str
+    title: str
+    chapter: int
+    chapter_title: str
+    order: int
+    system: str
+    summary: str
+    broken: str | None = Field(description="null, or the error of a broken file: file:line: …")
+
+
+class ExerciseSymbolOut(BaseModel):
+    name: str
+    latex: str
+
+
+class ExerciseOut(BaseModel):
+    id: str
+    prompt: str = Field(description="HTML (math as .math spans for KaTeX)")
+    answer_type: str = Field(description="expression, equation, vector or matrix")
+    symbols: list[ExerciseSymbolOut]
+    hints: list[str]
+    solution: str
+
+
+class NeighbourOut(BaseModel):
+    slug: str
+    title: str
+
+
+class LessonOut(BaseModel):
+    slug: str
+    title: str
+    chapter: int
+    chapter_title: str
+    order: int
+    summary: str
+    system: str
+    objectives: list[str] = Field(description="HTML, one per objective")
+    params: dict[str, float] | None
+    q0: list[float] | None
+    qd0: list[float] | None
+    input: dict[str, Any] | None
+    steps: list[str] | None = Field(description="derivation step ids to show; null: all")
+    body: str = Field(
+        description="HTML: math as <span class='math inline'> / <div class='math block'>, "
+        "exercises as <div class='exercise' data-exercise='ID'>, comparisons as "
+        "<figure class='compare'>, callouts as <aside class='callout try|note'>"
+    )
+    exercises: list[ExerciseOut]
+    prev: NeighbourOut | None
+    next: NeighbourOut | None
+
+
+@router.get("", response_model=list[LessonSummaryOut], summary="List the lessons")
+def list_lessons(course: CourseDep) -> list[dict[str, Any]]:
+    """Every lesson in course order (chapter, then order), broken ones with their error."""
+    return course.summaries()
+
+
+def _lesson(course: Course, slug: str) -> dict[str, Any]:
+    lesson = course.lesson(slug)
+    out = lesson.public()
+    chapter_titles = {r["chapter"]: r["chapter_title"] for r in course.summaries()}
+    out["chapter_title"] = chapter_titles.get(out["chapter"], out.get("chapter_title") or "")
+    out["prev"], out["next"] = course.neighbours(slug)
+    return out
+
+
+@router.get(
+    "/{slug}",
+    response_model=LessonOut,
+    responses={
+        404: {"model": ErrorOut, "description": "no such lesson"},
+        422: {"model": ErrorOut, "description": "the lesson file has a mistake (file:line)"},
+    },
+    summary="One lesson",
+)
+async def get_lesson(slug: str, course: CourseDep) -> dict[str, Any]:
+    """The lesson's metadata, its body as HTML and its exercises (without the answers)."""
+    try:
+        return await run_in_threadpool(_lesson, course, slug)
+    except UnknownLesson as exc:
+        known = ", ".join(r["slug"] for r in course.summaries())
+        raise HTTPException(404, f"{exc}; lessons: {known}") from exc
+    except ContentError as exc:
+        raise HTTPException(422, str(exc)) from exc
