@@ -100,6 +100,7 @@ def test_a_lesson_reads_renders_and_checks(tmp_path):
         ("outcome: incorrect, diagnosis: factor", "outcome: correct", 19, "gives incorrect"),
         ("expect: differs", "expect: agrees", 26, "the comparison differs"),
         ("```{try}", "```{tryit}", 29, "unknown directive {tryit}"),
+        ("```{try}\nMove the slider.", "```{widget}\nname: nope", 29, "names a widget"),
     ],
 )
 def test_mistakes_name_the_file_and_line(tmp_path, old, new, line, message):
@@ -168,6 +169,11 @@ def test_references_reach_every_result(tmp_path):
         ```{derived}
         derivation.gravity
         ```
+
+        ```{widget}
+        name: action
+        samples: 21
+        ```
         """
     )
     write(tmp_path, "01-p.md", body)
@@ -175,6 +181,8 @@ def test_references_reach_every_result(tmp_path):
     n, errors = course.check()
     assert errors == []
     assert course.exercise("eq").answer_type == "equation"
+    body = course.lesson("p").body
+    assert 'data-widget="action" data-options="{&quot;samples&quot;: 21}"' in body
 
 
 def test_api_lists_and_serves_lessons(tmp_path):

@@ -26,7 +26,8 @@ A lesson file ``lessons/<chapter folder>/NN-name.md`` reads::
 
 Directives (fenced blocks): ``{exercise}``, ``{compare}`` (a formula as the text prints it
 against the engine's, with the verdict computed here), ``{derived}`` (an engine result
-shown in place), ``{try}`` and ``{note}`` (callouts). Every expression goes through the
+shown in place), ``{widget}`` (an interactive widget of :data:`WIDGETS`), ``{try}`` and
+``{note}`` (callouts). Every expression goes through the
 safe parser; ``derivation.<result>[i][j]`` names a result of the engine (0-based), so an
 expected answer can never drift from what the engine derives. Mistakes raise
 :class:`~.system_yaml.ContentError` with ``file:line``; :class:`Course` keeps a broken
@@ -40,6 +41,7 @@ True
 from __future__ import annotations
 
 import html
+import json
 import re
 import threading
 from collections.abc import Callable, Mapping
@@ -74,6 +76,14 @@ __all__ = [
 ANSWER_TYPES = ("expression", "equation", "vector", "matrix")
 OUTCOMES = ("correct", "incorrect", "invalid")
 CALLOUTS = {"try": "Try this", "note": "Note"}
+# interactive widgets a lesson may embed with ```{widget}: name → what it shows (the page
+# has one module per widget in web/js/widgets/)
+WIDGETS = {
+    "action": "the action S[q + εδ] against ε for the true path and a perturbation",
+    "identify": "least-squares identification of θ from a simulated, noisy trajectory",
+    "puma-constants": "the PUMA 560's abbreviated constants computed beside the printed table",
+    "grasp": "fingertip forces from joint torques, τ = Jᵀ F, and the balance of a held box",
+}
 FRONT_KEYS = {
     "title",
     "chapter",
@@ -341,10 +351,18 @@ def read_source(path: Path) -> _Source:
                 source.exercise_ids.append((data["id"], first))
         elif name == "derived":
             data = tok.content.strip()
+        elif name == "widget":
+            data = _yaml(path, tok.content, first + 1)
+            if isinstance(data, str):
+                data = {"name": data}
+            if not isinstance(data, dict) or data.get("name") not in WIDGETS:
+                known = ", ".join(sorted(WIDGETS))
+                raise ContentError(path, first, f"a {{widget}} block names a widget: {known}")
+            data = _clean(data)
         elif name in CALLOUTS:
             data = tok.content
         else:
-            known = "exercise, compare, derived, " + ", ".join(CALLOUTS)
+            known = "exercise, compare, derived, widget, " + ", ".join(CALLOUTS)
             raise ContentError(path, first, f"unknown directive {{{name}}}; known: {known}")
         source.blocks.append((k, name, data, first))
     return source
@@ -777,6 +795,13 @@ def build_lesson(source: _Source, spec_of: Callable[[str], SystemSpec], derive_f
             c = build_compare(x, data, first)
             comparisons.append(c)
             content = _compare_html(c)
+        elif name == "widget":
+            options = {k: v for k, v in data.items() if k != "name"}
+            content = (
+                f'<div class="widget" data-widget="{html.escape(data["name"])}" '
+                f'data-options="{html.escape(json.dumps(options))}" '
+                f'data-system="{html.escape(spec.id)}"></div>'
+            )
         elif name == "derived":
             value = x.parse(data, first + 1)
             content = f'<div class="derived">{_math(x.tex(value))}</div>'
