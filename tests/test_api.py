@@ -105,7 +105,8 @@ def test_list_systems_has_every_written_system_with_the_contract_fields(client):
             assert {"name", "latex", "default", "min", "max", "unit"} <= set(p)
             assert p["min"] <= p["default"] <= p["max"], (s["id"], p)
         for i in s["inputs"]:
-            assert {"name", "latex", "unit"} <= set(i)
+            assert {"name", "latex", "unit", "min", "max"} <= set(i)
+            assert i["min"] <= 0 <= i["max"] and i["min"] < i["max"], (s["id"], i)
 
 
 def test_list_systems_does_not_derive(tmp_path, monkeypatch):
@@ -127,7 +128,7 @@ def test_one_system(client):
     assert [c["name"] for c in s["coordinates"]] == ["x", "theta"]
     assert [p["name"] for p in s["parameters"]] == ["M", "m", "l", "g"]
     assert s["parameters"][1]["default"] == 0.1
-    assert [i["name"] for i in s["inputs"]] == ["f"]
+    assert [(i["name"], i["min"], i["max"]) for i in s["inputs"]] == [("f", -10.0, 10.0)]
 
 
 @pytest.mark.parametrize("path", ["/api/systems/nope", "/api/systems/nope/derivation"])

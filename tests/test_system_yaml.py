@@ -73,6 +73,20 @@ def test_mistakes_name_file_and_line(tmp_path, text, line, message):
         assert e.value.line == line, str(e.value)
 
 
+def test_inputs_have_a_range_with_a_default(tmp_path):
+    f = tmp_path / "pushed.yaml"
+    f.write_text(
+        "id: pushed\ntitle: Pushed\ncoordinates:\n  - {name: x, unit: m}\n"
+        "inputs:\n  - {name: F, unit: N, min: -3, max: 5}\n  - {name: G}\n"
+        "kinetic: 'x_dot^2 / 2'\npotential: '0'\npower: 'F x_dot + G x_dot'\n"
+    )
+    spec = load_system_yaml(f)
+    assert [(i.min, i.max) for i in spec.inputs] == [(-3.0, 5.0), (-20.0, 20.0)]
+    f.write_text(f.read_text().replace("min: -3", "min: 1"))
+    with pytest.raises(ContentError, match="must be finite and contain 0"):
+        load_system_yaml(f)
+
+
 def test_yaml_system_through_the_api(tmp_path, monkeypatch):
     from fastapi.testclient import TestClient
 

@@ -92,8 +92,9 @@ def system_to_dict(spec: SystemSpec) -> dict[str, Any]:
     Keys: ``id, title, description, kind, n, coordinates, parameters, inputs, source,
     notes``; each coordinate is ``{name, latex, unit, description}``, each parameter
     ``{name, latex, default, min, max, unit, description, positive}``, each input
-    ``{name, latex, unit, description}``. Names are the sympy symbol names used in every
-    ``expr`` of the derivation (velocities are ``<name>_dot``, accelerations ``<name>_ddot``).
+    ``{name, latex, unit, description, min, max}`` (the range a person sets it in). Names
+    are the sympy symbol names used in every ``expr`` of the derivation (velocities are
+    ``<name>_dot``, accelerations ``<name>_ddot``).
 
     >>> from lagrangelab.systems import load_system
     >>> d = system_to_dict(load_system("cartpole"))
@@ -124,7 +125,14 @@ def system_to_dict(spec: SystemSpec) -> dict[str, Any]:
             for p in spec.parameters
         ],
         "inputs": [
-            {"name": i.name, "latex": i.latex, "unit": i.unit, "description": i.description}
+            {
+                "name": i.name,
+                "latex": i.latex,
+                "unit": i.unit,
+                "description": i.description,
+                "min": float(i.min),
+                "max": float(i.max),
+            }
             for i in spec.inputs
         ],
         "source": spec.source,

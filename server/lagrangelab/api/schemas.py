@@ -60,6 +60,8 @@ class Input(BaseModel):
     latex: str = Field(examples=["f"])
     unit: str = Field("", examples=["N"])
     description: str = ""
+    min: float = Field(examples=[-10.0], description="lower end of its slider range (≤ 0)")
+    max: float = Field(examples=[10.0], description="upper end of its slider range (≥ 0)")
 
 
 class SystemOut(BaseModel):

@@ -24,7 +24,15 @@ import sympy as sp
 import yaml
 
 from ..exercises.parser import ParseError, Parser
-from ..mechanics.spec import Body, Coordinate, Input, Parameter, SpecError, SystemSpec
+from ..mechanics.spec import (
+    INPUT_LIMIT,
+    Body,
+    Coordinate,
+    Input,
+    Parameter,
+    SpecError,
+    SystemSpec,
+)
 
 __all__ = ["EXAMPLES", "LESSONS", "ContentError", "lessons_root", "load_system_yaml"]
 
@@ -145,6 +153,8 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
                 str(i.get("latex", i["name"])),
                 str(i.get("unit", "")),
                 str(i.get("description", "")),
+                _number(path, i, "min", -INPUT_LIMIT),
+                _number(path, i, "max", INPUT_LIMIT),
             )
         )
     names: dict[str, sp.Symbol] = {}

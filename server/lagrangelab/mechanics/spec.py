@@ -33,6 +33,7 @@ are Symbols named ``<name>_dot`` and ``<name>_ddot``.
 from __future__ import annotations
 
 import hashlib
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -102,14 +103,24 @@ class Parameter:
         return sp.Symbol(self.name)
 
 
+INPUT_LIMIT = 20.0
+"""Default range ±20 (N or N m) of an input that declares none."""
+
+
 @dataclass(frozen=True)
 class Input:
-    """A physical input ``u_a`` (a force or torque that a slider or controller sets)."""
+    """A physical input ``u_a`` (a force or torque that a slider or controller sets).
+
+    ``[min, max]`` is the range a person sets it in (the page's slider), in SI; it must
+    contain 0, "no input". Controllers compute u themselves and are not clipped to it.
+    """
 
     name: str
     latex: str
     unit: str = ""
     description: str = ""
+    min: float = -INPUT_LIMIT
+    max: float = INPUT_LIMIT
 
     @property
     def symbol(self) -> sp.Symbol:
@@ -271,6 +282,13 @@ class SystemSpec:
                 )
             if p.positive and p.min < 0:
                 raise SpecError(f"{self.id}: parameter {p.name!r} is positive but min < 0")
+        for i in self.inputs:
+            ok = all(isinstance(v, int | float) and math.isfinite(v) for v in (i.min, i.max))
+            if not ok or not i.min <= 0 <= i.max or i.min == i.max:
+                raise SpecError(
+                    f"{self.id}: input {i.name!r}: range [{i.min}, {i.max}] must be finite "
+                    "and contain 0 (no input)"
+                )
         if self.kind == "lagrangian":
             has_direct = self.kinetic is not None
             if has_direct == bool(self.bodies):

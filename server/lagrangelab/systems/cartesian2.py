@@ -26,8 +26,8 @@ def spec() -> SystemSpec:
             gravity(),
         ),
         inputs=(
-            Input("f1", "f_1", "N", "force of joint 1"),
-            Input("f2", "f_2", "N", "force of joint 2"),
+            Input("f1", "f_1", "N", "force of joint 1", min=-40, max=40),
+            Input("f2", "f_2", "N", "force of joint 2", min=-10, max=10),
         ),
         bodies=(
             Body("link1", m1, (sp.Integer(0), sp.Integer(0), q1)),

@@ -30,7 +30,7 @@ def spec() -> SystemSpec:
             length("l", "l", 0.5, "length of the pole"),
             gravity(),
         ),
-        inputs=(Input("f", "f", "N", "horizontal force on the cart"),),
+        inputs=(Input("f", "f", "N", "horizontal force on the cart", min=-10, max=10),),
         bodies=(
             Body("cart", M, (x, sp.Integer(0), sp.Integer(0))),
             Body("bob", m, (x - l * sp.sin(th), l * sp.cos(th), sp.Integer(0))),

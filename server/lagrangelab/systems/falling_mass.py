@@ -18,7 +18,7 @@ def spec() -> SystemSpec:
         "above the ground (up positive) and F an optional vertical force.",
         coordinates=(Coordinate("h", "h", "m", "height above the ground, up positive"),),
         parameters=(mass("m", "m", 1.0, "mass of the point"), gravity()),
-        inputs=(Input("F", "F", "N", "vertical force on the mass, up positive"),),
+        inputs=(Input("F", "F", "N", "vertical force on the mass, up positive", min=-30, max=30),),
         bodies=(Body("mass", m, (sp.Integer(0), sp.Integer(0), h)),),
         gravity=g,
         up=(0.0, 0.0, 1.0),

@@ -28,7 +28,7 @@ def spec() -> SystemSpec:
             length("l", "l", 1.0, "length of the rod"),
             gravity(),
         ),
-        inputs=(Input("f", "f", "N", "horizontal force on the mass, +x"),),
+        inputs=(Input("f", "f", "N", "horizontal force on the mass, +x", min=-20, max=20),),
         bodies=(Body("bob", m, pos),),
         gravity=g,
         up=(0.0, 1.0, 0.0),

@@ -86,9 +86,9 @@ def spec() -> SystemSpec:
         ),
         parameters=_parameters(),
         inputs=(
-            Input("tau1", r"\tau_1", "N m", "base torque"),
-            Input("tau2", r"\tau_2", "N m", "shoulder torque"),
-            Input("tau3", r"\tau_3", "N m", "elbow torque"),
+            Input("tau1", r"\tau_1", "N m", "base torque", min=-5, max=5),
+            Input("tau2", r"\tau_2", "N m", "shoulder torque", min=-30, max=30),
+            Input("tau3", r"\tau_3", "N m", "elbow torque", min=-10, max=10),
         ),
         bodies=chain_bodies(chain),
         gravity=sp.Symbol("g"),

@@ -44,8 +44,8 @@ def spec() -> SystemSpec:
         ),
         parameters=arm_parameters(),
         inputs=(
-            Input("tau1", r"\tau_1", "N m", "shoulder torque"),
-            Input("tau2", r"\tau_2", "N m", "elbow torque"),
+            Input("tau1", r"\tau_1", "N m", "shoulder torque", min=-30, max=30),
+            Input("tau2", r"\tau_2", "N m", "elbow torque", min=-10, max=10),
         ),
         bodies=(
             Body("link1", m1, com1, rot_z(q1), sp.diag(0, 0, I1)),

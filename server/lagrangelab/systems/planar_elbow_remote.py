@@ -30,8 +30,15 @@ def spec() -> SystemSpec:
         ),
         parameters=arm_parameters(),
         inputs=(
-            Input("tau1", r"\tau_1", "N m", "base motor 1 torque"),
-            Input("tau2", r"\tau_2", "N m", "base motor 2 torque (through the belt)"),
+            Input("tau1", r"\tau_1", "N m", "base motor 1 torque", min=-30, max=30),
+            Input(
+                "tau2",
+                r"\tau_2",
+                "N m",
+                "base motor 2 torque (through the belt)",
+                min=-10,
+                max=10,
+            ),
         ),
         bodies=(
             Body("link1", m1, com1, rot_z(p1), sp.diag(0, 0, I1)),

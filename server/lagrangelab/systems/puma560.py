@@ -27,6 +27,10 @@ from ._common import gravity, length, mass
 
 N_JOINTS = 6
 INERTIA_KEYS = ("Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz")
+# Slider ranges of the joint torques (N m): about twice the gravity load of the
+# outstretched arm (joint 2 carries up to 46 N m, joint 3 9 N m, the wrist 0.03 N m;
+# the waist none, it turns about the vertical).
+TORQUE_RANGE = (40.0, 100.0, 20.0, 2.0, 2.0, 2.0)
 
 
 @cache
@@ -147,7 +151,14 @@ def spec() -> SystemSpec:
         ),
         parameters=_parameters(),
         inputs=tuple(
-            Input(f"tau{i}", rf"\tau_{i}", "N m", f"link-side torque of joint {i}")
+            Input(
+                f"tau{i}",
+                rf"\tau_{i}",
+                "N m",
+                f"link-side torque of joint {i}",
+                min=-TORQUE_RANGE[i - 1],
+                max=TORQUE_RANGE[i - 1],
+            )
             for i in range(1, N_JOINTS + 1)
         ),
         bodies=chain_bodies(chain),
