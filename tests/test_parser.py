@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import re
+import time
 
 import pytest
 import sympy as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from lagrangelab.exercises.parser import MAX_LENGTH, ParseError, Parser, tokenize
 
@@ -169,3 +172,116 @@ def test_tokens():
         ("op", ")"),
         ("end", ""),
     ]
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        (r"\ell_{c1}", "lc1"),
+        ("ℓ_1", "l1"),
+        (r"\dot\theta", "theta_dot"),
+        (r"\dot q_1", "q1_dot"),
+        ("θ̇", "theta_dot"),
+        ("q̇_1", "q1_dot"),
+        ("q̈1", "q1_ddot"),
+        (r"\frac12 m_1", "m1/2"),
+        (r"\operatorname{sin}\mleft(q_1\mright)", "sin(q1)"),
+    ],
+)
+def test_what_math_fields_and_copied_formulas_write(text, expected):
+    """MathLive writes \\mleft, \\operatorname and \\frac12; the page shows ℓ and θ̇."""
+    names = {**SYM, "l1": sp.Symbol("l1")}
+    parsed = Parser(names).parse(text)
+    assert sp.simplify(parsed - _plain(expected, names)) == 0
+
+
+def _plain(text, names):  # the expected value, built by the parser from plain ASCII
+    return Parser(names).parse(text)
+
+
+def test_node_count_and_symbolic_powers_are_bounded():
+    with pytest.raises(ParseError, match="more than 1000 parts"):
+        Parser({"x": sp.Symbol("x")}).parse("+".join(["x"] * 700))
+    with pytest.raises(ParseError, match="symbolic power"):
+        P.parse("9^(9^q1)")
+
+
+HOSTILE = [
+    "__import__('os').system('touch {marker}')",
+    "().__class__.__bases__[0].__subclasses__()",
+    "q1.__class__.__mro__",
+    "lambda: open('{marker}', 'w')",
+    "exec(\"open('{marker}','w')\")",
+    "eval('1')",
+    "getattr(q1, '__class__')",
+    "[x for x in ()]",
+    "9^9^9^9",
+    "q1!" * 5,
+    "factorial(100000)",
+    "(" * 5000 + "q1" + ")" * 5000,
+    "q1" * 50_000,
+    "\\input{/etc/passwd}",
+    "`touch {marker}`",
+    "$(touch {marker})",
+    "q1; import os",
+]
+
+
+@pytest.mark.parametrize("text", HOSTILE)
+def test_hostile_inputs_are_refused_without_side_effects(text, tmp_path):
+    marker = tmp_path / "MARKER"
+    with pytest.raises(ParseError) as e:
+        P.parse(text.replace("{marker}", str(marker)))
+    assert str(e.value)  # a message for the student
+    assert not marker.exists()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.text(alphabet=st.characters(codec="utf-8"), max_size=300))
+def test_any_text_parses_or_gives_a_parse_error_quickly(text):
+    start = time.perf_counter()
+    try:
+        P.parse(text)
+    except ParseError:
+        pass
+    assert time.perf_counter() - start < 0.5
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.sampled_from(
+            [
+                "q1",
+                "m1",
+                "2",
+                "+",
+                "-",
+                "*",
+                "/",
+                "^",
+                "(",
+                ")",
+                "sin",
+                " ",
+                "\\frac",
+                "{",
+                "}",
+                "_",
+                "1",
+                "[",
+                "]",
+                ",",
+                "=",
+                "\\dot",
+                "θ",
+            ]
+        ),
+        max_size=60,
+    )
+)
+def test_grammar_shaped_noise_parses_or_gives_a_parse_error(parts):
+    try:
+        P.parse("".join(parts))
+    except ParseError:
+        pass

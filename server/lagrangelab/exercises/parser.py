@@ -49,6 +49,8 @@ MAX_LENGTH = 2000
 MAX_DEPTH = 60
 MAX_EXPONENT = 100
 MAX_DIGITS = 40
+MAX_NODES = 1000
+DOT, DDOT = "\u0307", "\u0308"  # combining dot / diaeresis: θ̇, q̈
 
 FUNCTIONS = {
     "sin": sp.sin,
@@ -104,7 +106,19 @@ GREEK = {
     "Γ": "Gamma",
     "Λ": "Lambda",
 }
-_LATEX_SKIP = {"left", "right", "displaystyle", "mathrm", "mathit", ",", ";", "!", "quad"}
+_LATEX_SKIP = {
+    "left",
+    "right",
+    "mleft",  # MathLive writes \mleft( … \mright)
+    "mright",
+    "displaystyle",
+    "mathrm",
+    "mathit",
+    ",",
+    ";",
+    "!",
+    "quad",
+}
 
 
 class ParseError(ValueError):
@@ -131,7 +145,8 @@ _TOKEN = re.compile(
     r"""(?P<ws>\s+)
       | (?P<num>\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)
       | (?P<latex>\\[A-Za-z]+|\\[,;!{}])
-      | (?P<name>[A-Za-z\u0370-\u03ff](?:[A-Za-z0-9]|_(?=[A-Za-z0-9]))*(?:'*))
+      | (?P<name>[A-Za-z\u0370-\u03ff][\u0307\u0308]*
+                 (?:[A-Za-z0-9\u0307\u0308]|_(?=[A-Za-z0-9]))*(?:'*))
       | (?P<op>\*\*|[-+*/^()=\[\],;{}_]|·|×|−)
     """,
     re.VERBOSE,
@@ -142,6 +157,7 @@ def tokenize(text: str) -> list[Token]:
     """Split into tokens; anything else (quotes, dots, backticks …) is an error."""
     if len(text) > MAX_LENGTH:
         raise ParseError(f"the expression is longer than {MAX_LENGTH} characters")
+    text = text.replace("ℓ", "l")  # one character for one: columns stay right
     out: list[Token] = []
     pos = 0
     while pos < len(text):
@@ -188,6 +204,7 @@ class Parser:
         self.toks = tokenize(text)
         self.i = 0
         self.depth = 0
+        self.nodes = 0
         if self.toks[0].kind == "end":
             raise ParseError("the expression is empty")
         lhs = self.expression()
@@ -222,6 +239,11 @@ class Parser:
             found = "the end" if tok.kind == "end" else repr(tok.text)
             raise ParseError(f"expected {text!r} but found {found}", tok.col)
         return tok
+
+    def _count(self, col: int) -> None:
+        self.nodes += 1
+        if self.nodes > MAX_NODES:
+            raise ParseError(f"the expression has more than {MAX_NODES} parts", col)
 
     def _enter(self, col: int) -> None:
         self.depth += 1
@@ -298,9 +320,12 @@ class Parser:
             raise ParseError(f"exponents are limited to ±{MAX_EXPONENT}", col)
         if base.is_number and exp.is_number and abs(base) > 10**6 and abs(exp) > 3:
             raise ParseError("this power is too large to evaluate", col)
+        if base.is_number and exp.free_symbols:  # 9^(9^q) explodes at the sample points
+            raise ParseError("a number to a symbolic power is not supported; use exp(…)", col)
         return sp.Pow(base, exp)
 
     def _binary(self, op: Token, a, b):
+        self._count(op.col)
         try:
             if op.text == "+":
                 return a + b
@@ -320,6 +345,7 @@ class Parser:
 
     def atom(self):
         tok = self.next()
+        self._count(tok.col)
         self._enter(tok.col)
         try:
             return self._atom(tok)
@@ -394,6 +420,9 @@ class Parser:
         if self.peek().text == "_":  # l_{c1}, q_1 written with a separate subscript
             self.next()
             name = f"{name}_{self._subscript()}"
+        if DOT in name or DDOT in name:  # θ̇ = theta_dot, q̈_1 = q1_ddot
+            suffix = "_ddot" if DDOT in name or name.count(DOT) == 2 else "_dot"
+            name = name.replace(DOT, "").replace(DDOT, "") + suffix
         if name.endswith("'"):
             raise ParseError("primes are not supported; write q1_dot", tok.col)
         key = _normal(name)
@@ -431,24 +460,40 @@ class Parser:
     def _latex(self, tok: Token):
         cmd = tok.text[1:]
         if cmd == "frac":
-            self.expect("{")
-            num = self._group("}")
-            self.expect("{")
-            den = self._group("}")
+            if self.peek().kind == "num" and re.fullmatch(r"\d\d", self.peek().text):
+                digits = self.next().text  # \frac12: TeX reads one digit per argument
+                num, den = sp.Integer(digits[0]), sp.Integer(digits[1])
+            else:
+                self.expect("{")
+                num = self._group("}")
+                self.expect("{")
+                den = self._group("}")
             return self._binary(Token("op", "/", tok.col), num, den)
+        if cmd == "operatorname":  # \operatorname{sin}(x)
+            self.expect("{")
+            name = self.next()
+            self.expect("}")
+            if name.kind != "name":
+                raise ParseError(r"\operatorname needs a name", name.col)
+            return self._name(name)
+        if cmd == "ell":  # ℓ is the letter l: \ell_{c1} = l_c1
+            return self._name(Token("name", "l", tok.col))
         if cmd == "sqrt":
             if self.peek().text != "{":
                 raise ParseError(r"\sqrt needs {…}", tok.col)
             self.next()
             return sp.sqrt(self._group("}"))
         if cmd in ("dot", "ddot"):
-            self.expect("{")
+            braced = self.peek().text == "{"  # \dot{q}_1, or \dot q_1 / \dot\theta
+            if braced:
+                self.next()
             inner = self.next()
             if inner.kind not in ("name", "latex"):
                 raise ParseError(f"\\{cmd}{{…}} needs a coordinate", inner.col)
             base = inner.text.lstrip("\\")
-            base = {"θ": "theta"}.get(base, base)
-            self.expect("}")
+            base = {"θ": "theta", "ell": "l"}.get(base, base)
+            if braced:
+                self.expect("}")
             if self.peek().text == "_":
                 self.next()
                 base = f"{base}{self._subscript()}"
