@@ -70,3 +70,14 @@ def test_matrix_answers_name_the_wrong_entries():
     assert c.check(f"[[{d11}, {d12}], [{d12}, {d22}]]", der.mass_matrix).correct
     v = c.check(f"[[{d11}, {d12}], [{d12}, m2 lc2^2]]", der.mass_matrix)
     assert not v.correct and "(2, 2)" in v.message and v.score == 0.75
+
+
+def test_a_transposed_matrix_and_a_flipped_term_are_named():
+    der = ll.derive(ll.load_system("planar_elbow"))
+    names = ("q1", "q2", "q1_dot", "q2_dot", "m1", "m2", "l1", "l2", "lc1", "lc2", "I1", "I2")
+    c = Checker({n: (0.1, 2) for n in names})
+    C_T = der.coriolis_matrix.T  # C is not symmetric: its transpose is a different matrix
+    v = c.compare(sp.ImmutableMatrix(C_T), der.coriolis_matrix)
+    assert v.diagnosis == "transpose" and "transpose" in v.message
+    v = C.check("m2 (lc2^2 - l1 lc2 cos(q2)) + I2", D12)
+    assert v.diagnosis == "term-sign" and v.score == 0.5

@@ -664,6 +664,7 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
                 float(score),
             )
         )
+    rules.extend(_convention_rules(x, str(data["answer"]), ranges))
     tests = []
     for t in data.get("tests", []) or []:
         if not isinstance(t, dict) or "answer" not in t or t.get("outcome") not in OUTCOMES:
@@ -693,6 +694,26 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
         path=str(path),
         line=first,
     )
+
+
+def _convention_rules(x: _Expressions, answer: str, ranges) -> list[FeedbackRule]:
+    """For a Christoffel symbol, the same indices in the other convention are a typical
+    mistake (Spong's c_ijk multiplies q̇_i q̇_j in row k; MLS's Γ_ijk is in row i)."""
+    m = re.fullmatch(
+        r"\s*derivation\.(christoffel|christoffel_mls)((?:\[\s*\d+\s*\]){3})\s*", answer
+    )
+    if not m:
+        return []
+    other = "christoffel_mls" if m.group(1) == "christoffel" else "christoffel"
+    value = resolve(x.der, other, [int(i) for i in re.findall(r"\d+", m.group(2))])
+    if not {s.name for s in value.free_symbols} <= set(ranges):
+        return []
+    message = (
+        "That is the symbol with these indices in the other convention: Spong's "
+        "$c_{ijk}$ multiplies $\\dot q_i \\dot q_j$ in equation $k$, the MLS "
+        "$\\Gamma_{ijk}$ multiplies $\\dot\\theta_j \\dot\\theta_k$ in equation $i$."
+    )
+    return [FeedbackRule(value, _inline(message), 0.0)]
 
 
 _REPHRASE = (

@@ -4,8 +4,9 @@ An answer is compared with the expected expression by evaluating both at random 
 the declared sampling ranges (never by simplifying: a correct answer in another form must
 pass, and ``simplify`` can change form without deciding equality). Before saying "wrong",
 the checker tries the diagnoses a tutor would: a sign error, a constant factor (a missing
-½ or 2), a single missing or extra term of the expected sum, the answer of another
-quantity (``feedback`` rules given by the instructor, with partial score).
+½ or 2), a single missing or extra term of the expected sum or one term with the wrong
+sign, a transposed matrix, the answer of another quantity (``feedback`` rules given by the
+instructor, with partial score — checked first).
 
 Equations compare ``lhs − rhs`` up to a non-zero constant factor (``m a = F`` equals
 ``F − m a = 0``); vectors and matrices entry by entry.
@@ -133,6 +134,20 @@ class Checker:
             ]
             if not wrong:
                 return Verdict(True, 1.0, "Correct.", "", answer)
+            for rule in rules:  # the instructor's anticipated mistakes come first
+                if isinstance(rule.answer, sp.MatrixBase) and rule.answer.shape == A.shape:
+                    if all(self._equal(A[k], rule.answer[k]) for k in range(len(A))):
+                        return Verdict(False, rule.score, rule.message, "rule", answer)
+            if E.rows == E.cols and all(
+                self._equal(A[r, c], E[c, r]) for r in range(E.rows) for c in range(E.cols)
+            ):
+                return Verdict(
+                    False,
+                    0.0,
+                    "Your matrix is the transpose of the expected one (rows and columns swapped).",
+                    "transpose",
+                    answer,
+                )
             where = ", ".join(f"({r + 1}, {c + 1})" for r, c in wrong[:6])
             score = 1.0 - len(wrong) / (E.rows * E.cols)
             return Verdict(
@@ -225,7 +240,7 @@ class Checker:
                 )
         terms = sp.Add.make_args(sp.expand(e))
         if 1 < len(terms) <= 30:
-            for t in terms:  # one term of the expected sum missing, or one too many
+            for t in terms:  # one term of the expected sum missing, one too many, one flipped
                 if self._equal(a + t, e):
                     return Verdict(
                         False, 0.5, "Almost: one term is missing.", "missing-term", answer
@@ -233,6 +248,14 @@ class Checker:
                 if self._equal(a - t, e):
                     return Verdict(
                         False, 0.5, "Almost: one term is there twice.", "extra-term", answer
+                    )
+                if self._equal(a + 2 * t, e):
+                    return Verdict(
+                        False,
+                        0.5,
+                        "Almost: one term has the wrong sign.",
+                        "term-sign",
+                        answer,
                     )
         if missing:
             names = ", ".join(sorted(map(str, missing)))
