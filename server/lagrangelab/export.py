@@ -39,19 +39,22 @@ from functools import lru_cache
 from typing import Any
 
 import sympy as sp
+from sympy.printing.latex import LatexPrinter
 
 from .mechanics.lagrange import Derivation
 from .mechanics.regressor import RegressorResult
 from .mechanics.spec import SystemSpec
-from .mechanics.steps import latex_of
+from .mechanics.steps import count_ops_fast, latex_of
 
 log = logging.getLogger(__name__)
 
 __all__ = [
     "RESULT_KEYS",
+    "SUBSTITUTE_KEYS",
     "clear_cache",
     "derivation_to_dict",
     "expr_of",
+    "substitute_to_dict",
     "system_to_dict",
     "text_of",
 ]
@@ -81,8 +84,9 @@ _CACHE: dict[tuple[str, str], dict[str, Any]] = {}
 
 
 def clear_cache() -> None:
-    """Forget every exported derivation (the next call rebuilds the dicts)."""
+    """Forget every exported derivation and substitution (the next call rebuilds them)."""
     _CACHE.clear()
+    _SUBSTITUTED.clear()
 
 
 # --- systems -------------------------------------------------------------------------------
@@ -471,3 +475,192 @@ def _build(der: Derivation) -> dict[str, Any]:
             for key, c in der.checks.items()
         },
     }
+
+
+# --- the numbers substituted ------------------------------------------------------------------
+SUBSTITUTE_OPS = 600
+"""Entries of D, C, g, B with more operations than this are not substituted (PUMA 560)."""
+
+SUBSTITUTE_KEYS: tuple[str, ...] = (
+    "mass_matrix",
+    "coriolis_matrix",
+    "gravity",
+    "input_matrix",
+    "equations",
+)
+"""The keys of ``substitute_to_dict(...)["results"]``."""
+
+
+class _RoundedLatex(LatexPrinter):
+    """sympy's LaTeX with every Float at ``digits`` significant digits, 1.2 · 10^{-4} style."""
+
+    def __init__(self, names: dict, digits: int, *, order: str | None = None):
+        super().__init__({"symbol_names": names, "order": order})
+        self.digits = digits
+
+    def _print_Float(self, expr: sp.Float) -> str:
+        text = f"{float(expr):.{self.digits}g}"
+        mantissa, _, exponent = text.partition("e")
+        return rf"{mantissa} \cdot 10^{{{int(exponent)}}}" if exponent else mantissa
+
+
+def _number(value: float) -> sp.Number:
+    """An integral value as an Integer (``1·x`` prints as ``x``), any other as a Float."""
+    return sp.Integer(int(value)) if float(value).is_integer() else sp.Float(value)
+
+
+def substitute_to_dict(
+    der: Derivation, values: Mapping[str, float], *, digits: int = 4
+) -> dict[str, Any]:
+    """D(q), C(q, q̇), g(q), B and the equations with the parameter ``values`` put in, as
+    LaTeX in the system's symbols, and θ (regressor and base parameters) as numbers.
+
+    ``values`` are already validated (every parameter of the spec, inside its range).
+    The parameters are replaced by numbers with ``xreplace`` — no simplification, so the
+    entries keep the derivation's form with their numeric coefficients merged. Numbers are
+    printed to ``digits`` significant digits. Entries of more than :data:`SUBSTITUTE_OPS`
+    operations (the PUMA 560's D and C) are not substituted: they show as
+    ``d_{11}\\,[1827\\ \\text{ops}]`` and ``notes`` says how many; its g and B are.
+
+    Keys: ``system``, ``params`` (the values used), ``digits``, ``results`` (the keys of
+    :data:`SUBSTITUTE_KEYS`, each ``{latex, substituted, total}``: entries substituted of
+    all), ``parameter_vector`` and ``base_parameters`` (``{values, latex}``: θ evaluated and
+    its numbers as LaTeX, or ``None`` when the derivation has none), ``notes``. Built once
+    per (spec, values, digits) and then shared: treat it as read-only.
+
+    >>> from lagrangelab import derive, load_system
+    >>> der = derive(load_system("cartpole"), cache=False)
+    >>> out = substitute_to_dict(der, {"M": 1.0, "m": 0.1, "l": 0.5, "g": 9.81})
+    >>> print(out["results"]["gravity"]["latex"])
+    \\begin{pmatrix}0 \\\\ - 0.4905 \\sin{\\left(\\theta \\right)}\\end{pmatrix}
+    >>> out["parameter_vector"]["latex"]  # θ = (M, m, m l, m l², m g l)
+    ['1', '0.1', '0.05', '0.025', '0.4905']
+    """
+    spec = der.spec
+    ordered = tuple((p.name, float(values[p.name])) for p in spec.parameters)
+    key = (spec.id, spec.fingerprint(), ordered, digits)
+    hit = _SUBSTITUTED.get(key)
+    if hit is None:
+        hit = _substituted(der, ordered, digits)
+        _SUBSTITUTED[key] = hit
+        while len(_SUBSTITUTED) > SUBSTITUTED_KEEP:  # oldest first: a slider's past values
+            _SUBSTITUTED.pop(next(iter(_SUBSTITUTED)))
+    return hit
+
+
+SUBSTITUTED_KEEP = 256
+"""How many substituted answers are kept (a slider dragged back and forth repeats values)."""
+_SUBSTITUTED: dict[tuple, dict[str, Any]] = {}
+
+
+def _substituted(der: Derivation, values: tuple[tuple[str, float], ...], digits: int) -> dict:
+    spec = der.spec
+    printer = _RoundedLatex(spec.latex_names(), digits)
+    rep = {sp.Symbol(name): _number(v) for name, v in values}
+    notes: list[str] = []
+
+    def matrix(M: sp.MatrixBase, label: str) -> tuple[sp.Matrix | None, dict]:
+        if 0 in M.shape:
+            return None, {"latex": r"\text{(none)}", "substituted": 0, "total": 0}
+        cells, done, big = [], 0, []
+        out = sp.zeros(*M.shape)
+        for r in range(M.rows):
+            row = []
+            for c in range(M.cols):
+                e = M[r, c]
+                index = f"{r + 1}" if M.cols == 1 else f"{r + 1}{c + 1}"
+                if count_ops_fast(e) > SUBSTITUTE_OPS:
+                    big.append((r, c))
+                    row.append(rf"{label}_{{{index}}}\,[{count_ops_fast(e)}\ \text{{ops}}]")
+                    out[r, c] = sp.nan
+                    continue
+                out[r, c] = e.xreplace(rep)
+                row.append(printer.doprint(out[r, c]))
+                done += 1
+            cells.append(" & ".join(row))
+        if big:
+            notes.append(
+                f"{len(big)} of {M.rows * M.cols} entries of {label} have more than "
+                f"{SUBSTITUTE_OPS} operations and are not substituted"
+            )
+        latex = r"\begin{pmatrix}" + r" \\ ".join(cells) + r"\end{pmatrix}"
+        return (None if big else out), {
+            "latex": latex,
+            "substituted": done,
+            "total": M.rows * M.cols,
+        }
+
+    D, d = matrix(der.mass_matrix, "d")
+    C, c = matrix(der.coriolis_matrix, "C")
+    g, gg = matrix(der.gravity, "g")
+    B, b = matrix(der.input_matrix, "B")
+    results = {"mass_matrix": d, "coriolis_matrix": c, "gravity": gg, "input_matrix": b}
+    results["equations"] = _substituted_equations(der, D, C, g, rep, printer)
+    return {
+        "system": spec.id,
+        "params": dict(values),
+        "digits": digits,
+        "results": results,
+        "parameter_vector": _theta(der.regressor.theta if der.regressor else (), rep, printer),
+        "base_parameters": _theta(der.base.theta if der.base else (), rep, printer),
+        "notes": notes,
+    }
+
+
+def _substituted_equations(der, D, C, g, rep, printer) -> dict:
+    """Row k: Σ_j D_kj q̈_j + Σ_j C_kj q̇_j + g_k = τ_k with the numbers in.
+
+    The terms come in the order of the matrix form, not in sympy's sorted order: each D_kj
+    stays one factor in front of its q̈_j, then the C q̇ terms, then g.
+    """
+    qdd, qd = der.q_ddot, der.q_dot
+    rows_n = der.mass_matrix.rows
+    if D is None or C is None or g is None:
+        return {
+            "latex": None,
+            "substituted": 0,
+            "total": rows_n,
+            "note": "not substituted: D, C or g has entries too large to print",
+        }
+    tau = der.generalized_forces.xreplace(rep)
+    names = printer._settings["symbol_names"]
+    rows = []
+    for k in range(D.rows):
+        parts = [_times(printer, D[k, j], names[qdd[j]]) for j in range(D.cols) if D[k, j] != 0]
+        parts += [printer.doprint(C[k, j] * qd[j]) for j in range(C.cols) if C[k, j] != 0]
+        parts += [printer.doprint(g[k])] if g[k] != 0 else []
+        rows.append(_joined(parts) + " &= " + printer.doprint(tau[k]))
+    return {
+        "latex": r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
+        "substituted": D.rows,
+        "total": rows_n,
+    }
+
+
+def _times(printer: LatexPrinter, coefficient: sp.Expr, symbol: str) -> str:
+    """``coefficient · symbol`` with the symbol last: ``(1.3 + 0.64 cos q₂) q̈₁``."""
+    if coefficient == 1:
+        return symbol
+    if coefficient == -1:
+        return f"- {symbol}"
+    text = printer.doprint(coefficient)
+    if isinstance(coefficient, sp.Add):
+        text = rf"\left({text}\right)"
+    return f"{text} {symbol}"
+
+
+def _joined(parts: list[str]) -> str:
+    """Terms joined with + and −, as sympy prints a sum (``a - b``, not ``a + - b``)."""
+    if not parts:
+        return "0"
+    out = parts[0]
+    for p in parts[1:]:
+        out += f" - {p[2:]}" if p.startswith("- ") else f" + {p}"
+    return out
+
+
+def _theta(theta: Sequence, rep: dict, printer: LatexPrinter) -> dict | None:
+    if not theta:
+        return None
+    values = [float(t.xreplace(rep)) if isinstance(t, sp.Basic) else float(t) for t in theta]
+    return {"values": values, "latex": [printer.doprint(sp.Float(v)) for v in values]}

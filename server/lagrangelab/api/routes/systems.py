@@ -2,18 +2,25 @@
 
 Listing and describing a system never derives anything (fast); the derivation runs in a
 worker thread the first time it is asked for and is then served from memory.
+``POST /api/systems/{id}/substitute {params?, digits?}`` puts parameter values into D, C,
+g, B and the equations (LaTeX) and evaluates θ; parameters are checked as by
+``/dynamics`` (422 naming the parameter and its range).
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 from fastapi import APIRouter
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
-from ...export import system_to_dict
+from ...export import substitute_to_dict, system_to_dict
+from ...mechanics import Derivation, SystemSpec, derive
 from ..deps import DerivationsDep, SystemDep, load_available
 from ..schemas import DerivationOut, ErrorOut, SystemOut
+from .dynamics import Finite, check_params
 
 router = APIRouter(prefix="/systems", tags=["systems"])
 
@@ -51,3 +58,79 @@ async def get_derivation(spec: SystemDep, derivations: DerivationsDep) -> dict[s
     if done is not None:
         return done
     return await run_in_threadpool(derivations.get, spec)
+
+
+class SubstituteIn(BaseModel):
+    """Parameter values to put into the equations."""
+
+    model_config = ConfigDict(extra="forbid")
+    params: dict[str, Finite] | None = Field(
+        None, description="parameter values by name; missing ones take their defaults"
+    )
+    digits: int = Field(4, ge=2, le=8, description="significant digits of the numbers, 2 … 8")
+
+
+class SubstitutedResult(BaseModel):
+    latex: str | None = Field(description="LaTeX with the numbers in; None if not substituted")
+    substituted: int = Field(description="entries (rows, for the equations) substituted")
+    total: int = Field(description="entries in all")
+    note: str | None = None
+
+
+class ThetaValues(BaseModel):
+    values: list[float] = Field(description="θ_j evaluated at the parameters, in θ's order")
+    latex: list[str] = Field(description="the same numbers as LaTeX, rounded to `digits`")
+
+
+class SubstitutedResults(BaseModel):
+    mass_matrix: SubstitutedResult
+    coriolis_matrix: SubstitutedResult
+    gravity: SubstitutedResult
+    input_matrix: SubstitutedResult
+    equations: SubstitutedResult
+
+
+class SubstituteOut(BaseModel):
+    system: str
+    params: dict[str, float] = Field(description="every parameter's value used")
+    digits: int
+    results: SubstitutedResults
+    parameter_vector: ThetaValues | None = Field(
+        description="θ of the regressor Y θ = τ (derivation results.regressor.theta)"
+    )
+    base_parameters: ThetaValues | None = Field(
+        description="the base parameters (derivation results.base_parameters)"
+    )
+    notes: list[str] = Field(description="what was left out, e.g. entries too large")
+
+
+_DERIVED: dict[str, Derivation] = {}
+_DERIVED_LOCK = threading.Lock()
+
+
+def _derivation(spec: SystemSpec) -> Derivation:
+    """The sympy derivation of ``spec``, kept in memory (the disk cache loads it once)."""
+    der = _DERIVED.get(spec.id)
+    if der is None or der.spec is not spec:
+        with _DERIVED_LOCK:
+            der = _DERIVED.get(spec.id)
+            if der is None or der.spec is not spec:
+                der = derive(spec)
+                _DERIVED[spec.id] = der
+    return der
+
+
+@router.post(
+    "/{system_id}/substitute",
+    response_model=SubstituteOut,
+    responses={**NOT_FOUND, 422: {"description": "unknown parameter or value out of range"}},
+    summary="Put parameter values into the equations",
+)
+def substitute(spec: SystemDep, body: SubstituteIn) -> dict[str, Any]:
+    """D(q), C(q, q̇), g(q), B and the equations of motion with the parameter values put
+    in (sympy ``xreplace``, no simplification), as LaTeX in the system's symbols, and θ of
+    the regressor and of the base parameters evaluated. Entries of more than 600
+    operations (``SUBSTITUTE_OPS``: the PUMA 560's D and C) are not substituted and
+    ``notes`` says so. A few ms for the textbook systems; answers are cached per parameter set."""
+    values = check_params(spec, body.params)
+    return substitute_to_dict(_derivation(spec), values, digits=body.digits)
