@@ -16,7 +16,7 @@ from lagrangelab import derive, load_system
 from lagrangelab.api.deps import DerivationStore
 from lagrangelab.app import Settings, create_app
 from lagrangelab.export import RESULT_KEYS
-from lagrangelab.systems import SYSTEM_IDS
+from lagrangelab.systems import SYSTEM_IDS, content_systems
 
 STEP_IDS = [
     "coordinates",
@@ -93,8 +93,9 @@ def test_list_systems_has_every_written_system_with_the_contract_fields(client):
     assert r.status_code == 200, r.text
     systems = r.json()
     ids = [s["id"] for s in systems]
-    # Once mls_3link, puma560 and free_body exist, this is every id of SYSTEM_IDS.
-    assert ids == [i for i in SYSTEM_IDS if written(i)]
+    # every built-in system, then the YAML systems of the lessons folder
+    assert ids == [*SYSTEM_IDS, *sorted(content_systems())]
+    assert "spring_pendulum" in ids
     assert {"falling_mass", "cartpole", "planar_elbow", "planar_elbow_remote"} <= set(ids)
     for s in systems:
         assert {"id", "title", "coordinates", "parameters", "inputs"} <= set(s)
@@ -296,7 +297,7 @@ def test_warm_up_derives_in_the_background(tmp_path, monkeypatch):
 
     def fake_derive(spec, *, cache):
         seen.append(spec.id)
-        if len(seen) == len([i for i in SYSTEM_IDS if written(i)]):
+        if len(seen) == len(SYSTEM_IDS) + len(content_systems()):
             done.set()
         return derive(spec, cache=False) if spec.id == "falling_mass" else _raise()
 
@@ -310,4 +311,4 @@ def test_warm_up_derives_in_the_background(tmp_path, monkeypatch):
     assert seen[0] == "falling_mass"  # smallest first (fewest parameters) …
     if "puma560" in seen:
         assert seen[-1] == "puma560"  # … the largest last
-    assert set(seen) == {i for i in SYSTEM_IDS if written(i)}
+    assert set(seen) == {*SYSTEM_IDS, *content_systems()}  # the YAML systems too

@@ -102,3 +102,68 @@ def test_yaml_system_through_the_api(tmp_path, monkeypatch):
             json={"q0": [1.2, 0.4], "qd0": [0, 0], "duration": 1.0},
         )
         assert r.status_code == 200 and r.json()["warning"] is None
+
+
+def test_declared_visuals_and_initial_state_reach_the_scene_and_the_session():
+    from lagrangelab.scenes.description import compile_scene, describe
+    from lagrangelab.simulation.session import Session
+
+    spec = load_system_yaml(EXAMPLES / "spring_pendulum.yaml")
+    assert spec.initial_q == (1.2, 0.6)
+    der = ll.derive(spec)
+    desc = describe(der)
+    kinds = {sh.name: sh.kind for sh in desc.shapes}
+    assert kinds == {"spring": "rod", "pivot": "box", "ball": "sphere"}
+    params = np.array([spec.defaults()[p.name] for p in spec.parameters])
+    pose = compile_scene(desc).pose(np.array(spec.initial_q), np.zeros(2), [], params).row(0)
+    (ball_at,) = [p for name, (p, _w) in pose.frames.items() if name.endswith("ball")]
+    assert np.allclose(ball_at[:2], [1.2 * np.sin(0.6), -1.2 * np.cos(0.6)])
+    session = Session("s", ll.compile(der))
+    assert np.allclose(session.q0, [1.2, 0.6])
+
+
+@pytest.mark.parametrize(
+    "visual, message",
+    [
+        ("  - {shape: cone, at: bob}\n", "'shape' is sphere, box or rod"),
+        ("  - {shape: rod, from: [0, 0], to: nobody}\n", "'to' is a body (bob)"),
+        ("  - {shape: sphere, at: bob, radius: 'k2'}\n", "unknown name 'k2'"),
+        ("  - {shape: box, at: bob}\n", "a box needs 'size'"),
+        ("  - {shape: sphere, at: bob, colour: red}\n", "unknown key 'colour'"),
+    ],
+)
+def test_visual_mistakes_name_the_line(tmp_path, visual, message):
+    text = (EXAMPLES / "spring_pendulum.yaml").read_text(encoding="utf-8")
+    text = text.split("visual:")[0] + "visual:\n" + visual
+    f = tmp_path / "bad.yaml"
+    f.write_text(text, encoding="utf-8")
+    line = text.count("\n")
+    with pytest.raises(ContentError, match=f"bad.yaml:{line}:") as e:
+        load_system_yaml(f)
+    assert message in str(e.value)
+
+
+def test_a_yaml_system_has_its_page_with_a_live_view(base_url, browser):
+    """The whole pipeline for a system written only in YAML: derivation, session, 3D view."""
+    import json
+    import urllib.request
+
+    page = browser.new_page()
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{base_url}/systems/spring_pendulum")
+    page.wait_for_selector("body[data-ready='true']", timeout=30_000)
+    page.wait_for_selector("#derivation .katex", timeout=30_000)
+    session = page.evaluate("document.body.dataset.session")
+
+    def state():
+        with urllib.request.urlopen(f"{base_url}/api/sessions/{session}") as r:
+            return json.load(r)
+
+    first = state()
+    assert first["q0"] == [1.2, 0.6] and first["warning"] is None
+    page.wait_for_timeout(500)
+    assert state()["t"] > first["t"]  # it moves
+    assert page.locator("#viewer iframe").count() == 1
+    assert errors == []
+    page.close()

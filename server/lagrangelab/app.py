@@ -56,7 +56,7 @@ from .api.deps import DerivationStore, load_available
 from .api.errors import install_error_handlers
 from .scenes.hub import ViewerHub
 from .simulation import SessionManager
-from .systems import SYSTEM_IDS
+from .systems import SYSTEM_IDS, content_systems
 from .viewer import router as viewer_router
 
 log = logging.getLogger(__name__)
@@ -220,7 +220,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     def system_page(system_id: str) -> FileResponse | HTMLResponse:
         # The page itself is static; its modules fetch the system from the API. Checking
         # the id here gives a real 404 for a mistyped link instead of a page that fails later.
-        if system_id not in SYSTEM_IDS:
+        if system_id not in SYSTEM_IDS and system_id not in content_systems():
             return HTMLResponse(_not_found_page(system_id), status_code=404)
         page = web / "system.html"
         if not page.is_file():
@@ -245,7 +245,8 @@ def _not_found_page(system_id: str) -> str:
     >>> "cartpole" in _not_found_page("nope")
     True
     """
-    links = "".join(f'<li><a href="/systems/{i}">{i}</a></li>' for i in SYSTEM_IDS)
+    ids = [*SYSTEM_IDS, *sorted(content_systems())]
+    links = "".join(f'<li><a href="/systems/{i}">{i}</a></li>' for i in ids)
     return (
         '<!doctype html><html lang="en"><head><meta charset="utf-8" />'
         "<title>Unknown system · Lagrange Lab</title>"

@@ -19,7 +19,7 @@ from fastapi import Depends, HTTPException, Request
 from ..content.system_yaml import ContentError
 from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
-from ..systems import SYSTEM_IDS, UnknownSystem, load_system
+from ..systems import SYSTEM_IDS, UnknownSystem, content_systems, load_system
 
 log = logging.getLogger(__name__)
 
@@ -51,17 +51,21 @@ def get_system(system_id: str) -> SystemSpec:
         ) from exc
 
 
-def load_available(ids: Iterable[str] = SYSTEM_IDS) -> list[SystemSpec]:
-    """The specs of ``ids`` in order, skipping (with a warning) those whose module is missing.
+def load_available(ids: Iterable[str] | None = None) -> list[SystemSpec]:
+    """The specs of ``ids`` in order (default: the built-in systems, then the YAML systems
+    of the lessons folder), skipping with a warning a declared-but-unwritten built-in and a
+    YAML file with a mistake (``lagrangelab lessons check`` names its line).
 
-    A system module that exists but fails to import or validate still raises: only a
+    A built-in module that exists but fails to import or validate still raises: only a
     declared-but-unwritten system is skipped, so the list endpoint keeps working while a
     system is being written.
     """
     specs = []
-    for system_id in ids:
+    for system_id in ids if ids is not None else [*SYSTEM_IDS, *sorted(content_systems())]:
         try:
             specs.append(load_system(system_id))
+        except ContentError as exc:
+            log.warning("system %r skipped: %s", system_id, exc)
         except ModuleNotFoundError as exc:
             if exc.name != f"lagrangelab.systems.{system_id}":
                 raise

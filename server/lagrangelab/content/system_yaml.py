@@ -17,6 +17,7 @@ Errors name the file and line: ``spring_pendulum.yaml:14: potential: unknown nam
 from __future__ import annotations
 
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ from ..mechanics.spec import (
     Parameter,
     SpecError,
     SystemSpec,
+    Visual,
 )
 
 __all__ = ["EXAMPLES", "LESSONS", "ContentError", "lessons_root", "load_system_yaml"]
@@ -105,6 +107,97 @@ def _number(path, d: dict, key: str, default=None) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ContentError(path, _line(d, key), f"'{key}' must be a number")
     return float(value)
+
+
+VISUAL_KEYS = {"name", "shape", "at", "from", "to", "radius", "size", "angle", "color"}
+
+
+def _point(path: Path, v: dict, key: str, by_name: dict, expr) -> tuple:
+    """A point of a visual: a body's name (its position) or [x, y] / [x, y, z]."""
+    raw = v.get(key)
+    if isinstance(raw, str) and raw in by_name:
+        return by_name[raw]
+    if not (isinstance(raw, list) and len(raw) in (2, 3)):
+        names = ", ".join(by_name) or "none declared"
+        raise ContentError(
+            path, _line(v, key), f"'{key}' is a body ({names}) or [x, y] / [x, y, z]"
+        )
+    holder = {"__lines__": {str(i): _line(v, key) for i in range(3)}}
+    xyz = []
+    for i, c in enumerate([*raw, 0][:3]):
+        holder[str(i)] = c
+        xyz.append(expr(holder, str(i)))
+    return tuple(xyz)
+
+
+def _visuals(path: Path, data: dict, bodies: list[Body], expr) -> tuple[Visual, ...]:
+    """``visual:`` — the shapes of the 3D view: spheres and boxes at points, rods between
+    them; a point is a body's name or ``[x, y]`` / ``[x, y, z]`` expressions."""
+    items = data["visual"]
+    if not isinstance(items, list):
+        raise ContentError(path, _line(data, "visual"), "'visual' is a list of shapes")
+    by_name = {b.name: b.position for b in bodies}
+    out = []
+    for k, v in enumerate(items):
+        if not isinstance(v, dict):
+            raise ContentError(path, _line(data, "visual"), "each visual is a mapping")
+        unknown = sorted(set(v) - VISUAL_KEYS - {"__line__", "__lines__"})
+        if unknown:
+            known = ", ".join(sorted(VISUAL_KEYS))
+            raise ContentError(
+                path, _line(v, unknown[0]), f"unknown key {unknown[0]!r}; known: {known}"
+            )
+        kind = v.get("shape")
+        if kind not in ("sphere", "box", "rod"):
+            raise ContentError(path, _line(v, "shape"), "'shape' is sphere, box or rod")
+
+        color = v.get("color")
+        if isinstance(color, str) and re.fullmatch(r"#[0-9a-fA-F]{6}", color):
+            color = tuple(int(color[i : i + 2], 16) for i in (1, 3, 5))
+        elif isinstance(color, list) and len(color) == 3 and all(isinstance(c, int) for c in color):
+            color = tuple(color)
+        elif color is not None:
+            raise ContentError(path, _line(v, "color"), "'color' is '#rrggbb' or [r, g, b]")
+        name = str(v.get("name", f"{kind}{k + 1}"))
+        if kind == "box":
+            size = v.get("size")
+            if not (isinstance(size, list) and len(size) == 3):
+                raise ContentError(path, _line(v, "size"), "a box needs 'size': [dx, dy, dz]")
+            holder = {
+                "__lines__": {str(i): _line(v, "size") for i in range(3)},
+                **{str(i): c for i, c in enumerate(size)},
+            }
+            sizes = tuple(expr(holder, str(i)) for i in range(3))
+        else:
+            sizes = (
+                expr(v, "radius")
+                if "radius" in v
+                else sp.Float(0.05 if kind == "sphere" else 0.012),
+            )
+        if kind == "rod":
+            out.append(
+                Visual(
+                    name,
+                    kind,
+                    sizes,
+                    start=_point(path, v, "from", by_name, expr),
+                    end=_point(path, v, "to", by_name, expr),
+                    color=color,
+                )
+            )
+        else:
+            angle = expr(v, "angle") if "angle" in v else None
+            out.append(
+                Visual(
+                    name,
+                    kind,
+                    sizes,
+                    at=_point(path, v, "at", by_name, expr),
+                    angle=angle,
+                    color=color,
+                )
+            )
+    return tuple(out)
 
 
 def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
@@ -217,6 +310,14 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         )
     if bodies:
         kw["bodies"] = tuple(bodies)
+    initial = [c.get("initial", 0) for c in data["coordinates"]]
+    if any(v != 0 for v in initial):
+        for c in data["coordinates"]:
+            if "initial" in c:
+                _number(path, c, "initial")
+        kw["initial_q"] = tuple(float(v) for v in initial)
+    if data.get("visual"):
+        kw["visual"] = _visuals(path, data, bodies, expr)
     try:
         return SystemSpec(
             id=sid,

@@ -48,6 +48,7 @@ __all__ = [
     "RegressorForm",
     "SpecError",
     "SystemSpec",
+    "Visual",
     "acc_symbol",
     "power_of_force",
     "vel_symbol",
@@ -164,6 +165,27 @@ class RegressorForm:
 
 
 @dataclass(frozen=True)
+class Visual:
+    """A shape of a system's 3D view that an instructor declares (YAML systems).
+
+    ``kind`` is ``sphere`` (``size = (radius,)``) or ``box`` (``size = (dx, dy, dz)``) at
+    the point ``at``, turned by the planar ``angle`` about z; or ``rod`` (``size =
+    (radius,)``) from ``start`` to ``end``. Points are 3 expressions in q and the
+    parameters, sizes expressions of the parameters; ``color`` is RGB 0–255. Drawing only:
+    never part of the derivation.
+    """
+
+    name: str
+    kind: str
+    size: tuple[sp.Expr, ...]
+    at: tuple[sp.Expr, sp.Expr, sp.Expr] | None = None
+    angle: sp.Expr | None = None
+    start: tuple[sp.Expr, sp.Expr, sp.Expr] | None = None
+    end: tuple[sp.Expr, sp.Expr, sp.Expr] | None = None
+    color: tuple[int, int, int] | None = None
+
+
+@dataclass(frozen=True)
 class LecturePart:
     """A formula the transcript prints, kept for the printed-vs-derived comparison."""
 
@@ -195,6 +217,11 @@ class SystemSpec:
     notes: tuple[str, ...] = ()
     kind: str = "lagrangian"
     symbol_latex: dict[str, str] = field(default_factory=dict, compare=False, hash=False)
+    # how to show it (not part of the derivation, nor of its cache key):
+    initial_q: tuple[float, ...] | None = field(default=None, compare=False)
+    """The state a new simulation starts from (default: all zeros)."""
+    visual: tuple[Visual, ...] = field(default=(), compare=False)
+    """Declared shapes of the 3D view (default: a sphere per body, rods between them)."""
 
     def __post_init__(self) -> None:
         self.validate()
@@ -259,6 +286,21 @@ class SystemSpec:
             raise SpecError(f"system id {self.id!r} must be letters, digits and '_'")
         if not self.coordinates:
             raise SpecError(f"{self.id}: a system needs at least one generalized coordinate")
+        if self.initial_q is not None and len(self.initial_q) != len(self.coordinates):
+            raise SpecError(
+                f"{self.id}: initial_q has {len(self.initial_q)} values for "
+                f"{len(self.coordinates)} coordinates"
+            )
+        for v in self.visual:
+            if v.kind not in ("sphere", "box", "rod"):
+                raise SpecError(f"{self.id}: visual {v.name!r}: kind is sphere, box or rod")
+            if (v.kind == "rod") != (v.start is not None and v.end is not None) or (
+                v.kind != "rod" and v.at is None
+            ):
+                raise SpecError(
+                    f"{self.id}: visual {v.name!r}: a rod needs start and end, "
+                    "a sphere or box needs at"
+                )
         names = [c.name for c in self.coordinates] + [p.name for p in self.parameters]
         names += [i.name for i in self.inputs]
         for nm in names:

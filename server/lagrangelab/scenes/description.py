@@ -961,9 +961,44 @@ def _free_body(spec: SystemSpec, der) -> SceneDescription:
     )
 
 
+def _declared(spec: SystemSpec, v) -> SceneDescription:
+    """A system whose file declares its shapes (``visual:`` in YAML): spheres and boxes
+    at points, rods between points; the trace follows the last body."""
+    frames, shapes, segments = [], [], []
+    for k, vis in enumerate(spec.visual):
+        color = vis.color or (MASS if vis.kind == "sphere" else LINK)
+        if vis.kind == "rod":
+            seg = f"seg{k}_{vis.name}"
+            segments.append(SegmentSpec(seg, _v(*vis.start), _v(*vis.end)))
+            shapes.append(Shape(vis.name, seg, "rod", vis.size, color))
+            continue
+        frame = f"at{k}_{vis.name}"
+        rotation = None
+        if vis.angle is not None:
+            c, s_ = sp.cos(vis.angle), sp.sin(vis.angle)
+            rotation = sp.Matrix([[c, -s_, 0], [s_, c, 0], [0, 0, 1]])
+        frames.append(FrameSpec(frame, _v(*vis.at), rotation))
+        role = "mass" if vis.kind == "sphere" else "link"
+        shapes.append(Shape(vis.name, frame, vis.kind, vis.size, color, role=role))
+    planar = spec.up == (0.0, 1.0, 0.0)
+    last = spec.bodies[-1].position if spec.bodies else None
+    return SceneDescription(
+        **_base(spec, spec.q, v),
+        frames=tuple(frames),
+        segments=tuple(segments),
+        shapes=tuple(shapes),
+        arrows=(_gravity_arrow(spec, _aside((0.0, 0.0, 0.0), 3.0, planar)),),
+        trace=_v(*last) if last is not None else None,
+        reach=3.0,
+        planar=planar,
+    )
+
+
 def _generic(spec: SystemSpec, v) -> SceneDescription:
     """Any other system with bodies: a sphere per point mass, axes for rigid bodies, and
     a rod from the origin through the bodies in order."""
+    if spec.visual:
+        return _declared(spec, v)
     frames, shapes, segments = [], [], []
     prev = ZERO3
     for b in spec.bodies:

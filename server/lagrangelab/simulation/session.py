@@ -108,6 +108,8 @@ class Session:
         self.p = model.params_array(self.params)
         self.input_config: dict | None = dict(input) if input else None
         self._input = make_input(model, self.input_config, self.p)
+        if q0 is None and self.spec.initial_q is not None:
+            q0 = list(self.spec.initial_q)  # the system's own starting state (YAML initial:)
         if q0 is None:
             q0 = np.zeros(model.nq)
             if model.has_pose_map:
