@@ -18,10 +18,16 @@ export function derivationUrl(id) {
 
 /** An error answered by the API, with the server's `detail` sentence when there is one. */
 export class ApiError extends Error {
-  constructor(message, status) {
+  /**
+   * @param {string} message
+   * @param {number} status
+   * @param {string} [detail]  the server's own sentence (e.g. "lessons/x.md:3: …")
+   */
+  constructor(message, status, detail) {
     super(message);
     this.name = "ApiError";
     this.status = status;
+    this.detail = detail ?? message;
   }
 }
 
@@ -65,7 +71,7 @@ async function getJson(url, { signal, method = "GET", body } = {}) {
     } catch {
       // not JSON: keep the status text
     }
-    throw new ApiError(`${url} answered ${response.status}: ${detail}`, response.status);
+    throw new ApiError(`${url} answered ${response.status}: ${detail}`, response.status, detail);
   }
   if (response.status === 204) return null;
   return response.json();
@@ -89,6 +95,19 @@ export function getDerivation(id, options) {
 /** Numbers at one state: `{mass_matrix, coriolis_matrix, gravity, bias, kinetic_energy, …}`. */
 export function postDynamics(id, body, options) {
   return getJson(`${systemUrl(id)}/dynamics`, { ...options, method: "POST", body });
+}
+
+/**
+ * The parameter values put into D, C, g, B and the equations (LaTeX), and θ evaluated:
+ * `{params, results: {mass_matrix: {latex, …}, …}, parameter_vector, base_parameters, notes}`.
+ */
+export function postSubstitute(id, body, options) {
+  return getJson(`${systemUrl(id)}/substitute`, { ...options, method: "POST", body });
+}
+
+/** A computed trajectory: `{t, q, qd, kinetic_energy, potential_energy, power, work, …}`. */
+export function postSimulate(id, body, options) {
+  return getJson(`${systemUrl(id)}/simulate`, { ...options, method: "POST", body });
 }
 
 /** Start a live session: `{id, viewer_url, stream_url, …state}`. */
@@ -115,4 +134,33 @@ export function openStream(streamUrl, onState, onClose) {
   ws.addEventListener("message", (event) => onState(JSON.parse(event.data)));
   if (onClose) ws.addEventListener("close", onClose);
   return ws;
+}
+
+/** URL of one lesson's page (text, derivation steps, exercises beside the live view). */
+export function lessonPageUrl(slug) {
+  return `/lessons/${encodeURIComponent(slug)}`;
+}
+
+/** All lessons, sorted by (chapter, order); a broken one carries its error in `broken`. */
+export function listLessons(options) {
+  return getJson(`${API}/lessons`, options);
+}
+
+/** One lesson: text, objectives and exercises as HTML, parameters, steps, prev / next. */
+export function getLesson(slug, options) {
+  return getJson(`${API}/lessons/${encodeURIComponent(slug)}`, options);
+}
+
+function exerciseUrl(id) {
+  return `${API}/exercises/${encodeURIComponent(id)}`;
+}
+
+/** How the server reads an answer: `{ok: true, latex}` or `{ok: false, error, column}`. */
+export function interpretAnswer(id, body, options) {
+  return getJson(`${exerciseUrl(id)}/interpret`, { ...options, method: "POST", body });
+}
+
+/** Check an answer: `{status, score, feedback, interpreted_latex, diagnosis}` (429: wait). */
+export function checkAnswer(id, body, options) {
+  return getJson(`${exerciseUrl(id)}/check`, { ...options, method: "POST", body });
 }
