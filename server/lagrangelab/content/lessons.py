@@ -171,7 +171,7 @@ class Exercise:
     latex_names: Mapping[str, str]
     hints: tuple[str, ...] = ()  # HTML
     solution: str = ""  # HTML
-    rules: tuple[FeedbackRule, ...] = ()
+    rules: tuple[FeedbackRule, ...] = ()  # messages: plain text with $…$ math, like feedback
     tests: tuple[TestAnswer, ...] = ()
     path: str = ""
     line: int = 0
@@ -660,7 +660,7 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
         rules.append(
             FeedbackRule(
                 x.parse(rule["answer"], _line(rule, "answer"), names=ranges),
-                _inline(rule["message"]),
+                str(rule["message"]).strip(),
                 float(score),
             )
         )
@@ -713,7 +713,7 @@ def _convention_rules(x: _Expressions, answer: str, ranges) -> list[FeedbackRule
         "$c_{ijk}$ multiplies $\\dot q_i \\dot q_j$ in equation $k$, the MLS "
         "$\\Gamma_{ijk}$ multiplies $\\dot\\theta_j \\dot\\theta_k$ in equation $i$."
     )
-    return [FeedbackRule(value, _inline(message), 0.0)]
+    return [FeedbackRule(value, message, 0.0)]
 
 
 _REPHRASE = (
