@@ -1,0 +1,256 @@
+"""Students' attempts at exercises, kept in a database (SQLAlchemy Core).
+
+One row per check: the exercise, the student (an anonymous per-browser id or the name the
+student typed), the answer as typed, the outcome (status, score, diagnosis, feedback) and
+the time (UTC). The instructor view reads a summary per exercise and a CSV export.
+
+The default database is an SQLite file in the per-user data folder
+(:func:`default_attempts_url`: ``$XDG_DATA_HOME/lagrangelab/attempts.sqlite``, i.e.
+``~/.local/share/lagrangelab/attempts.sqlite``) — not the cache folder, because deleting a
+cache must not delete a course's attempts. Any SQLAlchemy URL works
+(``postgresql+psycopg://…`` with its driver installed). Every method blocks: call it from a
+worker thread (the routes use the threadpool). Tables are created on first use.
+
+>>> store = AttemptStore("sqlite://")
+>>> store.record("elbow-d11", "ada", "m1 lc1^2", {"status": "incorrect", "score": 0.0,
+...     "feedback": "Not right yet.", "diagnosis": "wrong"})
+>>> store.record("elbow-d11", "ada", "m1 lc1^2 + I1", {"status": "correct", "score": 1.0,
+...     "feedback": "Correct.", "diagnosis": ""})
+>>> s = store.summary()[0]
+>>> s["attempts"], s["students"], s["success_rate"], s["common_feedback"][0]["feedback"]
+(2, 1, 0.5, 'Not right yet.')
+>>> store.close()
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import threading
+from collections.abc import Iterator, Mapping
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import sqlalchemy as sa
+from sqlalchemy.pool import StaticPool
+
+__all__ = ["CSV_COLUMNS", "AttemptStore", "default_attempts_url"]
+
+metadata = sa.MetaData()
+
+attempts = sa.Table(
+    "attempts",
+    metadata,
+    sa.Column("id", sa.Integer, primary_key=True, autoincrement=True),
+    sa.Column("created_at", sa.DateTime(timezone=True), nullable=False),
+    sa.Column("exercise_id", sa.String(200), nullable=False, index=True),
+    sa.Column("student", sa.String(100), nullable=False, default=""),
+    sa.Column("answer", sa.Text, nullable=False),
+    sa.Column("format", sa.String(10), nullable=False, default="text"),
+    sa.Column("status", sa.String(16), nullable=False),
+    sa.Column("score", sa.Float, nullable=False),
+    sa.Column("diagnosis", sa.String(40), nullable=False, default=""),
+    sa.Column("feedback", sa.Text, nullable=False, default=""),
+)
+
+CSV_COLUMNS = (
+    "time",
+    "exercise_id",
+    "student",
+    "status",
+    "score",
+    "diagnosis",
+    "feedback",
+    "answer",
+    "format",
+)
+"""Columns of :meth:`AttemptStore.csv_lines`, in order."""
+
+TOP_FEEDBACK = 3
+
+
+def default_attempts_url(env: Mapping[str, str] | None = None) -> str:
+    """``sqlite:///…/lagrangelab/attempts.sqlite`` in the per-user data folder.
+
+    >>> default_attempts_url({"XDG_DATA_HOME": "/srv/data"})
+    'sqlite:////srv/data/lagrangelab/attempts.sqlite'
+    """
+    env = os.environ if env is None else env
+    root = Path(env.get("XDG_DATA_HOME") or Path.home() / ".local" / "share")
+    return f"sqlite:///{root / 'lagrangelab' / 'attempts.sqlite'}"
+
+
+def _engine(url: str) -> sa.Engine:
+    parsed = sa.make_url(url)
+    if parsed.get_backend_name() != "sqlite":
+        return sa.create_engine(url, pool_pre_ping=True)
+    if parsed.database in (None, "", ":memory:"):
+        # One connection shared by every thread, or each thread would see its own empty DB.
+        return sa.create_engine(
+            url, poolclass=StaticPool, connect_args={"check_same_thread": False}
+        )
+    Path(parsed.database).expanduser().parent.mkdir(parents=True, exist_ok=True)
+    engine = sa.create_engine(url, connect_args={"timeout": 10})
+
+    @sa.event.listens_for(engine, "connect")
+    def _wal(dbapi_conn, _record):  # readers (the instructor view) never block the writers
+        cur = dbapi_conn.cursor()
+        cur.execute("PRAGMA journal_mode=WAL")
+        cur.close()
+
+    return engine
+
+
+def _csv_cell(value: Any) -> Any:
+    """Text a spreadsheet would run as a formula (``=…``, ``+…``, ``-…``, ``@…``) gets a
+    leading ``'`` — answers like ``-m g l`` and names are typed by students (OWASP CSV
+    injection)."""
+    if isinstance(value, str) and value[:1] in ("=", "+", "-", "@", "\t", "\r"):
+        return "'" + value
+    return value
+
+
+class AttemptStore:
+    """The attempts table behind ``url`` (any SQLAlchemy URL; see the module doc)."""
+
+    def __init__(self, url: str):
+        self.url = url
+        self._engine: sa.Engine | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def engine(self) -> sa.Engine:
+        with self._lock:
+            if self._engine is None:
+                engine = _engine(self.url)
+                metadata.create_all(engine)
+                self._engine = engine
+            return self._engine
+
+    def close(self) -> None:
+        with self._lock:
+            if self._engine is not None:
+                self._engine.dispose()
+                self._engine = None
+
+    def record(
+        self,
+        exercise_id: str,
+        student: str,
+        answer: str,
+        reply: Mapping[str, Any],
+        *,
+        fmt: str = "text",
+        when: datetime | None = None,
+    ) -> None:
+        """Store one check: ``reply`` is the check's reply (status, score, feedback, …)."""
+        row = {
+            "created_at": when or datetime.now(UTC),
+            "exercise_id": exercise_id,
+            "student": student or "",
+            "answer": answer,
+            "format": fmt,
+            "status": reply["status"],
+            "score": float(reply.get("score") or 0.0),
+            "diagnosis": reply.get("diagnosis") or "",
+            "feedback": reply.get("feedback") or "",
+        }
+        with self.engine.begin() as conn:
+            conn.execute(attempts.insert(), row)
+
+    def summary(self) -> list[dict[str, Any]]:
+        """Per exercise (by id): attempts, distinct students, correct attempts, success
+        rate (correct / attempts), mean score, students who solved it, and the
+        ``TOP_FEEDBACK`` most common feedback messages of the attempts that were not
+        correct."""
+        t = attempts.c
+        correct = sa.case((t.status == "correct", 1), else_=0)
+        named = sa.case((t.student != "", t.student), else_=None)
+        solved = sa.case((t.status == "correct", named), else_=None)
+        per_exercise = (
+            sa.select(
+                t.exercise_id,
+                sa.func.count().label("attempts"),
+                sa.func.count(sa.distinct(named)).label("students"),
+                sa.func.sum(correct).label("correct"),
+                sa.func.avg(t.score).label("mean_score"),
+                sa.func.count(sa.distinct(solved)).label("solved_by"),
+                sa.func.max(t.created_at).label("last_attempt"),
+            )
+            .group_by(t.exercise_id)
+            .order_by(t.exercise_id)
+        )
+        feedback = (
+            sa.select(t.exercise_id, t.feedback, sa.func.count().label("count"))
+            .where(t.status != "correct")
+            .group_by(t.exercise_id, t.feedback)
+            .order_by(t.exercise_id, sa.func.count().desc(), t.feedback)
+        )
+        with self.engine.connect() as conn:
+            rows = conn.execute(per_exercise).mappings().all()
+            common: dict[str, list[dict[str, Any]]] = {}
+            for r in conn.execute(feedback).mappings():
+                top = common.setdefault(r["exercise_id"], [])
+                if len(top) < TOP_FEEDBACK:
+                    top.append({"feedback": r["feedback"], "count": int(r["count"])})
+        out = []
+        for r in rows:
+            n = int(r["attempts"])
+            last = r["last_attempt"]
+            if last is not None and last.tzinfo is None:  # SQLite keeps no time zone
+                last = last.replace(tzinfo=UTC)
+            out.append(
+                {
+                    "exercise_id": r["exercise_id"],
+                    "attempts": n,
+                    "students": int(r["students"]),
+                    "correct": int(r["correct"] or 0),
+                    "success_rate": round(int(r["correct"] or 0) / n, 4) if n else 0.0,
+                    "mean_score": round(float(r["mean_score"] or 0.0), 4),
+                    "solved_by": int(r["solved_by"]),
+                    "last_attempt": last.isoformat() if last is not None else None,
+                    "common_feedback": common.get(r["exercise_id"], []),
+                }
+            )
+        return out
+
+    def count(self) -> int:
+        with self.engine.connect() as conn:
+            return int(conn.execute(sa.select(sa.func.count()).select_from(attempts)).scalar())
+
+    def csv_lines(self, *, batch: int = 500) -> Iterator[str]:
+        """The attempts as CSV text, header first, oldest first, a few lines at a time."""
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\r\n")
+
+        def flush() -> str:
+            text = buf.getvalue()
+            buf.seek(0)
+            buf.truncate()
+            return text
+
+        writer.writerow(CSV_COLUMNS)
+        yield flush()
+        t = attempts.c
+        query = sa.select(
+            t.created_at,
+            t.exercise_id,
+            t.student,
+            t.status,
+            t.score,
+            t.diagnosis,
+            t.feedback,
+            t.answer,
+            t.format,
+        ).order_by(t.id)
+        with self.engine.connect() as conn:
+            result = conn.execution_options(yield_per=batch).execute(query)
+            for rows in result.partitions():
+                for row in rows:
+                    when = row[0]
+                    if when.tzinfo is None:
+                        when = when.replace(tzinfo=UTC)
+                    writer.writerow([when.isoformat(), *(_csv_cell(v) for v in row[1:])])
+                yield flush()
