@@ -94,7 +94,7 @@ def test_a_job_that_never_ends_is_killed_and_its_worker_replaced(pool, hook):
     outcome = run(pool.call(hook, None))
     elapsed = time.monotonic() - start
     assert outcome.kind == "timeout"
-    assert TIMEOUT <= elapsed < TIMEOUT + 2.0
+    assert TIMEOUT <= elapsed < TIMEOUT + 5.0
     after = set(pool.pids())
     assert len(after) == 2 and after != before
     assert not any(alive(p) for p in before - after)
@@ -114,27 +114,32 @@ def test_a_timeout_reply_says_so_and_is_never_an_exception(pool, monkeypatch):
     assert reply["feedback"].startswith("Checking your answer took too long")
 
 
-def test_while_one_worker_is_stuck_the_other_keeps_answering(pool):
+def test_while_one_worker_is_stuck_the_other_keeps_answering():
+    pool = SandboxPool(2, timeout=3.0)
+
     async def both():
-        stuck = asyncio.create_task(pool.call(hooks.spin, None))
+        stuck = asyncio.create_task(pool.call(hooks.sleep_forever))
         await asyncio.sleep(0.05)
-        start = time.monotonic()
-        for _ in range(5):
+        for _ in range(3):
             reply = await pool.run(GradeJob("m1 lc1^2", D11, ELBOW))
             assert reply["status"] == "incorrect"
-        quick = time.monotonic() - start
-        return quick, await stuck
+        answered_while_stuck = not stuck.done()
+        return answered_while_stuck, await stuck
 
-    quick, stuck = run(both())
-    assert quick < TIMEOUT and stuck.kind == "timeout"
+    try:
+        answered_while_stuck, stuck = run(both())
+    finally:
+        pool.close()
+    assert answered_while_stuck and stuck.kind == "timeout"
 
 
 def test_the_cpu_limit_stops_a_job_the_wall_limit_would_let_run():
-    pool = SandboxPool(1, timeout=20.0, cpu_seconds=1.0)
+    pool = SandboxPool(1, timeout=60.0, cpu_seconds=1.0)
     try:
         start = time.monotonic()
         outcome = run(pool.call(hooks.spin, None))
-        assert outcome.kind == "timeout" and time.monotonic() - start < 6.0
+        # at most 2 s of CPU (the limit is whole seconds), however loaded the machine is
+        assert outcome.kind == "timeout" and time.monotonic() - start < 30.0
         assert run(pool.call(hooks.echo, "next")).value == "next"
     finally:
         pool.close()

@@ -10,7 +10,9 @@ Routes:
   ``node_modules/`` (``npm ci`` installs them from ``package-lock.json``; never committed, and
   never fetched from a CDN, so the pages work offline);
 * ``/viewer/{session}/`` — the live 3D view of a session (viser's client, its websocket
-  proxied to the internal viser server, :mod:`lagrangelab.viewer`).
+  proxied to the internal viser server, :mod:`lagrangelab.viewer`);
+* ``/instructor`` — ``web/instructor.html``, attempts per exercise and the CSV export (asks
+  for the instructor token).
 
 Settings come from the environment (:meth:`Settings.from_env`):
 
@@ -27,6 +29,19 @@ variable                default                 meaning
 ``LAGRANGELAB_EXPIRY``  ``60``                  seconds a live session lasts unwatched
 ``LAGRANGELAB_VIEWER``  on                      run the 3D viewer (viser, 127.0.0.1 only)
 ======================  ======================  ==============================================
+
+Answer checks and attempts (:mod:`lagrangelab.api.routes.exercises`):
+
+================================  ==============================  ============================
+variable                          default                         meaning
+================================  ==============================  ============================
+``LAGRANGELAB_CHECK_WORKERS``     ``2``                           sandboxed checker processes
+``LAGRANGELAB_CHECK_TIMEOUT``     ``3``                           seconds a check may take
+``LAGRANGELAB_CHECK_RATE``        ``10/10``                       checks per client / seconds
+``LAGRANGELAB_ATTEMPTS_URL``      SQLite file in                  where attempts are recorded
+                                  ~/.local/share/lagrangelab/     (any SQLAlchemy URL)
+``LAGRANGELAB_INSTRUCTOR_TOKEN``  unset: the view is off          token of ``/instructor``
+================================  ==============================  ============================
 
 >>> from fastapi.testclient import TestClient
 >>> client = TestClient(create_app(Settings(warm=False)))
@@ -54,6 +69,9 @@ from . import __version__
 from .api import api_router
 from .api.deps import DerivationStore, load_available
 from .api.errors import install_error_handlers
+from .api.ratelimit import RateLimiter
+from .exercises.attempts import AttemptStore, default_attempts_url
+from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
 from .simulation import SessionManager
 from .systems import SYSTEM_IDS, content_systems
@@ -93,6 +111,37 @@ def _env_bool(env: Mapping[str, str], name: str, default: bool) -> bool:
     raise ValueError(f"{name}={raw!r}: expected one of 1, true, yes, on, 0, false, no, off")
 
 
+def _check_settings(env: Mapping[str, str]) -> dict:
+    """The answer-check fields of :class:`Settings` from ``LAGRANGELAB_CHECK_*`` and co.
+
+    >>> _check_settings({"LAGRANGELAB_CHECK_RATE": "5/60"})["check_window"]
+    60.0
+    """
+    out: dict = {}
+    raw = env.get("LAGRANGELAB_CHECK_WORKERS", "2")
+    if not raw.strip().isdigit() or not 1 <= int(raw) <= 64:
+        raise ValueError(f"LAGRANGELAB_CHECK_WORKERS={raw!r}: expected a whole number 1 … 64")
+    out["check_workers"] = int(raw)
+    raw = env.get("LAGRANGELAB_CHECK_TIMEOUT", "3")
+    try:
+        out["check_timeout"] = float(raw)
+    except ValueError:
+        raise ValueError(f"LAGRANGELAB_CHECK_TIMEOUT={raw!r} is not a number") from None
+    if not 0 < out["check_timeout"] <= 600:
+        raise ValueError(f"LAGRANGELAB_CHECK_TIMEOUT={raw} must be in (0, 600] seconds")
+    raw = env.get("LAGRANGELAB_CHECK_RATE", "10/10")
+    count, _, seconds = raw.partition("/")
+    try:
+        out["check_limit"], out["check_window"] = int(count), float(seconds or "10")
+    except ValueError:
+        raise ValueError(f"LAGRANGELAB_CHECK_RATE={raw!r}: expected checks/seconds") from None
+    if out["check_limit"] < 1 or not out["check_window"] > 0:
+        raise ValueError(f"LAGRANGELAB_CHECK_RATE={raw!r}: both numbers must be > 0")
+    out["attempts_url"] = env.get("LAGRANGELAB_ATTEMPTS_URL") or None
+    out["instructor_token"] = env.get("LAGRANGELAB_INSTRUCTOR_TOKEN") or None
+    return out
+
+
 @dataclass(frozen=True)
 class Settings:
     """How the app runs. Immutable; build one with :meth:`from_env` or directly.
@@ -115,6 +164,19 @@ class Settings:
     """Run the viser server of the 3D views (on 127.0.0.1, an internal port)."""
     viewer_port: int = 0
     """Its port (0: any free port; only the app's proxy talks to it)."""
+    check_workers: int = 2
+    """Worker processes that check answers (:class:`~.exercises.sandbox.SandboxPool`)."""
+    check_timeout: float = 3.0
+    """Seconds of wall time one check may take; then its worker is killed and replaced."""
+    check_memory_mb: int = 512
+    """Address space of a checker process (``RLIMIT_AS``)."""
+    check_limit: int = 10
+    check_window: float = 10.0
+    """At most ``check_limit`` checks per client in ``check_window`` seconds (then 429)."""
+    attempts_url: str | None = None
+    """SQLAlchemy URL of the attempts database (None: :func:`default_attempts_url`)."""
+    instructor_token: str | None = field(default=None, repr=False)
+    """Token of the instructor view (None: the view answers 401)."""
 
     @classmethod
     def from_env(
@@ -151,6 +213,7 @@ class Settings:
             node_modules=Path(node).expanduser().resolve() if node else DEFAULT_NODE_MODULES,
             session_expiry=expiry,
             viewer=_env_bool(env, "LAGRANGELAB_VIEWER", True),
+            **_check_settings(env),
         )
 
 
@@ -175,12 +238,17 @@ def _lifespan(settings: Settings):
         hub: ViewerHub = app.state.viewer
         if settings.viewer:
             hub.start()
+        sandbox: SandboxPool = app.state.sandbox
+        if settings.warm:  # else the checker processes start with the first check
+            sandbox.start(wait=False)
         try:
             yield
         finally:
             stop.set()
             hub.stop()
             sessions.stop()
+            await sandbox.aclose()
+            app.state.attempts.close()
 
     return lifespan
 
@@ -199,6 +267,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.derivations = DerivationStore(cache=settings.cache)
     app.state.sessions = SessionManager(expiry=settings.session_expiry)
     app.state.viewer = ViewerHub(app.state.sessions, port=settings.viewer_port)
+    app.state.sandbox = SandboxPool(
+        settings.check_workers, timeout=settings.check_timeout, memory_mb=settings.check_memory_mb
+    )
+    app.state.attempts = AttemptStore(settings.attempts_url or default_attempts_url())
+    app.state.check_limiter = RateLimiter(settings.check_limit, settings.check_window)
     # The PUMA 560's derivation is ~6 MB of JSON, mostly repetitive sympy text: gzip ~10×.
     app.add_middleware(GZipMiddleware, minimum_size=2048, compresslevel=6)
     install_error_handlers(app)
@@ -225,6 +298,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         page = web / "system.html"
         if not page.is_file():
             raise HTTPException(404, f"no web/system.html at {web}; set LAGRANGELAB_WEB")
+        return FileResponse(page)
+
+    @app.get("/instructor", include_in_schema=False)
+    def instructor_page() -> FileResponse:
+        page = web / "instructor.html"
+        if not page.is_file():
+            raise HTTPException(404, f"no web/instructor.html at {web}; set LAGRANGELAB_WEB")
         return FileResponse(page)
 
     if not (settings.node_modules / "katex").is_dir():

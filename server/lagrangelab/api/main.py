@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from .routes import dynamics, lessons, sessions, systems
+from .routes import dynamics, exercises, lessons, sessions, systems
 
 api_router = APIRouter(prefix="/api")
 api_router.include_router(systems.router)
 api_router.include_router(dynamics.router)
 api_router.include_router(sessions.router)
 api_router.include_router(lessons.router)
+api_router.include_router(exercises.router)

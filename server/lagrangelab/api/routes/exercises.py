@@ -1,0 +1,356 @@
+"""Answer checks, the attempts of students and the instructor's view of them.
+
+* ``POST /api/exercises/{id}/check {answer, format, student?}`` → ``{status, score,
+  feedback, interpreted_latex, diagnosis}``; the attempt is recorded after the check.
+* ``POST /api/exercises/{id}/interpret {answer, format}`` → ``{ok, latex}`` or
+  ``{ok: false, error, column}`` — the "we read your answer as …" line, before checking.
+* ``POST /api/answers/check {expected, answer, symbols, format?}`` — for authors: both
+  texts are untrusted and parsed by the safe parser; ``symbols`` maps every allowed name
+  to its sampling range ``[low, high]``. Not recorded.
+* ``GET /api/instructor/summary`` and ``GET /api/instructor/attempts.csv`` — with the
+  instructor token (``Authorization: Bearer …``; the CSV also takes ``?token=…``).
+
+Every check runs in the app's :class:`~lagrangelab.exercises.sandbox.SandboxPool` (never in
+the server process: the answer is untrusted) and is rate-limited per client (429 with
+``Retry-After``). The exercise comes from the app's
+:class:`~lagrangelab.content.lessons.Course` (``app.state.course``, as for
+``/api/lessons``): an unknown id is 404, a lesson file with a mistake 422 with its
+``file:line``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import secrets
+from typing import Annotated, Any, Literal
+
+from fastapi import (
+    APIRouter,
+    BackgroundTasks,
+    Depends,
+    Header,
+    HTTPException,
+    Query,
+    Request,
+    Response,
+)
+from fastapi.responses import StreamingResponse
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from starlette.concurrency import run_in_threadpool
+
+from ...content.lessons import Course, UnknownExercise
+from ...content.system_yaml import ContentError
+from ...exercises.attempts import AttemptStore
+from ...exercises.grading import AuthoringJob
+from ...exercises.sandbox import SandboxPool
+from ..ratelimit import RateLimiter
+from ..schemas import ErrorOut
+from .lessons import CourseDep
+
+log = logging.getLogger(__name__)
+
+router = APIRouter(tags=["exercises"])
+
+MAX_ANSWER = 4000
+"""Characters of an answer (or an author's expected answer); longer → 422."""
+MAX_SYMBOLS = 30
+
+Answer = Annotated[str, Field(max_length=MAX_ANSWER, description="the answer as typed")]
+Format = Annotated[
+    Literal["text", "latex"],
+    Field(description="`text` (plain input) or `latex` (from the math field)"),
+]
+Student = Annotated[
+    str,
+    StringConstraints(strip_whitespace=True, max_length=100, pattern=r"^[^\x00-\x1f\x7f]*$"),
+    Field(description="an anonymous per-browser id or the name the student typed"),
+]
+SymbolName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z][A-Za-z0-9_]{0,39}$")]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class CheckIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    answer: Answer
+    format: Format = "text"
+    student: Student | None = None
+
+
+class InterpretIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    answer: Answer
+    format: Format = "text"
+    student: Student | None = None
+
+
+class AuthoringCheckIn(BaseModel):
+    """An author trying an expected answer against a test answer."""
+
+    model_config = ConfigDict(extra="forbid")
+    expected: Answer = Field(examples=["m*g*l*cos(theta)"])
+    answer: Answer = Field(examples=["m g l cos(theta)"])
+    symbols: dict[SymbolName, tuple[Finite, Finite]] = Field(
+        min_length=1,
+        max_length=MAX_SYMBOLS,
+        examples=[{"m": [0.5, 3], "g": [9, 10], "l": [0.2, 2], "theta": [-3, 3]}],
+        description=f"every allowed symbol name → its sampling range [low, high] (at most "
+        f"{MAX_SYMBOLS})",
+    )
+    format: Format = "text"
+
+
+class CheckOut(BaseModel):
+    """The verdict on an answer."""
+
+    status: Literal["correct", "incorrect", "invalid"]
+    score: float = Field(ge=0, le=1, description="1 for correct; partial for some mistakes")
+    feedback: str = Field(examples=["Check the sign: your answer is the negative of …"])
+    interpreted_latex: str | None = Field(description="how the answer was read (LaTeX)")
+    diagnosis: str = Field(
+        "",
+        description="what the checker found: `sign`, `factor`, `missing-term`, `symbols`, "
+        "`rule`, `parse`, … or why it did not finish: `timeout`, `memory`, `crash`, `busy`",
+    )
+
+
+class InterpretOut(BaseModel):
+    """How the answer reads, or where it cannot be read."""
+
+    ok: bool
+    latex: str | None = None
+    error: str | None = None
+    column: int | None = Field(None, description="1-based column of the problem")
+
+
+class FeedbackCount(BaseModel):
+    feedback: str
+    count: int
+
+
+class ExerciseSummary(BaseModel):
+    exercise_id: str
+    attempts: int
+    students: int = Field(description="distinct students (attempts without a name excluded)")
+    correct: int = Field(description="correct attempts")
+    success_rate: float = Field(description="correct attempts / attempts")
+    mean_score: float
+    solved_by: int = Field(description="distinct students with a correct attempt")
+    last_attempt: str | None = Field(description="ISO 8601, UTC")
+    common_feedback: list[FeedbackCount] = Field(
+        description="the 3 most common feedback messages of the attempts that were not correct"
+    )
+
+
+class SummaryOut(BaseModel):
+    total_attempts: int
+    exercises: list[ExerciseSummary]
+
+
+# --- dependencies ------------------------------------------------------------------------------
+def get_sandbox(request: Request) -> SandboxPool:
+    return request.app.state.sandbox
+
+
+def get_attempts(request: Request) -> AttemptStore:
+    return request.app.state.attempts
+
+
+SandboxDep = Annotated[SandboxPool, Depends(get_sandbox)]
+AttemptsDep = Annotated[AttemptStore, Depends(get_attempts)]
+
+
+def _rate_limit(request: Request, client: str | None, kind: str) -> None:
+    limiter: RateLimiter = request.app.state.check_limiter
+    ip = request.client.host if request.client is not None else "unknown"
+    wait = limiter.hit(ip, client or "", kind)
+    if wait is not None:
+        seconds = max(1, math.ceil(wait))
+        what = "checks" if kind == "check" else "previews"
+        per = limiter.limit * limiter.factors.get(kind, 1)
+        raise HTTPException(
+            status_code=429,
+            detail=f"Too many {what}: at most {per} every {limiter.window:g} s. "
+            f"Try again in {seconds} s.",
+            headers={"Retry-After": str(seconds)},
+        )
+
+
+def _exercise_job(course: Course, exercise_id: str, answer: str, fmt: str):
+    return course.exercise(exercise_id).job(answer, fmt)
+
+
+async def _job(course: Course, exercise_id: str, answer: str, fmt: str):
+    """The exercise's GradeJob for ``answer``; 404 / 422 as the module doc says."""
+    try:
+        # May build the lesson (and derive its system) on first use: not on the event loop.
+        return await run_in_threadpool(_exercise_job, course, exercise_id, answer, fmt)
+    except UnknownExercise as exc:
+        raise HTTPException(status_code=404, detail=str(exc)) from exc
+    except ContentError as exc:
+        raise HTTPException(
+            status_code=422, detail=f"the lesson of this exercise has a mistake: {exc}"
+        ) from exc
+
+
+def _record(store: AttemptStore, exercise_id: str, body: CheckIn, reply: dict[str, Any]) -> None:
+    # After the response: a database problem must never cost a student the feedback.
+    try:
+        store.record(exercise_id, body.student or "", body.answer, reply, fmt=body.format)
+    except Exception:
+        log.exception("could not record an attempt at %s", exercise_id)
+
+
+CHECK_ERRORS = {
+    404: {"model": ErrorOut, "description": "unknown exercise id"},
+    422: {"description": "invalid request, or the lesson file has a mistake (file:line)"},
+    429: {"model": ErrorOut, "description": "too many checks from this client"},
+}
+
+
+# --- checks ------------------------------------------------------------------------------------
+@router.post(
+    "/exercises/{exercise_id}/check",
+    response_model=CheckOut,
+    responses=CHECK_ERRORS,
+    summary="Check an answer to an exercise",
+)
+async def check_answer(
+    exercise_id: str,
+    body: CheckIn,
+    request: Request,
+    background: BackgroundTasks,
+    course: CourseDep,
+    sandbox: SandboxDep,
+    attempts: AttemptsDep,
+) -> dict[str, Any]:
+    """Compare the answer with the expected one by evaluation at random points of the
+    declared ranges, with specific feedback (sign, factor, a missing term, the wrong
+    symbols …). Runs in a sandboxed worker; an answer that takes too long is stopped
+    (`status: invalid`, `diagnosis: timeout`). The attempt is recorded."""
+    _rate_limit(request, body.student, "check")
+    job = await _job(course, exercise_id, body.answer, body.format)
+    reply = await sandbox.run(job)
+    if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
+        background.add_task(_record, attempts, exercise_id, body, reply)
+    return reply
+
+
+@router.post(
+    "/exercises/{exercise_id}/interpret",
+    response_model=InterpretOut,
+    responses=CHECK_ERRORS,
+    summary="Show how an answer is read",
+)
+async def interpret_answer(
+    exercise_id: str, body: InterpretIn, request: Request, course: CourseDep, sandbox: SandboxDep
+) -> dict[str, Any]:
+    """Parse the answer only, for the "we read your answer as …" line: its LaTeX, or the
+    problem and its column. Not recorded."""
+    _rate_limit(request, body.student, "interpret")
+    job = await _job(course, exercise_id, body.answer, body.format)
+    return await sandbox.interpret(job)
+
+
+@router.post(
+    "/answers/check",
+    response_model=CheckOut,
+    responses={422: CHECK_ERRORS[422], 429: CHECK_ERRORS[429]},
+    summary="Check an answer against an expected answer (authoring)",
+)
+async def check_authoring(
+    body: AuthoringCheckIn, request: Request, sandbox: SandboxDep
+) -> dict[str, Any]:
+    """For authors trying an exercise: `expected` and `answer` are both parsed by the safe
+    parser over the declared `symbols` only, and compared as a student's answer would be.
+    An `expected` that does not parse gives `diagnosis: expected`."""
+    for name, (low, high) in body.symbols.items():
+        if not low < high:
+            raise HTTPException(
+                status_code=422,
+                detail=[
+                    {
+                        "loc": ["body", "symbols", name],
+                        "msg": f"the range of {name} must have low < high; got [{low:g}, {high:g}]",
+                        "type": "value_error",
+                    }
+                ],
+            )
+    _rate_limit(request, None, "check")
+    ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in body.symbols.items()}
+    return await sandbox.run(AuthoringJob(body.expected, body.answer, ranges, body.format))
+
+
+# --- the instructor's view ---------------------------------------------------------------------
+def _bearer(authorization: str | None) -> str | None:
+    if authorization is None:
+        return None
+    scheme, _, value = authorization.partition(" ")
+    return value.strip() if scheme.lower() == "bearer" else None
+
+
+def _authorize(request: Request, given: str | None) -> None:
+    expected = request.app.state.settings.instructor_token
+    challenge = {"WWW-Authenticate": "Bearer"}
+    if not expected:
+        raise HTTPException(
+            status_code=401,
+            detail="The instructor view is off on this server: start it with "
+            "LAGRANGELAB_INSTRUCTOR_TOKEN set.",
+            headers=challenge,
+        )
+    if not given or not secrets.compare_digest(given.encode(), expected.encode()):
+        raise HTTPException(
+            status_code=401, detail="A valid instructor token is needed.", headers=challenge
+        )
+
+
+def instructor(request: Request, authorization: Annotated[str | None, Header()] = None) -> None:
+    """The instructor token as ``Authorization: Bearer …``; 401 otherwise."""
+    _authorize(request, _bearer(authorization))
+
+
+def instructor_or_link(
+    request: Request,
+    authorization: Annotated[str | None, Header()] = None,
+    token: Annotated[str | None, Query(description="the instructor token, for a link")] = None,
+) -> None:
+    """The token as a bearer header or as ``?token=…`` (a download link)."""
+    _authorize(request, _bearer(authorization) or token)
+
+
+UNAUTHORIZED = {401: {"model": ErrorOut, "description": "no or a wrong instructor token"}}
+NO_STORE = {"Cache-Control": "no-store"}
+
+
+@router.get(
+    "/instructor/summary",
+    response_model=SummaryOut,
+    responses=UNAUTHORIZED,
+    dependencies=[Depends(instructor)],
+    summary="Attempts per exercise (instructor)",
+)
+async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[str, Any]:
+    """Per exercise: attempts, distinct students, success rate, mean score, and the most
+    common feedback of the attempts that were not correct."""
+    exercises = await run_in_threadpool(attempts.summary)
+    response.headers.update(NO_STORE)
+    return {"total_attempts": sum(e["attempts"] for e in exercises), "exercises": exercises}
+
+
+@router.get(
+    "/instructor/attempts.csv",
+    responses={**UNAUTHORIZED, 200: {"content": {"text/csv": {}}, "description": "CSV"}},
+    dependencies=[Depends(instructor_or_link)],
+    response_class=StreamingResponse,
+    summary="Every attempt as CSV (instructor)",
+)
+def instructor_csv(attempts: AttemptsDep) -> StreamingResponse:
+    """One row per attempt, oldest first: time (ISO 8601, UTC), exercise_id, student,
+    status, score, diagnosis, feedback, answer, format. Text that a spreadsheet would run
+    as a formula (starting with `=`, `+`, `-`, `@`) is prefixed with `'`."""
+    return StreamingResponse(
+        attempts.csv_lines(),
+        media_type="text/csv; charset=utf-8",
+        headers={"Content-Disposition": 'attachment; filename="attempts.csv"', **NO_STORE},
+    )
