@@ -163,8 +163,10 @@ class _Slot:
 
     @property
     def pid(self) -> int | None:
+        # Not p.exitcode: polling a forkserver child reads its exit status from a pipe,
+        # which must happen in one thread only (the one that holds the slot).
         p = self.process
-        return p.pid if p is not None and p.exitcode is None else None
+        return p.pid if p is not None else None
 
     def ensure(self) -> None:
         if self.process is not None:
@@ -194,9 +196,9 @@ class _Slot:
 
     def signal_kill(self) -> None:
         p = self.process
-        if p is not None and p.exitcode is None:
+        if p is not None:
             try:
-                p.kill()
+                p.kill()  # no p.exitcode here: see pid
             except (OSError, AttributeError, ValueError):
                 pass
 
