@@ -421,3 +421,27 @@ def test_the_app_stops_its_checker_processes():
             raise AssertionError(f"checker process {pid} is still there")
         except FileNotFoundError:
             pass
+
+
+def test_settings_from_the_environment():
+    s = Settings.from_env(
+        {
+            "LAGRANGELAB_CHECK_WORKERS": "3",
+            "LAGRANGELAB_CHECK_TIMEOUT": "1.5",
+            "LAGRANGELAB_CHECK_RATE": "20/30",
+            "LAGRANGELAB_ATTEMPTS_URL": "sqlite:///tmp/a.sqlite",
+            "LAGRANGELAB_INSTRUCTOR_TOKEN": TOKEN,
+        }
+    )
+    assert (s.check_workers, s.check_timeout, s.check_limit, s.check_window) == (3, 1.5, 20, 30.0)
+    assert s.attempts_url == "sqlite:///tmp/a.sqlite" and s.instructor_token == TOKEN
+    assert TOKEN not in repr(s)
+    for name, value in [
+        ("LAGRANGELAB_CHECK_WORKERS", "0"),
+        ("LAGRANGELAB_CHECK_TIMEOUT", "soon"),
+        ("LAGRANGELAB_CHECK_TIMEOUT", "-1"),
+        ("LAGRANGELAB_CHECK_RATE", "ten"),
+        ("LAGRANGELAB_CHECK_RATE", "0/10"),
+    ]:
+        with pytest.raises(ValueError, match=name):
+            Settings.from_env({name: value})

@@ -72,12 +72,17 @@ TOP_FEEDBACK = 3
 
 
 def default_attempts_url(env: Mapping[str, str] | None = None) -> str:
-    """``sqlite:///…/lagrangelab/attempts.sqlite`` in the per-user data folder.
+    """``$LAGRANGELAB_ATTEMPTS_URL`` if set, else ``sqlite:///…/lagrangelab/attempts.sqlite``
+    in the per-user data folder.
 
     >>> default_attempts_url({"XDG_DATA_HOME": "/srv/data"})
     'sqlite:////srv/data/lagrangelab/attempts.sqlite'
+    >>> default_attempts_url({"LAGRANGELAB_ATTEMPTS_URL": "sqlite://"})
+    'sqlite://'
     """
     env = os.environ if env is None else env
+    if env.get("LAGRANGELAB_ATTEMPTS_URL"):
+        return env["LAGRANGELAB_ATTEMPTS_URL"]
     root = Path(env.get("XDG_DATA_HOME") or Path.home() / ".local" / "share")
     return f"sqlite:///{root / 'lagrangelab' / 'attempts.sqlite'}"
 
