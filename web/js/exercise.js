@@ -1,0 +1,530 @@
+// The inline exercise widget: the prompt, an answer box (a MathLive math field, or plain
+// text), the "we read your answer as …" line while typing (POST …/interpret), "Check"
+// (POST …/check) with the feedback and score, hints one at a time, the solution, and
+// the last answer and outcome kept in this browser (progress.js).
+//
+// MathLive is ~850 kB: it is imported only when a student first focuses an answer box
+// in math mode (or switches to it); until then the box is a plain input. If it cannot
+// load, the widget stays in plain-text mode and says so.
+
+import { ApiError, checkAnswer, interpretAnswer } from "./api.js";
+import { el } from "./dom.js";
+import { setLessonHtml } from "./markdown.js";
+import {
+  exerciseProgress,
+  inputMode,
+  saveExerciseProgress,
+  setInputMode,
+  studentId,
+} from "./progress.js";
+import { tex } from "./tex.js";
+
+// "we read your answer as …" follows the typing this long after the last key
+const PREVIEW_MS = 300;
+
+/**
+ * @typedef {{
+ *   id: string,
+ *   prompt: string,
+ *   answer_type: "expression" | "equation" | "vector" | "matrix",
+ *   symbols: {name: string, latex: string}[],
+ *   hints: string[],
+ *   solution: string,
+ * }} Exercise
+ * @typedef {{status: "correct" | "incorrect" | "invalid", score: number, feedback: string,
+ *   interpreted_latex: string | null, diagnosis?: string | null}} CheckReply
+ */
+
+const TEXT_EXAMPLES = {
+  expression: "as text: + - * / ^ ( ) sin cos sqrt …",
+  equation: "as text, with = between the two sides",
+  vector: "a vector as text: [a, b]",
+  matrix: "a matrix as text: [[a, b], [c, d]] or [a, b; c, d]",
+};
+
+// MathLive writes vectors and matrices as \begin{bmatrix}…; the parser reads [a, b] in
+// plain text, so those answers start in plain text.
+const TEXT_FIRST = new Set(["vector", "matrix"]);
+
+/** @type {Promise<typeof import("mathlive")> | null} */
+let mathLive = null;
+
+/** Import MathLive once (the import map maps "mathlive" to /vendor/mathlive/…). */
+function loadMathLive() {
+  if (!mathLive) {
+    mathLive = import("mathlive").then((module) => {
+      // its fonts and sounds from our own server, never a CDN: the app works offline
+      module.MathfieldElement.fontsDirectory = "/vendor/mathlive/fonts";
+      module.MathfieldElement.soundsDirectory = "/vendor/mathlive/sounds";
+      return module;
+    });
+    mathLive.catch(() => null); // callers handle the failure; keep the console clean
+  }
+  return mathLive;
+}
+
+/** An id fragment safe in an HTML id and a CSS selector. */
+function slugId(id) {
+  return id.replace(/[^A-Za-z0-9_-]/g, "-");
+}
+
+const STATUS_TEXT = {
+  correct: "Solved",
+  incorrect: "Tried",
+  invalid: "Tried",
+  none: "Not tried yet",
+};
+
+/**
+ * Fill the placeholder `box` (`<div class="exercise" data-exercise="ID">`) with the widget.
+ * @param {HTMLElement} box
+ * @param {Exercise} exercise
+ * @param {{number: number, onProgress?: () => void}} options
+ */
+export function mountExercise(box, exercise, { number, onProgress }) {
+  const base = `ex-${slugId(exercise.id)}`;
+  const saved = exerciseProgress(exercise.id) || {};
+  const titleId = `${base}-title`;
+  const inputId = `${base}-answer`;
+
+  const status = el("span", { class: "ex-status", id: `${base}-status` });
+  const showStatus = (/** @type {string} */ kind, score = 1) => {
+    status.dataset.status = kind;
+    status.textContent =
+      kind === "incorrect" && score > 0
+        ? `Partly right (${Math.round(score * 100)} %)`
+        : STATUS_TEXT[kind] || STATUS_TEXT.none;
+    box.dataset.status = kind;
+  };
+  showStatus(saved.status || "none", saved.score);
+
+  const prompt = setLessonHtml(el("div", { class: "ex-prompt" }), exercise.prompt);
+
+  // every symbol the answer may use, with how to type it (closed: the list can be long)
+  const symbols = exercise.symbols.length
+    ? el(
+        "details",
+        { class: "ex-symbols" },
+        el("summary", { text: "Symbols you can use, and how to type them" }),
+        el(
+          "div",
+          { class: "ex-symbol-list" },
+          ...exercise.symbols.map((s) =>
+            el("span", { class: "ex-symbol" }, tex(s.latex), el("code", { text: s.name })),
+          ),
+        ),
+      )
+    : null;
+
+  // --- the answer box ----------------------------------------------------------------
+  /** @type {"math" | "text"} */
+  let mode = TEXT_FIRST.has(exercise.answer_type) ? "text" : inputMode();
+  /** @type {HTMLInputElement} */
+  const textBox = /** @type {HTMLInputElement} */ (
+    el("input", {
+      type: "text",
+      id: inputId,
+      class: "ex-text",
+      autocomplete: "off",
+      autocapitalize: "off",
+      spellcheck: "false",
+      placeholder: TEXT_EXAMPLES[exercise.answer_type] || TEXT_EXAMPLES.expression,
+      "aria-describedby": `${base}-preview ${base}-status`,
+    })
+  );
+  /** @type {import("mathlive").MathfieldElement | null} */
+  let mathField = null;
+  // a LaTeX answer restored from storage waits here until the math field exists
+  let pendingLatex = saved.format === "latex" && mode === "math" ? saved.answer || "" : "";
+  // (a LaTeX answer shown as text still reads: the parser knows the LaTeX subset)
+  if (saved.answer && !pendingLatex) textBox.value = saved.answer;
+
+  const fieldSlot = el("div", { class: "ex-field" }, textBox);
+  const plain = /** @type {HTMLInputElement} */ (
+    el("input", { type: "checkbox", id: `${base}-plain`, class: "ex-plain" })
+  );
+  const modeNote = el("span", { class: "ex-mode-note muted", role: "status" });
+  const label = el("label", { for: inputId, class: "ex-label", text: "Your answer" });
+
+  /** The answer as the server should read it. */
+  const current = () =>
+    mode === "math" && mathField
+      ? { answer: mathField.value, format: /** @type {const} */ ("latex") }
+      : { answer: textBox.value, format: /** @type {const} */ ("text") };
+
+  /** Last successful interpretation (its LaTeX seeds the math field on a switch). */
+  let lastLatex = "";
+
+  async function useMathField({ focus = false } = {}) {
+    let module;
+    try {
+      module = await loadMathLive();
+    } catch {
+      mode = "text";
+      plain.checked = true;
+      plain.disabled = true;
+      modeNote.textContent = "The math editor could not load: type your answer as text.";
+      return;
+    }
+    if (mode !== "math") return; // switched back while loading
+    if (!mathField) {
+      mathField = new module.MathfieldElement();
+      mathField.id = inputId;
+      mathField.classList.add("ex-math");
+      mathField.setAttribute("aria-describedby", `${base}-preview ${base}-status`);
+      mathField.addEventListener("input", (event) => {
+        // Enter in a math field is an input event of type insertLineBreak
+        if (/** @type {InputEvent} */ (event).inputType === "insertLineBreak") check();
+        else schedulePreview();
+      });
+      mathField.addEventListener("keydown", (event) => {
+        if (event.key === "Enter" && !event.shiftKey) {
+          event.preventDefault();
+          check();
+        }
+      });
+    }
+    const seed = pendingLatex || (textBox.value.trim() ? lastLatex || textBox.value : "");
+    pendingLatex = "";
+    const field = mathField;
+    fieldSlot.replaceChildren(field);
+    if (seed) field.value = seed;
+    if (focus) {
+      // a field just connected may not take focus until MathLive has mounted it
+      field.focus();
+      if (document.activeElement !== field) {
+        field.addEventListener("mount", () => field.focus(), { once: true });
+        requestAnimationFrame(() => {
+          if (document.activeElement !== field) field.focus();
+        });
+      }
+    }
+    box.dataset.mode = "math";
+  }
+
+  function useTextBox() {
+    if (mathField && fieldSlot.contains(mathField)) {
+      // the field's LaTeX as it is: the parser reads its LaTeX subset in either mode
+      // (MathLive's ASCII-math, l_(c2) and all, it would not)
+      if (mathField.value) textBox.value = mathField.value;
+      fieldSlot.replaceChildren(textBox);
+    }
+    box.dataset.mode = "text";
+  }
+
+  plain.checked = mode === "text";
+  box.dataset.mode = "text"; // until MathLive is up, the box is plain text either way
+  plain.addEventListener("change", () => {
+    mode = plain.checked ? "text" : "math";
+    setInputMode(mode);
+    if (mode === "text") {
+      useTextBox();
+      textBox.focus();
+    } else {
+      useMathField({ focus: true });
+    }
+    schedulePreview();
+  });
+  textBox.addEventListener("focus", () => {
+    // the first focus in math mode loads MathLive; an empty box becomes a math field
+    // (one with text typed meanwhile stays text, so no keystroke is lost)
+    if (mode !== "math" || mathField) return;
+    loadMathLive()
+      .then(() => {
+        if (mode !== "math" || textBox.value.trim()) {
+          if (mode === "math") {
+            mode = "text";
+            plain.checked = true;
+          }
+          return;
+        }
+        useMathField({ focus: document.activeElement === textBox });
+      })
+      .catch(() => useMathField());
+  });
+  textBox.addEventListener("input", () => schedulePreview());
+  textBox.addEventListener("keydown", (event) => {
+    if (event.key === "Enter") {
+      event.preventDefault();
+      check();
+    }
+  });
+
+  // --- "we read your answer as …" ----------------------------------------------------
+  const preview = el("p", { class: "ex-preview", id: `${base}-preview`, "aria-live": "polite" });
+  let previewTimer = 0;
+  let previewSeq = 0;
+  /** @type {AbortController | null} */
+  let previewAbort = null;
+
+  function schedulePreview() {
+    clearTimeout(previewTimer);
+    previewTimer = window.setTimeout(runPreview, PREVIEW_MS);
+  }
+
+  async function runPreview() {
+    const { answer, format } = current();
+    const seq = ++previewSeq;
+    previewAbort?.abort();
+    if (!answer.trim()) {
+      preview.replaceChildren();
+      preview.dataset.state = "empty";
+      return;
+    }
+    previewAbort = new AbortController();
+    let reply;
+    try {
+      reply = await interpretAnswer(
+        exercise.id,
+        { answer, format, student: studentId() },
+        { signal: previewAbort.signal },
+      );
+    } catch (err) {
+      if (err.name === "AbortError" || seq !== previewSeq) return;
+      preview.dataset.state = "unavailable";
+      preview.replaceChildren(
+        el("span", { class: "muted", text: `(no preview: ${err.detail || err.message})` }),
+      );
+      return;
+    }
+    if (seq !== previewSeq) return;
+    if (reply.ok) {
+      lastLatex = reply.latex;
+      preview.dataset.state = "ok";
+      preview.replaceChildren(
+        el("span", { class: "muted", text: "We read your answer as " }),
+        tex(reply.latex),
+      );
+    } else {
+      preview.dataset.state = "error";
+      preview.replaceChildren(el("span", { class: "ex-parse-error", text: reply.error }));
+      if (format === "text" && reply.column) preview.append(pointAt(answer, reply.column));
+    }
+  }
+
+  // --- check and feedback --------------------------------------------------------------
+  const checkButton = el("button", { type: "button", class: "primary ex-check", text: "Check" });
+  const feedback = el("div", {
+    class: "ex-feedback",
+    id: `${base}-feedback`,
+    role: "status",
+    "aria-live": "polite",
+  });
+  let checking = false;
+
+  /** @param {CheckReply | {status: string, score?: number, feedback?: string}} reply */
+  function showFeedback(reply, { restored = false } = {}) {
+    const kind = reply.status;
+    const score = reply.score ?? 0;
+    const head =
+      kind === "correct"
+        ? "Correct."
+        : kind === "invalid"
+          ? "Not readable."
+          : score > 0
+            ? "Partly right."
+            : "Not quite.";
+    feedback.dataset.status = kind;
+    // the server's sentence, unless it only repeats the verdict ("Correct.")
+    const text = reply.feedback && reply.feedback !== head ? reply.feedback : "";
+    const parts = [
+      el("strong", { class: "ex-verdict", text: head }),
+      kind === "invalid" ? null : el("span", { class: "ex-score", text: ` Score ${fmtScore(score)}.` }),
+      text ? el("span", { class: "ex-feedback-text", text: ` ${text}` }) : null,
+      restored ? el("span", { class: "muted", text: " (your last check)" }) : null,
+    ];
+    feedback.replaceChildren(...parts.filter((part) => part !== null));
+  }
+
+  async function check() {
+    if (checking) return;
+    const { answer, format } = current();
+    if (!answer.trim()) {
+      feedback.dataset.status = "empty";
+      feedback.replaceChildren("Type an answer first.");
+      return;
+    }
+    checking = true;
+    checkButton.setAttribute("aria-busy", "true");
+    checkButton.setAttribute("disabled", "");
+    feedback.dataset.status = "checking";
+    feedback.replaceChildren(el("span", { class: "muted", text: "Checking…" }));
+    try {
+      const reply = /** @type {CheckReply} */ (
+        await checkAnswer(exercise.id, { answer, format, student: studentId() })
+      );
+      showFeedback(reply);
+      if (reply.interpreted_latex) {
+        preview.dataset.state = "ok";
+        preview.replaceChildren(
+          el("span", { class: "muted", text: "We read your answer as " }),
+          tex(reply.interpreted_latex),
+        );
+      }
+      const before = exerciseProgress(exercise.id)?.status;
+      // a correct answer stays solved in the progress even if a later try is wrong
+      const status = before === "correct" && reply.status !== "correct" ? "correct" : reply.status;
+      saveExerciseProgress(exercise.id, {
+        status,
+        score: status === "correct" ? 1 : reply.score,
+        feedback: reply.feedback,
+        answer,
+        format,
+      });
+      showStatus(status, reply.score);
+      if (reply.status === "correct") showSolution(true);
+      onProgress?.();
+    } catch (err) {
+      feedback.dataset.status = "error";
+      const detail = err instanceof ApiError ? err.detail : err.message;
+      feedback.replaceChildren(
+        el(
+          "strong",
+          { text: err.status === 429 ? "Too many checks at once. " : "Could not check. " },
+        ),
+        `${detail}${err.status === 429 ? " Wait a moment, then try again." : ""}`,
+      );
+    } finally {
+      checking = false;
+      checkButton.removeAttribute("aria-busy");
+      checkButton.removeAttribute("disabled");
+    }
+  }
+  checkButton.addEventListener("click", () => check());
+
+  // --- hints ---------------------------------------------------------------------------
+  const hintList = el("ol", { class: "ex-hints", id: `${base}-hints`, "aria-live": "polite" });
+  const hintButton = el("button", {
+    type: "button",
+    class: "ex-hint",
+    "aria-controls": `${base}-hints`,
+  });
+  let hintsShown = 0;
+  function showHints(n) {
+    while (hintsShown < Math.min(n, exercise.hints.length)) {
+      hintList.append(
+        setLessonHtml(el("li", { class: "ex-hint-text" }), exercise.hints[hintsShown]),
+      );
+      hintsShown += 1;
+    }
+    const left = exercise.hints.length - hintsShown;
+    hintButton.textContent = left
+      ? hintsShown
+        ? `Another hint (${left} left)`
+        : `Hint (${left})`
+      : "No more hints";
+    if (!left) hintButton.setAttribute("disabled", "");
+  }
+  showHints(saved.hints || 0);
+  hintButton.addEventListener("click", () => {
+    showHints(hintsShown + 1);
+    saveExerciseProgress(exercise.id, { hints: hintsShown });
+  });
+
+  // --- solution ------------------------------------------------------------------------
+  const solution = el("div", { class: "ex-solution", id: `${base}-solution`, hidden: "" });
+  const solutionButton = el("button", {
+    type: "button",
+    class: "ex-show-solution",
+    "aria-controls": `${base}-solution`,
+    "aria-expanded": "false",
+    text: "Show solution",
+  });
+  let solutionRendered = false;
+  function showSolution(open) {
+    if (open && !solutionRendered) {
+      solution.append(el("h4", { text: "Solution" }));
+      solution.append(setLessonHtml(el("div"), exercise.solution));
+      solutionRendered = true;
+    }
+    solution.hidden = !open;
+    solutionButton.setAttribute("aria-expanded", String(open));
+    solutionButton.textContent = open ? "Hide solution" : "Show solution";
+  }
+  solutionButton.addEventListener("click", () => {
+    const open = solution.hidden;
+    showSolution(open);
+    if (open) saveExerciseProgress(exercise.id, { solution: true });
+  });
+  if (saved.status === "correct") showSolution(false);
+
+  // --- layout ----------------------------------------------------------------------------
+  box.classList.add("exercise-box");
+  box.setAttribute("role", "group");
+  box.setAttribute("aria-labelledby", titleId);
+  const parts = [
+    el(
+      "header",
+      { class: "ex-head" },
+      el("h3", { id: titleId, text: `Exercise ${number}` }),
+      status,
+    ),
+    prompt,
+    symbols,
+    el(
+      "div",
+      { class: "ex-answer" },
+      label,
+      fieldSlot,
+      el(
+        "span",
+        { class: "ex-mode" },
+        plain,
+        el("label", { for: `${base}-plain`, text: "plain text" }),
+      ),
+    ),
+    modeNote,
+    preview,
+    el(
+      "div",
+      { class: "ex-actions" },
+      checkButton,
+      exercise.hints.length ? hintButton : null,
+      exercise.solution ? solutionButton : null,
+    ),
+    feedback,
+    hintList,
+    solution,
+  ];
+  box.replaceChildren(...parts.filter((part) => part !== null));
+
+  if (saved.status) showFeedback(/** @type {any} */ (saved), { restored: true });
+  if (saved.answer) {
+    // restore "we read your answer as …" for the restored answer
+    const { answer, format } = { answer: saved.answer, format: saved.format || "text" };
+    interpretAnswer(exercise.id, { answer, format, student: studentId() })
+      .then((reply) => {
+        if (reply.ok && preview.dataset.state !== "ok") {
+          lastLatex = reply.latex;
+          preview.dataset.state = "ok";
+          preview.replaceChildren(
+            el("span", { class: "muted", text: "Your last answer, read as " }),
+            tex(reply.latex),
+          );
+        }
+      })
+      .catch(() => null);
+  }
+  return { check };
+}
+
+/** A score for display: 1 → "1", 0.5 → "0.5". */
+function fmtScore(score) {
+  return String(Math.round(score * 100) / 100);
+}
+
+/**
+ * The answer with a mark under the character at `column` (1-based).
+ * @param {string} answer
+ * @param {number} column
+ */
+function pointAt(answer, column) {
+  const i = Math.max(0, Math.min(answer.length, column - 1));
+  return el(
+    "code",
+    { class: "ex-point", "aria-hidden": "true" },
+    answer.slice(0, i),
+    el("mark", { text: answer.slice(i, i + 1) || " " }),
+    answer.slice(i + 1),
+  );
+}

@@ -1,0 +1,246 @@
+// The lesson page (/lessons/{slug}): on the left the lesson's text with its math, the
+// derivation steps it talks about and its exercises inline; on the right the live column
+// of its system (live.js) started with the lesson's parameters and initial state. A
+// share link (parameters and state in the query) reopens the same view of the lesson.
+
+import {
+  ApiError,
+  getDerivation,
+  getLesson,
+  getSystem,
+  lessonPageUrl,
+  systemPageUrl,
+} from "./api.js";
+import { renderSteps } from "./derivation.js";
+import { el } from "./dom.js";
+import { mountExercise } from "./exercise.js";
+import { mountLive } from "./live.js";
+import { setLessonHtml } from "./markdown.js";
+import { lessonProgress, noteLessonOpened, setStudentName, studentName } from "./progress.js";
+import { readShared } from "./share.js";
+
+const $ = (id) => /** @type {HTMLElement} */ (document.getElementById(id));
+
+/**
+ * @typedef {import("./exercise.js").Exercise} Exercise
+ * @typedef {{slug: string, title: string}} LessonLink
+ * @typedef {{
+ *   slug: string, title: string, chapter: number, chapter_title: string, order: number,
+ *   summary: string, system: string, objectives: string[], params: Record<string, number>,
+ *   q0: number[] | null, qd0: number[] | null, steps: string[] | null, body: string,
+ *   exercises: Exercise[], prev: LessonLink | null, next: LessonLink | null,
+ * }} Lesson
+ */
+
+function slugFromPath() {
+  const parts = location.pathname.split("/").filter(Boolean);
+  return decodeURIComponent(parts[parts.length - 1] || "");
+}
+
+/** An error in the page's status box; `more` is extra content (a link, a hint). */
+function fail(title, message, ...more) {
+  const box = $("page-status");
+  box.hidden = false;
+  box.className = "status error";
+  box.setAttribute("role", "alert");
+  box.replaceChildren(
+    el("div", {}, el("strong", { text: `${title} ` }), el("span", { text: message }), ...more),
+  );
+}
+
+function showHeader(lesson) {
+  document.title = `${lesson.title} · Lagrange Lab`;
+  const chapter = `Chapter ${lesson.chapter} · ${lesson.chapter_title}`;
+  $("lesson-crumb").textContent = chapter;
+  $("lesson-chapter").textContent = `${chapter} · lesson ${lesson.order}`;
+  $("lesson-title").textContent = lesson.title;
+  $("lesson-summary").textContent = lesson.summary || "";
+  const objectives = $("objectives");
+  if (lesson.objectives.length) {
+    $("objectives-list").replaceChildren(
+      ...lesson.objectives.map((html) => setLessonHtml(el("li"), html)),
+    );
+    objectives.hidden = false;
+  }
+}
+
+/** Mount each exercise in its placeholder; one without a placeholder goes at the end. */
+function mountExercises(lesson, onProgress) {
+  const body = $("lesson-body");
+  const extra = $("more-exercises");
+  lesson.exercises.forEach((exercise, i) => {
+    let box = /** @type {HTMLElement | null} */ (
+      body.querySelector(`.exercise[data-exercise="${CSS.escape(exercise.id)}"]`)
+    );
+    if (!box) {
+      box = el("div", { class: "exercise", "data-exercise": exercise.id });
+      extra.append(box);
+      extra.hidden = false;
+    }
+    mountExercise(box, exercise, { number: i + 1, onProgress });
+  });
+  // a placeholder naming no exercise of this lesson: say so instead of an empty gap
+  for (const node of body.querySelectorAll(".exercise[data-exercise]:not(.exercise-box)")) {
+    node.replaceChildren(
+      el("p", {
+        class: "status error",
+        text: `No exercise "${/** @type {HTMLElement} */ (node).dataset.exercise}" in this lesson.`,
+      }),
+    );
+  }
+}
+
+/**
+ * Interactive parts of a lesson (`<div class="widget" data-widget="NAME" data-options=…>`):
+ * each widget is its own module, web/js/widgets/NAME.js, exporting
+ * `mount(node, {options, system, lesson})`; it is imported only when a lesson uses it.
+ * @param {Lesson} lesson
+ */
+function mountWidgets(lesson) {
+  for (const node of $("lesson-body").querySelectorAll(".widget[data-widget]")) {
+    const box = /** @type {HTMLElement} */ (node);
+    const name = box.dataset.widget || "";
+    if (!/^[a-z0-9-]+$/.test(name)) continue;
+    let options = {};
+    try {
+      options = JSON.parse(box.dataset.options || "{}");
+    } catch {
+      // the server writes JSON; a broken attribute just means no options
+    }
+    box.setAttribute("aria-busy", "true");
+    import(`./widgets/${name}.js`)
+      .then((module) => module.mount(box, { options, system: box.dataset.system, lesson }))
+      .catch((err) =>
+        box.replaceChildren(
+          el("p", {
+            class: "status error",
+            text: `The interactive part "${name}" could not start: ${err.message}`,
+          }),
+        ),
+      )
+      .finally(() => box.setAttribute("aria-busy", "false"));
+  }
+}
+
+function showProgress(slug) {
+  const p = lessonProgress(slug);
+  const line = $("lesson-progress");
+  line.textContent = p.total
+    ? `${p.solved} of ${p.total} exercise${p.total === 1 ? "" : "s"} solved`
+    : "";
+  line.dataset.solved = String(p.solved);
+}
+
+function showNav(lesson) {
+  const link = (/** @type {LessonLink | null} */ to, rel, label) =>
+    to
+      ? el(
+          "a",
+          { href: lessonPageUrl(to.slug), rel, class: `lesson-nav-${rel}` },
+          el("span", { class: "lesson-nav-label", text: label }),
+          el("span", { class: "lesson-nav-title", text: to.title }),
+        )
+      : el("span");
+  $("lesson-nav").replaceChildren(
+    link(lesson.prev, "prev", "← Previous"),
+    el("a", { href: "/", class: "lesson-nav-index", text: "All lessons" }),
+    link(lesson.next, "next", "Next →"),
+  );
+}
+
+function nameField() {
+  const input = /** @type {HTMLInputElement} */ ($("student-name"));
+  input.value = studentName();
+  input.addEventListener("change", () => setStudentName(input.value));
+}
+
+/**
+ * The system as the live column should see it: the lesson's parameter values as the
+ * defaults, so the share link lists only what the student changed and reopens the
+ * lesson's own values for the rest.
+ */
+function lessonSystem(system, lesson) {
+  return {
+    ...system,
+    parameters: system.parameters.map((p) =>
+      p.name in lesson.params ? { ...p, default: lesson.params[p.name] } : p,
+    ),
+  };
+}
+
+async function showDerivation(lesson) {
+  const box = $("derivation");
+  try {
+    const derivation = await getDerivation(lesson.system);
+    renderSteps(box, derivation, lesson.steps ? { only: lesson.steps } : {});
+    $("derivation-link").setAttribute("href", systemPageUrl(lesson.system));
+    document.body.dataset.derivation = String(Math.round(performance.now()));
+  } catch (err) {
+    box.replaceChildren(
+      el("p", { class: "status error", text: `Could not load the derivation: ${err.message}` }),
+    );
+  } finally {
+    box.setAttribute("aria-busy", "false");
+  }
+}
+
+async function showLive(lesson) {
+  const root = $("live");
+  let system;
+  try {
+    system = lessonSystem(await getSystem(lesson.system), lesson);
+  } catch (err) {
+    root.setAttribute("aria-busy", "false");
+    root.replaceChildren(
+      el("p", { class: "status error", text: `Could not load the system: ${err.message}` }),
+    );
+    return;
+  }
+  // the share link's query wins over the lesson's own values
+  const shared = readShared(location.search, system.parameters, system.coordinates.length);
+  await mountLive(root, system, {
+    params: { ...lesson.params, ...shared.params },
+    q0: shared.q0 ?? lesson.q0,
+    qd0: shared.qd0 ?? lesson.qd0,
+  });
+  document.body.dataset.ready = "true";
+}
+
+async function main() {
+  nameField();
+  const slug = slugFromPath();
+  /** @type {Lesson} */
+  let lesson;
+  try {
+    lesson = await getLesson(slug);
+  } catch (err) {
+    const back = el("p", {}, el("a", { href: "/", text: "Back to all lessons" }));
+    if (err instanceof ApiError && err.status === 404) {
+      fail("No such lesson.", `There is no lesson "${slug}".`, back);
+    } else if (err instanceof ApiError && err.status === 422) {
+      fail("This lesson's file has an error:", "", el("pre", { text: err.detail }), back);
+    } else {
+      fail("Could not load the lesson.", err.message, back);
+    }
+    $("lesson").hidden = true;
+    $("live").hidden = true;
+    document.body.dataset.failed = "true";
+    return;
+  }
+  showHeader(lesson);
+  setLessonHtml($("lesson-body"), lesson.body);
+  // a hook for tests and for measuring: when the lesson's equations became visible
+  document.body.dataset.equations = String(Math.round(performance.now()));
+  noteLessonOpened(slug, lesson.exercises.map((e) => e.id));
+  mountExercises(lesson, () => showProgress(slug));
+  mountWidgets(lesson);
+  showProgress(slug);
+  showNav(lesson);
+  $("page-status").hidden = true;
+  $("lesson").setAttribute("aria-busy", "false");
+  document.body.dataset.exercises = String(lesson.exercises.length);
+
+  await Promise.all([showDerivation(lesson), showLive(lesson)]);
+}
+
+main();
