@@ -155,7 +155,8 @@ function exerciseUrl(id) {
   return `${API}/exercises/${encodeURIComponent(id)}`;
 }
 
-/** How the server reads an answer: `{ok: true, latex}` or `{ok: false, error, column}`. */
+/** How the server reads an answer (`{answer, format, student?}`): `{ok: true, latex}` or
+ * `{ok: false, error, column}`. */
 export function interpretAnswer(id, body, options) {
   return getJson(`${exerciseUrl(id)}/interpret`, { ...options, method: "POST", body });
 }

@@ -1,6 +1,16 @@
-// The home page: one card per built-in system (the list comes from api.js).
+// The home page: the course (lessons grouped by chapter, with this browser's progress)
+// and the system explorer, one card per built-in system (both lists come from api.js).
 
-import { DOCS_URL, derivationUrl, listSystems, systemPageUrl, systemUrl } from "./api.js";
+import {
+  DOCS_URL,
+  derivationUrl,
+  lessonPageUrl,
+  listLessons,
+  listSystems,
+  systemPageUrl,
+  systemUrl,
+} from "./api.js";
+import { lessonProgress } from "./progress.js";
 
 // Enough of LaTeX to show symbol names on a card (no KaTeX on this page): \theta → θ,
 // q_1 → q with a subscript 1.
@@ -103,34 +113,141 @@ function showStatus(status, message, kind) {
   status.replaceChildren(message);
 }
 
+/**
+ * @typedef {{slug: string, title: string, chapter: number, chapter_title: string,
+ *   order: number, system: string, summary: string, broken: string | null}} LessonSummary
+ */
+
+/** This browser's progress on a lesson, as a short mark. */
+function progressMark(slug) {
+  const p = lessonProgress(slug);
+  let kind = "new";
+  let text = "not started";
+  if (p.opened && p.total && p.solved === p.total) {
+    kind = "done";
+    text = `✓ ${p.solved}/${p.total} solved`;
+  } else if (p.opened && p.total) {
+    kind = "started";
+    text = `${p.solved}/${p.total} solved`;
+  } else if (p.opened) {
+    kind = "started";
+    text = "opened";
+  }
+  return el("span", { class: "progress-mark", "data-progress": kind, text });
+}
+
+/**
+ * @param {LessonSummary} lesson
+ * @param {Map<string, string>} systemTitles
+ */
+function lessonItem(lesson, systemTitles) {
+  const system = systemTitles.get(lesson.system) || lesson.system;
+  const title = lesson.broken
+    ? el("h4", { text: lesson.title || lesson.slug })
+    : el("h4", {}, el("a", { href: lessonPageUrl(lesson.slug), text: lesson.title }));
+  return el(
+    "li",
+    {
+      class: lesson.broken ? "lesson-item broken" : "lesson-item",
+      "data-slug": lesson.slug,
+      "data-chapter": String(lesson.chapter),
+    },
+    el("span", { class: "lesson-order", "aria-hidden": "true", text: String(lesson.order) }),
+    el("div", {}, title, el("p", { class: "lesson-summary", text: lesson.summary || "" })),
+    el(
+      "div",
+      { class: "lesson-meta" },
+      el("span", { class: "lesson-system", text: system }),
+      lesson.broken
+        ? el("span", { class: "progress-mark", "data-progress": "broken", text: "broken" })
+        : progressMark(lesson.slug),
+    ),
+    // instructors need to see why a lesson is off: its file, line and message
+    lesson.broken ? el("p", { class: "lesson-error", text: lesson.broken }) : null,
+  );
+}
+
+/**
+ * Lessons grouped by chapter, in the server's (chapter, order) sort.
+ * @param {LessonSummary[]} lessons
+ * @param {Map<string, string>} systemTitles
+ */
+function chapters(lessons, systemTitles) {
+  /** @type {Map<number, LessonSummary[]>} */
+  const groups = new Map();
+  for (const lesson of lessons) {
+    if (!groups.has(lesson.chapter)) groups.set(lesson.chapter, []);
+    groups.get(lesson.chapter).push(lesson);
+  }
+  return [...groups].map(([chapter, items]) => {
+    const id = `chapter-${chapter}`;
+    const named = items.find((l) => l.chapter_title);
+    return el(
+      "section",
+      { class: "chapter", "aria-labelledby": id, "data-chapter": String(chapter) },
+      el(
+        "h3",
+        { id },
+        el("span", { class: "chapter-number", text: `Chapter ${chapter}` }),
+        el("span", { text: named ? named.chapter_title : "" }),
+      ),
+      el("ol", { class: "lesson-list" }, ...items.map((l) => lessonItem(l, systemTitles))),
+    );
+  });
+}
+
+function loadFailed(status, what, err) {
+  showStatus(
+    status,
+    el(
+      "span",
+      {},
+      el("strong", { text: `Could not load the ${what}. ` }),
+      `${err.message}. `,
+      err.status === 0 ? "Is the server running? " : "",
+      "Try reloading the page.",
+    ),
+    "error",
+  );
+  status.setAttribute("role", "alert");
+}
+
 async function main() {
   const grid = document.getElementById("systems");
   const status = document.getElementById("systems-status");
   const count = document.getElementById("systems-count");
+  const course = document.getElementById("chapters");
+  const courseStatus = document.getElementById("lessons-status");
   grid.setAttribute("aria-busy", "true");
   showStatus(status, el("span", { class: "spinner", "aria-hidden": "true" }), "loading");
   status.append(" Loading the built-in systems…");
+  // both at once; the lessons wait for the systems only to name them by their titles
+  const systemsP = listSystems();
+  const lessonsP = listLessons();
+  /** @type {Map<string, string>} */
+  const titles = new Map();
   try {
-    const systems = await listSystems();
+    const systems = await systemsP;
+    for (const s of systems) titles.set(s.id, s.title);
     grid.replaceChildren(...systems.map(systemCard));
     count.textContent = `${systems.length}`;
     status.hidden = true;
   } catch (err) {
-    showStatus(
-      status,
-      el(
-        "span",
-        {},
-        el("strong", { text: "Could not load the systems. " }),
-        `${err.message}. `,
-        err.status === 0 ? "Is the server running? " : "",
-        "Try reloading the page.",
-      ),
-      "error",
-    );
-    status.setAttribute("role", "alert");
+    loadFailed(status, "systems", err);
   } finally {
     grid.setAttribute("aria-busy", "false");
+  }
+  try {
+    const lessons = await lessonsP;
+    course.replaceChildren(...chapters(lessons, titles));
+    document.getElementById("lessons-count").textContent = `${lessons.length}`;
+    if (lessons.length) courseStatus.hidden = true;
+    else showStatus(courseStatus, "No lessons yet: add Markdown files under lessons/.", "empty");
+  } catch (err) {
+    loadFailed(courseStatus, "lessons", err);
+  } finally {
+    course.setAttribute("aria-busy", "false");
+    document.body.dataset.ready = "true";
   }
 }
 
