@@ -81,3 +81,26 @@ def test_a_transposed_matrix_and_a_flipped_term_are_named():
     assert v.diagnosis == "transpose" and "transpose" in v.message
     v = C.check("m2 (lc2^2 - l1 lc2 cos(q2)) + I2", D12)
     assert v.diagnosis == "term-sign" and v.score == 0.5
+
+
+def test_equation_mistakes_are_diagnosed_up_to_a_factor():
+    th, thdd, m, l, g, f = sp.symbols("theta theta_ddot m l g f")
+    c = Checker(
+        {
+            "theta": (-3, 3),
+            "theta_ddot": (-5, 5),
+            "m": (0.1, 3),
+            "l": (0.1, 2),
+            "g": (1, 20),
+            "f": (-5, 5),
+        }
+    )
+    expected = sp.Eq(m * l**2 * thdd - m * g * l * sp.sin(th), -f * l * sp.cos(th))
+    # the lecture's scaling (÷ l), one term dropped: still "one term missing"
+    v = c.check("m l theta_ddot = -f cos(theta)", expected)
+    assert v.diagnosis == "missing-term", v
+    v = c.check("m l theta_ddot + m g sin(theta) = -f cos(theta)", expected)
+    assert v.diagnosis == "term-sign", v
+    rule = FeedbackRule(sp.Eq(m * l**2 * thdd, f * l * sp.cos(th)), "Gravity is missing.", 0.2)
+    v = c.check("2 m l^2 theta_ddot = 2 f l cos(theta)", expected, rules=[rule])
+    assert v.diagnosis == "rule" and v.score == 0.2

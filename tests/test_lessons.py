@@ -100,6 +100,8 @@ def test_a_lesson_reads_renders_and_checks(tmp_path):
         ("outcome: incorrect, diagnosis: factor", "outcome: correct", 19, "gives incorrect"),
         ("expect: differs", "expect: agrees", 26, "the comparison differs"),
         ("```{try}", "```{tryit}", 29, "unknown directive {tryit}"),
+        ("params: {m: 1.0}", "params: {m: 1.0}\nqd0: [1, 2]", 10, "'qd0' has 2 entries"),
+        ("params: {m: 1.0}", "params: {m: 1.0}\ninput: {type: wind}", 10, "input.type"),
         ("```{try}\nMove the slider.", "```{widget}\nname: nope", 29, "names a widget"),
     ],
 )
@@ -167,7 +169,7 @@ def test_references_reach_every_result(tmp_path):
         ```
 
         ```{derived}
-        derivation.gravity
+        g(q) := derivation.gravity
         ```
 
         ```{widget}
@@ -182,6 +184,7 @@ def test_references_reach_every_result(tmp_path):
     assert errors == []
     assert course.exercise("eq").answer_type == "equation"
     body = course.lesson("p").body
+    assert '<div class="derived"><div class="math block">g(q) = ' in body
     assert 'data-widget="action" data-options="{&quot;samples&quot;: 21}"' in body
 
 

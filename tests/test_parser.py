@@ -184,13 +184,14 @@ def test_tokens():
         ("θ̇", "theta_dot"),
         ("q̇_1", "q1_dot"),
         ("q̈1", "q1_ddot"),
+        ("\u1e59", "r_dot"),  # ṙ, one precomposed character
         (r"\frac12 m_1", "m1/2"),
         (r"\operatorname{sin}\mleft(q_1\mright)", "sin(q1)"),
     ],
 )
 def test_what_math_fields_and_copied_formulas_write(text, expected):
     """MathLive writes \\mleft, \\operatorname and \\frac12; the page shows ℓ and θ̇."""
-    names = {**SYM, "l1": sp.Symbol("l1")}
+    names = {**SYM, "l1": sp.Symbol("l1"), "r_dot": sp.Symbol("r_dot")}
     parsed = Parser(names).parse(text)
     assert sp.simplify(parsed - _plain(expected, names)) == 0
 

@@ -122,6 +122,20 @@ def test_declared_visuals_and_initial_state_reach_the_scene_and_the_session():
     assert np.allclose(session.q0, [1.2, 0.6])
 
 
+def test_unknown_keys_are_mistakes(tmp_path):
+    text = (EXAMPLES / "spring_pendulum.yaml").read_text(encoding="utf-8")
+    for old, new, message in (
+        ("potential:", "potental:", "unknown system key 'potental'"),
+        ("positive: true}", "positve: true}", "unknown parameter key 'positve'"),
+        ("    mass: m", "    mas: m", "unknown body key 'mas'"),
+    ):
+        f = tmp_path / "typo.yaml"
+        f.write_text(text.replace(old, new, 1), encoding="utf-8")
+        with pytest.raises(ContentError, match=r"typo\.yaml:[0-9]+:") as e:
+            load_system_yaml(f)
+        assert message in str(e.value)
+
+
 @pytest.mark.parametrize(
     "visual, message",
     [

@@ -26,7 +26,8 @@ A lesson file ``lessons/<chapter folder>/NN-name.md`` reads::
 
 Directives (fenced blocks): ``{exercise}``, ``{compare}`` (a formula as the text prints it
 against the engine's, with the verdict computed here), ``{derived}`` (an engine result
-shown in place), ``{widget}`` (an interactive widget of :data:`WIDGETS`), ``{try}`` and
+shown in place: ``derivation.mass_matrix``, or ``D(q) := derivation.mass_matrix`` with a
+LaTeX label), ``{widget}`` (an interactive widget of :data:`WIDGETS`), ``{try}`` and
 ``{note}`` (callouts). Every expression goes through the
 safe parser; ``derivation.<result>[i][j]`` names a result of the engine (0-based), so an
 expected answer can never drift from what the engine derives. Mistakes raise
@@ -722,6 +723,11 @@ _REPHRASE = (
     ("Almost: one term is missing", "the printed formula lacks one term"),
     ("Almost: one term is there twice", "the printed formula has one term twice"),
     ("These entries are not right", "these entries differ"),
+    ("Almost: one term has the wrong sign", "one term of the printed formula has the wrong sign"),
+    (
+        "Your matrix is the transpose of the expected one",
+        "the printed matrix is the transpose of the derived one",
+    ),
     ("Your answer", "the printed formula"),
     ("yours", "the printed one"),
     ("The expected answer", "the derived one"),
@@ -824,8 +830,12 @@ def build_lesson(source: _Source, spec_of: Callable[[str], SystemSpec], derive_f
                 f'data-system="{html.escape(spec.id)}"></div>'
             )
         elif name == "derived":
-            value = x.parse(data, first + 1)
-            content = f'<div class="derived">{_math(x.tex(value))}</div>'
+            label, _, ref = data.rpartition(":=") if ":=" in data else ("", "", data)
+            value = x.parse(ref.strip(), first + 1)
+            tex = x.tex(value)
+            if label.strip():
+                tex = f"{label.strip()} = {tex}"
+            content = f'<div class="derived">{_math(tex)}</div>'
         else:
             content = (
                 f'<aside class="callout {name}"><p class="callout-title">{CALLOUTS[name]}</p>'
@@ -1075,4 +1085,30 @@ class Course:
                 continue
             for ex in lesson.exercises:
                 errors.extend(ex.run_tests())
+            errors.extend(self._check_state(lesson))
         return count, errors
+
+    def _check_state(self, lesson: Lesson) -> list[str]:
+        """The initial state and input against the compiled model (the session's rules)."""
+        from ..numeric.inputs import InputError, make_input
+        from ..numeric.model import compile_model
+
+        meta, path = lesson.meta, Path(lesson.path)
+        src = self._sources[path][1]
+        raw = src.meta if isinstance(src, _Source) else {}
+        spec = self.spec_of(meta["system"])
+        model = compile_model(self.derive_fn(spec))
+        errors = []
+        qd0 = meta.get("qd0")
+        if qd0 is not None and len(qd0) != model.n:
+            errors.append(
+                f"{path.name}:{_line(raw, 'qd0')}: 'qd0' has {len(qd0)} entries; "
+                f"{spec.id} has {model.n}"
+            )
+        if meta.get("input"):
+            params = {**spec.defaults(), **(meta.get("params") or {})}
+            try:
+                make_input(model, meta["input"], params)
+            except InputError as exc:
+                errors.append(f"{path.name}:{_line(raw, 'input')}: input.{exc.field}: {exc}")
+        return errors

@@ -200,7 +200,51 @@ def _visuals(path: Path, data: dict, bodies: list[Body], expr) -> tuple[Visual, 
     return tuple(out)
 
 
+KEYS = {
+    "system": {
+        "id",
+        "title",
+        "description",
+        "coordinates",
+        "parameters",
+        "inputs",
+        "kinetic",
+        "potential",
+        "power",
+        "gravity",
+        "up",
+        "bodies",
+        "visual",
+    },
+    "coordinate": {"name", "latex", "unit", "description", "initial"},
+    "parameter": {"name", "latex", "default", "min", "max", "unit", "description", "positive"},
+    "input": {"name", "latex", "unit", "description", "min", "max"},
+    "body": {"name", "mass", "position", "angle", "inertia"},
+}
+
+
+def _known_keys(path: Path, d: Any, what: str) -> None:
+    """A typo (``potental:``) is an error naming the line, never silently ignored."""
+    if not isinstance(d, dict):
+        return
+    unknown = sorted(k for k in d if not str(k).startswith("__") and k not in KEYS[what])
+    if unknown:
+        known = ", ".join(sorted(KEYS[what]))
+        raise ContentError(
+            path, _line(d, unknown[0]), f"unknown {what} key {unknown[0]!r}; known: {known}"
+        )
+
+
 def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
+    _known_keys(path, data, "system")
+    for key, what in (
+        ("coordinates", "coordinate"),
+        ("parameters", "parameter"),
+        ("inputs", "input"),
+        ("bodies", "body"),
+    ):
+        for item in data.get(key) or []:
+            _known_keys(path, item, what)
     sid = _req(path, data, "id")
     title = _req(path, data, "title")
     coords, params, inputs = [], [], []

@@ -192,11 +192,13 @@ class Checker:
         return va is not None and vb is not None and self._close(va, vb)
 
     def _diagnose(self, a, e, answer, rules, *, equation: bool = False) -> Verdict:
+        # an equation's residual a = lhs − rhs matches up to a factor, as a correct one does
+        same = self._proportional if equation else self._equal
         for rule in rules:  # the instructor's anticipated mistakes come first
             target = rule.answer
             if equation and isinstance(target, sp.Eq):
                 target = target.lhs - target.rhs
-            if self._equal(a, target):  # a is the answer (lhs − rhs for an equation)
+            if same(a, target):
                 return Verdict(False, rule.score, rule.message, "rule", answer)
         extra = set(a.free_symbols) - set(e.free_symbols)
         if extra:
@@ -241,15 +243,15 @@ class Checker:
         terms = sp.Add.make_args(sp.expand(e))
         if 1 < len(terms) <= 30:
             for t in terms:  # one term of the expected sum missing, one too many, one flipped
-                if self._equal(a + t, e):
+                if same(a, e - t):
                     return Verdict(
                         False, 0.5, "Almost: one term is missing.", "missing-term", answer
                     )
-                if self._equal(a - t, e):
+                if same(a, e + t):
                     return Verdict(
                         False, 0.5, "Almost: one term is there twice.", "extra-term", answer
                     )
-                if self._equal(a + 2 * t, e):
+                if same(a, e - 2 * t):
                     return Verdict(
                         False,
                         0.5,

@@ -38,6 +38,7 @@ lagrangelab.exercises.parser.ParseError: unknown name 'I' at column 1; allowed: 
 from __future__ import annotations
 
 import re
+import unicodedata
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -153,11 +154,20 @@ _TOKEN = re.compile(
 )
 
 
+_DECOMPOSED = {
+    chr(c): unicodedata.normalize("NFD", chr(c))
+    for c in range(0x00C0, 0x1F00)
+    if unicodedata.normalize("NFD", chr(c))[1:] in (DOT, DDOT)
+}
+
+
 def tokenize(text: str) -> list[Token]:
     """Split into tokens; anything else (quotes, dots, backticks …) is an error."""
     if len(text) > MAX_LENGTH:
         raise ParseError(f"the expression is longer than {MAX_LENGTH} characters")
     text = text.replace("ℓ", "l")  # one character for one: columns stay right
+    # precomposed dotted letters (ṙ, ẋ, ÿ) as letter + combining mark, like θ̇
+    text = "".join(_DECOMPOSED.get(c, c) for c in text)
     out: list[Token] = []
     pos = 0
     while pos < len(text):
