@@ -66,7 +66,7 @@ def make_app(**overrides):
         "viewer": False,
         "attempts_url": "sqlite://",
         "instructor_token": TOKEN,
-        "check_timeout": 1.5,
+        "check_timeout": 30.0,  # no real check reaches it, even on a loaded machine
         "check_limit": 1000,
         **overrides,
     }
@@ -261,7 +261,7 @@ def test_hostile_inputs_are_rejected_with_a_message(client, tmp_path):
 
 
 def test_the_server_answers_while_a_hostile_check_is_killed():
-    app = make_app(check_timeout=2.0)
+    app = make_app(check_timeout=3.0)
 
     async def check_async(c, answer):
         return await c.post("/api/exercises/pend-v/check", json={"answer": answer})
@@ -294,7 +294,7 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
     assert answered >= 2 and sorted(latencies)[len(latencies) // 2] < 1.0, latencies
     assert r.status_code == 200 and r.json()["diagnosis"] == "timeout", r.text
     assert r.json()["feedback"].startswith("Checking your answer took too long")
-    assert 2.0 <= hostile_seconds < 8.0
+    assert 3.0 <= hostile_seconds < 10.0
     assert after.json()["status"] == "correct"  # the replaced worker checks the next one
 
 

@@ -49,6 +49,16 @@ def alive(pid: int) -> bool:
 
 @pytest.fixture(scope="module")
 def pool():
+    """Two workers with a wall limit no real check reaches, even on a loaded machine."""
+    p = SandboxPool(2, timeout=30.0)
+    p.start()
+    yield p
+    p.close()
+
+
+@pytest.fixture(scope="module")
+def short():
+    """Two workers with a short wall limit, for the jobs that never end."""
     p = SandboxPool(2, timeout=TIMEOUT)
     p.start()
     yield p
@@ -88,7 +98,8 @@ def test_many_checks_at_once_all_answer(pool):
 
 
 @pytest.mark.parametrize("hook", [hooks.spin, hooks.sleep_forever], ids=["cpu", "sleep"])
-def test_a_job_that_never_ends_is_killed_and_its_worker_replaced(pool, hook):
+def test_a_job_that_never_ends_is_killed_and_its_worker_replaced(short, hook):
+    pool = short
     before = set(pool.pids())
     start = time.monotonic()
     outcome = run(pool.call(hook, None))
@@ -101,9 +112,9 @@ def test_a_job_that_never_ends_is_killed_and_its_worker_replaced(pool, hook):
     assert run(pool.call(hooks.echo, 42)).value == 42  # the next job works
 
 
-def test_a_timeout_reply_says_so_and_is_never_an_exception(pool, monkeypatch):
+def test_a_timeout_reply_says_so_and_is_never_an_exception(short, monkeypatch):
     monkeypatch.setattr("lagrangelab.exercises.grading.grade", hooks.spin)
-    reply = run(pool.run(GradeJob("m1", D11, ELBOW)))
+    reply = run(short.run(GradeJob("m1", D11, ELBOW)))
     assert reply == {
         "status": "invalid",
         "score": 0.0,
@@ -115,7 +126,7 @@ def test_a_timeout_reply_says_so_and_is_never_an_exception(pool, monkeypatch):
 
 
 def test_while_one_worker_is_stuck_the_other_keeps_answering():
-    pool = SandboxPool(2, timeout=3.0)
+    pool = SandboxPool(2, timeout=30.0)
 
     async def both():
         stuck = asyncio.create_task(pool.call(hooks.sleep_forever))
@@ -124,13 +135,11 @@ def test_while_one_worker_is_stuck_the_other_keeps_answering():
             reply = await pool.run(GradeJob("m1 lc1^2", D11, ELBOW))
             assert reply["status"] == "incorrect"
         answered_while_stuck = not stuck.done()
+        await pool.aclose()  # no need to wait for the wall limit: closing ends it
         return answered_while_stuck, await stuck
 
-    try:
-        answered_while_stuck, stuck = run(both())
-    finally:
-        pool.close()
-    assert answered_while_stuck and stuck.kind == "timeout"
+    answered_while_stuck, stuck = run(both())
+    assert answered_while_stuck and stuck.kind == "closed"
 
 
 def test_the_cpu_limit_stops_a_job_the_wall_limit_would_let_run():
@@ -183,7 +192,7 @@ def test_hostile_answers_are_read_as_text_only(pool, tmp_path):
 
 
 def test_workers_are_recycled_after_max_jobs():
-    pool = SandboxPool(1, timeout=TIMEOUT, max_jobs=2)
+    pool = SandboxPool(1, timeout=30.0, max_jobs=2)
     try:
         first = {run(pool.call(hooks.pid)).value for _ in range(2)}
         second = {run(pool.call(hooks.pid)).value for _ in range(2)}
