@@ -99,3 +99,28 @@ def test_free_body_is_cached_too(tmp_cache):
     assert cache.cache_path(spec).exists()
     again = ll.derive(spec)
     assert again.equations.shape == (6, 1) and again.mass_matrix == first.mass_matrix
+
+
+def test_concurrent_cache_misses_derive_once(tmp_cache):
+    """A page asks for a system's derivation, model and substitution at once: one build."""
+    import threading
+
+    spec = ll.load_system("cartpole")
+    builds = []
+
+    def build():
+        builds.append(1)
+        time.sleep(0.2)  # a derivation in progress while the others arrive
+        return ll.derive(spec, cache=False)
+
+    out = []
+    threads = [
+        threading.Thread(target=lambda: out.append(cache.load_or_derive(spec, build)))
+        for _ in range(3)
+    ]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(builds) == 1 and len(out) == 3
+    assert all(d.mass_matrix == out[0].mass_matrix for d in out)

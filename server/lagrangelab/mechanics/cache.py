@@ -17,6 +17,7 @@ import os
 import pickle
 import sys
 import tempfile
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -142,12 +143,32 @@ def _load(path: Path, spec: SystemSpec):
     return der
 
 
+# One lock per cache entry: the page of a system asks for its derivation, its session's
+# compiled model and its substituted equations at once; the first request derives, the
+# others wait and load the entry it wrote instead of deriving the same system again.
+_BUILDING: dict[Path, threading.Lock] = {}
+_BUILDING_GUARD = threading.Lock()
+
+
 def load_or_derive(spec: SystemSpec, build: Callable[[], object]):
-    """Return the cached derivation of ``spec`` or build it and store it atomically."""
+    """Return the cached derivation of ``spec`` or build it and store it atomically.
+
+    Concurrent calls for the same spec in one process build it once.
+    """
     path = cache_path(spec)
     der = _load(path, spec)
     if der is not None:
         return der
+    with _BUILDING_GUARD:
+        lock = _BUILDING.setdefault(path, threading.Lock())
+    with lock:
+        der = _load(path, spec)  # built by the thread we waited for
+        if der is not None:
+            return der
+        return _build_and_store(path, build)
+
+
+def _build_and_store(path: Path, build: Callable[[], object]):
     der = build()
     try:
         data = _dump(der)
