@@ -608,10 +608,12 @@ def _substituted(der: Derivation, values: tuple[tuple[str, float], ...], digits:
 
 
 def _substituted_equations(der, D, C, g, rep, printer) -> dict:
-    """Row k: Σ_j D_kj q̈_j + Σ_j C_kj q̇_j + g_k = τ_k with the numbers in.
+    """Row k: τ_k = Σ_j D_kj q̈_j + Σ_j C_kj q̇_j + g_k with the numbers in.
 
     The terms come in the order of the matrix form, not in sympy's sorted order: each D_kj
-    stays one factor in front of its q̈_j, then the C q̇ terms, then g.
+    stays one factor in front of its q̈_j, then the C q̇ terms, then g. τ on the left lets a
+    long row continue on the next line (``\\\\ &\\qquad + …``) at about :data:`LINE_LATEX`
+    characters of LaTeX, so that the equations fit a column.
     """
     qdd, qd = der.q_ddot, der.q_dot
     rows_n = der.mass_matrix.rows
@@ -628,8 +630,8 @@ def _substituted_equations(der, D, C, g, rep, printer) -> dict:
     for k in range(D.rows):
         parts = [_times(printer, D[k, j], names[qdd[j]]) for j in range(D.cols) if D[k, j] != 0]
         parts += [printer.doprint(C[k, j] * qd[j]) for j in range(C.cols) if C[k, j] != 0]
-        parts += [printer.doprint(g[k])] if g[k] != 0 else []
-        rows.append(_joined(parts) + " &= " + printer.doprint(tau[k]))
+        parts += [printer.doprint(t) for t in sp.Add.make_args(g[k]) if t != 0]
+        rows.append(printer.doprint(tau[k]) + " &= " + _joined(parts))
     return {
         "latex": r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
         "substituted": D.rows,
@@ -649,13 +651,24 @@ def _times(printer: LatexPrinter, coefficient: sp.Expr, symbol: str) -> str:
     return f"{text} {symbol}"
 
 
+LINE_LATEX = 140
+"""About this many characters of LaTeX per line of a substituted equation."""
+
+
 def _joined(parts: list[str]) -> str:
-    """Terms joined with + and −, as sympy prints a sum (``a - b``, not ``a + - b``)."""
+    """Terms joined with + and −, as sympy prints a sum (``a - b``, not ``a + - b``),
+    broken into lines of about :data:`LINE_LATEX` characters inside ``aligned``."""
     if not parts:
         return "0"
-    out = parts[0]
+    out, line = parts[0], len(parts[0])
     for p in parts[1:]:
-        out += f" - {p[2:]}" if p.startswith("- ") else f" + {p}"
+        term = f"- {p[2:]}" if p.startswith("- ") else f"+ {p}"
+        if line + len(term) > LINE_LATEX:
+            out += r" \\ &\qquad " + term
+            line = len(term)
+        else:
+            out += " " + term
+            line += len(term) + 1
     return out
 
 
