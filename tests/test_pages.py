@@ -34,6 +34,10 @@ needs_browser = pytest.mark.skipif(
 )
 
 
+# First visit of a system on a fresh cache derives it (the free body's export alone takes
+# seconds, ~6 s when two cores are busy): a generous wait for the page to say it is ready.
+READY_MS = 60_000
+
 # A full-page screenshot costs 2–4 s with the software-WebGL viewer on the page; these
 # two cover a small system and the large one (grouped sliders, long matrices).
 SCREENSHOTS = {"planar_elbow", "puma560"}
@@ -112,7 +116,7 @@ class _Page:
         self.page.goto(url, wait_until="domcontentloaded")
         # the page says when the session, sliders and stream are up, and when the
         # equations are on screen (body data attributes set by system.js)
-        self.page.wait_for_selector("body[data-ready][data-equations]", timeout=30_000)
+        self.page.wait_for_selector("body[data-ready][data-equations]", timeout=READY_MS)
         self.session = self.page.locator("body").get_attribute("data-session")
         self.base = url.split("/systems/")[0]
 
@@ -133,6 +137,7 @@ def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
         page = p.page
         n_params = len(spec.parameters)
         assert page.locator("#parameters input[type=range]").count() == n_params
+        assert page.locator("#inputs input[type=range]").count() == len(spec.inputs)
         # every slider has an accessible name (its <label for=…>)
         for name in [par.name for par in spec.parameters][:5]:
             assert page.locator(f"label[for='param-{name}']").count() == 1
@@ -192,6 +197,16 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
         )
         # D₁₁ = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2 cos q2) + I1 + I2 grows with m2 (Spong 6.4.2)
         assert float(numbers.get_attribute("data-d00")) > d00
+        # the equations with the numbers in follow the slider: d₁₁ = 1.304 + 0.64 cos q₂ at
+        # m2 = 0.8, and θ's entries l₁² m₂, lc₂² m₂, … (regressor and base set) move with it
+        params_now = "JSON.parse(document.getElementById('substituted').dataset.params || '{}')"
+        page.wait_for_function(f"{params_now}.m2 === {m2}", timeout=10_000)
+        d_latex = page.locator("#sub-D").inner_text()
+        assert f"{2 * m2 * 0.4:.4g}" in d_latex, d_latex  # 2 m₂ l₁ lc₂ cos q₂
+        theta = page.locator("#theta-table .theta-value")
+        values = [float(v) for v in theta.evaluate_all("cs => cs.map(c => c.dataset.value)")]
+        assert m2 in values  # θ₃ = l₁² m₂ with l₁ = 1
+        assert page.locator("#theta-base-table .theta-value").count() >= 4
         page.screenshot(path=str(_artifact("system-planar_elbow-m2.png")), full_page=True)
 
         link = page.locator("#share-link").get_attribute("href")
@@ -217,7 +232,7 @@ def test_page_weight_and_first_render(base_url: str, browser) -> None:
     session = None
     try:
         page.goto(f"{base_url}/systems/planar_elbow")
-        page.wait_for_selector("body[data-ready][data-equations]", timeout=30_000)
+        page.wait_for_selector("body[data-ready][data-equations]", timeout=READY_MS)
         session = page.locator("body").get_attribute("data-session")
         stats = page.evaluate(
             """() => {
@@ -259,7 +274,7 @@ def test_without_webgl_the_page_says_so_and_still_plots(base_url: str, browser) 
     session = None
     try:
         page.goto(f"{base_url}/systems/cartpole", wait_until="domcontentloaded")
-        page.wait_for_selector("body[data-ready][data-equations]", timeout=30_000)
+        page.wait_for_selector("body[data-ready][data-equations]", timeout=READY_MS)
         session = page.locator("body").get_attribute("data-session")
         assert page.locator("#viewer .no-webgl").is_visible()
         assert "no WebGL" in page.locator("#viewer").inner_text()
@@ -267,9 +282,106 @@ def test_without_webgl_the_page_says_so_and_still_plots(base_url: str, browser) 
         # the simulation and its plots go on without the 3D view
         page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0.2")
         assert page.locator(".katex").count() > 10
-        page.screenshot(path=str(_artifact("system-cartpole-no-webgl.png")))
+        # in place of the animation: a computed trajectory of the same system, 10 s
+        page.wait_for_function("Number(document.getElementById('live').dataset.computed) > 9.9")
+        assert page.locator("#computed-plot-q .u-wrap").count() == 1
+        assert "Computed trajectory" in page.locator("#computed-note").inner_text()
+        page.screenshot(path=str(_artifact("system-cartpole-no-webgl.png")), full_page=True)
         assert errors == [], errors
     finally:
         page.close()
         if session:
             httpx.delete(f"{base_url}/api/sessions/{session}", timeout=10)
+
+
+@needs_npm
+@needs_browser
+def test_input_slider_range_power_work_and_share_link_round_trip(base_url: str, browser) -> None:
+    """Cart-pole: the force slider spans the declared [−10, 10] N; a constant force shows
+    its work beside the energy, with E − E₀ − W ≈ 0; inputs and speed survive the link."""
+    p = _Page(browser, f"{base_url}/systems/cartpole")
+    page = p.page
+    try:
+        force = page.locator("#input-f")
+        assert page.locator("label[for='input-f']").count() == 1
+        assert force.get_attribute("data-value") == "0"
+        force.focus()
+        page.keyboard.press("End")
+        assert force.get_attribute("data-value") == "10"
+        page.keyboard.press("Home")
+        assert force.get_attribute("data-value") == "-10"
+        for _ in range(130):  # −10 + 130 × 0.1 = 3 N, by keyboard (one step per press)
+            page.keyboard.press("ArrowRight")
+        assert float(force.get_attribute("data-value")) == 3.0
+        page.locator("#speed").select_option("0.5")
+        # the session gets the force: work grows, and the balance holds to the integrator
+        page.wait_for_function(
+            "Number(document.getElementById('work-total').dataset.value) > 0.05", timeout=10_000
+        )
+        balance = float(page.locator("#energy-balance").get_attribute("data-value"))
+        work = float(page.locator("#work-total").get_attribute("data-value"))
+        assert abs(balance) < 1e-6 * max(1.0, work), (balance, work)
+        state = httpx.get(f"{base_url}/api/sessions/{p.session}", timeout=10).json()
+        assert state["input"] == {"type": "constant", "values": [3.0]} and state["speed"] == 0.5
+
+        link = page.locator("#share-link").get_attribute("href")
+        assert link and "u=3" in link and "speed=0.5" in link, link
+        q = _Page(browser, link)
+        try:
+            assert q.page.locator("#input-f").get_attribute("data-value") == "3"
+            assert q.page.locator("#speed").input_value() == "0.5"
+            assert q.page.locator("#share-link").get_attribute("href") == link
+            again = httpx.get(f"{base_url}/api/sessions/{q.session}", timeout=10).json()
+            assert again["input"] == {"type": "constant", "values": [3.0]}
+            assert again["speed"] == 0.5
+            assert q.errors == [], q.errors
+        finally:
+            q.close()
+        page.screenshot(path=str(_artifact("system-cartpole-force.png")), full_page=True)
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
+def test_without_a_session_the_page_plots_a_computed_trajectory(base_url: str, browser) -> None:
+    """The server refuses the session (as when too many are open): the page says so and
+    plots a trajectory from POST /simulate, recomputed when a parameter slider moves."""
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.route(
+        "**/api/sessions",
+        lambda route: (
+            route.fulfill(
+                status=429, content_type="application/json", body='{"detail": "too many sessions"}'
+            )
+            if route.request.method == "POST"
+            else route.continue_()
+        ),
+    )
+    try:
+        page.goto(f"{base_url}/systems/inverted_pendulum?q0=0.2", wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-ready][data-equations]", timeout=READY_MS)
+        assert page.locator("body").get_attribute("data-session") is None
+        viewer = page.locator("#viewer")
+        assert "No live simulation" in viewer.inner_text()
+        assert "too many sessions" in viewer.inner_text()
+        page.wait_for_function("Number(document.getElementById('live').dataset.computed) > 9.9")
+        first = page.locator("#computed-energy-total").inner_text()
+        # the numbers view shows the initial state; the equations with the numbers in work
+        page.wait_for_function("document.getElementById('numbers').dataset.d00 !== undefined")
+        assert page.locator("#sub-g .katex").count() == 1
+        slider = page.locator("#param-m")
+        slider.focus()
+        for _ in range(10):
+            page.keyboard.press("ArrowRight")
+        page.wait_for_function(
+            f"document.getElementById('computed-energy-total').textContent !== '{first}'",
+            timeout=10_000,
+        )
+        page.screenshot(path=str(_artifact("system-inverted_pendulum-no-session.png")))
+        assert errors == [], errors
+    finally:
+        page.close()

@@ -1,38 +1,60 @@
 // The "live" column of a system: the 3D view of a session, playback controls, one slider
 // per parameter, input and initial coordinate, the plots and numbers that follow the
-// session stream, and the share link. The system page and the lesson pages both mount it:
+// session stream, the equations with the numbers in, the regressor, and the share link.
+// The system page and the lesson pages both mount it:
 //
-//   const live = await mountLive(root, system, { params, q0, shareBase });
+//   const live = await mountLive(root, system, { params, q0, input, speed, shareBase });
 //   live.session;   // the session the column drives (null if it could not start)
 //   live.close();   // end the session and the stream
+//
+// Without WebGL, or when no session can be started, the column still works: a trajectory
+// computed by POST /simulate for the current settings is plotted in place of the 3D view
+// (and recomputed when a slider moves), and the column says so.
 //
 // The column's element ids (#viewer, #parameters, #param-m2, #plots, #numbers, …) are
 // the page's: mount one live column per page.
 
-import { ApiError, createSession, endSession, openStream, patchSession } from "./api.js";
+import {
+  ApiError,
+  createSession,
+  endSession,
+  getDerivation,
+  openStream,
+  patchSession,
+  postSimulate,
+} from "./api.js";
 import { el, throttle } from "./dom.js";
 import { createNumbers } from "./numbers.js";
 import { createPlots } from "./plots.js";
+import { createRegressor } from "./regressor.js";
 import { shareUrl } from "./share.js";
 import { parameterSliders, slider } from "./sliders.js";
+import { createSubstituted } from "./substituted.js";
 import { controls, showViewer } from "./viewer.js";
 
-// Constant inputs: no range in the API (an input is not a parameter), so ± this in SI.
-const INPUT_LIMIT = 20;
 // Sliders send changes at most this often; the session applies each one live.
 const PATCH_MS = 80;
+// The computed trajectory (no 3D view): this long, this many samples, redone at most
+// this often while a slider moves.
+const COMPUTED = { duration: 10, dt: 1e-3, samples: 600 };
+const COMPUTE_MS = 300;
 
 /**
  * @typedef {{name: string, latex: string, unit: string, description?: string}} Coordinate
  * @typedef {{name: string, latex: string, unit: string, description?: string,
  *   default: number, min: number | null, max: number | null}} Parameter
+ * @typedef {{name: string, latex: string, unit: string, description?: string,
+ *   min?: number, max?: number}} Input
  * @typedef {{id: string, title: string, coordinates: Coordinate[], parameters: Parameter[],
- *   inputs: {name: string, latex: string, unit: string}[]}} System
+ *   inputs: Input[]}} System
  * @typedef {{
  *   params?: Record<string, number>,
  *   q0?: number[] | null,
  *   qd0?: number[] | null,
+ *   input?: number[] | null,
+ *   speed?: number | null,
  *   shareBase?: string,
+ *   derivation?: object | Promise<object>,
  *   onError?: (where: string, err: Error) => void,
  * }} LiveOptions
  * @typedef {{session: any, close: () => void}} Live
@@ -43,6 +65,26 @@ function coordinateRange(c) {
   if (c.unit === "rad") return [-Math.PI, Math.PI];
   if (c.unit === "m") return [-2, 2];
   return [-1, 1];
+}
+
+/** A round slider step giving about 200 positions over `span`: 0.1, 0.2, 0.5, 1, … */
+function niceStep(span) {
+  const raw = span / 200;
+  const decade = 10 ** Math.floor(Math.log10(raw));
+  return [1, 2, 5, 10].map((k) => k * decade).find((s) => s >= raw * (1 - 1e-9)) ?? raw;
+}
+
+/**
+ * The state a simulation starts from when no session says it: zeros, and the identity
+ * for a unit quaternion (four dimensionless coordinates, the free body's (qw, qx, qy, qz)),
+ * whose twist then has one component fewer than the coordinates.
+ * @param {Coordinate[]} coordinates
+ */
+function restState(coordinates) {
+  const q = coordinates.map(() => 0);
+  const quaternion = coordinates.filter((c) => c.unit === "-").length === 4;
+  if (quaternion) q[coordinates.findIndex((c) => c.unit === "-")] = 1;
+  return { q, qd: Array(coordinates.length - (quaternion ? 1 : 0)).fill(0) };
 }
 
 /** One collapsible panel of the column; `box` is where its widget goes. */
@@ -66,22 +108,27 @@ function errorBox(root) {
  * Build the live column inside `root` and start its session.
  *
  * `params` overrides the defaults (unknown names are the server's to refuse), `q0`/`qd0`
- * the initial state; `shareBase` is the URL the share link starts with (the page's own
- * address without its query, by default). Resolves once the session is up and the
- * stream is open; `root.dataset.ready` says so too, and `root.dataset.t` follows the
- * simulated time.
+ * the initial state, `input` the constant inputs u (one per `system.inputs`), `speed` the
+ * time scale; `shareBase` is the URL the share link starts with (the page's own address
+ * without its query, by default); `derivation` (or a promise of it) saves fetching it
+ * again for the regressor view. Resolves once the session is up and its stream open (or
+ * the computed trajectory asked for); `root.dataset.ready` says so too, `root.dataset.t`
+ * follows the simulated time and `root.dataset.computed` the computed trajectory's end.
  * @param {HTMLElement} root
  * @param {System} system
  * @param {LiveOptions} [options]
  * @returns {Promise<Live>}
  */
 export async function mountLive(root, system, options = {}) {
-  const { q0: q0Given = null, qd0: qd0Given = null } = options;
   const shareBase = options.shareBase ?? `${location.origin}${location.pathname}`;
-  const n = system.coordinates.length;
+  const m = system.inputs.length;
   /** @type {Record<string, number>} */
   const params = Object.fromEntries(system.parameters.map((p) => [p.name, p.default]));
   Object.assign(params, options.params || {});
+  const inputs = options.input?.length === m ? [...options.input] : system.inputs.map(() => 0);
+  let speed = options.speed ?? 1;
+  const inputBody = () =>
+    inputs.every((u) => u === 0) ? { type: "none" } : { type: "constant", values: [...inputs] };
 
   const boxes = {
     viewer: el(
@@ -101,6 +148,8 @@ export async function mountLive(root, system, options = {}) {
     state: el("div", { id: "initial-state" }),
     plots: el("div", { id: "plots" }),
     numbers: el("div", { id: "numbers" }),
+    substituted: el("div", { id: "substituted" }),
+    regressor: el("div", { id: "regressor" }, el("p", { class: "muted", text: "Deriving…" })),
     share: /** @type {HTMLAnchorElement} */ (el("a", { id: "share-link", href: "", text: "…" })),
   };
   root.setAttribute("aria-busy", "true");
@@ -109,51 +158,139 @@ export async function mountLive(root, system, options = {}) {
     boxes.controls,
     boxes.warning,
     panel("Parameters", boxes.parameters),
-    panel("Inputs (constant)", boxes.inputs),
+    panel(m ? "Inputs (constant)" : "Inputs", boxes.inputs),
     panel("Initial state (restarts the motion)", boxes.state, { open: false }),
     panel("Plots", boxes.plots),
     panel("Numbers at the live state", boxes.numbers),
+    panel("The equations with the numbers in", boxes.substituted),
+    panel("Regressor: τ = Y(q, q̇, q̈) θ", boxes.regressor, { open: false }),
     el("p", { class: "share" }, "Link to this view: ", boxes.share),
   );
   const report = options.onError ?? errorBox(root);
 
-  let session;
+  // --- what needs no session: the substituted equations and the regressor ------------
+  /** @type {ReturnType<typeof createRegressor> | null} */
+  let regressor = null;
+  let lastAnswer = null;
+  const substituted = createSubstituted(boxes.substituted, system.id, {
+    onAnswer: (answer) => {
+      lastAnswer = answer;
+      regressor?.update(answer);
+    },
+  });
+  substituted.update(params);
+  Promise.resolve(options.derivation ?? getDerivation(system.id))
+    .then((derivation) => {
+      regressor = createRegressor(boxes.regressor, /** @type {any} */ (derivation));
+      if (lastAnswer) regressor.update(lastAnswer);
+    })
+    .catch((err) => {
+      boxes.regressor.replaceChildren(el("p", { class: "muted", text: `Unavailable: ${err.message}` }));
+    });
+
+  // --- the session ----------------------------------------------------------------------
+  let session = null;
+  /** @type {Error | null} */
+  let noSession = null;
   try {
     session = await createSession({
       system: system.id,
       params: options.params || {},
-      ...(q0Given ? { q0: q0Given } : {}),
-      ...(qd0Given ? { qd0: qd0Given } : {}),
+      ...(options.q0 ? { q0: options.q0 } : {}),
+      ...(options.qd0 ? { qd0: options.qd0 } : {}),
+      ...(m && inputs.some((u) => u !== 0) ? { input: inputBody() } : {}),
+      speed,
     });
   } catch (err) {
-    report("Could not start the simulation", err);
-    root.setAttribute("aria-busy", "false");
-    return { session: null, close() {} };
+    noSession = err;
   }
-  root.dataset.session = session.id; // lets tests and tools find (and end) it
-  const q0 = [...session.q0];
-  const qd0 = [...session.qd0];
+  const rest = restState(system.coordinates);
+  const q0 = session ? [...session.q0] : options.q0 ? [...options.q0] : rest.q;
+  const qd0 = session ? [...session.qd0] : options.qd0 ? [...options.qd0] : rest.qd;
+  if (session) root.dataset.session = session.id; // lets tests and tools find (and end) it
 
-  showViewer(boxes.viewer, session, system.title);
-  const plots = createPlots(boxes.plots, system.coordinates);
+  const live = session !== null && showViewer(boxes.viewer, session, system.title);
+  const plots = createPlots(boxes.plots, system.coordinates, { inputs: m > 0 });
   const numbers = createNumbers(boxes.numbers, system.id);
   const onError = (err) => report("The simulation refused a change", err);
-  controls(boxes.controls, session, { onReset: () => plots.clear(), onError });
+
+  // --- the computed trajectory, where there is no 3D view -------------------------------
+  /** @type {(() => void) | null} */
+  let recompute = null;
+  /** @type {ReturnType<typeof createPlots> | null} */
+  let computed = null;
+  if (!live) {
+    const note = el("p", { class: "muted computed-note", id: "computed-note" });
+    const figure = el("div", { class: "computed", id: "computed" });
+    if (!session) {
+      boxes.viewer.replaceChildren(
+        el(
+          "div",
+          { class: "status error no-webgl no-session", role: "status" },
+          el("strong", { text: "No live simulation: " }),
+          `${noSession?.message || "the session could not start"}. Below: a computed ` +
+            "trajectory for the current settings (recomputed when a slider moves).",
+        ),
+      );
+      boxes.controls.hidden = true;
+      boxes.plots.replaceChildren(
+        el("p", { class: "muted", text: "No live simulation: see the computed trajectory above." }),
+      );
+    }
+    boxes.viewer.append(note, figure);
+    computed = createPlots(figure, system.coordinates, { prefix: "computed-", inputs: m > 0 });
+    let ask = 0;
+    recompute = throttle(async () => {
+      const mine = ++ask;
+      note.textContent = `Computing ${COMPUTED.duration} s of motion…`;
+      try {
+        const tr = await postSimulate(system.id, {
+          params: { ...params },
+          q0,
+          qd0,
+          ...COMPUTED,
+          input: inputBody(),
+        });
+        if (mine !== ask) return;
+        computed.load(tr);
+        const end = tr.t[tr.t.length - 1];
+        note.textContent =
+          `Computed trajectory: ${end.toFixed(1)} s from the initial state, RK4 at ` +
+          `${tr.dt * 1e3} ms` + (tr.warning ? ` — ${tr.warning}` : "");
+        root.dataset.computed = String(end);
+        if (!session) numbers.update({ q: q0, qd: qd0 }, params);
+      } catch (err) {
+        if (mine === ask) note.textContent = `No computed trajectory: ${err.message}`;
+      }
+    }, COMPUTE_MS);
+    recompute();
+  }
 
   const updateShare = () => {
-    const url = shareUrl(shareBase, system.parameters, params, q0, qd0);
+    const url = shareUrl(shareBase, system.parameters, params, q0, qd0, { input: inputs, speed });
     boxes.share.href = url;
     boxes.share.textContent = url;
   };
   updateShare();
+  if (session) {
+    controls(boxes.controls, session, {
+      onReset: () => plots.clear(),
+      onSpeed: (s) => {
+        speed = s;
+        updateShare();
+      },
+      onError,
+    });
+  }
 
+  // --- sliders --------------------------------------------------------------------------
   // Several slider moves inside one interval are merged into one PATCH.
   /** @type {Record<string, number>} */
   let changed = {};
   const sendParams = throttle(() => {
     const body = changed;
     changed = {};
-    patchSession(session.id, { params: body }).catch(onError);
+    if (session) patchSession(session.id, { params: body }).catch(onError);
   }, PATCH_MS);
   parameterSliders(boxes.parameters, system.parameters, params, (name, value) => {
     params[name] = value;
@@ -161,52 +298,53 @@ export async function mountLive(root, system, options = {}) {
     plots.restartDrift();
     updateShare();
     sendParams();
+    substituted.update(params);
+    recompute?.();
   });
 
-  const inputs = system.inputs.map(() => 0);
   const sendInput = throttle(() => {
-    const zero = inputs.every((u) => u === 0);
-    patchSession(session.id, {
-      input: zero ? { type: "none" } : { type: "constant", values: inputs },
-    }).catch(onError);
+    if (session) patchSession(session.id, { input: inputBody() }).catch(onError);
   }, PATCH_MS);
   boxes.inputs.replaceChildren(
-    ...system.inputs.map(
-      (u, i) =>
-        slider(
-          { ...u, min: -INPUT_LIMIT, max: INPUT_LIMIT, step: 0.1, value: 0 },
-          "input",
-          (_, value) => {
-            inputs[i] = value;
-            plots.restartDrift();
-            sendInput();
-          },
-        ).element,
-    ),
+    ...system.inputs.map((u, i) => {
+      const min = u.min ?? -20;
+      const max = u.max ?? 20;
+      return slider(
+        { ...u, min, max, step: niceStep(max - min), value: inputs[i] },
+        "input",
+        (_, value) => {
+          inputs[i] = value;
+          plots.restartDrift();
+          updateShare();
+          sendInput();
+          recompute?.();
+        },
+      ).element;
+    }),
   );
-  if (!system.inputs.length) boxes.inputs.append(el("p", { class: "muted", text: "No inputs." }));
+  if (!m) boxes.inputs.append(el("p", { class: "muted", text: "No inputs." }));
 
   // Initial state: dimensionless coordinates (the free body's quaternion) keep the
   // server's value, since a slider per component would break its unit length.
   const sendState = throttle(() => {
-    patchSession(session.id, { q0, qd0 }).catch(onError);
+    if (session) patchSession(session.id, { q0, qd0 }).catch(onError);
   }, PATCH_MS);
+  const onState = () => {
+    updateShare();
+    sendState();
+    recompute?.();
+  };
   system.coordinates.forEach((c, i) => {
     if (c.unit === "-") return;
     const [min, max] = coordinateRange(c);
-    const s = slider(
-      { ...c, latex: `${c.latex}(0)`, min, max, value: q0[i] },
-      "q0",
-      (_, value) => {
-        q0[i] = value;
-        updateShare();
-        sendState();
-      },
-    );
+    const s = slider({ ...c, latex: `${c.latex}(0)`, min, max, value: q0[i] }, "q0", (_, value) => {
+      q0[i] = value;
+      onState();
+    });
     boxes.state.append(s.element);
   });
   // q̇(0) only where q̇ is dq/dt (not the free body's twist, which has its own length)
-  if (qd0.length === n) {
+  if (qd0.length === system.coordinates.length) {
     system.coordinates.forEach((c, i) => {
       const unit = c.unit === "-" || !c.unit ? "1/s" : `${c.unit}/s`;
       const s = slider(
@@ -214,33 +352,38 @@ export async function mountLive(root, system, options = {}) {
         "qd0",
         (_, value) => {
           qd0[i] = value;
-          updateShare();
-          sendState();
+          onState();
         },
       );
       boxes.state.append(s.element);
     });
   }
 
-  const stream = openStream(
-    session.stream_url,
-    (state) => {
-      plots.push(state);
-      numbers.update(state, params);
-      root.dataset.t = String(state.t);
-      if (state.warning) boxes.warning.textContent = state.warning;
-    },
-    (event) => {
-      if (event.code === 4404) report("The simulation ended", new ApiError("session expired", 404));
-    },
-  );
+  // --- the stream -------------------------------------------------------------------------
+  let stream = null;
+  if (session) {
+    stream = openStream(
+      session.stream_url,
+      (state) => {
+        plots.push(state);
+        numbers.update(state, params);
+        root.dataset.t = String(state.t);
+        if (state.warning) boxes.warning.textContent = state.warning;
+      },
+      (event) => {
+        if (event.code === 4404) report("The simulation ended", new ApiError("session expired", 404));
+      },
+    );
+  }
   let closed = false;
   const close = () => {
     if (closed) return;
     closed = true;
     removeEventListener("pagehide", close);
-    stream.close();
-    endSession(session.id);
+    stream?.close();
+    if (session) endSession(session.id);
+    plots.destroy();
+    computed?.destroy();
   };
   addEventListener("pagehide", close);
   root.setAttribute("aria-busy", "false");

@@ -1,80 +1,139 @@
-// Live plots of the session stream with uPlot (npm, served at /vendor/uplot): q(t) and
-// the energies T, V, T + V, with the energy drift as a number.
+// Plots with uPlot (npm, served at /vendor/uplot): q(t), the energies T, V, T + V with the
+// energy drift as a number, and — for a system with inputs — the input power P = τᵀq̇ and
+// its work W = ∫P dt beside E − E₀, so the energy balance E(t) − E(0) = W(t) is visible,
+// with its residual as a number. Fed live from the session stream (`push`) or with a
+// whole computed trajectory (`load`, from POST /simulate).
 
 import uPlot from "uplot";
 import { el, formatNumber } from "./dom.js";
 
 // 10 s of history at the 60 Hz display rate: enough to see a swing, cheap to redraw.
 const KEEP = 600;
+const HEIGHT = 180;
+// With no input P = W = 0 and E − E₀ is the integrator's 1e-9 J: a y axis at least this
+// tall keeps that noise flat instead of magnifying it to the whole chart.
+const MIN_SPAN = 0.2;
 const COLORS = ["#3b4fd8", "#d8573b", "#2f9e44", "#ae3ec9", "#f08c00", "#1098ad", "#495057"];
+
+/**
+ * @typedef {{t: number, q: number[], kinetic_energy: number | null,
+ *   potential_energy: number | null, power?: number | null, work?: number | null}} State
+ * @typedef {{t: number[], q: number[][], kinetic_energy: number[], potential_energy: number[],
+ *   power?: number[], work?: number[]}} Trajectory
+ */
+
+/** A uPlot range function: the data's range, widened to at least `span` about its middle. */
+function atLeast(span) {
+  return (_u, min, max) => {
+    if (min === null || max === null) return [-span / 2, span / 2];
+    const mid = (min + max) / 2;
+    const half = Math.max(((max - min) / 2) * 1.1, span / 2);
+    return [mid - half, mid + half];
+  };
+}
 
 /**
  * @param {HTMLElement} container
  * @param {{name: string, latex: string, unit: string}[]} coordinates
+ * @param {{prefix?: string, inputs?: boolean}} [options]  `prefix` keeps the element ids of
+ *   a second set of plots apart (ids are `${prefix}plot-q`, …); `inputs` adds the power chart
  */
-export function createPlots(container, coordinates) {
-  const qBox = el("figure", { class: "plot", id: "plot-q" });
-  const eBox = el("figure", { class: "plot", id: "plot-energy" });
-  const drift = el("output", { class: "drift", id: "energy-drift", text: "—" });
-  const energyNow = el("output", { class: "energy-now", id: "energy-total", text: "—" });
+export function createPlots(container, coordinates, { prefix = "", inputs = false } = {}) {
+  const id = (name) => `${prefix}${name}`;
+  const qBox = el("figure", { class: "plot", id: id("plot-q") });
+  const eBox = el("figure", { class: "plot", id: id("plot-energy") });
+  const pBox = inputs ? el("figure", { class: "plot", id: id("plot-power") }) : null;
+  const drift = el("output", { class: "drift", id: id("energy-drift"), text: "—" });
+  const energyNow = el("output", { class: "energy-now", id: id("energy-total"), text: "—" });
+  const balance = el("output", { class: "balance", id: id("energy-balance"), text: "—" });
+  const workNow = el("output", { class: "work-now", id: id("work-total"), text: "—" });
   container.replaceChildren(
     qBox,
     eBox,
+    pBox,
     el(
       "p",
       { class: "drift-row" },
       el("span", { text: "T + V = " }),
       energyNow,
-      el("span", { text: " J · drift |ΔE| / E₀ since the last change: " }),
+      el("span", {
+        // with inputs the energy changes by their work: the drift is that of E − W
+        text: ` J · drift ${inputs ? "|ΔE − ΔW|" : "|ΔE|"} / E₀ since the last change: `,
+      }),
       drift,
     ),
+    inputs
+      ? el(
+          "p",
+          { class: "drift-row" },
+          el("span", { text: "Work of the inputs W = " }),
+          workNow,
+          el("span", { text: " J · energy balance (E − E₀) − (W − W₀) = " }),
+          balance,
+          el("span", { text: " J" }),
+        )
+      : null,
   );
 
   const width = () => Math.max(260, Math.floor(container.clientWidth || 400));
-  /** @type {number[][]} */
-  let qData = [[], ...coordinates.map(() => [])];
-  /** @type {number[][]} */
-  let eData = [[], [], [], []];
+  const empty = (k) => Array.from({ length: k }, () => /** @type {number[]} */ ([]));
+  let qData = empty(coordinates.length + 1);
+  let eData = empty(4);
+  let pData = empty(4); // t, P, W, E − E₀ (shifted to W at the reference point)
   const axis = { stroke: "#555", grid: { stroke: "#eee" }, ticks: { stroke: "#ddd" } };
   /**
-   * The options both charts share; only the title and the series differ.
+   * The options all charts share; only the title and the series differ.
    * @param {string} title
    * @param {object[]} series the y series (t is prepended)
+   * @param {object} [y] options of the y scale
    */
-  const options = (title, series) => ({
+  const options = (title, series, y = {}) => ({
     title,
     width: width(),
-    height: 180,
-    scales: { x: { time: false } },
+    height: HEIGHT,
+    scales: { x: { time: false }, y },
     // values under the cursor only: with no cursor, a live legend shows "--"
     legend: { live: false },
     axes: [{ ...axis, label: "t (s)" }, { ...axis }],
     series: [{ label: "t" }, ...series],
   });
+  const line = (label, stroke, width = 1.5) => ({ label, stroke, width });
   const qPlot = new uPlot(
     options(
       "Coordinates q(t)",
-      coordinates.map((c, i) => ({
-        // uPlot legends are plain text: the coordinate's name, not its LaTeX
-        label: c.name + (c.unit && c.unit !== "-" ? ` (${c.unit})` : ""),
-        stroke: COLORS[i % COLORS.length],
-        width: 1.5,
-      })),
+      // uPlot legends are plain text: the coordinate's name, not its LaTeX
+      coordinates.map((c, i) =>
+        line(c.name + (c.unit && c.unit !== "-" ? ` (${c.unit})` : ""), COLORS[i % COLORS.length]),
+      ),
     ),
     /** @type {any} */ (qData),
     qBox,
   );
   const ePlot = new uPlot(
     options("Energies (J)", [
-      { label: "T", stroke: COLORS[0], width: 1.5 },
-      { label: "V", stroke: COLORS[1], width: 1.5 },
-      { label: "T + V", stroke: "#111", width: 2 },
+      line("T", COLORS[0]),
+      line("V", COLORS[1]),
+      line("T + V", "#111", 2),
     ]),
     /** @type {any} */ (eData),
     eBox,
   );
+  const pPlot = pBox
+    ? new uPlot(
+        options("Inputs: power and work", [
+          line("P (W)", COLORS[3]),
+          line("W (J)", COLORS[2], 2),
+          // dashed over W: where the balance holds the two lines are one
+          { ...line("E − E₀ (J)", "#111", 1.5), dash: [6, 4] },
+        ], { range: atLeast(MIN_SPAN) }),
+        /** @type {any} */ (pData),
+        pBox,
+      )
+    : null;
 
+  // reference point of the drift and of the balance: the first state after a change
   let e0 = NaN;
+  let w0 = 0;
   let maxT = 0;
   let worst = 0;
   let lastT = -Infinity;
@@ -84,11 +143,20 @@ export function createPlots(container, coordinates) {
     dirty = false;
     qPlot.setData(/** @type {any} */ (qData));
     ePlot.setData(/** @type {any} */ (eData));
+    pPlot?.setData(/** @type {any} */ (pData));
+  }
+  function schedule() {
+    if (!dirty) {
+      dirty = true;
+      requestAnimationFrame(draw);
+    }
   }
 
   function clear() {
-    qData = [[], ...coordinates.map(() => [])];
-    eData = [[], [], [], []];
+    qData = empty(coordinates.length + 1);
+    eData = empty(4);
+    pData = empty(4);
+    lastT = -Infinity;
     restartDrift();
   }
 
@@ -98,46 +166,90 @@ export function createPlots(container, coordinates) {
     maxT = 0;
     worst = 0;
     drift.textContent = "—";
+    balance.textContent = "—";
   }
 
-  new ResizeObserver(() => {
-    qPlot.setSize({ width: width(), height: 180 });
-    ePlot.setSize({ width: width(), height: 180 });
-  }).observe(container);
+  /** Add one sample; returns nothing, the charts redraw on the next animation frame. */
+  function add(t, q, T, V, P, W) {
+    qData[0].push(t);
+    coordinates.forEach((_, i) => qData[i + 1].push(q[i]));
+    const E = T === null || V === null ? null : T + V;
+    eData[0].push(t);
+    eData[1].push(T);
+    eData[2].push(V);
+    eData[3].push(E);
+    if (E !== null && Number.isNaN(e0)) {
+      e0 = E;
+      w0 = W ?? 0;
+    }
+    pData[0].push(t);
+    pData[1].push(P ?? null);
+    pData[2].push(W ?? null);
+    pData[3].push(E === null ? null : E - e0 + w0);
+    if (E === null) return;
+    energyNow.textContent = formatNumber(E);
+    maxT = Math.max(maxT, Math.abs(T));
+    // relative to the larger of |E₀| and T: E₀ may be ~0 for a mass released at V = 0
+    const scale = Math.max(Math.abs(e0), maxT, 1e-12);
+    const hasWork = W !== null && W !== undefined;
+    const residual = E - e0 - (hasWork ? W - w0 : 0);
+    worst = Math.max(worst, Math.abs(residual) / scale);
+    drift.textContent = worst.toExponential(1);
+    if (hasWork) {
+      workNow.textContent = formatNumber(W);
+      balance.textContent = Math.abs(residual) < 1e-300 ? "0" : residual.toExponential(1);
+      balance.dataset.value = String(residual);
+      workNow.dataset.value = String(W);
+    }
+  }
+
+  const resize = new ResizeObserver(() => {
+    for (const plot of [qPlot, ePlot, pPlot]) plot?.setSize({ width: width(), height: HEIGHT });
+  });
+  resize.observe(container);
 
   return {
     restartDrift,
     clear,
-    /** One stream message `{t, q, kinetic_energy, potential_energy, …}`. */
-    push(state) {
+    /** One stream message `{t, q, kinetic_energy, potential_energy, power, work, …}`. */
+    push(/** @type {State} */ state) {
       if (state.t < lastT) clear(); // a reset restarts time
       lastT = state.t;
-      const T = state.kinetic_energy;
-      const V = state.potential_energy;
-      qData[0].push(state.t);
-      coordinates.forEach((_, i) => qData[i + 1].push(state.q[i]));
-      eData[0].push(state.t);
-      eData[1].push(T);
-      eData[2].push(V);
-      const E = T === null || V === null ? null : T + V;
-      eData[3].push(E);
+      add(
+        state.t,
+        state.q,
+        state.kinetic_energy,
+        state.potential_energy,
+        state.power,
+        state.work,
+      );
       if (qData[0].length > KEEP) {
         qData = qData.map((s) => s.slice(-KEEP));
         eData = eData.map((s) => s.slice(-KEEP));
+        pData = pData.map((s) => s.slice(-KEEP));
       }
-      if (E !== null) {
-        energyNow.textContent = formatNumber(E);
-        if (Number.isNaN(e0)) e0 = E;
-        maxT = Math.max(maxT, Math.abs(T));
-        // relative to the larger of |E₀| and T: E₀ may be ~0 for a mass released at V = 0
-        const scale = Math.max(Math.abs(e0), maxT, 1e-12);
-        worst = Math.max(worst, Math.abs(E - e0) / scale);
-        drift.textContent = worst.toExponential(1);
-      }
-      if (!dirty) {
-        dirty = true;
-        requestAnimationFrame(draw);
-      }
+      schedule();
+    },
+    /** A whole computed trajectory (POST /simulate) replaces what is shown. */
+    load(/** @type {Trajectory} */ tr) {
+      clear();
+      tr.t.forEach((t, k) =>
+        add(
+          t,
+          tr.q[k],
+          tr.kinetic_energy[k],
+          tr.potential_energy[k],
+          tr.power?.[k],
+          tr.work?.[k],
+        ),
+      );
+      lastT = Infinity; // a loaded trajectory is not extended by push
+      schedule();
+    },
+    /** Stop following the size of the container (the column is being taken down). */
+    destroy() {
+      resize.disconnect();
+      for (const plot of [qPlot, ePlot, pPlot]) plot?.destroy();
     },
   };
 }

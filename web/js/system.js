@@ -51,10 +51,15 @@ async function main() {
     })
     .catch((err) => fail("Could not load the derivation", err));
 
-  const shared = readShared(location.search, system.parameters, system.coordinates.length);
-  const live = await mountLive($("live"), system, { ...shared, onError: fail });
-  if (!live.session) return; // `fail` has said why
-  document.body.dataset.session = live.session.id;
+  const n = system.coordinates.length;
+  const shared = readShared(location.search, system.parameters, n, system.inputs.length);
+  const live = await mountLive($("live"), system, {
+    ...shared,
+    derivation: derivationP,
+    onError: fail,
+  });
+  // without a session the column plots a computed trajectory and says so itself
+  if (live.session) document.body.dataset.session = live.session.id;
   $("page-status").hidden = true;
   document.body.dataset.ready = "true";
 }

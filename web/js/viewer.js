@@ -14,10 +14,12 @@ export function hasWebGL() {
 }
 
 /**
- * Put the viewer (or a message saying why there is none) into `box`.
+ * Put the viewer (or a message saying why there is none) into `box`. Returns whether
+ * the 3D view is there; without WebGL `box` holds the message and room for more below it.
  * @param {HTMLElement} box
  * @param {{viewer_url: string}} session
  * @param {string} title
+ * @returns {boolean}
  */
 export function showViewer(box, session, title) {
   if (!hasWebGL()) {
@@ -27,10 +29,11 @@ export function showViewer(box, session, title) {
         { class: "status error no-webgl", role: "status" },
         el("strong", { text: "No 3D view: " }),
         "this browser has no WebGL. The simulation still runs — the plots and numbers " +
-          "below follow it — but the animation cannot be drawn here.",
+          "below follow it — and here is a computed trajectory for the current settings " +
+          "instead of the animation.",
       ),
     );
-    return;
+    return false;
   }
   box.replaceChildren(
     el("iframe", {
@@ -40,15 +43,17 @@ export function showViewer(box, session, title) {
       loading: "eager",
     }),
   );
+  return true;
 }
 
 /**
  * Play / pause, reset and speed buttons for a session.
  * @param {HTMLElement} container
  * @param {{id: string, running: boolean, speed: number}} session
- * @param {{onReset?: () => void, onError: (err: Error) => void}} hooks
+ * @param {{onReset?: () => void, onSpeed?: (speed: number) => void,
+ *   onError: (err: Error) => void}} hooks
  */
-export function controls(container, session, { onReset, onError }) {
+export function controls(container, session, { onReset, onSpeed, onError }) {
   let running = session.running;
   const play = el("button", { type: "button", id: "play", class: "primary" });
   const showPlay = () => {
@@ -75,7 +80,9 @@ export function controls(container, session, { onReset, onError }) {
     }
   });
   const speed = /** @type {HTMLSelectElement} */ (el("select", { id: "speed" }));
-  for (const s of [0.1, 0.25, 0.5, 1, 2, 4]) {
+  const speeds = [0.1, 0.25, 0.5, 1, 2, 4];
+  if (!speeds.includes(session.speed)) speeds.push(session.speed); // from a share link
+  for (const s of speeds.sort((a, b) => a - b)) {
     const option = el("option", { value: String(s), text: `${s}×` });
     if (s === session.speed) option.setAttribute("selected", "");
     speed.append(option);
@@ -83,6 +90,7 @@ export function controls(container, session, { onReset, onError }) {
   speed.addEventListener("change", async () => {
     try {
       await patchSession(session.id, { speed: Number(speed.value) });
+      onSpeed?.(Number(speed.value));
     } catch (err) {
       onError(err);
     }
