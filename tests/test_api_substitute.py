@@ -84,14 +84,19 @@ def test_theta_times_y_is_the_inverse_dynamics(client, derived, system_id):
             assert np.allclose(np.asarray(Y_of(*q, *qd, *qdd), float) @ theta, tau), key
 
 
-def test_puma_gravity_substituted_large_entries_summarised(derived):
+def test_puma_gravity_and_b_substituted_d_and_c_not(derived):
+    """The PUMA's D and C entries have up to ~19 000 operations: those two matrices (and so
+    the equations) are left out with a note; g and B are substituted."""
     der = derived("puma560")
     out = substitute_to_dict(der, der.spec.defaults())
-    g = out["results"]["gravity"]
-    assert g["substituted"] == g["total"] == 6 and "ops" not in g["latex"]
-    assert out["results"]["coriolis_matrix"]["substituted"] < 36
-    assert any("not substituted" in n for n in out["notes"])
-    assert out["results"]["equations"]["latex"] is None
+    res = out["results"]
+    assert res["gravity"]["substituted"] == res["gravity"]["total"] == 6
+    assert r"37.23 \cos{\left(q_2 \right)}" in res["gravity"]["latex"]  # (m₂ + …) a₂ g
+    assert res["input_matrix"]["substituted"] == 36
+    for key in ("mass_matrix", "coriolis_matrix", "equations"):
+        assert res[key]["latex"] is None and res[key]["substituted"] == 0, key
+        assert "not substituted" in res[key]["note"]
+    assert len(out["notes"]) == 2 and "more than 600 operations" in out["notes"][0]
     assert out["parameter_vector"] is None  # the PUMA's symbolic regressor is not expanded
 
 

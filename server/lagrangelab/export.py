@@ -479,7 +479,7 @@ def _build(der: Derivation) -> dict[str, Any]:
 
 # --- the numbers substituted ------------------------------------------------------------------
 SUBSTITUTE_OPS = 600
-"""Entries of D, C, g, B with more operations than this are not substituted (PUMA 560)."""
+"""A matrix of D, C, g, B with an entry of more operations is not substituted (PUMA 560)."""
 
 SUBSTITUTE_KEYS: tuple[str, ...] = (
     "mass_matrix",
@@ -518,9 +518,10 @@ def substitute_to_dict(
     ``values`` are already validated (every parameter of the spec, inside its range).
     The parameters are replaced by numbers with ``xreplace`` — no simplification, so the
     entries keep the derivation's form with their numeric coefficients merged. Numbers are
-    printed to ``digits`` significant digits. Entries of more than :data:`SUBSTITUTE_OPS`
-    operations (the PUMA 560's D and C) are not substituted: they show as
-    ``d_{11}\\,[1827\\ \\text{ops}]`` and ``notes`` says how many; its g and B are.
+    printed to ``digits`` significant digits. A matrix with an entry of more than
+    :data:`SUBSTITUTE_OPS` operations (the PUMA 560's D and C) is not substituted at all:
+    its ``latex`` is ``None`` and its ``note`` (and ``notes``) says why; the PUMA's g and
+    B are. The equations need D, C and g.
 
     Keys: ``system``, ``params`` (the values used), ``digits``, ``results`` (the keys of
     :data:`SUBSTITUTE_KEYS`, each ``{latex, substituted, total}``: entries substituted of
@@ -553,44 +554,48 @@ SUBSTITUTED_KEEP = 256
 _SUBSTITUTED: dict[tuple, dict[str, Any]] = {}
 
 
+_SIZES: dict[tuple[str, str, str], list[int]] = {}
+
+
+def _big_entries(spec: SystemSpec, name: str, M: sp.MatrixBase) -> list[int]:
+    """Operation counts of the entries of M above :data:`SUBSTITUTE_OPS`, once per spec
+    (counting the PUMA's C takes longer than substituting its g)."""
+    key = (spec.id, spec.fingerprint(), name)
+    if key not in _SIZES:
+        _SIZES[key] = [k for k in map(count_ops_fast, M) if k > SUBSTITUTE_OPS]
+    return _SIZES[key]
+
+
 def _substituted(der: Derivation, values: tuple[tuple[str, float], ...], digits: int) -> dict:
     spec = der.spec
     printer = _RoundedLatex(spec.latex_names(), digits)
     rep = {sp.Symbol(name): _number(v) for name, v in values}
     notes: list[str] = []
 
-    def matrix(M: sp.MatrixBase, label: str) -> tuple[sp.Matrix | None, dict]:
-        if 0 in M.shape:
+    def matrix(M: sp.MatrixBase, name: str) -> tuple[sp.Matrix | None, dict]:
+        total = M.rows * M.cols
+        if total == 0:
             return None, {"latex": r"\text{(none)}", "substituted": 0, "total": 0}
-        cells, done, big = [], 0, []
-        out = sp.zeros(*M.shape)
-        for r in range(M.rows):
-            row = []
-            for c in range(M.cols):
-                e = M[r, c]
-                index = f"{r + 1}" if M.cols == 1 else f"{r + 1}{c + 1}"
-                if count_ops_fast(e) > SUBSTITUTE_OPS:
-                    big.append((r, c))
-                    row.append(rf"{label}_{{{index}}}\,[{count_ops_fast(e)}\ \text{{ops}}]")
-                    out[r, c] = sp.nan
-                    continue
-                out[r, c] = e.xreplace(rep)
-                row.append(printer.doprint(out[r, c]))
-                done += 1
-            cells.append(" & ".join(row))
+        # all or nothing: a matrix of numbers mixed with "[1827 ops]" placeholders reads
+        # as neither the formula nor the numbers
+        big = _big_entries(spec, name, M)
         if big:
-            notes.append(
-                f"{len(big)} of {M.rows * M.cols} entries of {label} have more than "
-                f"{SUBSTITUTE_OPS} operations and are not substituted"
+            largest = max(big)
+            note = (
+                f"{name} is not substituted: {len(big)} of its {total} entries have more than "
+                f"{SUBSTITUTE_OPS} operations (up to {largest}); its numbers at the live "
+                "state are in the numbers view"
             )
-        latex = r"\begin{pmatrix}" + r" \\ ".join(cells) + r"\end{pmatrix}"
-        return (None if big else out), {
-            "latex": latex,
-            "substituted": done,
-            "total": M.rows * M.cols,
-        }
+            notes.append(note)
+            return None, {"latex": None, "substituted": 0, "total": total, "note": note}
+        out = M.xreplace(rep)
+        rows = [
+            " & ".join(printer.doprint(out[r, c]) for c in range(M.cols)) for r in range(M.rows)
+        ]
+        latex = r"\begin{pmatrix}" + r" \\ ".join(rows) + r"\end{pmatrix}"
+        return out, {"latex": latex, "substituted": total, "total": total}
 
-    D, d = matrix(der.mass_matrix, "d")
+    D, d = matrix(der.mass_matrix, "D")
     C, c = matrix(der.coriolis_matrix, "C")
     g, gg = matrix(der.gravity, "g")
     B, b = matrix(der.input_matrix, "B")
