@@ -267,7 +267,11 @@ export async function mountLive(root, system, options = {}) {
   }
 
   const updateShare = () => {
-    const url = shareUrl(shareBase, system.parameters, params, q0, qd0, { input: inputs, speed });
+    const url = shareUrl(shareBase, system.parameters, params, q0, qd0, {
+      input: inputs,
+      speed,
+      rest: rest.q,
+    });
     boxes.share.href = url;
     boxes.share.textContent = url;
   };

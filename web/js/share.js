@@ -47,16 +47,17 @@ function vector(raw, n) {
  * @param {Record<string, number>} params
  * @param {number[]} q0
  * @param {number[]} qd0
- * @param {{input?: number[], speed?: number}} [extra]
+ * @param {{input?: number[], speed?: number, rest?: number[]}} [extra]  `rest` is the q0 a
+ *   link need not carry (zeros; the free body's identity quaternion)
  */
-export function shareUrl(base, parameters, params, q0, qd0, { input, speed } = {}) {
+export function shareUrl(base, parameters, params, q0, qd0, { input, speed, rest } = {}) {
   const query = new URLSearchParams();
   for (const p of parameters) {
     if (params[p.name] !== undefined && params[p.name] !== p.default) {
       query.set(p.name, String(params[p.name]));
     }
   }
-  if (q0 && q0.some((x) => x !== 0)) query.set("q0", q0.join(","));
+  if (q0 && q0.some((x, i) => x !== (rest?.[i] ?? 0))) query.set("q0", q0.join(","));
   if (qd0 && qd0.some((x) => x !== 0)) query.set("qd0", qd0.join(","));
   if (input && input.some((x) => x !== 0)) query.set("u", input.join(","));
   if (speed !== undefined && speed !== 1) query.set("speed", String(speed));
