@@ -6,7 +6,10 @@ Routes:
 * ``/`` — ``web/index.html``, ``/static/...`` — the other files of ``web/`` (ES modules, CSS);
 * ``/systems/{id}`` — ``web/system.html``, the page of one built-in system (an HTML 404 page
   for an unknown id);
-* ``/vendor/katex/...``, ``/vendor/uplot/...`` — the ``dist/`` folders of the npm packages in
+* ``/lessons/{slug}`` — ``web/lesson.html``, one lesson (an HTML 404 page for an unknown
+  slug; a broken lesson file's error is shown in the page);
+* ``/vendor/katex/...``, ``/vendor/uplot/...``, ``/vendor/mathlive/...`` — the built files of
+  the npm packages in
   ``node_modules/`` (``npm ci`` installs them from ``package-lock.json``; never committed, and
   never fetched from a CDN, so the pages work offline);
 * ``/viewer/{session}/`` — the live 3D view of a session (viser's client, its websocket
@@ -24,7 +27,7 @@ variable                default                 meaning
 ``LAGRANGELAB_WARM``    off (``serve``: on)     derive every built-in system at startup
 ``LAGRANGELAB_WEB``     the repository's web/   folder of the static pages
 ``LAGRANGELAB_NODE``    the repository's        ``node_modules`` folder of the pages' npm
-                        node_modules/           dependencies (KaTeX, uPlot)
+                        node_modules/           dependencies (KaTeX, uPlot, MathLive)
 ``LAGRANGELAB_CACHE``   ~/.cache/lagrangelab    derivation cache (read by ``mechanics.cache``)
 ``LAGRANGELAB_EXPIRY``  ``60``                  seconds a live session lasts unwatched
 ``LAGRANGELAB_VIEWER``  on                      run the 3D viewer (viser, 127.0.0.1 only)
@@ -60,7 +63,7 @@ from dataclasses import dataclass, field
 from html import escape
 from pathlib import Path
 
-from fastapi import FastAPI, HTTPException
+from fastapi import FastAPI, HTTPException, Request
 from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.middleware.gzip import GZipMiddleware
@@ -70,6 +73,7 @@ from .api import api_router
 from .api.deps import DerivationStore, load_available
 from .api.errors import install_error_handlers
 from .api.ratelimit import RateLimiter
+from .api.routes.lessons import get_course
 from .exercises.attempts import AttemptStore, default_attempts_url
 from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
@@ -87,8 +91,9 @@ DEFAULT_WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 DEFAULT_NODE_MODULES = Path(__file__).resolve().parents[2] / "node_modules"
 """``node_modules/`` next to ``package.json`` at the top of the repository."""
 
-VENDOR_DIRS = {"katex": "katex/dist", "uplot": "uplot/dist"}
-"""``/vendor/<name>`` → the folder of ``node_modules`` it serves (only built files)."""
+VENDOR_DIRS = {"katex": "katex/dist", "uplot": "uplot/dist", "mathlive": "mathlive"}
+"""``/vendor/<name>`` → the folder of ``node_modules`` it serves (only built files, except
+MathLive's: it has no ``dist/``, its build, fonts and sounds sit at the top of the package)."""
 
 _TRUE = {"1", "true", "yes", "on"}
 _FALSE = {"0", "false", "no", "off", ""}
@@ -300,6 +305,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             raise HTTPException(404, f"no web/system.html at {web}; set LAGRANGELAB_WEB")
         return FileResponse(page)
 
+    @app.get("/lessons/{slug}", include_in_schema=False, response_model=None)
+    def lesson_page(slug: str, request: Request) -> FileResponse | HTMLResponse:
+        # One static page for every lesson: lesson.js fetches /api/lessons/{slug} (and shows
+        # a broken file's error, file:line: message, in the page). The listing reads only
+        # front matter, so a mistyped link gets a real 404 cheaply.
+        lessons = get_course(request).summaries()
+        if slug not in {lesson["slug"] for lesson in lessons}:
+            return HTMLResponse(_lesson_not_found_page(slug, lessons), status_code=404)
+        page = web / "lesson.html"
+        if not page.is_file():
+            raise HTTPException(404, f"no web/lesson.html at {web}; set LAGRANGELAB_WEB")
+        return FileResponse(page)
+
     @app.get("/instructor", include_in_schema=False)
     def instructor_page() -> FileResponse:
         page = web / "instructor.html"
@@ -333,5 +351,25 @@ def _not_found_page(system_id: str) -> str:
         '<link rel="stylesheet" href="/static/css/style.css" /></head>'
         '<body><main class="wrap"><h1>No such system</h1>'
         f"<p>There is no built-in system <code>{escape(system_id)}</code>. The known ones:</p>"
+        f'<ul>{links}</ul><p><a href="/">Back to Lagrange Lab</a></p></main></body></html>'
+    )
+
+
+def _lesson_not_found_page(slug: str, lessons: list[dict]) -> str:
+    """A small HTML page for an unknown lesson slug, with links to the lessons there are.
+
+    >>> page = _lesson_not_found_page("<x>", [{"slug": "pendulum", "title": "A & B"}])
+    >>> 'href="/lessons/pendulum"' in page, "&lt;x&gt;" in page, "A &amp; B" in page
+    (True, True, True)
+    """
+    links = "".join(
+        f'<li><a href="/lessons/{escape(s["slug"])}">{escape(s["title"])}</a></li>' for s in lessons
+    )
+    return (
+        '<!doctype html><html lang="en"><head><meta charset="utf-8" />'
+        "<title>Unknown lesson · Lagrange Lab</title>"
+        '<link rel="stylesheet" href="/static/css/style.css" /></head>'
+        '<body><main class="wrap"><h1>No such lesson</h1>'
+        f"<p>There is no lesson <code>{escape(slug)}</code>. The lessons:</p>"
         f'<ul>{links}</ul><p><a href="/">Back to Lagrange Lab</a></p></main></body></html>'
     )
