@@ -128,7 +128,6 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       autocomplete: "off",
       autocapitalize: "off",
       spellcheck: "false",
-      placeholder: TEXT_EXAMPLES[exercise.answer_type] || TEXT_EXAMPLES.expression,
       "aria-describedby": `${base}-preview ${base}-status`,
     })
   );
@@ -163,6 +162,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       mode = "text";
       plain.checked = true;
       plain.disabled = true;
+      showPlaceholder();
       modeNote.textContent = "The math editor could not load: type your answer as text.";
       return;
     }
@@ -212,11 +212,20 @@ export function mountExercise(box, exercise, { number, onProgress }) {
     box.dataset.mode = "text";
   }
 
+  // the placeholder says what happens: a math editor opens, or how to type plain text
+  const showPlaceholder = () => {
+    textBox.placeholder =
+      mode === "math"
+        ? "type your answer (a math editor opens)"
+        : TEXT_EXAMPLES[exercise.answer_type] || TEXT_EXAMPLES.expression;
+  };
+  showPlaceholder();
   plain.checked = mode === "text";
   box.dataset.mode = "text"; // until MathLive is up, the box is plain text either way
   plain.addEventListener("change", () => {
     mode = plain.checked ? "text" : "math";
     setInputMode(mode);
+    showPlaceholder();
     if (mode === "text") {
       useTextBox();
       textBox.focus();
@@ -235,6 +244,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
           if (mode === "math") {
             mode = "text";
             plain.checked = true;
+            showPlaceholder();
           }
           return;
         }
