@@ -1,0 +1,624 @@
+"""The lesson pages ``/lessons/{slug}``, the course on ``/`` and the exercise widget.
+
+Routes without a browser: every lesson of the course has its page, an unknown slug an
+HTML 404 page, MathLive is served from ``node_modules``. In headless Debian Chromium
+(Playwright, the ``base_url`` and ``browser`` fixtures of ``conftest.py``): the index lists
+every lesson of ``GET /api/lessons`` grouped by chapter (and a broken one greyed with its
+error); each lesson page renders its math with KaTeX, mounts its exercises and the live
+column, with no console errors; in the exercise widget, an answer typed in plain text is
+read back ("we read your answer as …") and checked — a wrong answer gets the server's
+specific feedback, the right one "correct" and the solution —, hints and the solution
+open on request, and the progress survives a reload and shows on the index. MathLive is
+fetched only when an answer box is focused, and only from this server.
+
+The answers typed come from the lessons' own test answers (``tests:`` in each exercise),
+so these tests follow the course as it is written. Screenshots go to
+``$LAGRANGELAB_ARTIFACTS`` (default ``<tmp>/lagrangelab-artifacts``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import httpx
+import pytest
+from fastapi.testclient import TestClient
+
+from lagrangelab.app import DEFAULT_NODE_MODULES, Settings, create_app
+from lagrangelab.content.lessons import Course
+from lagrangelab.exercises.grading import grade
+
+CHROMIUM = Path("/usr/bin/chromium")
+HAVE_NPM = (DEFAULT_NODE_MODULES / "mathlive" / "mathlive.min.mjs").is_file()
+needs_npm = pytest.mark.skipif(not HAVE_NPM, reason="node_modules is missing: run `npm ci`")
+needs_browser = pytest.mark.skipif(
+    not CHROMIUM.exists(), reason="Debian's Chromium is not installed at /usr/bin/chromium"
+)
+
+COURSE = Course()  # the app's own course: $LAGRANGELAB_LESSONS or the repository's lessons/
+LESSONS = [s for s in COURSE.summaries() if s["broken"] is None]
+SLUGS = [s["slug"] for s in LESSONS]
+
+# as a browser without WebGL: the viewer's software rendering costs seconds of CPU per
+# page, and the exercise tests do not need it (the fallback is tested once on its own)
+NO_WEBGL = """(() => {
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
+    return /webgl/.test(kind) ? null : getContext.call(this, kind, ...rest);
+  };
+})()"""
+
+
+def _artifact(name: str) -> Path:
+    folder = Path(
+        os.environ.get("LAGRANGELAB_ARTIFACTS")
+        or Path(tempfile.gettempdir()) / "lagrangelab-artifacts"
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / name
+
+
+def _exercise_with_answers():
+    """The first exercise with a correct and a wrong (diagnosed) test answer, its lesson."""
+    for summary in LESSONS:
+        lesson = COURSE.lesson(summary["slug"])
+        for exercise in lesson.exercises:
+            right = [t for t in exercise.tests if t.outcome == "correct"]
+            wrong = [t for t in exercise.tests if t.outcome == "incorrect"]
+            if right and wrong:
+                return lesson, exercise, right[0].answer, wrong[0].answer
+    pytest.skip("no lesson has an exercise with both a correct and an incorrect test answer")
+
+
+# --- routes, no browser -------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    yield TestClient(create_app(Settings(warm=False, viewer=False)))
+
+
+@pytest.mark.parametrize("slug", SLUGS)
+def test_lesson_page_is_served(client: TestClient, slug: str) -> None:
+    r = client.get(f"/lessons/{slug}")
+    assert r.status_code == 200, r.text
+    assert r.headers["content-type"].startswith("text/html")
+    assert '<script type="module" src="/static/js/lesson.js">' in r.text
+    # MathLive is in the import map, not preloaded: it loads when a student types
+    assert '"mathlive": "/vendor/mathlive/mathlive.min.mjs"' in r.text
+    assert 'modulepreload" href="/vendor/mathlive' not in r.text
+
+
+def test_unknown_lesson_page_is_a_404_page(client: TestClient) -> None:
+    r = client.get("/lessons/no-such-lesson")
+    assert r.status_code == 404
+    assert r.headers["content-type"].startswith("text/html")
+    assert "no-such-lesson" in r.text
+    for slug in SLUGS:
+        assert f'href="/lessons/{slug}"' in r.text
+
+
+@needs_npm
+def test_mathlive_is_served_with_its_fonts_and_sounds(client: TestClient) -> None:
+    r = client.get("/vendor/mathlive/mathlive.min.mjs")
+    assert r.status_code == 200, r.text
+    assert "MathfieldElement" in r.text
+    assert client.get("/vendor/mathlive/fonts/KaTeX_Main-Regular.woff2").status_code == 200
+    assert client.get("/vendor/mathlive/sounds/plonk.wav").status_code == 200
+
+
+# --- in the browser -----------------------------------------------------------------------
+
+
+class _Lesson:
+    """A lesson page with its console errors collected from the start; ends its session."""
+
+    def __init__(self, browser, url: str, *, webgl: bool = False, page=None, routes=()):
+        self.errors: list[str] = []
+        self.requests: list[str] = []
+        self.page = page or browser.new_page(viewport={"width": 1400, "height": 1000})
+        if not webgl:
+            self.page.add_init_script(NO_WEBGL)
+        for pattern, handler in routes:
+            self.page.route(pattern, handler)
+        self.page.on(
+            "console",
+            lambda m: self.errors.append(f"console: {m.text}") if m.type == "error" else None,
+        )
+        self.page.on("pageerror", lambda e: self.errors.append(f"pageerror: {e}"))
+        self.page.on("request", lambda r: self.requests.append(r.url))
+        self.base = url.split("/lessons/")[0]
+        self.open(url)
+
+    def open(self, url: str) -> None:
+        self.page.goto(url, wait_until="domcontentloaded")
+        self.page.wait_for_selector("body[data-equations][data-exercises]", timeout=30_000)
+
+    def wait_live(self) -> None:
+        # a session compiles its system's model first: seconds for a spatial arm on a
+        # cold cache and a busy machine
+        self.page.wait_for_selector("body[data-ready]", timeout=90_000)
+
+    def exercise(self, exercise_id: str):
+        return self.page.locator(f".exercise[data-exercise='{exercise_id}']")
+
+    def close(self) -> None:
+        sessions = self.page.evaluate(
+            "[...document.querySelectorAll('[data-session]')].map(e => e.dataset.session)"
+        )
+        self.page.close()
+        # page.close() fires no pagehide: end the session here, or it slows later pages
+        for session in sessions:
+            httpx.delete(f"{self.base}/api/sessions/{session}", timeout=10)
+
+
+@needs_npm
+@needs_browser
+def test_index_lists_every_lesson_by_chapter(base_url: str, browser) -> None:
+    lessons = httpx.get(f"{base_url}/api/lessons", timeout=30).json()
+    systems = httpx.get(f"{base_url}/api/systems", timeout=30).json()
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    try:
+        page.goto(base_url, wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-ready]", timeout=30_000)
+        chapters = sorted({les["chapter"] for les in lessons})
+        shown = page.locator("section.chapter")
+        assert [int(c) for c in shown.evaluate_all("ss => ss.map(s => s.dataset.chapter)")] == (
+            chapters
+        )
+        for chapter in chapters:
+            mine = [les for les in lessons if les["chapter"] == chapter]
+            section = page.locator(f"section.chapter[data-chapter='{chapter}']")
+            assert mine[0]["chapter_title"] in section.locator("h3").inner_text()
+            slugs = section.locator(".lesson-item").evaluate_all(
+                "items => items.map(i => i.dataset.slug)"
+            )
+            assert slugs == [les["slug"] for les in mine]  # in the server's order
+            for les in mine:
+                item = section.locator(f".lesson-item[data-slug='{les['slug']}']")
+                assert les["summary"] in item.inner_text()
+                if les["broken"] is None:
+                    href = item.locator("h4 a").get_attribute("href")
+                    assert href == f"/lessons/{les['slug']}"
+                    assert item.locator(".progress-mark").count() == 1
+        # the system explorer is still there, below the course
+        assert page.locator("#systems .card").count() == len(systems)
+        assert "Coming later" not in page.locator("main").inner_text()
+        page.screenshot(path=str(_artifact("index.png")), full_page=True)
+        assert errors == [], errors
+    finally:
+        page.close()
+
+
+@needs_npm
+@needs_browser
+def test_index_shows_a_broken_lesson_greyed_with_its_error(base_url: str, browser) -> None:
+    lessons = httpx.get(f"{base_url}/api/lessons", timeout=30).json()
+    broken = {
+        "slug": "broken-one",
+        "title": "A lesson with a typo",
+        "chapter": 99,
+        "chapter_title": "Drafts",
+        "order": 1,
+        "system": "cartpole",
+        "summary": "",
+        "broken": "lessons/99-drafts/01-typo.md:7: unknown name 'thetaa' at column 3",
+    }
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.route(
+        "**/api/lessons",
+        lambda route: route.fulfill(json=[*lessons, broken]),
+    )
+    try:
+        page.goto(base_url, wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-ready]", timeout=30_000)
+        item = page.locator(".lesson-item[data-slug='broken-one']")
+        assert "broken" in (item.get_attribute("class") or "")
+        assert item.locator("a").count() == 0  # nothing to open
+        assert broken["broken"] in item.locator(".lesson-error").inner_text()
+        assert "Drafts" in page.locator("section.chapter[data-chapter='99'] h3").inner_text()
+    finally:
+        page.close()
+
+
+@needs_npm
+@needs_browser
+@pytest.mark.parametrize("slug", SLUGS)
+def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
+    data = httpx.get(f"{base_url}/api/lessons/{slug}", timeout=120).json()
+    p = _Lesson(browser, f"{base_url}/lessons/{slug}", webgl=True)
+    try:
+        page = p.page
+        p.wait_live()
+        page.wait_for_selector("body[data-derivation]", timeout=60_000)
+        assert page.locator("#lesson-title").inner_text() == data["title"]
+        # every math node of the body, objectives and prompts rendered, none failed
+        n_math = page.locator(".math.inline, .math.block").count()
+        assert n_math > 0
+        assert page.locator(".math[data-rendered] .katex").count() == n_math
+        assert page.locator(".katex-error").count() == 0
+        assert page.locator("#objectives li").count() == len(data["objectives"])
+        # every exercise mounted in its place, with a labelled answer box
+        assert page.locator(".exercise-box").count() == len(data["exercises"])
+        for exercise in data["exercises"]:
+            box = p.exercise(exercise["id"])
+            answer_id = box.locator(".ex-text").get_attribute("id")
+            assert box.locator(f"label[for='{answer_id}']").count() == 1
+            assert box.locator("[aria-live]").count() >= 1
+            assert "null" not in box.inner_text() and "undefined" not in box.inner_text()
+        if data["steps"]:
+            assert page.locator("#derivation details.step").count() == len(data["steps"])
+        # the live column: the viewer, sliders for the lesson's parameters, its values
+        assert page.locator("#live iframe.viewer-frame").count() == 1
+        for name, value in (data["params"] or {}).items():
+            assert float(page.locator(f"#param-{name}").get_attribute("data-value")) == value
+        share = page.locator("#share-link").get_attribute("href")
+        assert share.startswith(f"{base_url}/lessons/{slug}"), share
+        # no MathLive until someone types
+        assert not [u for u in p.requests if "/vendor/mathlive/" in u]
+        if data["prev"]:
+            assert page.locator("a[rel=prev]").get_attribute("href") == (
+                f"/lessons/{data['prev']['slug']}"
+            )
+        if data["next"]:
+            assert page.locator("a[rel=next]").get_attribute("href") == (
+                f"/lessons/{data['next']['slug']}"
+            )
+        page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0")
+        page.screenshot(path=str(_artifact(f"lesson-{slug}.png")))
+        page.screenshot(path=str(_artifact(f"lesson-{slug}-full.png")), full_page=True)
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
+def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
+    base_url: str, browser
+) -> None:
+    lesson, exercise, right, wrong = _exercise_with_answers()
+    expected_feedback = grade(exercise.job(wrong))["feedback"]
+    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    p = _Lesson(browser, f"{base_url}/lessons/{lesson.slug}", page=context.new_page())
+    try:
+        page = p.page
+        box = p.exercise(exercise.id)
+        assert box.locator(".ex-status").inner_text() == "Not tried yet"
+        box.locator(".ex-plain").check()  # plain text: no MathLive
+        answer = box.locator("input.ex-text")
+
+        # a wrong answer: read back, then the server's specific feedback
+        answer.fill(wrong)
+        preview = box.locator(".ex-preview")
+        page.wait_for_function(
+            "el => el.dataset.state === 'ok'", arg=preview.element_handle(), timeout=10_000
+        )
+        assert "We read your answer as" in preview.inner_text()
+        assert preview.locator(".katex").count() == 1
+        answer.press("Enter")
+        feedback = box.locator(".ex-feedback")
+        page.wait_for_function(
+            "el => el.dataset.status === 'incorrect'",
+            arg=feedback.element_handle(),
+            timeout=20_000,
+        )
+        assert expected_feedback and expected_feedback in feedback.inner_text()
+        assert box.locator(".ex-status").get_attribute("data-status") == "incorrect"
+
+        # a malformed answer: the parse error and where it is
+        answer.fill(right + " +")
+        page.wait_for_function(
+            "el => el.dataset.state === 'error'", arg=preview.element_handle(), timeout=10_000
+        )
+        assert "column" in preview.inner_text()
+
+        # hints one at a time, then the solution on request
+        hints = box.locator(".ex-hints li")
+        for n in range(1, len(exercise.hints) + 1):
+            box.locator(".ex-hint").click()
+            assert hints.count() == n
+        if exercise.hints:
+            assert box.locator(".ex-hint").is_disabled()
+        solution = box.locator(".ex-solution")
+        assert solution.is_hidden()
+        box.locator(".ex-show-solution").click()
+        assert solution.is_visible()
+        box.locator(".ex-show-solution").click()
+        assert solution.is_hidden()
+
+        # the right answer, with the Check button this time
+        answer.fill(right)
+        box.locator(".ex-check").click()
+        page.wait_for_function(
+            "el => el.dataset.status === 'correct'",
+            arg=feedback.element_handle(),
+            timeout=20_000,
+        )
+        assert "Correct" in feedback.inner_text()
+        assert box.locator(".ex-status").inner_text() == "Solved"
+        assert solution.is_visible()  # shown after a correct answer
+        box.screenshot(path=str(_artifact("exercise-correct.png")))
+
+        # a reload keeps it: status, the last answer, its feedback, the hints seen
+        p.open(page.url)
+        box = p.exercise(exercise.id)
+        assert box.locator(".ex-status").get_attribute("data-status") == "correct"
+        assert box.locator("input.ex-text").input_value() == right
+        assert box.locator(".ex-feedback").get_attribute("data-status") == "correct"
+        assert box.locator(".ex-hints li").count() == len(exercise.hints)
+        assert box.locator(".ex-plain").is_checked()  # the chosen input mode too
+        n = len(lesson.exercises)
+        assert page.locator("#lesson-progress").inner_text().startswith(f"1 of {n}")
+
+        # and the index shows it
+        page.goto(base_url, wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-ready]")
+        mark = page.locator(f".lesson-item[data-slug='{lesson.slug}'] .progress-mark")
+        assert f"1/{n}" in mark.inner_text()
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+        context.close()
+
+
+@needs_npm
+@needs_browser
+def test_student_name_is_sent_with_the_check(base_url: str, browser) -> None:
+    lesson, exercise, right, _ = _exercise_with_answers()
+    context = browser.new_context()
+    sent: list[dict] = []
+
+    def spy(route):
+        sent.append(json.loads(route.request.post_data or "{}"))
+        route.continue_()
+
+    p = _Lesson(
+        browser,
+        f"{base_url}/lessons/{lesson.slug}",
+        page=context.new_page(),
+        routes=[("**/api/exercises/*/check", spy)],
+    )
+    try:
+        page = p.page
+        box = p.exercise(exercise.id)
+        box.locator(".ex-plain").check()
+        box.locator("input.ex-text").fill(right)
+        with page.expect_response("**/check"):
+            box.locator(".ex-check").click()
+        anonymous = sent[-1]["student"]
+        assert anonymous.startswith("anon-") and len(anonymous) > 10
+        page.fill("#student-name", "Ada Lovelace")
+        page.locator("#student-name").dispatch_event("change")
+        page.wait_for_function("() => !document.querySelector('.ex-check[disabled]')")
+        with page.expect_response("**/check"):
+            box.locator(".ex-check").click()
+        assert sent[-1]["student"] == "Ada Lovelace"
+        assert sent[-1]["format"] == "text" and sent[-1]["answer"] == right
+        p.open(page.url)
+        assert page.locator("#student-name").input_value() == "Ada Lovelace"
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+        context.close()
+
+
+@needs_npm
+@needs_browser
+def test_math_field_loads_on_focus_from_this_server_and_checks_latex(
+    base_url: str, browser
+) -> None:
+    lesson, exercise, right, _ = _exercise_with_answers()
+    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    p = _Lesson(browser, f"{base_url}/lessons/{lesson.slug}", page=context.new_page())
+    try:
+        page = p.page
+        box = p.exercise(exercise.id)
+        assert not [u for u in p.requests if "/vendor/mathlive/" in u]
+        box.locator("input.ex-text").focus()
+        field = box.locator("math-field")
+        field.wait_for(timeout=15_000)
+        # the focus moves on into the math field: the student just goes on typing
+        page.wait_for_function("document.activeElement.tagName === 'MATH-FIELD'")
+        assert [u for u in p.requests if u.endswith("/vendor/mathlive/mathlive.min.mjs")]
+        # offline: nothing from anywhere but this server
+        assert all(u.startswith((base_url, "data:", "blob:")) for u in p.requests), [
+            u for u in p.requests if not u.startswith(base_url)
+        ]
+        # the server's own LaTeX of the right answer, typed into the math field
+        latex = httpx.post(
+            f"{base_url}/api/exercises/{exercise.id}/interpret",
+            json={"answer": right, "format": "text"},
+            timeout=20,
+        ).json()["latex"]
+        field.evaluate("(mf, latex) => mf.executeCommand(['insert', latex])", latex)
+        preview = box.locator(".ex-preview")
+        page.wait_for_function(
+            "el => el.dataset.state === 'ok'", arg=preview.element_handle(), timeout=10_000
+        )
+        field.press("Enter")
+        feedback = box.locator(".ex-feedback")
+        page.wait_for_function(
+            "el => el.dataset.status === 'correct'",
+            arg=feedback.element_handle(),
+            timeout=20_000,
+        )
+        box.screenshot(path=str(_artifact("exercise-math-field.png")))
+        # switching to plain text keeps the answer, as text the parser reads
+        box.locator(".ex-plain").check()
+        text = box.locator("input.ex-text").input_value()
+        assert text
+        page.wait_for_function(
+            "el => el.dataset.state === 'ok'", arg=preview.element_handle(), timeout=10_000
+        )
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+        context.close()
+
+
+@needs_npm
+@needs_browser
+def test_a_failed_math_field_leaves_plain_text(base_url: str, browser) -> None:
+    lesson, exercise, _, _ = _exercise_with_answers()
+    p = _Lesson(
+        browser,
+        f"{base_url}/lessons/{lesson.slug}",
+        routes=[("**/vendor/mathlive/**", lambda route: route.abort())],
+    )
+    try:
+        box = p.exercise(exercise.id)
+        box.locator("input.ex-text").focus()
+        note = box.locator(".ex-mode-note")
+        note.wait_for(timeout=10_000)
+        assert "could not load" in note.inner_text()
+        assert box.locator(".ex-plain").is_checked()
+        assert box.locator("math-field").count() == 0
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
+def test_broken_lesson_and_rate_limit_are_said_in_the_page(base_url: str, browser) -> None:
+    lesson, exercise, right, _ = _exercise_with_answers()
+    detail = "lessons/5-manipulators/10-planar-elbow.md:12: unknown step 'kinetic'"
+    page = browser.new_page()
+    page.route(
+        f"**/api/lessons/{lesson.slug}",
+        lambda route: route.fulfill(status=422, json={"detail": detail}),
+    )
+    try:
+        page.goto(f"{base_url}/lessons/{lesson.slug}", wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-failed]")
+        status = page.locator("#page-status")
+        assert detail in status.inner_text()
+        assert status.get_attribute("role") == "alert"
+        assert page.locator("#live").is_hidden()
+    finally:
+        page.close()
+
+    p = _Lesson(
+        browser,
+        f"{base_url}/lessons/{lesson.slug}",
+        routes=[
+            (
+                "**/api/exercises/*/check",
+                lambda route: route.fulfill(
+                    status=429, json={"detail": "at most 10 checks a minute"}
+                ),
+            )
+        ],
+    )
+    try:
+        box = p.exercise(exercise.id)
+        box.locator(".ex-plain").check()
+        box.locator("input.ex-text").fill(right)
+        box.locator(".ex-check").click()
+        feedback = box.locator(".ex-feedback[data-status=error]")
+        feedback.wait_for(timeout=10_000)
+        assert "Too many checks" in feedback.inner_text()
+        assert "at most 10 checks a minute" in feedback.inner_text()
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
+def test_without_webgl_the_lesson_says_so_and_still_plots(base_url: str, browser) -> None:
+    slug = SLUGS[0]
+    p = _Lesson(browser, f"{base_url}/lessons/{slug}")
+    try:
+        p.wait_live()
+        live = p.page.locator("#live")
+        assert live.locator(".no-webgl").is_visible()
+        assert live.locator("iframe").count() == 0
+        p.page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0.2")
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
+def test_share_link_reopens_the_lesson_view(base_url: str, browser) -> None:
+    slug = SLUGS[0]
+    data = httpx.get(f"{base_url}/api/lessons/{slug}", timeout=120).json()
+    p = _Lesson(browser, f"{base_url}/lessons/{slug}")
+    try:
+        p.wait_live()
+        page = p.page
+        slider = page.locator("#live input[type=range]").first
+        name = slider.get_attribute("id").removeprefix("param-")
+        before = float(slider.get_attribute("data-value"))
+        slider.focus()
+        for _ in range(5):
+            page.keyboard.press("ArrowRight")
+        value = float(slider.get_attribute("data-value"))
+        assert value != before
+        link = page.locator("#share-link").get_attribute("href")
+        assert f"{name}=" in link
+        # the lesson's own values stay out of the link: they are the lesson's defaults
+        for other in data["params"] or {}:
+            if other != name:
+                assert f"{other}=" not in link
+    finally:
+        p.close()
+    q = _Lesson(browser, link)
+    try:
+        q.wait_live()
+        assert float(q.page.locator(f"#param-{name}").get_attribute("data-value")) == value
+        for other, v in (data["params"] or {}).items():
+            if other != name:
+                assert float(q.page.locator(f"#param-{other}").get_attribute("data-value")) == v
+        assert q.page.locator("#share-link").get_attribute("href") == link
+        assert q.errors == [], q.errors
+    finally:
+        q.close()
+
+
+@needs_npm
+@needs_browser
+def test_lesson_page_weight_and_first_render(base_url: str, browser) -> None:
+    """A measurement for the notes: bytes over the wire, and the time until the lesson's
+    equations are on screen — on a first visit and again with the browser's cache warm
+    (the server's derivation cache is warm either way after the first request)."""
+    slug = SLUGS[0]
+    httpx.get(f"{base_url}/api/lessons/{slug}", timeout=120)  # built and derived once
+    context = browser.new_context()
+    page = context.new_page()
+    page.add_init_script(NO_WEBGL)  # the viewer is an iframe of its own; not the first render
+    stats = {}
+    try:
+        for visit in ("first", "warm"):
+            page.goto(f"{base_url}/lessons/{slug}", wait_until="domcontentloaded")
+            page.wait_for_selector("body[data-equations][data-ready]", timeout=90_000)
+            stats[visit] = page.evaluate(
+                """() => {
+                  const nav = performance.getEntriesByType('navigation')[0];
+                  const res = performance.getEntriesByType('resource');
+                  const sum = (xs, k) => xs.reduce((s, r) => s + (r[k] || 0), 0);
+                  const mine = res.filter(r => !r.name.includes('/viewer/'));
+                  return {
+                    transferred: nav.transferSize + sum(mine, 'transferSize'),
+                    decoded: nav.decodedBodySize + sum(mine, 'decodedBodySize'),
+                    requests: mine.length + 1,
+                    equations_ms: Number(document.body.dataset.equations),
+                  };
+                }"""
+            )
+            for session in page.evaluate(
+                "[...document.querySelectorAll('[data-session]')].map(e => e.dataset.session)"
+            ):
+                httpx.delete(f"{base_url}/api/sessions/{session}", timeout=10)
+        _artifact(f"lesson-{slug}-weight.json").write_text(json.dumps(stats, indent=1))
+        print(f"lesson {slug}: {stats}")
+        assert stats["warm"]["equations_ms"] < 5000, stats
+    finally:
+        context.close()
