@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from .routes import dynamics, exercises, lessons, sessions, systems
+from .routes import action, dynamics, exercises, identify, lessons, sessions, systems
 
 api_router = APIRouter(prefix="/api")
 api_router.include_router(systems.router)
@@ -12,3 +12,5 @@ api_router.include_router(dynamics.router)
 api_router.include_router(sessions.router)
 api_router.include_router(lessons.router)
 api_router.include_router(exercises.router)
+api_router.include_router(action.router)
+api_router.include_router(identify.router)

@@ -1,0 +1,125 @@
+// The interactive parts of a lesson. The server writes each as
+//   <div class="widget" data-widget="NAME" data-options="{…json…}" data-system="SYSTEM_ID">
+// and mountWidgets(root) imports ./NAME.js for every such node (only the names below: a
+// lesson file cannot make the page load an arbitrary module) and calls its
+// `mount(node, options, systemId)`. A widget that fails shows its error in place; the
+// rest of the lesson keeps working.
+
+import { el } from "../dom.js";
+
+/** The widget modules of this folder (server: content/lessons.py WIDGETS). */
+export const WIDGETS = ["action", "identify", "puma-constants", "grasp"];
+
+/**
+ * Mount every widget under `root`. Resolves when all have mounted (or failed).
+ * @param {ParentNode} root
+ * @returns {Promise<void>}
+ */
+export async function mountWidgets(root) {
+  const jobs = [];
+  for (const node of root.querySelectorAll(".widget[data-widget]")) {
+    const box = /** @type {HTMLElement} */ (node);
+    if (box.dataset.mounted) continue;
+    box.dataset.mounted = "true";
+    jobs.push(mountOne(box));
+  }
+  await Promise.all(jobs);
+}
+
+/** @param {HTMLElement} box */
+async function mountOne(box) {
+  const name = box.dataset.widget || "";
+  if (!WIDGETS.includes(name)) {
+    box.replaceChildren(el("p", { class: "status error", text: `Unknown widget "${name}".` }));
+    return;
+  }
+  let options = {};
+  try {
+    options = JSON.parse(box.dataset.options || "{}");
+  } catch {
+    // the server writes valid JSON; a damaged attribute just means no options
+  }
+  box.setAttribute("aria-busy", "true");
+  try {
+    const module = await import(`./${name}.js`);
+    await module.mount(box, options, box.dataset.system || "");
+  } catch (err) {
+    box.replaceChildren(
+      el("p", {
+        class: "status error",
+        text: `The interactive part "${name}" could not start: ${err.message}`,
+      }),
+    );
+  } finally {
+    box.setAttribute("aria-busy", "false");
+  }
+}
+
+/**
+ * The arguments of a widget's `mount`, whichever way it was called:
+ * `mount(node, options, systemId)` (this module) or `mount(node, {options, system, lesson})`.
+ * @param {HTMLElement} node
+ * @param {any} second
+ * @param {any} third
+ * @returns {{options: Record<string, any>, system: string, lesson: any}}
+ */
+export function mountArguments(node, second, third) {
+  if (typeof third === "string") return { options: second || {}, system: third, lesson: null };
+  if (second && typeof second === "object" && "options" in second && "system" in second) {
+    return {
+      options: second.options || {},
+      system: second.system || node.dataset.system || "",
+      lesson: second.lesson || null,
+    };
+  }
+  return { options: second || {}, system: node.dataset.system || "", lesson: null };
+}
+
+/**
+ * POST JSON to a widget endpoint of a system (`/api/systems/{id}/{path}`); the server's
+ * 422 sentence becomes the error message.
+ * @param {string} systemId
+ * @param {string} path
+ * @param {unknown} body
+ * @param {AbortSignal} [signal]
+ */
+export async function postWidget(systemId, path, body, signal) {
+  const url = `/api/systems/${encodeURIComponent(systemId)}/${path}`;
+  const response = await fetch(url, {
+    method: "POST",
+    headers: { "Content-Type": "application/json", Accept: "application/json" },
+    body: JSON.stringify(body),
+    signal,
+  });
+  if (!response.ok) {
+    let detail = response.statusText;
+    try {
+      const data = await response.json();
+      if (typeof data.detail === "string") detail = data.detail;
+      else if (Array.isArray(data.detail)) detail = data.detail.map((d) => d.msg).join("; ");
+    } catch {
+      // not JSON: keep the status text
+    }
+    throw new Error(detail);
+  }
+  return response.json();
+}
+
+/**
+ * A number in the page's style, with a Unicode minus and ×10ⁿ for very small or large.
+ * @param {number} x
+ * @param {number} [digits]
+ */
+export function formatValue(x, digits = 3) {
+  if (!Number.isFinite(x)) return x > 0 ? "∞" : x < 0 ? "−∞" : "—";
+  if (x === 0) return "0";
+  const a = Math.abs(x);
+  let s;
+  if (a >= 1e-3 && a < 1e5) s = String(Number(x.toPrecision(digits)));
+  else {
+    const [m, e] = x.toExponential(digits - 1).split("e");
+    const sup = String(Number(e)).replace(/[-0-9]/g, (c) => "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"["-0123456789".indexOf(c)]);
+    s = `${m}×10${sup}`;
+  }
+  return s.replace(/^-/, "−");
+}
