@@ -70,6 +70,7 @@ def test_patch_params_changes_the_energy_live(client):
     out = r.json()
     assert out["params"]["m"] == 2.0 and out["params"]["g"] == 9.81
     assert math.isclose(out["potential_energy"], V1 * 2 * 0.5)  # V = m g l cos θ
+    assert out["params_version"] == 1  # a client restarts its energy reference here
     assert out["q"] == [0.5] and out["t"] == 0.0  # the state is kept
     # running, the new parameters act: a shorter pendulum falls faster
     client.patch(f"/api/sessions/{sid}", json={"running": True})

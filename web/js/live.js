@@ -299,7 +299,6 @@ export async function mountLive(root, system, options = {}) {
   parameterSliders(boxes.parameters, system.parameters, params, (name, value) => {
     params[name] = value;
     changed[name] = value;
-    plots.restartDrift();
     updateShare();
     sendParams();
     substituted.update(params);

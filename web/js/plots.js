@@ -17,7 +17,8 @@ const COLORS = ["#3b4fd8", "#d8573b", "#2f9e44", "#ae3ec9", "#f08c00", "#1098ad"
 
 /**
  * @typedef {{t: number, q: number[], kinetic_energy: number | null,
- *   potential_energy: number | null, power?: number | null, work?: number | null}} State
+ *   potential_energy: number | null, power?: number | null, work?: number | null,
+ *   params_version?: number}} State
  * @typedef {{t: number[], q: number[][], kinetic_energy: number[], potential_energy: number[],
  *   power?: number[], work?: number[]}} Trajectory
  */
@@ -137,6 +138,7 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
   let maxT = 0;
   let worst = 0;
   let lastT = -Infinity;
+  let version = NaN; // the session's params_version of the last state
   let dirty = false;
 
   function draw() {
@@ -215,6 +217,12 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
     push(/** @type {State} */ state) {
       if (state.t < lastT) clear(); // a reset restarts time
       lastT = state.t;
+      // a parameter change makes E jump: the drift is measured from the first state
+      // the server computed with the new values, not from when the slider moved
+      if (state.params_version !== undefined && state.params_version !== version) {
+        if (!Number.isNaN(version)) restartDrift();
+        version = state.params_version;
+      }
       add(
         state.t,
         state.q,

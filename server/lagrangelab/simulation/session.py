@@ -444,6 +444,7 @@ class Session:
                 "warning": self.warning,
                 "speed": self.speed,
                 "frame": self.frame,
+                "params_version": self.geometry_version,
             }
 
     def details(self) -> dict[str, Any]:

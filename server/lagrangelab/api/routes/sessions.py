@@ -91,6 +91,9 @@ class SessionState(BaseModel):
     warning: str | None
     speed: float
     frame: int = Field(description="counts changes of the state")
+    params_version: int = Field(
+        description="counts parameter changes: the energy jumps where it moves"
+    )
     params: dict[str, float]
     input: dict[str, Any] | None
     integrator: str
