@@ -62,7 +62,9 @@ export function createSubstituted(container, systemId, { onAnswer } = {}) {
         if (part.latex) renderTex(node, part.latex, { display: key === "equations" });
         else node.replaceChildren(el("span", { class: "muted", text: part.note || "—" }));
       }
-      notes.textContent = answer.notes.join("; ");
+      // a note already shown in place of its matrix is not repeated below
+      const shown = new Set(Object.values(answer.results).map((part) => part.note));
+      notes.textContent = answer.notes.filter((note) => !shown.has(note)).join("; ");
       container.dataset.params = JSON.stringify(answer.params);
       container.dataset.updated = String(performance.now());
       onAnswer?.(answer);
