@@ -222,6 +222,27 @@ class Settings:
         )
 
 
+def _warm_lessons(app: FastAPI, stop: threading.Event) -> None:
+    """Build every lesson once (derivations are warm by now), so that the first student
+    does not wait and ``GET /api/lessons`` lists the lessons broken beyond their front
+    matter too. A broken lesson is logged and kept with its error."""
+    from .api.routes.lessons import course_of
+    from .content.system_yaml import ContentError
+
+    course = course_of(app)
+    for row in course.summaries():
+        if stop.is_set():
+            return
+        if row["broken"] is None:
+            try:
+                course.lesson(row["slug"])
+            except ContentError as exc:
+                log.warning("lesson %s is broken: %s", row["slug"], exc)
+            except Exception:  # one bad lesson must not stop the others
+                log.exception("lesson %s failed to build", row["slug"])
+    log.info("lessons ready")
+
+
 def _lifespan(settings: Settings):
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -231,11 +252,12 @@ def _lifespan(settings: Settings):
             # A daemon thread: a derivation cannot be interrupted, and a long one (PUMA)
             # must not keep the process alive after Ctrl-C.
             store: DerivationStore = app.state.derivations
-            thread = threading.Thread(
-                target=lambda: store.warm(load_available(), stop),
-                name="lagrangelab-warm",
-                daemon=True,
-            )
+
+            def warm() -> None:
+                store.warm(load_available(), stop)
+                _warm_lessons(app, stop)  # the list then shows every broken lesson
+
+            thread = threading.Thread(target=warm, name="lagrangelab-warm", daemon=True)
             log.info("warming the derivation cache in the background")
             thread.start()
         sessions: SessionManager = app.state.sessions

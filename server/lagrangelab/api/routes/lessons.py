@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Depends, HTTPException, Request
+from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request
 from pydantic import BaseModel, Field
 from starlette.concurrency import run_in_threadpool
 
@@ -20,13 +20,17 @@ from ..schemas import ErrorOut
 router = APIRouter(prefix="/lessons", tags=["lessons"])
 
 
-def get_course(request: Request) -> Course:
+def course_of(app: FastAPI) -> Course:
     """The app's course (``app.state.course``; made from ``$LAGRANGELAB_LESSONS`` or the
     repository's ``lessons/`` on first use)."""
-    course = getattr(request.app.state, "course", None)
+    course = getattr(app.state, "course", None)
     if course is None:
-        course = request.app.state.course = Course()
+        course = app.state.course = Course()
     return course
+
+
+def get_course(request: Request) -> Course:
+    return course_of(request.app)
 
 
 CourseDep = Annotated[Course, Depends(get_course)]
