@@ -104,3 +104,20 @@ def test_equation_mistakes_are_diagnosed_up_to_a_factor():
     rule = FeedbackRule(sp.Eq(m * l**2 * thdd, f * l * sp.cos(th)), "Gravity is missing.", 0.2)
     v = c.check("2 m l^2 theta_ddot = 2 f l cos(theta)", expected, rules=[rule])
     assert v.diagnosis == "rule" and v.score == 0.2
+
+
+def test_equations_rescaled_by_parameters_are_accepted_but_not_by_the_state():
+    q, qdd, m1, m2, g, f = sp.symbols("q1 q1_ddot m1 m2 g f1")
+    ranges = {
+        "q1": (-1, 1),
+        "q1_ddot": (-3, 3),
+        "m1": (0.5, 2),
+        "m2": (0.5, 2),
+        "g": (1, 20),
+        "f1": (-5, 5),
+    }
+    c = Checker(ranges, state=["q1", "q1_ddot", "f1"])
+    expected = sp.Eq((m1 + m2) * qdd + (m1 + m2) * g, f)
+    assert c.check("q1_ddot = f1/(m1 + m2) - g", expected).correct  # ÷ (m1 + m2)
+    v = c.check("q1 q1_ddot = q1 (f1/(m1 + m2) - g)", expected)  # × q1: state-dependent
+    assert not v.correct

@@ -14,6 +14,7 @@ unknown system.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import logging
@@ -207,11 +208,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     from .app import Settings, create_app
 
     base = Settings.from_env(warm_default=True)
-    settings = Settings(
+    # every setting from the environment; the flags override host, port and warm-up
+    settings = dataclasses.replace(
+        base,
         host=args.host or base.host,
         port=args.port if args.port is not None else base.port,
         warm=False if args.no_warm else base.warm,
-        web_dir=base.web_dir,
     )
     logging.basicConfig(level=logging.INFO, format="%(levelname)s:     %(name)s: %(message)s")
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port)

@@ -128,6 +128,10 @@ RESULTS = {
     "input_matrix": "input_matrix",
     "B": "input_matrix",
     "equations": "equations",
+    "mass_matrix_dot": "mass_matrix_dot",
+    "D_dot": "mass_matrix_dot",
+    "skew_matrix": "skew_matrix",
+    "N": "skew_matrix",
     "euler_lagrange": "euler_lagrange",
     "regressor": "regressor",
     "Y": "regressor",
@@ -173,6 +177,7 @@ class Exercise:
     hints: tuple[str, ...] = ()  # HTML
     solution: str = ""  # HTML
     rules: tuple[FeedbackRule, ...] = ()  # messages: plain text with $…$ math, like feedback
+    state: tuple[str, ...] = ()  # q, q̇, q̈, u: an equation may be rescaled by anything else
     tests: tuple[TestAnswer, ...] = ()
     path: str = ""
     line: int = 0
@@ -180,7 +185,14 @@ class Exercise:
     def job(self, answer: str, fmt: str = "text") -> GradeJob:
         """The :class:`GradeJob` that checks ``answer`` (run it in a sandboxed worker)."""
         return GradeJob(
-            answer, self.expected, self.ranges, self.rules, fmt, self.latex_names, seed=0
+            answer,
+            self.expected,
+            self.ranges,
+            self.rules,
+            fmt,
+            self.latex_names,
+            seed=0,
+            state=self.state,
         )
 
     def run_tests(self) -> list[str]:
@@ -485,6 +497,13 @@ def resolve(der: Derivation, name: str, indices: list[int]) -> Any:
     if attr == "euler_lagrange":
         lhs, rhs = der.equations, der.generalized_forces
         value: Any = tuple(sp.Eq(lhs[k], rhs[k], evaluate=False) for k in range(lhs.rows))
+    elif attr in ("mass_matrix_dot", "skew_matrix"):  # Ḋ = Σ ∂D/∂q_k q̇_k, N = Ḋ − 2C
+        D = der.mass_matrix
+        Ddot = sum(
+            (D.diff(qk) * vk for qk, vk in zip(der.q, der.q_dot, strict=True)), sp.zeros(*D.shape)
+        )
+        value = Ddot if attr == "mass_matrix_dot" else Ddot - 2 * der.coriolis_matrix
+        value = sp.ImmutableMatrix(value)
     elif attr in ("regressor", "theta"):
         if der.regressor is None or der.regressor.Y is None:
             raise KeyError(f"{der.spec.id} has no regressor")
@@ -523,6 +542,7 @@ class _Expressions:
     def __init__(self, path: Path, spec: SystemSpec, der: Derivation):
         self.path, self.der = path, der
         self.ranges = default_ranges(spec, der)
+        self.state = tuple(s.name for s in (*der.q, *der.q_dot, *der.q_ddot, *spec.u))
         self.latex = {s.name: t for s, t in spec.latex_names().items()}
         self.latex.update({s.name: t for s, t in der.spec.latex_names().items()})
         for s in (*der.q_dot, *der.q_ddot):
@@ -691,6 +711,7 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
         hints=tuple(_markdown(h) for h in _str_list(path, data, "hints")),
         solution=_markdown(str(data.get("solution", ""))),
         rules=tuple(rules),
+        state=tuple(n for n in x.state if n in ranges),
         tests=tuple(tests),
         path=str(path),
         line=first,
@@ -750,7 +771,7 @@ def build_compare(x: _Expressions, data: dict, first: int) -> dict[str, Any]:
             raise ContentError(path, first, f"a {{compare}} block needs '{key}'")
     printed = x.parse(data["printed"], _line(data, "printed"))
     engine = x.parse(data["engine"], _line(data, "engine"))
-    verdict = Checker(x.ranges).compare(printed, engine)
+    verdict = Checker(x.ranges, state=x.state).compare(printed, engine)
     found = "agrees" if verdict.correct else "differs"
     if data["expect"] not in ("agrees", "differs"):
         raise ContentError(path, _line(data, "expect"), "'expect' is agrees or differs")

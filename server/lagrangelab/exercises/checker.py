@@ -57,7 +57,13 @@ class Verdict:
 class Checker:
     """Check answers over the symbols ``ranges = {name: (low, high)}`` (sampling ranges)."""
 
-    def __init__(self, ranges: Mapping[str, tuple[float, float]], *, seed: int = 0):
+    def __init__(
+        self,
+        ranges: Mapping[str, tuple[float, float]],
+        *,
+        seed: int = 0,
+        state: Sequence[str] | None = None,
+    ):
         self.symbols = {name: sp.Symbol(name) for name in ranges}
         self.ranges = dict(ranges)
         self.parser = Parser(self.symbols)
@@ -66,11 +72,22 @@ class Checker:
             {self.symbols[n]: sp.Float(rng.uniform(lo, hi), 20) for n, (lo, hi) in ranges.items()}
             for _ in range(SAMPLES)
         ]
+        # ``state``: the names of q, q̇, q̈ and the inputs. Two equations are the same when
+        # their residuals differ by a factor that does not depend on these (m l θ̈ = … and
+        # θ̈ = …/(m l), or ÷ (m1 + m2)): each point gets a twin with the state redrawn.
+        self.state = [n for n in (state or ()) if n in self.symbols]
+        self.twins = [
+            {
+                **pt,
+                **{self.symbols[n]: sp.Float(rng.uniform(*self.ranges[n]), 20) for n in self.state},
+            }
+            for pt in self.points
+        ]
 
     # --- numeric comparison ------------------------------------------------------------------
-    def _values(self, e: sp.Basic) -> list[complex] | None:
+    def _values(self, e: sp.Basic, points=None) -> list[complex] | None:
         out = []
-        for pt in self.points:
+        for pt in self.points if points is None else points:
             try:
                 v = complex(sp.N(e.xreplace(pt), 15))
             except (TypeError, ValueError, ZeroDivisionError):
@@ -164,11 +181,25 @@ class Checker:
         return self._diagnose(answer, expected, answer, rules)
 
     def _proportional(self, a, e) -> bool:
-        """a = k·e with k a non-zero number or a product of powers of symbols whose ranges
-        exclude 0 (m l² θ̈ + … = 0 is the lecture's m l θ̈ = … times l)."""
+        """a = k·e with k ≠ 0 independent of the state (when the state is declared), else
+        k a non-zero number or a product of powers of symbols whose ranges exclude 0
+        (m l² θ̈ + … = 0 is the lecture's m l θ̈ = … times l)."""
         va, ve = self._values(a), self._values(e)
         if va is None or ve is None:
             return False
+        if self.state:
+            wa, we = self._values(a, self.twins), self._values(e, self.twins)
+            if wa is None or we is None:
+                return False
+            for x, y, u, w in zip(va, ve, wa, we, strict=True):
+                if abs(y) < 1e-12 or abs(w) < 1e-12:  # e vanishes here: a must too
+                    if abs(x) > 1e-9 * max(1.0, abs(y)) or abs(u) > 1e-9 * max(1.0, abs(w)):
+                        return False
+                    continue
+                k1, k2 = x / y, u / w
+                if abs(k1) < 1e-12 or abs(k1 - k2) > 1e-7 * max(abs(k1), abs(k2)):
+                    return False
+            return True
         c = self._ratio(va, ve)
         if c is not None:
             return abs(c) > 1e-12

@@ -61,6 +61,8 @@ class GradeJob:
     format: str = "text"
     latex_names: Mapping[str, str] = field(default_factory=dict)
     seed: int = 0
+    state: tuple[str, ...] = ()
+    """Names of q, q̇, q̈ and the inputs: equations may differ by a factor free of them."""
 
 
 def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
@@ -75,7 +77,7 @@ def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
 
 def grade(job: GradeJob) -> dict[str, Any]:
     """Parse and check ``job.answer``; the reply of the check endpoint (see module doc)."""
-    checker = Checker(job.ranges, seed=job.seed)
+    checker = Checker(job.ranges, seed=job.seed, state=job.state)
     try:
         parsed = checker.parser.parse(job.answer)
     except ParseError as exc:
