@@ -9,6 +9,7 @@ import {
   getLesson,
   getSystem,
   lessonPageUrl,
+  patchSession,
   systemPageUrl,
 } from "./api.js";
 import { renderSteps } from "./derivation.js";
@@ -26,8 +27,10 @@ const $ = (id) => /** @type {HTMLElement} */ (document.getElementById(id));
  * @typedef {{slug: string, title: string}} LessonLink
  * @typedef {{
  *   slug: string, title: string, chapter: number, chapter_title: string, order: number,
- *   summary: string, system: string, objectives: string[], params: Record<string, number>,
- *   q0: number[] | null, qd0: number[] | null, steps: string[] | null, body: string,
+ *   summary: string, system: string, objectives: string[],
+ *   params: Record<string, number> | null, q0: number[] | null, qd0: number[] | null,
+ *   input: ({type: string, values?: number[]} & Record<string, unknown>) | null,
+ *   steps: string[] | null, body: string,
  *   exercises: Exercise[], prev: LessonLink | null, next: LessonLink | null,
  * }} Lesson
  */
@@ -160,18 +163,19 @@ function nameField() {
  * lesson's own values for the rest.
  */
 function lessonSystem(system, lesson) {
+  const params = lesson.params || {};
   return {
     ...system,
     parameters: system.parameters.map((p) =>
-      p.name in lesson.params ? { ...p, default: lesson.params[p.name] } : p,
+      p.name in params ? { ...p, default: params[p.name] } : p,
     ),
   };
 }
 
-async function showDerivation(lesson) {
+async function showDerivation(lesson, derivationP) {
   const box = $("derivation");
   try {
-    const derivation = await getDerivation(lesson.system);
+    const derivation = await derivationP;
     renderSteps(box, derivation, lesson.steps ? { only: lesson.steps } : {});
     $("derivation-link").setAttribute("href", systemPageUrl(lesson.system));
     document.body.dataset.derivation = String(Math.round(performance.now()));
@@ -184,7 +188,21 @@ async function showDerivation(lesson) {
   }
 }
 
-async function showLive(lesson) {
+/**
+ * The lesson's input: constant values go to the input sliders; a controller (LQR, PD with
+ * gravity compensation, …) is set on the session itself.
+ * @param {Lesson} lesson
+ */
+function lessonInput(lesson) {
+  const given = lesson.input;
+  if (!given || typeof given !== "object") return { values: null, controller: null };
+  if (given.type === "constant" && Array.isArray(given.values)) {
+    return { values: given.values, controller: null };
+  }
+  return { values: null, controller: given.type === "none" ? null : given };
+}
+
+async function showLive(lesson, derivationP) {
   const root = $("live");
   let system;
   try {
@@ -197,12 +215,33 @@ async function showLive(lesson) {
     return;
   }
   // the share link's query wins over the lesson's own values
-  const shared = readShared(location.search, system.parameters, system.coordinates.length);
-  await mountLive(root, system, {
-    params: { ...lesson.params, ...shared.params },
+  const shared = readShared(
+    location.search,
+    system.parameters,
+    system.coordinates.length,
+    system.inputs.length,
+  );
+  const input = lessonInput(lesson);
+  const live = await mountLive(root, system, {
+    params: { ...(lesson.params || {}), ...shared.params },
     q0: shared.q0 ?? lesson.q0,
     qd0: shared.qd0 ?? lesson.qd0,
+    input: shared.input ?? input.values,
+    speed: shared.speed,
+    derivation: derivationP,
   });
+  if (live.session && input.controller && !shared.input) {
+    try {
+      await patchSession(live.session.id, { input: input.controller });
+    } catch (err) {
+      root.prepend(
+        el("p", {
+          class: "status error",
+          text: `The lesson's controller could not be set: ${err.message}`,
+        }),
+      );
+    }
+  }
   document.body.dataset.ready = "true";
 }
 
@@ -240,7 +279,10 @@ async function main() {
   $("lesson").setAttribute("aria-busy", "false");
   document.body.dataset.exercises = String(lesson.exercises.length);
 
-  await Promise.all([showDerivation(lesson), showLive(lesson)]);
+  // one request for the derivation: the steps here, the numbers views in the live column
+  const derivationP = getDerivation(lesson.system);
+  derivationP.catch(() => null); // each user reports its own failure
+  await Promise.all([showDerivation(lesson, derivationP), showLive(lesson, derivationP)]);
 }
 
 main();
