@@ -14,7 +14,9 @@ answer a repeated check for free. Measured per round:
 1. **in-process**: ``grade(job)`` in this process, no sandbox (the cost of checking itself);
 2. **latency**: ``await pool.run(job)``, one check at a time — p50 and p95;
 3. **throughput**: 8 checks in flight on ``--workers`` workers (2: the 2 cores of the target
-   machine), a mix of all the answers — checks per second;
+   machine), a mix of all the answers — checks per second; and the capacity the workers'
+   own CPU time per check implies (``workers / CPU per check``), which does not depend on
+   what else runs on the machine;
 4. **replacement**: a worker killed after the wall limit → the next check answered.
 
 The table shows the median over ``--rounds`` rounds.
@@ -40,6 +42,7 @@ from lagrangelab.exercises.grading import GradeJob, grade
 from lagrangelab.exercises.sandbox import TIMEOUT, SandboxPool
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+import sandbox_hooks  # test-only jobs: one that never ends, one that times itself
 
 
 def answers() -> dict[str, GradeJob]:
@@ -94,6 +97,11 @@ async def one_round(pool: SandboxPool, jobs: dict[str, GradeJob], n: int, seed0:
             out["failed"] = out.get("failed", 0) + (reply["diagnosis"] in STOPPED)
         out[f"{name}|p50"] = pct(lat, 0.5)
         out[f"{name}|p95"] = pct(lat, 0.95)
+        cpu = []
+        for k in range(max(3, n // 3)):
+            outcome = await pool.call(sandbox_hooks.timed_grade, with_seed(job, seed0 + 2000 + k))
+            cpu.append(outcome.value[1])
+        out[f"{name}|cpu"] = statistics.mean(cpu)
     mix = [with_seed(j, seed0 + 5000 + k) for k in range(n) for j in jobs.values()]
     sem = asyncio.Semaphore(8)
 
@@ -105,8 +113,6 @@ async def one_round(pool: SandboxPool, jobs: dict[str, GradeJob], n: int, seed0:
     replies = await asyncio.gather(*(limited(j) for j in mix))
     out["throughput"] = len(mix) / (time.perf_counter() - t)
     out["failed"] += sum(r["diagnosis"] in STOPPED for r in replies)
-
-    import sandbox_hooks  # the test-only job that never ends
 
     t = time.perf_counter()
     stuck = asyncio.create_task(pool.call(sandbox_hooks.sleep_forever))
@@ -146,14 +152,23 @@ async def main(quick: bool, workers: int, rounds: int) -> None:
         f"median of {rounds} rounds, {n} checks per answer and round\n"
     )
     print(f"  pool start (forkserver + {workers} workers): {1000 * started:.0f} ms\n")
-    print(f"  {'answer':<22}{'in-process':>12}{'p50':>10}{'p95':>10}   (ms, one check at a time)")
+    print(
+        f"  {'answer':<22}{'in-process':>12}{'p50':>9}{'p95':>9}{'worker CPU':>12}"
+        "   (ms; one check at a time)"
+    )
     for name in jobs:
         print(
             f"  {name:<22}{1000 * med(f'{name}|inproc'):>12.1f}"
-            f"{1000 * med(f'{name}|p50'):>10.1f}{1000 * med(f'{name}|p95'):>10.1f}"
+            f"{1000 * med(f'{name}|p50'):>9.1f}{1000 * med(f'{name}|p95'):>9.1f}"
+            f"{1000 * med(f'{name}|cpu'):>12.1f}"
         )
     print()
-    print(f"  throughput, the mix, 8 in flight: {med('throughput'):.0f} checks/s")
+    cpu = statistics.mean(med(f"{name}|cpu") for name in jobs)
+    print(f"  throughput, the mix, 8 in flight: {med('throughput'):.0f} checks/s (measured)")
+    print(
+        f"  capacity of {workers} free cores from the workers' CPU time: "
+        f"{workers / cpu:.0f} checks/s"
+    )
     print(
         f"  a stuck check killed at the {timeout:g} s wall limit → both workers answering "
         f"again: {1000 * med('replacement'):.0f} ms"

@@ -45,3 +45,13 @@ def marker(path: str):
     """The side effect the hostile-input tests look for."""
     with open(path, "w") as f:
         f.write("x")
+
+
+def timed_grade(job):
+    """``grade(job)`` and the CPU seconds it took in the worker (for bench/checks.py: CPU
+    time does not depend on what else runs on the machine, wall time does)."""
+    from lagrangelab.exercises.grading import grade
+
+    start = time.process_time()
+    reply = grade(job)
+    return reply, time.process_time() - start
