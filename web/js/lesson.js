@@ -19,6 +19,7 @@ import { mountLive } from "./live.js";
 import { setLessonHtml } from "./markdown.js";
 import { lessonProgress, noteLessonOpened, setStudentName, studentName } from "./progress.js";
 import { readShared } from "./share.js";
+import { mountWidgets } from "./widgets/index.js";
 
 const $ = (id) => /** @type {HTMLElement} */ (document.getElementById(id));
 
@@ -90,38 +91,6 @@ function mountExercises(lesson, onProgress) {
         text: `No exercise "${/** @type {HTMLElement} */ (node).dataset.exercise}" in this lesson.`,
       }),
     );
-  }
-}
-
-/**
- * Interactive parts of a lesson (`<div class="widget" data-widget="NAME" data-options=…>`):
- * each widget is its own module, web/js/widgets/NAME.js, exporting
- * `mount(node, {options, system, lesson})`; it is imported only when a lesson uses it.
- * @param {Lesson} lesson
- */
-function mountWidgets(lesson) {
-  for (const node of $("lesson-body").querySelectorAll(".widget[data-widget]")) {
-    const box = /** @type {HTMLElement} */ (node);
-    const name = box.dataset.widget || "";
-    if (!/^[a-z0-9-]+$/.test(name)) continue;
-    let options = {};
-    try {
-      options = JSON.parse(box.dataset.options || "{}");
-    } catch {
-      // the server writes JSON; a broken attribute just means no options
-    }
-    box.setAttribute("aria-busy", "true");
-    import(`./widgets/${name}.js`)
-      .then((module) => module.mount(box, { options, system: box.dataset.system, lesson }))
-      .catch((err) =>
-        box.replaceChildren(
-          el("p", {
-            class: "status error",
-            text: `The interactive part "${name}" could not start: ${err.message}`,
-          }),
-        ),
-      )
-      .finally(() => box.setAttribute("aria-busy", "false"));
   }
 }
 
@@ -272,7 +241,8 @@ async function main() {
   document.body.dataset.equations = String(Math.round(performance.now()));
   noteLessonOpened(slug, lesson.exercises.map((e) => e.id));
   mountExercises(lesson, () => showProgress(slug));
-  mountWidgets(lesson);
+  // interactive parts (the action, identification, …): widgets/index.js imports each
+  mountWidgets($("lesson-body"));
   showProgress(slug);
   showNav(lesson);
   $("page-status").hidden = true;
