@@ -32,6 +32,8 @@ import { parameterSliders, slider } from "./sliders.js";
 import { createSubstituted } from "./substituted.js";
 import { controls, showViewer } from "./viewer.js";
 
+// The column's own styles (a page may link them itself to avoid a flash of plain layout).
+const STYLES = "/static/css/live.css";
 // Sliders send changes at most this often; the session applies each one live.
 const PATCH_MS = 80;
 // The computed trajectory (no 3D view): this long, this many samples, redone at most
@@ -87,6 +89,11 @@ function restState(coordinates) {
   return { q, qd: Array(coordinates.length - (quaternion ? 1 : 0)).fill(0) };
 }
 
+function linkStyles() {
+  if (document.querySelector(`link[rel="stylesheet"][href="${STYLES}"]`)) return;
+  document.head.append(el("link", { rel: "stylesheet", href: STYLES }));
+}
+
 /** One collapsible panel of the column; `box` is where its widget goes. */
 function panel(title, box, { open = true } = {}) {
   const details = el("details", { class: "panel" }, el("summary", { text: title }), box);
@@ -120,6 +127,7 @@ function errorBox(root) {
  * @returns {Promise<Live>}
  */
 export async function mountLive(root, system, options = {}) {
+  linkStyles();
   const shareBase = options.shareBase ?? `${location.origin}${location.pathname}`;
   const m = system.inputs.length;
   /** @type {Record<string, number>} */
