@@ -111,7 +111,7 @@ def test_sympy_default_names_are_not_special():
         ("eval", "unknown name 'eval'"),
         ("open(q1)", "unknown name 'open'"),
         ("Symbol(q1)", "unknown name 'Symbol'"),
-        ("q1 +", "unexpected the end"),
+        ("q1 +", "ends too early"),
         ("(q1", "expected ')'"),
         ("q1)", "unexpected ')'"),
         ("q1 / 0", "division by zero"),

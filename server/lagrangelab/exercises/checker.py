@@ -262,7 +262,7 @@ class Checker:
                     "sign",
                     answer,
                 )
-            if abs(c.imag) < 1e-12 and c.real != 0:
+            if abs(c.imag) < 1e-12 and 1e-6 < abs(c.real) < 1e6:
                 factor = sp.nsimplify(round(c.real, 9), rational=True)
                 return Verdict(
                     False,

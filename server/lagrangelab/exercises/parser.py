@@ -384,8 +384,9 @@ class Parser:
             return self._latex(tok)
         if tok.kind == "name":
             return self._name(tok)
-        found = "the end of the expression" if tok.kind == "end" else repr(tok.text)
-        raise ParseError(f"unexpected {found}", tok.col)
+        if tok.kind == "end":
+            raise ParseError("the expression ends too early: something is missing", tok.col)
+        raise ParseError(f"unexpected {tok.text!r}", tok.col)
 
     def _call(self, fn, tok: Token):
         """``f(x)``, ``f{x}`` (LaTeX) or ``f x`` (``\\cos q_2``)."""
