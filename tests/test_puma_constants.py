@@ -1,0 +1,226 @@
+"""The PUMA 560's abbreviated constants (lesson 14): found by matching, checked independently.
+
+The references are not the matching itself: the abbreviated form with the found constants
+is evaluated numerically and compared with the compiled engine's D(q) and g(q) at random
+poses; AKB's own modified-DH chain, built from the data file, gives D and g that the same
+constants (with AKB's parameters carried into the engine's frames) must reproduce; and
+Table A3 pins the values that the two parameter sets should (or should not) reproduce.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+from fastapi.testclient import TestClient
+
+import lagrangelab as ll
+from lagrangelab.app import Settings, create_app
+from lagrangelab.mechanics import puma_constants as pc
+from lagrangelab.mechanics.kinematics import com_positions, link_frames, mass_matrix_body_jacobians
+from lagrangelab.numeric.model import compile_model
+from lagrangelab.numeric.puma_gravity import abbreviated_gravity
+from lagrangelab.systems import puma560
+
+RNG = np.random.default_rng(560)
+
+
+@pytest.fixture(scope="module")
+def puma(derived):
+    der = derived("puma560")
+    return der, pc.puma_constants(der, cache=False)
+
+
+@pytest.fixture(scope="module")
+def model(puma):
+    return compile_model(puma[0])
+
+
+def _abbreviated(entries, values):
+    """The abbreviated entries as numpy functions of the lecture's angles."""
+    subs = {sp.Symbol(k): v for k, v in values.items()}
+    return {n: sp.lambdify([pc.Q], e.xreplace(subs), "numpy") for n, e in entries.items()}
+
+
+def test_lecture_angles_are_the_engines_minus_pi_for_joints_2_and_3():
+    """AKB's chain and the engine's (with AKB's lengths, base at the shoulder) describe the
+    same arm when q_engine = q_lecture + (π, π, π, 0, 0, 0): the transform between the two
+    frames of each link is the same at every pose (q1's π only turns the base)."""
+    spec = ll.load_system("puma560")
+    akb = pc.akb_chain(puma560.data())
+    lengths = {sp.Symbol("d1"): 0, sp.Symbol("a2"): 0.4318, sp.Symbol("a3"): 0.0203}
+    lengths |= {sp.Symbol("d3"): 0.2435 - 0.0934, sp.Symbol("d4"): 0.4331}
+    Fc = [sp.lambdify([pc.Q], F.xreplace(lengths), "numpy") for F in link_frames(spec.chain)]
+    Fa = [sp.lambdify([pc.Q], F, "numpy") for F in link_frames(akb)]
+    shift = np.array([float(s) for s in pc._FRAME_SHIFT])
+    first = None
+    for _ in range(5):
+        qa = RNG.uniform(-np.pi, np.pi, 6)
+        rel = [
+            np.linalg.solve(np.asarray(fc(qa + shift), float), np.asarray(fa(qa), float))
+            for fc, fa in zip(Fc, Fa, strict=True)
+        ]
+        if first is None:
+            first = rel
+        for a, b in zip(first, rel, strict=True):
+            np.testing.assert_allclose(a, b, atol=1e-12)
+    # the COMs of the two data sets nearly agree too (Corke's d3 is 0.05 mm shorter)
+    defaults = {sp.Symbol(k): v for k, v in spec.defaults().items()}
+    Pc = [
+        sp.lambdify([pc.Q], p.xreplace(lengths).xreplace(defaults), "numpy")
+        for p in com_positions(spec.chain)
+    ]
+    Pa = [sp.lambdify([pc.Q], p, "numpy") for p in com_positions(akb)]
+    qa = RNG.uniform(-np.pi, np.pi, 6)
+    for k in (1, 2):  # the upper arm and the forearm
+        np.testing.assert_allclose(np.ravel(Pc[k](qa + shift)), np.ravel(Pa[k](qa)), atol=2e-3)
+
+
+def test_abbreviated_form_reproduces_the_engines_D_and_g(puma, model):
+    """With the found constants (engine data) the abbreviated entries equal the compiled
+    model's D and g at random poses — including the motors' armature on the diagonal."""
+    der, consts = puma
+    p = der.spec.defaults()
+    values = consts.values(p)
+    fns = _abbreviated(consts.entries, values)
+    shift = np.array([float(s) for s in pc.ANGLE_SHIFT])
+    for _ in range(6):
+        ql = RNG.uniform(-np.pi, np.pi, 6)
+        D = model.mass_matrix(ql + shift, model.params_array(p))
+        g = model.gravity(ql + shift, model.params_array(p))
+        for name, f in fns.items():
+            kind, i, j = pc.ENTRY_INDEX[name]
+            want = D[i, j] if kind == "D" else g[i]
+            assert float(f(ql)) == pytest.approx(want, rel=1e-9, abs=1e-12), name
+        G = abbreviated_gravity(values, ql + shift)
+        np.testing.assert_allclose(G, g, rtol=1e-9, atol=1e-12)
+    assert consts.equations >= 100
+    assert all(consts.span_check.values()) and len(consts.span_check) == 12
+
+
+def test_akb_parameters_reproduce_akbs_own_chain(puma):
+    """AKB's data carried into the engine's names give constants that reproduce D and g of
+    AKB's own modified-DH chain (derived here from the data file, no Corke frames)."""
+    der, consts = puma
+    spec = der.spec
+    akb_values, transforms = pc.akb_parameters(spec.chain, puma560.data(), spec.defaults())
+    # the rotations between the two frames of a link are signed permutations
+    for T in transforms:
+        R = np.array(T[:3, :3], float)
+        np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+        assert set(np.round(np.abs(R).ravel(), 12)) <= {0.0, 1.0}
+    chain = pc.akb_chain(puma560.data())
+    D = mass_matrix_body_jacobians(chain)
+    g = sp.Float(akb_values["g"])
+    V = sum(lk.mass * g * p[2] for lk, p in zip(chain.links, com_positions(chain), strict=True))
+    G = sp.Matrix([V]).jacobian(pc.Q)
+    fD = sp.lambdify([pc.Q], D, "numpy")
+    fG = sp.lambdify([pc.Q], G, "numpy")
+    fns = _abbreviated(consts.entries, consts.values(akb_values))
+    for _ in range(4):
+        ql = RNG.uniform(-np.pi, np.pi, 6)
+        Dn, Gn = np.asarray(fD(ql), float), np.ravel(fG(ql))
+        for name, f in fns.items():
+            kind, i, j = pc.ENTRY_INDEX[name]
+            want = Dn[i, j] if kind == "D" else Gn[i]
+            assert float(f(ql)) == pytest.approx(want, rel=1e-9, abs=1e-12), name
+
+
+def test_table_a3_comparison_names_the_causes(puma):
+    der, consts = puma
+    spec = der.spec
+    akb, _ = pc.akb_parameters(spec.chain, puma560.data(), spec.defaults())
+    rows = {
+        r.name: r
+        for r in pc.comparison(
+            consts, spec.defaults(), akb, pc.akb_names_values(puma560.data(), 9.81)
+        )
+    }
+    assert len(rows) == 34
+    # g1 is the upper arm's and the load's moment: −37.2 N m as printed
+    assert rows["g1"].engine == pytest.approx(-37.235, abs=1e-3)
+    assert rows["g1"].verdict == "agrees" and rows["g1"].formula_fix == "rz2 → rx2"
+    for name in ("I2", "I4", "I5", "I8", "I9", "I12", "I14", "I17", "I23", "g3", "g4", "g5"):
+        assert rows[name].verdict == "agrees", name
+    for name in ("Im1", "Im2", "Im3"):
+        assert rows[name].cause == "motor inertia"
+        assert abs(rows[name].akb - rows[name].printed) <= rows[name].uncertainty
+    assert rows["g2"].cause == "parameter set"  # link 4's COM on the other side of the wrist
+    assert rows["g2"].drivers[0][0] == "ry4"
+    assert {n for n, r in rows.items() if r.cause == "not reproduced"} == {"I1", "I3", "I6"}
+    assert rows["g4"].formula_fix == "a5 → a3" and rows["I2"].formula_fix == "Ixx2 → Izz2"
+    assert rows["g2"].formula_fix == "ry5 → ry3"
+
+
+def test_lesson_exercise_g1_is_the_matched_constant(puma):
+    """The typed answer of exercise puma-g1 is the constant the matching finds."""
+    from lagrangelab.content.lessons import Course
+
+    _, consts = puma
+    ex = Course().exercise("puma-g1")
+    diff = sp.expand(
+        ex.expected
+        - consts.expressions["g1"].xreplace(
+            {s: sp.Symbol(s.name) for s in consts.expressions["g1"].free_symbols}
+        )
+    )
+    assert diff == 0
+
+
+# --- the API ---------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def client():
+    with TestClient(create_app(Settings(warm=False, viewer=False))) as c:
+        yield c
+
+
+def test_constants_endpoint(client, puma):
+    r = client.get("/api/systems/puma560/puma-constants")
+    assert r.status_code == 200, r.text
+    data = r.json()
+    names = [c["name"] for c in data["constants"]]
+    assert names == list(pc.NAMES)
+    row = data["constants"][names.index("g1")]
+    assert row["verdict"] == "agrees" and "r_{x2}" in row["expression"]
+    assert row["formula"] and row["formula_value"] == pytest.approx(-22.896, abs=1e-3)
+    assert [e["name"] for e in data["entries"]][:2] == ["a11", "a12"]
+    assert data["implied_gravity"] == pytest.approx(9.80, abs=0.01)
+    assert client.get("/api/systems/cartpole/puma-constants").status_code == 404
+
+
+def test_gravity_endpoint_matches_the_compiled_model(client, model):
+    q = [0.1, 0.6, -0.9, 0.2, 0.5, 0.0]
+    r = client.post("/api/systems/puma560/puma-gravity", json={"q": q, "points": 31})
+    assert r.status_code == 200, r.text
+    data = r.json()
+    np.testing.assert_allclose(data["engine"], model.gravity(np.array(q)), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(data["abbreviated"], data["engine"], rtol=1e-9, atol=1e-12)
+    # Table A3's printed g2 = −8.44 (not −8.74): the printed form is off by ~0.3 N m here
+    assert 0.05 < max(abs(a - b) for a, b in zip(data["printed"], data["engine"], strict=True)) < 1
+    s = data["sweep"]
+    assert s["joint"] == 2 and len(s["angle"]) == 31 and len(s["engine"][0]) == 6
+    # the ready pose: only the elbow offset a3 and the upper arm's r_y2 are left
+    ready = client.post(
+        "/api/systems/puma560/puma-gravity", json={"q": [0, np.pi / 2, -np.pi / 2, 0, 0, 0]}
+    ).json()["engine"]
+    assert ready[1] == pytest.approx(-0.775, abs=1e-3) and ready[2] == pytest.approx(
+        0.249, abs=1e-3
+    )
+
+
+@pytest.mark.parametrize(
+    ("body", "field"),
+    [
+        ({"q": [0, 0.5]}, "q"),
+        ({"q": [0, 7, 0, 0, 0, 0]}, "q"),
+        ({"q": [0] * 6, "points": 1}, "points"),
+        ({"q": [0] * 6, "points": 10_000}, "points"),
+        ({"q": [0] * 6, "joint": 4}, "joint"),
+        ({"q": [0] * 6, "params": {"m2": -1}}, "params"),
+        ({"q": [0] * 6, "extra": 1}, "extra"),
+    ],
+)
+def test_gravity_endpoint_rejects_bad_input(client, body, field):
+    r = client.post("/api/systems/puma560/puma-gravity", json=body)
+    assert r.status_code == 422, r.text
+    assert field in str(r.json()["detail"][0]["loc"])
