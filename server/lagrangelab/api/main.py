@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from .routes import action, dynamics, exercises, identify, lessons, puma, sessions, systems
+from .routes import action, dynamics, exercises, grasp, identify, lessons, puma, sessions, systems
 
 api_router = APIRouter(prefix="/api")
 api_router.include_router(systems.router)
@@ -15,3 +15,4 @@ api_router.include_router(exercises.router)
 api_router.include_router(action.router)
 api_router.include_router(identify.router)
 api_router.include_router(puma.router)
+api_router.include_router(grasp.router)

@@ -1,0 +1,173 @@
+"""The ``grasp`` widget: joint torques to fingertip forces, and the balance of a held box.
+
+* ``GET /api/systems/{id}/grasp`` — the fingers of a two-finger system (one whose
+  ``visual`` names ``tip1`` and ``tip2``): each fingertip ``p_i(q)``, its Jacobian
+  ``J_i = ∂p_i/∂q_i``, ``τ_i = J_iᵀ F_i``, ``det J_i`` and ``F_i = J_i^{-T} τ_i`` as LaTeX
+  derived with sympy (:mod:`lagrangelab.mechanics.grasp`), and the balance conditions.
+* ``POST /api/systems/{id}/grasp {q, tau, params?, box_mass?, mu?, squeeze?}`` — at pose
+  ``q`` with joint torques ``tau``: the fingertip forces, the net force and moment on the
+  box, each contact's normal and tangential force, the verdict held / slips / accelerates
+  and why (:mod:`lagrangelab.numeric.grasp`); the drawing's points; and the torques that
+  would hold the box with normal force ``squeeze``, with the least squeeze that does.
+
+A system without fingertips answers 404. Bad input answers 422 naming the field: ``q``
+and ``tau`` have one finite entry per coordinate (``|q_i| ≤ 2π``, ``|τ_i| ≤ 20 N m``),
+``0.001 ≤ box_mass ≤ 10 kg``, ``0 ≤ mu ≤ 2``, ``0 ≤ squeeze ≤ 100 N``, parameters inside
+their ranges.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Any, Literal
+
+from fastapi import APIRouter, HTTPException
+from pydantic import BaseModel, ConfigDict, Field
+
+from ...mechanics.grasp import GraspError, grasp_model
+from ...mechanics.spec import SystemSpec
+from ...numeric.grasp import CompiledGrasp, analyse, balancing_forces, compile_grasp
+from ..deps import SystemDep
+from ..schemas import ErrorOut
+from .dynamics import Finite, check_params
+
+router = APIRouter(prefix="/systems", tags=["widgets"])
+
+MAX_TORQUE = 20.0
+
+
+class FingerOut(BaseModel):
+    name: str
+    joints: list[str]
+    tip: str = Field(description="LaTeX: p_i(q)")
+    J: str = Field(description="LaTeX: J_i = ∂p_i/∂q_i")
+    JT: str = Field(description="LaTeX: τ_i = J_iᵀ F_i")
+    det: str
+    F: str = Field(description="LaTeX: F_i = J_i^{-T} τ_i")
+
+
+class GraspModelOut(BaseModel):
+    fingers: list[FingerOut]
+    balance: list[str] = Field(description="LaTeX: the conditions for holding the box")
+    tolerance: float = Field(description="'balanced' within this fraction of the weight")
+
+
+class GraspIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    q: list[Finite] = Field(description="the pose, one angle per coordinate (rad)")
+    tau: list[Finite] = Field(description="joint torques, one per coordinate (N m)")
+    params: dict[str, Finite] | None = None
+    box_mass: Finite = Field(0.2, ge=0.001, le=10.0, description="kg, 0.001 … 10")
+    mu: Finite = Field(0.5, ge=0.0, le=2.0, description="friction coefficient, 0 … 2")
+    squeeze: Finite = Field(
+        3.0, ge=0.0, le=100.0, description="normal force (N) of the suggested balance, 0 … 100"
+    )
+
+
+class Contact(BaseModel):
+    normal: float = Field(description="F·n (N), > 0 when pressing")
+    tangential: float = Field(description="F·t along the face (N)")
+    limit: float = Field(description="μ F·n (N)")
+    normal_dir: list[float]
+
+
+class Balance(BaseModel):
+    forces: list[list[float]]
+    tau: list[float]
+    squeeze_min: float | None = Field(
+        description="least normal force that keeps both forces in their cones; null if none"
+    )
+
+
+class GraspOut(BaseModel):
+    verdict: Literal["held", "slips", "accelerates"]
+    reason: str
+    tips: list[list[float]]
+    jacobians: list[list[list[float]]]
+    center: list[float]
+    width: float
+    weight: list[float]
+    forces: list[list[float]] | None
+    net: list[float] | None
+    moment: float | None
+    contacts: list[Contact] | None
+    acceleration: list[float] | None
+    notes: list[str]
+    drawing: dict[str, Any]
+    balance: Balance | None = Field(description="null when no box fits between the tips")
+
+
+class _Store:
+    """One compiled grasp per system (the spec object is the key: a changed YAML file
+    gives a new spec and a new entry)."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._done: dict[str, tuple[SystemSpec, CompiledGrasp]] = {}
+
+    def get(self, spec: SystemSpec) -> CompiledGrasp:
+        hit = self._done.get(spec.id)
+        if hit is not None and hit[0] is spec:
+            return hit[1]
+        with self._lock:
+            try:
+                compiled = compile_grasp(grasp_model(spec))
+            except GraspError as exc:
+                raise HTTPException(status_code=404, detail=str(exc)) from exc
+            self._done[spec.id] = (spec, compiled)
+            return compiled
+
+
+STORE = _Store()
+NOT_A_GRASP = {404: {"model": ErrorOut, "description": "unknown id, or no fingertips"}}
+
+
+def _error(loc: list, msg: str) -> HTTPException:
+    return HTTPException(
+        status_code=422, detail=[{"loc": ["body", *loc], "msg": msg, "type": "value_error"}]
+    )
+
+
+@router.get(
+    "/{system_id}/grasp",
+    response_model=GraspModelOut,
+    responses=NOT_A_GRASP,
+    summary="Fingertip Jacobians and τ = Jᵀ F (LaTeX)",
+)
+def get_grasp(spec: SystemDep) -> dict[str, Any]:
+    """Each finger's tip position, Jacobian, τ = Jᵀ F and F = J^{-T} τ, derived with
+    sympy from the fingertip positions the system declares."""
+    from ...numeric.grasp import TOLERANCE
+
+    return {**STORE.get(spec).model.latex(), "tolerance": TOLERANCE}
+
+
+@router.post(
+    "/{system_id}/grasp",
+    response_model=GraspOut,
+    responses={**NOT_A_GRASP, 422: {"description": "a field is out of range"}},
+    summary="Fingertip forces, the box's balance and the verdict",
+)
+def post_grasp(spec: SystemDep, body: GraspIn) -> dict[str, Any]:
+    """F_i = J_i^{-T} τ_i at the pose, the net force and moment on the box, the friction
+    cones, held / slips / accelerates, and the torques that would hold the box."""
+    grasp = STORE.get(spec)
+    n = len(spec.q)
+    names = ", ".join(c.name for c in spec.coordinates)
+    for field, values in (("q", body.q), ("tau", body.tau)):
+        if len(values) != n:
+            raise _error([field], f"{field} must have {n} entries ({names}); got {len(values)}")
+    for k, v in enumerate(body.q):
+        if abs(v) > 2 * math.pi:
+            raise _error(["q", k], f"q[{k}] must be in [−2π, 2π] rad; got {v:g}")
+    for k, v in enumerate(body.tau):
+        if abs(v) > MAX_TORQUE:
+            raise _error(["tau", k], f"tau[{k}] must be in [−{MAX_TORQUE:g}, {MAX_TORQUE:g}] N m")
+    params = check_params(spec, body.params)
+    out = analyse(grasp, body.q, body.tau, params, box_mass=body.box_mass, mu=body.mu)
+    out["drawing"] = grasp.drawing(body.q, params)
+    out["balance"] = balancing_forces(
+        grasp, body.q, params, box_mass=body.box_mass, squeeze=body.squeeze, mu=body.mu
+    )
+    return out
