@@ -310,10 +310,11 @@ def test_input_slider_range_power_work_and_share_link_round_trip(base_url: str, 
         assert force.get_attribute("data-value") == "10"
         page.keyboard.press("Home")
         assert force.get_attribute("data-value") == "-10"
-        for _ in range(130):  # −10 + 130 × 0.1 = 3 N, by keyboard (one step per press)
-            page.keyboard.press("ArrowRight")
+        for key in ["PageUp"] * 6 + ["ArrowRight"] * 10:  # −10 + 6 × 2 + 10 × 0.1 = 3 N
+            page.keyboard.press(key)
         assert float(force.get_attribute("data-value")) == 3.0
         page.locator("#speed").select_option("0.5")
+        page.locator("#reset").click()  # from rest: the ±10 N presses above are forgotten
         # the session gets the force: work grows, and the balance holds to the integrator
         page.wait_for_function(
             "Number(document.getElementById('work-total').dataset.value) > 0.05", timeout=10_000
