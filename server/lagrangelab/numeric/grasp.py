@@ -121,6 +121,11 @@ def _geometry(tips: np.ndarray) -> dict[str, Any]:
     return {"normals": normals, "center": center, "width": width}
 
 
+def _fmt(x: float) -> str:
+    """A number for a sentence: 3 digits, round-off (|x| < 1e-9) as 0."""
+    return f"{0.0 if abs(x) < 1e-9 else x:.3g}"
+
+
 def _cross(r: np.ndarray, f: np.ndarray) -> float:
     return float(r[0] * f[1] - r[1] * f[0])
 
@@ -192,15 +197,15 @@ def analyse(
         c = contacts[k]
         verdict = "slips"
         reason = (
-            f"finger {k + 1}'s force leaves its friction cone: |F_t| = {abs(c['tangential']):.3g}"
-            f" N > μ F_n = {c['limit']:.3g} N"
+            f"finger {k + 1}'s force leaves its friction cone: |F_t| = {_fmt(abs(c['tangential']))}"
+            f" N > μ F_n = {_fmt(c['limit'])} N"
         )
     elif np.linalg.norm(net) > tol_force or abs(moment) > tol_moment:
         verdict = "accelerates"
         a = net / box_mass
         reason = (
-            f"the forces do not balance: net force ({net[0]:.3g}, {net[1]:.3g}) N, moment "
-            f"{moment:.3g} N m; the box starts with a = ({a[0]:.3g}, {a[1]:.3g}) m/s²"
+            f"the forces do not balance: net force ({_fmt(net[0])}, {_fmt(net[1])}) N, moment "
+            f"{_fmt(moment)} N m; the box starts with a = ({_fmt(a[0])}, {_fmt(a[1])}) m/s²"
         )
     else:
         verdict, reason = "held", "both forces are in their cones and the box is balanced"

@@ -412,8 +412,10 @@ function draw(figure, r, boxHeight, kf, mu) {
   };
   if (r.forces) {
     r.forces.forEach((F, i) => arrow(r.tips[i], F, "force", `F${i + 1}`));
-    arrow(r.center, r.weight, "weight", "m g");
-    arrow(r.center, r.net, "net", "net");
+    // weight and net force side by side at the centre, so that both stay visible
+    const dx = 0.1 * r.width;
+    arrow([r.center[0] - dx, r.center[1]], r.weight, "weight", "m g");
+    arrow([r.center[0] + dx, r.center[1]], r.net, "net", "net");
   }
   figure.replaceChildren(
     chart,
