@@ -547,6 +547,35 @@ def test_without_webgl_the_lesson_says_so_and_still_plots(base_url: str, browser
 
 @needs_npm
 @needs_browser
+def test_the_lessons_controller_runs_from_the_start_and_comes_back(base_url: str, browser):
+    """The cart-pole lesson balances with LQR from its first step; a force slider takes
+    over; the button gives the inputs back to the controller."""
+    p = _Lesson(browser, f"{base_url}/lessons/cart-pole")
+    try:
+        p.wait_live()
+        session = p.page.evaluate("document.getElementById('live').dataset.session")
+
+        def state():
+            return httpx.get(f"{base_url}/api/sessions/{session}", timeout=10).json()
+
+        assert state()["input"]["type"] == "lqr"
+        p.page.locator("#inputs input[type=range]").first.focus()
+        p.page.keyboard.press("ArrowRight")
+        p.page.wait_for_function(
+            "document.querySelector('.controller-note').textContent.includes('off')"
+        )
+        p.page.wait_for_timeout(300)  # the PATCH is throttled
+        assert state()["input"]["type"] == "constant"
+        p.page.get_by_role("button", name="Use the lesson's controller").click()
+        p.page.wait_for_timeout(300)
+        assert state()["input"]["type"] == "lqr"
+        assert p.errors == [], p.errors
+    finally:
+        p.close()
+
+
+@needs_npm
+@needs_browser
 def test_share_link_reopens_the_lesson_view(base_url: str, browser) -> None:
     slug = SLUGS[0]
     data = httpx.get(f"{base_url}/api/lessons/{slug}", timeout=120).json()

@@ -212,6 +212,20 @@ def test_cartpole_lqr_balances_from_0_2_rad():
     assert np.max(np.abs(free.q[:, 1])) > 1.0
 
 
+def test_controllers_saturate_to_the_input_range_and_lqr_wraps_angles():
+    from lagrangelab.numeric.inputs import make_input
+
+    model = model_of("cartpole")
+    lqr = make_input(model, {"type": "lqr"})
+    far = lqr(0.0, np.array([0.0, 0.6]), np.zeros(2))
+    assert abs(far[0]) == 10.0  # the cart's motor gives at most ±10 N (its declared range)
+    free = make_input(model, {"type": "lqr", "saturate": False})
+    assert abs(free(0.0, np.array([0.0, 0.6]), np.zeros(2))[0]) > 10.0
+    # a pole that has turned over once is upright again: the same force as at 0.01 rad
+    once = free(0.0, np.array([0.0, 0.01 + 2 * np.pi]), np.zeros(2))
+    assert np.allclose(once, free(0.0, np.array([0.0, 0.01]), np.zeros(2)))
+
+
 def test_gravity_compensation_holds_the_planar_elbow_still():
     model = model_of("planar_elbow")
     target = [0.4, 0.7]

@@ -9,7 +9,6 @@ import {
   getLesson,
   getSystem,
   lessonPageUrl,
-  patchSession,
   systemPageUrl,
 } from "./api.js";
 import { renderSteps } from "./derivation.js";
@@ -196,21 +195,10 @@ async function showLive(lesson, derivationP) {
     q0: shared.q0 ?? lesson.q0,
     qd0: shared.qd0 ?? lesson.qd0,
     input: shared.input ?? input.values,
+    controller: shared.input ? null : input.controller,
     speed: shared.speed,
     derivation: derivationP,
   });
-  if (live.session && input.controller && !shared.input) {
-    try {
-      await patchSession(live.session.id, { input: input.controller });
-    } catch (err) {
-      root.prepend(
-        el("p", {
-          class: "status error",
-          text: `The lesson's controller could not be set: ${err.message}`,
-        }),
-      );
-    }
-  }
   document.body.dataset.ready = "true";
 }
 

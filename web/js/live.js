@@ -54,6 +54,7 @@ const COMPUTE_MS = 300;
  *   q0?: number[] | null,
  *   qd0?: number[] | null,
  *   input?: number[] | null,
+ *   controller?: ({type: string} & Record<string, unknown>) | null,
  *   speed?: number | null,
  *   shareBase?: string,
  *   derivation?: object | Promise<object>,
@@ -206,7 +207,12 @@ export async function mountLive(root, system, options = {}) {
       params: options.params || {},
       ...(options.q0 ? { q0: options.q0 } : {}),
       ...(options.qd0 ? { qd0: options.qd0 } : {}),
-      ...(m && inputs.some((u) => u !== 0) ? { input: inputBody() } : {}),
+      // a lesson's controller runs from the first step (no fall before it is set)
+      ...(options.controller
+        ? { input: options.controller }
+        : m && inputs.some((u) => u !== 0)
+          ? { input: inputBody() }
+          : {}),
       speed,
     });
   } catch (err) {
@@ -222,6 +228,9 @@ export async function mountLive(root, system, options = {}) {
   const numbers = createNumbers(boxes.numbers, system.id);
   const onError = (err) => report("The simulation refused a change", err);
 
+  // the lesson's controller (LQR, PD + gravity) drives the inputs until a slider moves
+  const controller = options.controller || null;
+  let controlled = Boolean(controller);
   // --- the computed trajectory, where there is no 3D view -------------------------------
   /** @type {(() => void) | null} */
   let recompute = null;
@@ -257,7 +266,7 @@ export async function mountLive(root, system, options = {}) {
           q0,
           qd0,
           ...COMPUTED,
-          input: inputBody(),
+          input: controlled && controller ? controller : inputBody(),
         });
         if (mine !== ask) return;
         computed.load(tr);
@@ -313,26 +322,54 @@ export async function mountLive(root, system, options = {}) {
     recompute?.();
   });
 
+  // With a lesson's controller on, moving an input slider hands the inputs to the sliders;
+  // the button gives them back to the controller.
+  const controllerNote = el("p", { class: "muted controller-note", role: "status" });
+  const controllerButton = el("button", { type: "button", class: "secondary" });
+  const showController = () => {
+    controllerNote.textContent = controlled
+      ? `The lesson's controller (${controller?.type}) sets the inputs; moving a slider takes over.`
+      : `The sliders set the inputs; the lesson's controller (${controller?.type}) is off.`;
+    controllerButton.textContent = "Use the lesson's controller";
+    controllerButton.hidden = controlled;
+  };
   const sendInput = throttle(() => {
     if (session) patchSession(session.id, { input: inputBody() }).catch(onError);
   }, PATCH_MS);
-  boxes.inputs.replaceChildren(
-    ...system.inputs.map((u, i) => {
-      const min = u.min ?? -20;
-      const max = u.max ?? 20;
-      return slider(
-        { ...u, min, max, step: niceStep(max - min), value: inputs[i] },
-        "input",
-        (_, value) => {
-          inputs[i] = value;
-          plots.restartDrift();
-          updateShare();
-          sendInput();
-          recompute?.();
-        },
-      ).element;
-    }),
-  );
+  const inputSliders = system.inputs.map((u, i) => {
+    const min = u.min ?? -20;
+    const max = u.max ?? 20;
+    return slider(
+      { ...u, min, max, step: niceStep(max - min), value: inputs[i] },
+      "input",
+      (_, value) => {
+        inputs[i] = value;
+        if (controlled) {
+          controlled = false;
+          showController();
+        }
+        plots.restartDrift();
+        updateShare();
+        sendInput();
+        recompute?.();
+      },
+    );
+  });
+  boxes.inputs.replaceChildren(...inputSliders.map((s) => s.element));
+  if (controller) {
+    controllerButton.addEventListener("click", () => {
+      inputs.fill(0);
+      inputSliders.forEach((s) => s.set(0));
+      controlled = true;
+      showController();
+      plots.restartDrift();
+      updateShare();
+      if (session) patchSession(session.id, { input: controller }).catch(onError);
+      recompute?.();
+    });
+    showController();
+    boxes.inputs.append(controllerNote, controllerButton);
+  }
   if (!m) boxes.inputs.append(el("p", { class: "muted", text: "No inputs." }));
 
   // Initial state: dimensionless coordinates (the free body's quaternion) keep the

@@ -15,7 +15,9 @@ Controllers (set point ``target``, gains per coordinate):
   linearization about the equilibrium q* (the cart-pole upright), x = (q, q̇).
 
 The first three need the inputs to *be* the generalized forces (B = I); ``lqr`` works
-through B.
+through B. A controller's output is saturated to the inputs' declared ranges (a motor
+cannot push harder than it can; ``saturate: false`` turns that off), and ``lqr`` measures
+angle errors the short way round (a pole that has turned over once is upright again).
 
 >>> import numpy as np, lagrangelab as ll
 >>> model = ll.compile(ll.derive(ll.load_system("planar_elbow"), cache=False))
@@ -119,11 +121,31 @@ def _fully_actuated(model) -> bool:
     return B.shape == (model.n, model.n) and B == sp.eye(model.n)
 
 
-class _Joint(_Input):
+class _Controller(_Input):
+    """A feedback law ``law(t, q, q̇)``, saturated to the inputs' ranges."""
+
     uses_state = True
 
     def __init__(self, model, params, cfg: Mapping):
         super().__init__(model, params)
+        inputs = model.der.spec.inputs
+        saturate = cfg.get("saturate", True)
+        if not isinstance(saturate, bool):
+            raise InputError("saturate", "'saturate' is true or false")
+        self.lo = np.array([i.min for i in inputs], float) if saturate else None
+        self.hi = np.array([i.max for i in inputs], float) if saturate else None
+
+    def law(self, t, q, qd) -> np.ndarray:  # pragma: no cover - every controller has one
+        raise NotImplementedError
+
+    def __call__(self, t, q, qd):
+        u = self.law(t, q, qd)
+        return u if self.lo is None else np.clip(u, self.lo, self.hi)
+
+
+class _Joint(_Controller):
+    def __init__(self, model, params, cfg: Mapping):
+        super().__init__(model, params, cfg)
         self.kind = cfg["type"]
         if not _fully_actuated(model):
             raise InputError(
@@ -139,7 +161,7 @@ class _Joint(_Input):
         if np.any(self.kp < 0) or np.any(self.kd < 0):
             raise InputError("kp", "gains kp and kd must be ≥ 0")
 
-    def __call__(self, t, q, qd):
+    def law(self, t, q, qd):
         e = self.target - q
         if self.kind == "pd":
             return self.kp * e - self.kd * qd
@@ -149,14 +171,14 @@ class _Joint(_Input):
         return D @ (self.kp * e - self.kd * qd) + self.model.bias(q, qd, self.params)
 
 
-class _LQR(_Input):
+class _LQR(_Controller):
     """u = −K (x − x*) about an equilibrium of g(q*) = B(q*) u* with u* = 0."""
 
-    uses_state = True
     kind = "lqr"
 
     def __init__(self, model, params, cfg: Mapping):
-        super().__init__(model, params)
+        super().__init__(model, params, cfg)
+        self.angles = np.array([c.unit == "rad" for c in model.der.spec.coordinates])
         from scipy.linalg import solve_continuous_are
 
         n, m = model.n, self.m
@@ -175,9 +197,11 @@ class _LQR(_Input):
         self.K = np.linalg.solve(np.diag(Rd), Bl.T @ P)
         self.A, self.B = A, Bl
 
-    def __call__(self, t, q, qd):
-        x = np.concatenate([q - self.target, qd])
-        return -self.K @ x
+    def law(self, t, q, qd):
+        e = q - self.target
+        if len(self.angles) == len(e):  # the short way round: θ − θ* in (−π, π]
+            e = np.where(self.angles, (e + np.pi) % (2 * np.pi) - np.pi, e)
+        return -self.K @ np.concatenate([e, qd])
 
 
 def linearize(model, q_eq: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
