@@ -187,6 +187,9 @@ def test_index_lists_every_lesson_by_chapter(base_url: str, browser) -> None:
                     href = item.locator("h4 a").get_attribute("href")
                     assert href == f"/lessons/{les['slug']}"
                     assert item.locator(".progress-mark").count() == 1
+                    # a fresh browser: nothing solved of the lesson's exercises
+                    n = len(les["exercises"])
+                    assert f"0/{n} solved" in item.locator(".progress-mark").inner_text()
         # the system explorer is still there, below the course
         assert page.locator("#systems .card").count() == len(systems)
         assert "Coming later" not in page.locator("main").inner_text()

@@ -200,6 +200,20 @@ def _plain(text, names):  # the expected value, built by the parser from plain A
     return Parser(names).parse(text)
 
 
+def test_math_field_matrices():
+    """MathLive writes vectors and matrices as LaTeX environments."""
+    m = P.parse(r"\begin{bmatrix} m_1 & 0 \\ 0 & \dot{q}_1 \end{bmatrix}")
+    assert m == sp.ImmutableMatrix([[S["m1"], 0], [0, S["q1_dot"]]])
+    v = P.parse(r"\begin{pmatrix} q_1 \\ q_2 \\ \end{pmatrix}")  # a trailing \\ too
+    assert v == sp.ImmutableMatrix([[S["q1"]], [S["q2"]]])
+    with pytest.raises(ParseError, match="different lengths"):
+        P.parse(r"\begin{bmatrix} q_1 & 0 \\ 0 \end{bmatrix}")
+    with pytest.raises(ParseError, match="ends with 'pmatrix'"):
+        P.parse(r"\begin{bmatrix} q_1 \end{pmatrix}")
+    with pytest.raises(ParseError, match="'align' is not supported"):
+        P.parse(r"\begin{align} q_1 \end{align}")
+
+
 def test_node_count_and_symbolic_powers_are_bounded():
     with pytest.raises(ParseError, match="more than 1000 parts"):
         Parser({"x": sp.Symbol("x")}).parse("+".join(["x"] * 700))

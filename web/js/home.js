@@ -115,18 +115,19 @@ function showStatus(status, message, kind) {
 
 /**
  * @typedef {{slug: string, title: string, chapter: number, chapter_title: string,
- *   order: number, system: string, summary: string, broken: string | null}} LessonSummary
+ *   order: number, system: string, summary: string, exercises?: string[],
+ *   broken: string | null}} LessonSummary
  */
 
 /** This browser's progress on a lesson, as a short mark. */
-function progressMark(slug) {
-  const p = lessonProgress(slug);
+function progressMark(slug, ids = null) {
+  const p = lessonProgress(slug, ids);
   let kind = "new";
-  let text = "not started";
-  if (p.opened && p.total && p.solved === p.total) {
+  let text = p.total ? `0/${p.total} solved` : "not started";
+  if (p.total && p.solved === p.total) {
     kind = "done";
     text = `✓ ${p.solved}/${p.total} solved`;
-  } else if (p.opened && p.total) {
+  } else if ((p.opened || p.tried) && p.total) {
     kind = "started";
     text = `${p.solved}/${p.total} solved`;
   } else if (p.opened) {
@@ -160,7 +161,7 @@ function lessonItem(lesson, systemTitles) {
       el("span", { class: "lesson-system", text: system }),
       lesson.broken
         ? el("span", { class: "progress-mark", "data-progress": "broken", text: "broken" })
-        : progressMark(lesson.slug),
+        : progressMark(lesson.slug, lesson.exercises ?? null),
     ),
     // instructors need to see why a lesson is off: its file, line and message
     lesson.broken ? el("p", { class: "lesson-error", text: lesson.broken }) : null,

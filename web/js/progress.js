@@ -76,15 +76,20 @@ export function noteLessonOpened(slug, exerciseIds) {
   write(KEYS.lessons, JSON.stringify(all));
 }
 
-/** @param {string} slug @returns {LessonProgress} */
-export function lessonProgress(slug) {
+/**
+ * @param {string} slug
+ * @param {string[] | null} [known] the lesson's exercise ids from the server
+ * @returns {LessonProgress}
+ */
+export function lessonProgress(slug, known = null) {
   const lesson = readJson(KEYS.lessons)[slug];
-  if (!lesson) return { opened: false, total: 0, solved: 0, tried: 0 };
+  if (!lesson && !known) return { opened: false, total: 0, solved: 0, tried: 0 };
   const exercises = readJson(KEYS.exercises);
-  const ids = Array.isArray(lesson.exercises) ? lesson.exercises : [];
+  // the ids the server lists (GET /api/lessons) count even before the lesson is opened
+  const ids = known ?? (Array.isArray(lesson?.exercises) ? lesson.exercises : []);
   const records = ids.map((id) => exercises[id]).filter(Boolean);
   return {
-    opened: true,
+    opened: Boolean(lesson),
     total: ids.length,
     solved: records.filter((r) => r.status === "correct").length,
     tried: records.filter((r) => r.status).length,

@@ -1004,8 +1004,9 @@ class Course:
         return out
 
     def summaries(self) -> list[dict[str, Any]]:
-        """``[{slug, title, chapter, chapter_title, order, system, summary, broken}]`` in
-        course order; ``broken`` is ``None`` or the error ``file:line: message``."""
+        """``[{slug, title, chapter, chapter_title, order, system, summary, exercises,
+        broken}]`` in course order (``exercises``: the ids); ``broken`` is ``None`` or the
+        error ``file:line: message``."""
         rows = []
         for path, src, slug in self._index():
             meta = src.meta if isinstance(src, _Source) else {}
@@ -1022,6 +1023,9 @@ class Course:
                     "order": meta.get("order") if isinstance(meta.get("order"), int) else 999,
                     "system": str(meta.get("system") or ""),
                     "summary": str(meta.get("summary") or ""),
+                    "exercises": [e for e, _ in src.exercise_ids]
+                    if isinstance(src, _Source)
+                    else [],
                     "broken": str(broken) if broken is not None else None,
                 }
             )

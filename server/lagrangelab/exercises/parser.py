@@ -145,10 +145,10 @@ class Token:
 _TOKEN = re.compile(
     r"""(?P<ws>\s+)
       | (?P<num>\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)
-      | (?P<latex>\\[A-Za-z]+|\\[,;!{}])
+      | (?P<latex>\\[A-Za-z]+|\\[,;!{}]|\\\\)
       | (?P<name>[A-Za-z\u0370-\u03ff][\u0307\u0308]*
                  (?:[A-Za-z0-9\u0307\u0308]|_(?=[A-Za-z0-9]))*(?:'*))
-      | (?P<op>\*\*|[-+*/^()=\[\],;{}_]|·|×|−)
+      | (?P<op>\*\*|[-+*/^()=\[\],;{}_&]|·|×|−)
     """,
     re.VERBOSE,
 )
@@ -278,7 +278,7 @@ class Parser:
         if tok.kind in ("num", "name"):
             return True
         if tok.kind == "latex":
-            return tok.text not in (r"\cdot", r"\times")
+            return tok.text not in (r"\cdot", r"\times", "\\\\", r"\end")
         return tok.text in ("(", "[", "{")
 
     def term(self):
@@ -487,6 +487,8 @@ class Parser:
             if name.kind != "name":
                 raise ParseError(r"\operatorname needs a name", name.col)
             return self._name(name)
+        if cmd == "begin":  # \begin{bmatrix} a & b \\ c & d \end{bmatrix} (MathLive)
+            return self._environment(tok)
         if cmd == "ell":  # ℓ is the letter l: \ell_{c1} = l_c1
             return self._name(Token("name", "l", tok.col))
         if cmd == "sqrt":
@@ -521,6 +523,37 @@ class Parser:
         if cmd in GREEK.values() or cmd in self.symbols:
             return self._name(Token("name", cmd, tok.col))
         raise ParseError(f"the LaTeX command \\{cmd} is not supported", tok.col)
+
+    def _environment(self, tok: Token):
+        self.expect("{")
+        env = self.next()
+        self.expect("}")
+        if env.text not in ("bmatrix", "pmatrix", "matrix", "Bmatrix"):
+            raise ParseError(f"the environment {env.text!r} is not supported", env.col)
+        rows: list[list] = [[]]
+        while True:
+            rows[-1].append(self.expression())
+            t = self.next()
+            if t.text == "&":
+                continue
+            if t.text == "\\\\" and self.peek().text != "\\end":
+                rows.append([])
+                continue
+            if t.text == "\\\\":  # a trailing \\ before \end
+                t = self.next()
+            if t.text == "\\end":
+                self.expect("{")
+                close = self.next()
+                self.expect("}")
+                if close.text != env.text:
+                    raise ParseError(f"\\begin{{{env.text}}} ends with {close.text!r}", close.col)
+                break
+            raise ParseError(f"expected '&', '\\\\' or \\end but found {t.text!r}", t.col)
+        if len({len(r) for r in rows}) != 1:
+            raise ParseError("the rows of the matrix have different lengths", tok.col)
+        if any(isinstance(e, sp.MatrixBase) for r in rows for e in r):
+            raise ParseError("matrix entries must be expressions", tok.col)
+        return sp.ImmutableMatrix(rows)
 
     def _matrix(self, open_tok: Token):
         rows: list[list] = [[]]

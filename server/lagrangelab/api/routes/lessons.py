@@ -44,6 +44,7 @@ class LessonSummaryOut(BaseModel):
     order: int
     system: str
     summary: str
+    exercises: list[str] = Field(description="the ids of the lesson's exercises")
     broken: str | None = Field(description="null, or the error of a broken file: file:line: …")
 
 
