@@ -961,6 +961,32 @@ def _free_body(spec: SystemSpec, der) -> SceneDescription:
     )
 
 
+def _extent(spec: SystemSpec, points) -> tuple[tuple[float, float, float], float]:
+    """Centre and reach of a drawing from its points at the starting state, and at the
+    state with its angles mirrored (a swing goes both ways), at the default parameters: a
+    20 cm finger and a 3 m pendulum both fill the view."""
+    q0 = np.array(spec.initial_q or (0.0,) * spec.n, float)
+    mirror = np.where([c.unit == "rad" for c in spec.coordinates], -q0, q0)
+    values = {p.symbol: p.default for p in spec.parameters}
+    pts = [np.zeros(3)]
+    for q in (q0, mirror):
+        subs = {**dict(zip(spec.q, q, strict=True)), **values}
+        for p in points:
+            try:
+                xyz = [
+                    float(sp.N(c.xreplace(subs))) if isinstance(c, sp.Basic) else float(c)
+                    for c in p
+                ]
+            except (TypeError, ValueError):
+                continue
+            pts.append(np.array(xyz))
+    xyz = np.array(pts)
+    lo, hi = xyz.min(axis=0), xyz.max(axis=0)
+    center = (lo + hi) / 2
+    reach = float(np.clip(1.4 * np.max(np.linalg.norm(xyz - center, axis=1)) + 0.1, 0.3, 10.0))
+    return (float(center[0]), float(center[1]), float(center[2])), reach
+
+
 def _declared(spec: SystemSpec, v) -> SceneDescription:
     """A system whose file declares its shapes (``visual:`` in YAML): spheres and boxes
     at points, rods between points; the trace follows the last body."""
@@ -982,14 +1008,17 @@ def _declared(spec: SystemSpec, v) -> SceneDescription:
         shapes.append(Shape(vis.name, frame, vis.kind, vis.size, color, role=role))
     planar = spec.up == (0.0, 1.0, 0.0)
     last = spec.bodies[-1].position if spec.bodies else None
+    points = [p for vis in spec.visual for p in (vis.at, vis.start, vis.end) if p is not None]
+    center, reach = _extent(spec, [*points, *(b.position for b in spec.bodies)])
     return SceneDescription(
         **_base(spec, spec.q, v),
         frames=tuple(frames),
         segments=tuple(segments),
         shapes=tuple(shapes),
-        arrows=(_gravity_arrow(spec, _aside((0.0, 0.0, 0.0), 3.0, planar)),),
+        arrows=(_gravity_arrow(spec, _aside(center, reach, planar)),),
         trace=_v(*last) if last is not None else None,
-        reach=3.0,
+        reach=reach,
+        center=center,
         planar=planar,
     )
 
