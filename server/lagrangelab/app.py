@@ -241,6 +241,17 @@ def _warm_lessons(app: FastAPI, stop: threading.Event) -> None:
             except Exception:  # one bad lesson must not stop the others
                 log.exception("lesson %s failed to build", row["slug"])
     log.info("lessons ready")
+    if stop.is_set():
+        return
+    try:  # the PUMA lesson's table of constants: ~15 s the first time, then disk-cached
+        from .mechanics import derive
+        from .mechanics.puma_constants import puma_constants
+        from .systems import load_system
+
+        puma_constants(derive(load_system("puma560")))
+        log.info("PUMA 560 constants ready")
+    except Exception:
+        log.exception("the PUMA 560 constants could not be computed")
 
 
 def _lifespan(settings: Settings):
