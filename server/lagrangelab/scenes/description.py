@@ -576,10 +576,10 @@ def _aside(center: Sequence[float], reach: float, planar: bool) -> tuple[float, 
     return (cx + 0.36 * reach, cy + 0.29 * reach, cz + 0.3 * reach)
 
 
-def _gravity_arrow(spec: SystemSpec, at: Sequence[float]) -> Arrow:
+def _gravity_arrow(spec: SystemSpec, at: Sequence[float], scale: float = GRAVITY_SCALE) -> Arrow:
     g = spec.gravity if spec.gravity is not None else sp.Integer(0)
     down = [-c for c in spec.up]
-    return Arrow("gravity", _v(*at), _v(*(g * c for c in down)), GRAVITY, GRAVITY_SCALE, "gravity")
+    return Arrow("gravity", _v(*at), _v(*(g * c for c in down)), GRAVITY, scale, "gravity")
 
 
 def _inputs_as_forces(spec: SystemSpec, origin: Expr3, direction: Expr3, k: int = 0) -> Arrow:
@@ -1015,7 +1015,8 @@ def _declared(spec: SystemSpec, v) -> SceneDescription:
         frames=tuple(frames),
         segments=tuple(segments),
         shapes=tuple(shapes),
-        arrows=(_gravity_arrow(spec, _aside(center, reach, planar)),),
+        # the arrow of g in proportion to the drawing (GRAVITY_SCALE suits a 3 m view)
+        arrows=(_gravity_arrow(spec, _aside(center, reach, planar), GRAVITY_SCALE * reach / 3),),
         trace=_v(*last) if last is not None else None,
         reach=reach,
         center=center,
