@@ -243,3 +243,26 @@ def test_every_lesson_loads_simulates_and_passes_its_tests(row):
         model, q0, lesson.meta.get("qd0") or [0.0] * spec.n, params=params, duration=0.2, dt=1e-3
     )
     assert tr.warning is None and np.all(np.isfinite(tr.q))
+
+
+def test_the_other_christoffel_convention_is_named(tmp_path):
+    """c_221 (Spong) asked, Γ_221 (MLS: here 0) answered: the automatic rule says why."""
+    text = GOOD.replace("system: inverted_pendulum", "system: planar_elbow")
+    text = text.replace("params: {m: 1.0}", "params: {m1: 1.0}")
+    text = text.split("```{exercise}")[0] + textwrap.dedent(
+        """\
+        ```{exercise}
+        id: c221
+        prompt: Compute $c_{221}$.
+        answer: derivation.christoffel[1][1][0]
+        tests:
+          - {answer: "-m2 l1 lc2 sin(q2)", outcome: correct}
+          - {answer: "0", outcome: incorrect, diagnosis: rule}
+        ```
+        """
+    )
+    write(tmp_path, "01-c.md", text)
+    course = Course(tmp_path)
+    assert course.check()[1] == []
+    reply = grade(course.exercise("c221").job("0"))
+    assert "other convention" in reply["feedback"]
