@@ -15,14 +15,14 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import httpx
 import numpy as np
 import pytest
 import sympy as sp
 from fastapi.testclient import TestClient
 
 import lagrangelab as ll
-from lagrangelab.app import DEFAULT_NODE_MODULES, Settings, create_app
+from browsing import NO_WEBGL, needs_browser, needs_npm, watch
+from lagrangelab.app import Settings, create_app
 from lagrangelab.numeric.action import action_scan, discrete_action_check, simpson
 
 URL = "/api/systems/{}/action"
@@ -188,29 +188,12 @@ def test_systems_the_action_does_not_take(client):
 
 
 # --- in the browser -------------------------------------------------------------------------
-HAVE_PAGE = (WEB / "lesson.html").is_file() and (WEB / "js" / "lesson.js").is_file()
-HAVE_NPM = (DEFAULT_NODE_MODULES / "uplot" / "dist" / "uPlot.esm.js").is_file()
-NO_WEBGL = """(() => {
-  const getContext = HTMLCanvasElement.prototype.getContext;
-  HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
-    return /webgl/.test(kind) ? null : getContext.call(this, kind, ...rest);
-  };
-})()"""
-
-
-@pytest.mark.skipif(
-    not (HAVE_PAGE and HAVE_NPM and Path("/usr/bin/chromium").exists()),
-    reason="needs the lesson page, node_modules and /usr/bin/chromium",
-)
+@needs_npm
+@needs_browser
 def test_action_widget_in_the_lesson_page(base_url, browser):
     page = browser.new_page(viewport={"width": 1400, "height": 1000})
-    errors: list[str] = []
-    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-    page.on("pageerror", lambda e: errors.append(str(e)))
+    errors = watch(page)
     page.add_init_script(NO_WEBGL)
-    if httpx.get(f"{base_url}/lessons/stationary-action", timeout=30).status_code == 404:
-        page.close()
-        pytest.skip("this app has no lesson page route")
     try:
         page.goto(f"{base_url}/lessons/stationary-action", wait_until="domcontentloaded")
         widget = page.locator(".widget[data-widget=action]")

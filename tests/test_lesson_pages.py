@@ -19,47 +19,20 @@ so these tests follow the course as it is written. Screenshots go to
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Iterator
-from pathlib import Path
 
 import httpx
 import pytest
 from fastapi.testclient import TestClient
 
-from lagrangelab.app import DEFAULT_NODE_MODULES, Settings, create_app
+from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
+from lagrangelab.app import Settings, create_app
 from lagrangelab.content.lessons import Course
 from lagrangelab.exercises.grading import grade
-
-CHROMIUM = Path("/usr/bin/chromium")
-HAVE_NPM = (DEFAULT_NODE_MODULES / "mathlive" / "mathlive.min.mjs").is_file()
-needs_npm = pytest.mark.skipif(not HAVE_NPM, reason="node_modules is missing: run `npm ci`")
-needs_browser = pytest.mark.skipif(
-    not CHROMIUM.exists(), reason="Debian's Chromium is not installed at /usr/bin/chromium"
-)
 
 COURSE = Course()  # the app's own course: $LAGRANGELAB_LESSONS or the repository's lessons/
 LESSONS = [s for s in COURSE.summaries() if s["broken"] is None]
 SLUGS = [s["slug"] for s in LESSONS]
-
-# as a browser without WebGL: the viewer's software rendering costs seconds of CPU per
-# page, and the exercise tests do not need it (the fallback is tested once on its own)
-NO_WEBGL = """(() => {
-  const getContext = HTMLCanvasElement.prototype.getContext;
-  HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
-    return /webgl/.test(kind) ? null : getContext.call(this, kind, ...rest);
-  };
-})()"""
-
-
-def _artifact(name: str) -> Path:
-    folder = Path(
-        os.environ.get("LAGRANGELAB_ARTIFACTS")
-        or Path(tempfile.gettempdir()) / "lagrangelab-artifacts"
-    )
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder / name
 
 
 def _exercise_with_answers():
@@ -193,7 +166,7 @@ def test_index_lists_every_lesson_by_chapter(base_url: str, browser) -> None:
         # the system explorer is still there, below the course
         assert page.locator("#systems .card").count() == len(systems)
         assert "Coming later" not in page.locator("main").inner_text()
-        page.screenshot(path=str(_artifact("index.png")), full_page=True)
+        page.screenshot(path=str(artifact("index.png")), full_page=True)
         assert errors == [], errors
     finally:
         page.close()
@@ -274,8 +247,8 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
                 f"/lessons/{data['next']['slug']}"
             )
         page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0")
-        page.screenshot(path=str(_artifact(f"lesson-{slug}.png")))
-        page.screenshot(path=str(_artifact(f"lesson-{slug}-full.png")), full_page=True)
+        page.screenshot(path=str(artifact(f"lesson-{slug}.png")))
+        page.screenshot(path=str(artifact(f"lesson-{slug}-full.png")), full_page=True)
         assert p.errors == [], p.errors
     finally:
         p.close()
@@ -347,7 +320,7 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
         assert "Correct" in feedback.inner_text()
         assert box.locator(".ex-status").inner_text() == "Solved"
         assert solution.is_visible()  # shown after a correct answer
-        box.screenshot(path=str(_artifact("exercise-correct.png")))
+        box.screenshot(path=str(artifact("exercise-correct.png")))
 
         # a reload keeps it: status, the last answer, its feedback, the hints seen
         p.open(page.url)
@@ -452,7 +425,7 @@ def test_math_field_loads_on_focus_from_this_server_and_checks_latex(
             arg=feedback.element_handle(),
             timeout=20_000,
         )
-        box.screenshot(path=str(_artifact("exercise-math-field.png")))
+        box.screenshot(path=str(artifact("exercise-math-field.png")))
         # switching to plain text keeps the answer, as text the parser reads
         box.locator(".ex-plain").check()
         text = box.locator("input.ex-text").input_value()
@@ -649,7 +622,7 @@ def test_lesson_page_weight_and_first_render(base_url: str, browser) -> None:
                 "[...document.querySelectorAll('[data-session]')].map(e => e.dataset.session)"
             ):
                 httpx.delete(f"{base_url}/api/sessions/{session}", timeout=10)
-        _artifact(f"lesson-{slug}-weight.json").write_text(json.dumps(stats, indent=1))
+        artifact(f"lesson-{slug}-weight.json").write_text(json.dumps(stats, indent=1))
         print(f"lesson {slug}: {stats}")
         assert stats["warm"]["equations_ms"] < 5000, stats
     finally:

@@ -14,8 +14,6 @@ Skipped when ``/usr/bin/chromium`` or ``node_modules`` (``npm ci``) is missing.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -23,16 +21,9 @@ import httpx
 import pytest
 from fastapi.testclient import TestClient
 
-from lagrangelab.app import DEFAULT_NODE_MODULES, Settings, create_app
+from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
+from lagrangelab.app import Settings, create_app
 from lagrangelab.systems import SYSTEM_IDS, load_system
-
-CHROMIUM = Path("/usr/bin/chromium")
-HAVE_NPM = (DEFAULT_NODE_MODULES / "katex" / "dist" / "katex.mjs").is_file()
-needs_npm = pytest.mark.skipif(not HAVE_NPM, reason="node_modules is missing: run `npm ci`")
-needs_browser = pytest.mark.skipif(
-    not CHROMIUM.exists(), reason="Debian's Chromium is not installed at /usr/bin/chromium"
-)
-
 
 # First visit of a system on a fresh cache derives it (the free body's export alone takes
 # seconds, ~6 s when two cores are busy): a generous wait for the page to say it is ready.
@@ -41,15 +32,6 @@ READY_MS = 60_000
 # A full-page screenshot costs 2–4 s with the software-WebGL viewer on the page; these
 # two cover a small system and the large one (grouped sliders, long matrices).
 SCREENSHOTS = {"planar_elbow", "puma560"}
-
-
-def _artifact(name: str) -> Path:
-    folder = Path(
-        os.environ.get("LAGRANGELAB_ARTIFACTS")
-        or Path(tempfile.gettempdir()) / "lagrangelab-artifacts"
-    )
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder / name
 
 
 # --- routes, no browser -------------------------------------------------------------------
@@ -154,7 +136,7 @@ def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
         page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0")
         if system_id in SCREENSHOTS:
             page.wait_for_timeout(300)  # a few plotted frames
-            shot = _artifact(f"system-{system_id}.png")
+            shot = artifact(f"system-{system_id}.png")
             page.screenshot(path=str(shot), full_page=True)
             assert shot.stat().st_size > 20_000
         assert p.errors == [], p.errors
@@ -207,7 +189,7 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
         values = [float(v) for v in theta.evaluate_all("cs => cs.map(c => c.dataset.value)")]
         assert m2 in values  # θ₃ = l₁² m₂ with l₁ = 1
         assert page.locator("#theta-base-table .theta-value").count() >= 4
-        page.screenshot(path=str(_artifact("system-planar_elbow-m2.png")), full_page=True)
+        page.screenshot(path=str(artifact("system-planar_elbow-m2.png")), full_page=True)
 
         link = page.locator("#share-link").get_attribute("href")
         assert link and "m2=" in link and "q0=0.6%2C0.4" in link, link
@@ -247,21 +229,13 @@ def test_page_weight_and_first_render(base_url: str, browser) -> None:
               };
             }"""
         )
-        _artifact("system-planar_elbow-weight.json").write_text(json.dumps(stats, indent=1))
+        artifact("system-planar_elbow-weight.json").write_text(json.dumps(stats, indent=1))
         print(f"planar_elbow page: {stats}")
         assert stats["equations_ms"] < 5000, stats
     finally:
         context.close()
         if session:
             httpx.delete(f"{base_url}/api/sessions/{session}", timeout=10)
-
-
-NO_WEBGL = """(() => {
-  const getContext = HTMLCanvasElement.prototype.getContext;
-  HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
-    return /webgl/.test(kind) ? null : getContext.call(this, kind, ...rest);
-  };
-})()"""
 
 
 @needs_npm
@@ -286,7 +260,7 @@ def test_without_webgl_the_page_says_so_and_still_plots(base_url: str, browser) 
         page.wait_for_function("Number(document.getElementById('live').dataset.computed) > 9.9")
         assert page.locator("#computed-plot-q .u-wrap").count() == 1
         assert "Computed trajectory" in page.locator("#computed-note").inner_text()
-        page.screenshot(path=str(_artifact("system-cartpole-no-webgl.png")), full_page=True)
+        page.screenshot(path=str(artifact("system-cartpole-no-webgl.png")), full_page=True)
         assert errors == [], errors
     finally:
         page.close()
@@ -338,7 +312,7 @@ def test_input_slider_range_power_work_and_share_link_round_trip(base_url: str, 
             assert q.errors == [], q.errors
         finally:
             q.close()
-        page.screenshot(path=str(_artifact("system-cartpole-force.png")), full_page=True)
+        page.screenshot(path=str(artifact("system-cartpole-force.png")), full_page=True)
         assert p.errors == [], p.errors
     finally:
         p.close()
@@ -382,7 +356,7 @@ def test_without_a_session_the_page_plots_a_computed_trajectory(base_url: str, b
             f"document.getElementById('computed-energy-total').textContent !== '{first}'",
             timeout=10_000,
         )
-        page.screenshot(path=str(_artifact("system-inverted_pendulum-no-session.png")))
+        page.screenshot(path=str(artifact("system-inverted_pendulum-no-session.png")))
         assert errors == [], errors
     finally:
         page.close()

@@ -13,35 +13,10 @@ import { getSystem } from "../api.js";
 import { el, throttle } from "../dom.js";
 import { slider } from "../sliders.js";
 import { tex } from "../tex.js";
-import { formatValue, mountArguments, postWidget } from "./index.js";
+import { formatValue, getJson, mountArguments, postWidget, svg } from "./index.js";
 
-const SVG = "http://www.w3.org/2000/svg";
 const COLORS = { force: "#d8573b", weight: "#2f9e44", net: "#ae3ec9" };
 let counter = 0;
-
-/** @param {string} tag @param {Record<string, string | number>} attrs */
-function svg(tag, attrs = {}, ...children) {
-  const node = document.createElementNS(SVG, tag);
-  for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, String(v));
-  node.append(...children);
-  return node;
-}
-
-/** @param {string} url */
-async function getJson(url) {
-  const response = await fetch(url, { headers: { Accept: "application/json" } });
-  if (!response.ok) {
-    let detail = response.statusText;
-    try {
-      const data = await response.json();
-      if (typeof data.detail === "string") detail = data.detail;
-    } catch {
-      // not JSON: keep the status text
-    }
-    throw new Error(detail);
-  }
-  return response.json();
-}
 
 /** A number for the readout; round-off (|x| < 1e-9) shows as 0. */
 const num = (x) => formatValue(Math.abs(x) < 1e-9 ? 0 : x);

@@ -85,12 +85,23 @@ export function mountArguments(node, second, third) {
  */
 export async function postWidget(systemId, path, body, signal) {
   const url = `/api/systems/${encodeURIComponent(systemId)}/${path}`;
-  const response = await fetch(url, {
-    method: "POST",
-    headers: { "Content-Type": "application/json", Accept: "application/json" },
-    body: JSON.stringify(body),
-    signal,
-  });
+  return readReply(
+    await fetch(url, {
+      method: "POST",
+      headers: { "Content-Type": "application/json", Accept: "application/json" },
+      body: JSON.stringify(body),
+      signal,
+    }),
+  );
+}
+
+/** GET a widget's JSON; a failed request throws with the server's own sentence. */
+export async function getJson(url) {
+  return readReply(await fetch(url, { headers: { Accept: "application/json" } }));
+}
+
+/** @param {Response} response */
+async function readReply(response) {
   if (!response.ok) {
     let detail = response.statusText;
     try {
@@ -103,6 +114,20 @@ export async function postWidget(systemId, path, body, signal) {
     throw new Error(detail);
   }
   return response.json();
+}
+
+const SVG = "http://www.w3.org/2000/svg";
+
+/**
+ * An SVG element with its attributes and children (the widgets' pictures).
+ * @param {string} tag @param {Record<string, string | number>} attrs
+ * @param {...(Node | string)} children
+ */
+export function svg(tag, attrs = {}, ...children) {
+  const node = document.createElementNS(SVG, tag);
+  for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, String(v));
+  node.append(...children);
+  return node;
 }
 
 /**

@@ -14,7 +14,7 @@ import uPlot from "uplot";
 import { el, throttle } from "../dom.js";
 import { slider } from "../sliders.js";
 import { tex } from "../tex.js";
-import { formatValue, mountArguments, postWidget } from "./index.js";
+import { formatValue, getJson, mountArguments, postWidget, svg } from "./index.js";
 
 const COLORS = { engine: "#3b4fd8", derived: "#2f9e44", printed: "#d8573b" };
 const GROUPS = [
@@ -27,32 +27,7 @@ const KEY = {
   derived: "abbreviated, derived constants",
   printed: "abbreviated, Table A3",
 };
-const SVG = "http://www.w3.org/2000/svg";
 let counter = 0;
-
-/** @param {string} tag @param {Record<string, string | number>} attrs */
-function svg(tag, attrs = {}, ...children) {
-  const node = document.createElementNS(SVG, tag);
-  for (const [k, v] of Object.entries(attrs)) node.setAttribute(k, String(v));
-  node.append(...children);
-  return node;
-}
-
-/** @param {string} url */
-async function getJson(url) {
-  const response = await fetch(url, { headers: { Accept: "application/json" } });
-  if (!response.ok) {
-    let detail = response.statusText;
-    try {
-      const data = await response.json();
-      if (typeof data.detail === "string") detail = data.detail;
-    } catch {
-      // not JSON: keep the status text
-    }
-    throw new Error(detail);
-  }
-  return response.json();
-}
 
 /** The difference in units of the printed ±, e.g. "2.5 ×±". */
 function inUncertainties(row) {

@@ -1,0 +1,52 @@
+"""What the browser tests share: the skip marks, the no-WebGL script, the artifacts folder.
+
+(The live server and Chromium themselves are the ``base_url`` and ``browser`` fixtures of
+``conftest.py``.)
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from lagrangelab.app import DEFAULT_NODE_MODULES
+
+CHROMIUM = Path("/usr/bin/chromium")
+HAVE_NPM = all(
+    (DEFAULT_NODE_MODULES / f).is_file()
+    for f in ("katex/dist/katex.mjs", "uplot/dist/uPlot.esm.js", "mathlive/mathlive.min.mjs")
+)
+needs_npm = pytest.mark.skipif(not HAVE_NPM, reason="node_modules is missing: run `npm ci`")
+needs_browser = pytest.mark.skipif(
+    not CHROMIUM.exists(), reason="Debian's Chromium is not installed at /usr/bin/chromium"
+)
+
+# As a browser without WebGL: the viewer's software rendering costs seconds of CPU per page,
+# and most page tests do not need it (the fallback itself is tested on its own).
+NO_WEBGL = """(() => {
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  HTMLCanvasElement.prototype.getContext = function (kind, ...rest) {
+    return /webgl/.test(kind) ? null : getContext.call(this, kind, ...rest);
+  };
+})()"""
+
+
+def artifact(name: str) -> Path:
+    """Where a screenshot goes: ``$LAGRANGELAB_ARTIFACTS`` or a folder in the temp dir."""
+    folder = Path(
+        os.environ.get("LAGRANGELAB_ARTIFACTS")
+        or Path(tempfile.gettempdir()) / "lagrangelab-artifacts"
+    )
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder / name
+
+
+def watch(page) -> list[str]:
+    """The console errors and uncaught exceptions of ``page``, as they come."""
+    errors: list[str] = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    return errors
