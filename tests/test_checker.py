@@ -26,11 +26,11 @@ def test_correct_in_any_form():
 def test_specific_feedback():
     assert C.check("-(m2 (lc2^2 + l1 lc2 cos(q2)) + I2)", D12).diagnosis == "sign"
     v = C.check("2 m2 (lc2^2 + l1 lc2 cos(q2)) + 2 I2", D12)
-    assert v.diagnosis == "factor" and "2 times" in v.message
+    assert v.diagnosis == "factor" and "$2$ times" in v.message
     v = C.check("m2 (lc2^2 + l1 lc2 cos(q2))", D12)
     assert v.diagnosis == "missing-term" and v.score == 0.5
     v = C.check("m2 lc2^2 + I2 + q2", D12)
-    assert v.diagnosis == "symbols" and "l1" in v.message
+    assert v.diagnosis == "symbols" and "$l_{1}$" in v.message
     assert C.check("m2 (", D12).diagnosis == "parse"
     assert C.check("[m2, I2]", D12).diagnosis == "kind"
 

@@ -101,6 +101,7 @@ def test_a_correct_answer(client, app):
         "status": "correct",
         "score": 1.0,
         "feedback": "Correct.",
+        "feedback_html": "Correct.",
         "interpreted_latex": r"g l m \cos{\left(\theta \right)}",
         "diagnosis": "",
     }
@@ -114,6 +115,26 @@ def test_a_wrong_answer_gets_specific_feedback(client):
     assert body["feedback"].startswith("Check the sign")
     r = check(client, "pend-v", r"\frac{m g l}{2} \cos\theta", format="latex")
     assert r.json()["diagnosis"] == "factor", r.text
+    # the factor as math, for the page: ½ in KaTeX, not "1/2" in text
+    assert r.json()["feedback"] == (
+        "Off by a constant factor: your answer is $\\frac{1}{2}$ times the expected one."
+    )
+    assert '<span class="math inline">\\frac{1}{2}</span>' in r.json()["feedback_html"]
+
+
+def test_feedback_html_renders_math_and_keeps_quoted_input_as_text(client):
+    r = check(client, "pend-v", "g l cos(theta)")  # m is missing
+    assert r.json()["diagnosis"] == "symbols", r.text
+    assert r.json()["feedback"] == "The expected answer depends on $m$; yours does not."
+    assert r.json()["feedback_html"] == (
+        'The expected answer depends on <span class="math inline">m</span>; yours does not.'
+    )
+    r = check(client, "pend-v", "m <b>x</b>")
+    assert r.json()["status"] == "invalid"
+    assert "&#x27;&lt;&#x27;" in r.json()["feedback_html"], r.json()
+    r = check(client, "pend-v", "m + k_a")  # the name quoted back as typed
+    assert r.json()["status"] == "invalid"
+    assert "unknown name &#x27;k_a&#x27;" in r.json()["feedback_html"], r.json()
 
 
 def test_an_unreadable_answer_says_where(client):

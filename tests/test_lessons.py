@@ -69,7 +69,8 @@ def test_a_lesson_reads_renders_and_checks(tmp_path):
     lesson = course.lesson("pendulum")
     assert '<span class="math inline">x^2</span>' in lesson.body
     assert '<div class="exercise" data-exercise="pend-t"></div>' in lesson.body
-    assert 'data-verdict="differs"' in lesson.body and "2 times the derived one" in lesson.body
+    assert 'data-verdict="differs"' in lesson.body
+    assert '<span class="math inline">2</span> times the derived one' in lesson.body
     assert '<aside class="callout try">' in lesson.body
     ex = course.exercise("pend-t")
     assert ex.run_tests() == []

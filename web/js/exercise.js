@@ -32,7 +32,7 @@ const PREVIEW_MS = 300;
  *   solution: string,
  * }} Exercise
  * @typedef {{status: "correct" | "incorrect" | "invalid", score: number, feedback: string,
- *   interpreted_latex: string | null, diagnosis?: string | null}} CheckReply
+ *   feedback_html?: string, interpreted_latex: string | null, diagnosis?: string | null}} CheckReply
  */
 
 const TEXT_EXAMPLES = {
@@ -322,7 +322,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
   });
   let checking = false;
 
-  /** @param {CheckReply | {status: string, score?: number, feedback?: string}} reply */
+  /** @param {CheckReply | {status: string, score?: number, feedback?: string, feedback_html?: string}} reply */
   function showFeedback(reply, { restored = false } = {}) {
     const kind = reply.status;
     const score = reply.score ?? 0;
@@ -337,10 +337,17 @@ export function mountExercise(box, exercise, { number, onProgress }) {
     feedback.dataset.status = kind;
     // the server's sentence, unless it only repeats the verdict ("Correct.")
     const text = reply.feedback && reply.feedback !== head ? reply.feedback : "";
+    // the server's HTML of it (its $…$ math, an instructor's Markdown) when it sent one
+    const sentence = !text
+      ? null
+      : reply.feedback_html
+        ? setLessonHtml(el("span", { class: "ex-feedback-text" }), reply.feedback_html)
+        : el("span", { class: "ex-feedback-text", text });
     const parts = [
       el("strong", { class: "ex-verdict", text: head }),
       kind === "invalid" ? null : el("span", { class: "ex-score", text: ` Score ${fmtScore(score)}.` }),
-      text ? el("span", { class: "ex-feedback-text", text: ` ${text}` }) : null,
+      sentence ? " " : null,
+      sentence,
       restored ? el("span", { class: "muted", text: " (your last check)" }) : null,
     ];
     feedback.replaceChildren(...parts.filter((part) => part !== null));
@@ -378,6 +385,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
         status,
         score: status === "correct" ? 1 : reply.score,
         feedback: reply.feedback,
+        feedback_html: reply.feedback_html,
         answer,
         format,
       });

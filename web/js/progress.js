@@ -16,6 +16,7 @@ const KEYS = {
  *   status?: "correct" | "incorrect" | "invalid",
  *   score?: number,
  *   feedback?: string,
+ *   feedback_html?: string,
  *   answer?: string,
  *   format?: "text" | "latex",
  *   hints?: number,

@@ -71,6 +71,7 @@ __all__ = [
     "TestAnswer",
     "UnknownExercise",
     "UnknownLesson",
+    "feedback_html",
     "lessons_root",
 ]
 
@@ -262,6 +263,24 @@ def _markdown(text: str) -> str:
 
 def _inline(text: str) -> str:
     return _md.renderInline(str(text))
+
+
+_DOLLARS = re.compile(r"\$([^$]+)\$")
+
+
+def feedback_html(text: str, *, markdown: bool = False) -> str:
+    """A check's feedback as HTML: the instructor's own messages (``markdown``) as inline
+    Markdown like the hints; the checker's sentences as plain text with their ``$…$``
+    math marked (a parse error quotes the student's input, which is no Markdown)."""
+    if markdown:
+        return _inline(text)
+    out, last = [], 0
+    for m in _DOLLARS.finditer(text):
+        out.append(html.escape(text[last : m.start()]))
+        out.append(_math(m.group(1), display=False))
+        last = m.end()
+    out.append(html.escape(text[last:]))
+    return "".join(out)
 
 
 def _math(tex: str, *, display: bool = True) -> str:
@@ -771,7 +790,8 @@ def build_compare(x: _Expressions, data: dict, first: int) -> dict[str, Any]:
             raise ContentError(path, first, f"a {{compare}} block needs '{key}'")
     printed = x.parse(data["printed"], _line(data, "printed"))
     engine = x.parse(data["engine"], _line(data, "engine"))
-    verdict = Checker(x.ranges, state=x.state).compare(printed, engine)
+    names = {sp.Symbol(k): v for k, v in x.latex.items()}
+    verdict = Checker(x.ranges, state=x.state, latex_names=names).compare(printed, engine)
     found = "agrees" if verdict.correct else "differs"
     if data["expect"] not in ("agrees", "differs"):
         raise ContentError(path, _line(data, "expect"), "'expect' is agrees or differs")
@@ -801,7 +821,7 @@ def _compare_html(c: dict) -> str:
     verdict = (
         "The engine agrees with the text."
         if c["verdict"] == "agrees"
-        else (f"They differ: {html.escape(c['detail'])}.")
+        else (f"They differ: {feedback_html(c['detail'])}.")
     )
     return (
         f'<figure class="compare" data-verdict="{c["verdict"]}">'

@@ -17,7 +17,7 @@ Equations compare ``lhs − rhs`` up to a non-zero constant factor (``m a = F`` 
 >>> c.check("m v^2 / 2", m * v**2 / 2).correct
 True
 >>> c.check("m v^2", m * v**2 / 2).message
-'Off by a constant factor: your answer is 2 times the expected one.'
+'Off by a constant factor: your answer is $2$ times the expected one.'
 """
 
 from __future__ import annotations
@@ -63,8 +63,10 @@ class Checker:
         *,
         seed: int = 0,
         state: Sequence[str] | None = None,
+        latex_names: Mapping[sp.Symbol, str] | None = None,
     ):
         self.symbols = {name: sp.Symbol(name) for name in ranges}
+        self.latex_names = dict(latex_names or {})
         self.ranges = dict(ranges)
         self.parser = Parser(self.symbols)
         rng = random.Random(seed)
@@ -233,7 +235,7 @@ class Checker:
                 return Verdict(False, rule.score, rule.message, "rule", answer)
         extra = set(a.free_symbols) - set(e.free_symbols)
         if extra:
-            names = ", ".join(sorted(map(str, extra)))
+            names = self._names(extra)
             return Verdict(
                 False,
                 0.0,
@@ -263,11 +265,11 @@ class Checker:
                     answer,
                 )
             if abs(c.imag) < 1e-12 and 1e-6 < abs(c.real) < 1e6:
-                factor = sp.nsimplify(round(c.real, 9), rational=True)
+                factor = sp.latex(sp.nsimplify(round(c.real, 9), rational=True))
                 return Verdict(
                     False,
                     0.0,
-                    f"Off by a constant factor: your answer is {factor} times the expected one.",
+                    f"Off by a constant factor: your answer is ${factor}$ times the expected one.",
                     "factor",
                     answer,
                 )
@@ -291,7 +293,7 @@ class Checker:
                         answer,
                     )
         if missing:
-            names = ", ".join(sorted(map(str, missing)))
+            names = self._names(missing)
             return Verdict(
                 False,
                 0.0,
@@ -300,6 +302,11 @@ class Checker:
                 answer,
             )
         return Verdict(False, 0.0, "Not right yet.", "wrong", answer)
+
+    def _names(self, symbols) -> str:
+        """Symbols as inline math for the feedback ("$m_{2}$, $\\dot{q}_{1}$")."""
+        ordered = sorted(symbols, key=str)
+        return ", ".join(f"${sp.latex(s, symbol_names=self.latex_names)}$" for s in ordered)
 
 
 def _kind(x) -> str:

@@ -20,6 +20,7 @@ the server process: the answer is untrusted) and is rate-limited per client (429
 
 from __future__ import annotations
 
+import html
 import logging
 import math
 import secrets
@@ -39,7 +40,7 @@ from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 from starlette.concurrency import run_in_threadpool
 
-from ...content.lessons import Course, UnknownExercise
+from ...content.lessons import Course, UnknownExercise, feedback_html
 from ...content.system_yaml import ContentError
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
@@ -106,6 +107,11 @@ class CheckOut(BaseModel):
     status: Literal["correct", "incorrect", "invalid"]
     score: float = Field(ge=0, le=1, description="1 for correct; partial for some mistakes")
     feedback: str = Field(examples=["Check the sign: your answer is the negative of …"])
+    feedback_html: str = Field(
+        "",
+        description="the feedback as HTML for the page: its `$…$` math as "
+        '`<span class="math inline">`, an instructor\'s message as inline Markdown',
+    )
     interpreted_latex: str | None = Field(description="how the answer was read (LaTeX)")
     diagnosis: str = Field(
         "",
@@ -193,6 +199,16 @@ async def _job(course: Course, exercise_id: str, answer: str, fmt: str):
         ) from exc
 
 
+def _with_html(reply: dict[str, Any]) -> dict[str, Any]:
+    """The reply plus ``feedback_html``; a parse error quotes the answer: plain text."""
+    text = str(reply.get("feedback", ""))
+    if reply.get("status") == "invalid":
+        rendered = html.escape(text)
+    else:
+        rendered = feedback_html(text, markdown=reply.get("diagnosis") == "rule")
+    return {**reply, "feedback_html": rendered}
+
+
 def _record(store: AttemptStore, exercise_id: str, body: CheckIn, reply: dict[str, Any]) -> None:
     # After the response: a database problem must never cost a student the feedback.
     try:
@@ -233,7 +249,7 @@ async def check_answer(
     reply = await sandbox.run(job)
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
         background.add_task(_record, attempts, exercise_id, body, reply)
-    return reply
+    return _with_html(reply)
 
 
 @router.post(
@@ -278,7 +294,9 @@ async def check_authoring(
             )
     _rate_limit(request, None, "check")
     ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in body.symbols.items()}
-    return await sandbox.run(AuthoringJob(body.expected, body.answer, ranges, body.format))
+    return _with_html(
+        await sandbox.run(AuthoringJob(body.expected, body.answer, ranges, body.format))
+    )
 
 
 # --- the instructor's view ---------------------------------------------------------------------
