@@ -19,6 +19,7 @@ so these tests follow the course as it is written. Screenshots go to
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterator
 
 import httpx
@@ -33,6 +34,7 @@ from lagrangelab.exercises.grading import grade
 COURSE = Course()  # the app's own course: $LAGRANGELAB_LESSONS or the repository's lessons/
 LESSONS = [s for s in COURSE.summaries() if s["broken"] is None]
 SLUGS = [s["slug"] for s in LESSONS]
+WEBGL_LESSONS = {"planar-elbow"}
 
 
 def _exercise_with_answers():
@@ -208,7 +210,10 @@ def test_index_shows_a_broken_lesson_greyed_with_its_error(base_url: str, browse
 @pytest.mark.parametrize("slug", SLUGS)
 def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
     data = httpx.get(f"{base_url}/api/lessons/{slug}", timeout=120).json()
-    p = _Lesson(browser, f"{base_url}/lessons/{slug}", webgl=True)
+    # software WebGL costs a core per page: the 3D view is drawn in one lesson, the
+    # others take the page's no-WebGL path (the same live column, plots and sliders)
+    webgl = slug in WEBGL_LESSONS
+    p = _Lesson(browser, f"{base_url}/lessons/{slug}", webgl=webgl)
     try:
         page = p.page
         p.wait_live()
@@ -231,7 +236,10 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
         if data["steps"]:
             assert page.locator("#derivation details.step").count() == len(data["steps"])
         # the live column: the viewer, sliders for the lesson's parameters, its values
-        assert page.locator("#live iframe.viewer-frame").count() == 1
+        if webgl:
+            assert page.locator("#live iframe.viewer-frame").count() == 1
+        else:
+            assert page.locator("#live .no-webgl").is_visible()
         for name, value in (data["params"] or {}).items():
             assert float(page.locator(f"#param-{name}").get_attribute("data-value")) == value
         share = page.locator("#share-link").get_attribute("href")
@@ -285,7 +293,12 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
             arg=feedback.element_handle(),
             timeout=20_000,
         )
-        assert expected_feedback and expected_feedback in feedback.inner_text()
+        # the sentence as the page shows it: its $…$ math rendered by KaTeX, Markdown as HTML
+        words = max(re.split(r"\$[^$]+\$", expected_feedback), key=len).replace("*", "")
+        assert words.strip() and words.strip() in feedback.inner_text()
+        if "$" in expected_feedback:
+            assert feedback.locator(".katex").count() >= 1
+            assert "$" not in feedback.inner_text()
         assert box.locator(".ex-status").get_attribute("data-status") == "incorrect"
 
         # a malformed answer: the parse error and where it is

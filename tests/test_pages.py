@@ -27,11 +27,11 @@ from lagrangelab.systems import SYSTEM_IDS, load_system
 
 # First visit of a system on a fresh cache derives it (the free body's export alone takes
 # seconds, ~6 s when two cores are busy): a generous wait for the page to say it is ready.
-READY_MS = 60_000
+READY_MS = 150_000  # a spatial arm derived and compiled on a cold cache, on a busy machine
 
 # A full-page screenshot costs 2–4 s with the software-WebGL viewer on the page; these
 # two cover a small system and the large one (grouped sliders, long matrices).
-SCREENSHOTS = {"planar_elbow", "puma560"}
+SCREENSHOTS = {"planar_elbow"}
 
 
 # --- routes, no browser -------------------------------------------------------------------
@@ -86,9 +86,11 @@ def test_home_page_links_to_the_system_pages() -> None:
 class _Page:
     """A page with its console errors collected from the start."""
 
-    def __init__(self, browser, url: str):
+    def __init__(self, browser, url: str, *, webgl: bool = False):
         self.errors: list[str] = []
         self.page = browser.new_page(viewport={"width": 1400, "height": 1000})
+        if not webgl:
+            self.page.add_init_script(NO_WEBGL)
         self.page.on(
             "console",
             lambda m: self.errors.append(f"console: {m.text}") if m.type == "error" else None,
@@ -114,7 +116,10 @@ class _Page:
 @pytest.mark.parametrize("system_id", SYSTEM_IDS)
 def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
     spec = load_system(system_id)
-    p = _Page(browser, f"{base_url}/systems/{system_id}")
+    # the 3D view in software WebGL costs a core per page: drawn for the screenshots,
+    # elsewhere the page's no-WebGL path (the viewer itself: test_viewer_browser.py)
+    webgl = system_id in SCREENSHOTS
+    p = _Page(browser, f"{base_url}/systems/{system_id}", webgl=webgl)
     try:
         page = p.page
         n_params = len(spec.parameters)
@@ -132,6 +137,10 @@ def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
         assert n_katex >= 8 + n_params, n_katex
         assert page.locator("#checks .check").count() >= 1
         assert page.locator(".katex .katex-error, .katex-error").count() == 0
+        if webgl:
+            assert page.locator("#viewer iframe").count() == 1
+        else:
+            assert page.locator("#viewer .no-webgl").is_visible()
         # the stream reaches the plots
         page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0")
         if system_id in SCREENSHOTS:

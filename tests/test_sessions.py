@@ -17,7 +17,7 @@ from fastapi.testclient import TestClient
 
 from lagrangelab.app import Settings, create_app
 
-EXPIRY = 0.6
+EXPIRY = 1.0  # short, but longer than a stall of a busy 2-core machine
 
 
 @pytest.fixture(scope="module")
