@@ -36,7 +36,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cached_property, partial
 from typing import Literal
 
 import numpy as np
@@ -314,6 +314,9 @@ class ScenePose:
     segments: dict[str, tuple[np.ndarray, np.ndarray, float]]
     arrows: dict[str, tuple[np.ndarray, np.ndarray] | None]
     trace: np.ndarray | None
+    rounded: bool = False
+    """True when the values are already rounded to what a viewer shows (they are then
+    compared and sent as they are)."""
 
 
 @dataclass
@@ -332,6 +335,27 @@ class BatchPose:
     arrow_end: np.ndarray  # (A, N, 3)
     arrow_visible: np.ndarray  # (A, N)
     trace: np.ndarray | None  # (N, 3)
+    is_rounded: bool = False
+
+    def rounded(self, decimals: int) -> BatchPose:
+        """The same poses rounded to ``decimals`` — one numpy call per array for the whole
+        batch, instead of rounding each value of each row in Python."""
+        r = partial(np.round, decimals=decimals)
+        return BatchPose(
+            self.frame_names,
+            r(self.frame_position),
+            r(self.frame_wxyz),
+            self.segment_names,
+            r(self.segment_position),
+            r(self.segment_wxyz),
+            r(self.segment_length),
+            self.arrow_names,
+            r(self.arrow_start),
+            r(self.arrow_end),
+            self.arrow_visible,
+            self.trace,
+            True,
+        )
 
     def row(self, i: int) -> ScenePose:
         return ScenePose(
@@ -354,6 +378,7 @@ class BatchPose:
                 for k, n in enumerate(self.arrow_names)
             },
             trace=None if self.trace is None else self.trace[i],
+            rounded=self.is_rounded,
         )
 
 

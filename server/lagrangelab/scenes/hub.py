@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,7 +28,7 @@ from ..numeric.model import CompiledModel
 from ..simulation.manager import SessionManager
 from ..simulation.session import Session
 from .description import CompiledScene, compile_scene, describe
-from .viser_scene import SystemView
+from .viser_scene import VISIBLE_DECIMALS, SystemView
 
 log = logging.getLogger(__name__)
 
@@ -53,6 +54,73 @@ def _rotation(wxyz: np.ndarray) -> np.ndarray:
     )
 
 
+def _message_buffer(client: Any) -> Any:
+    """viser's outgoing message buffer of one client, or None if viser's internals are not
+    those of 1.1 (then every client is drawn with the public ``client.atomic()``)."""
+    import os
+
+    if os.environ.get("LL_NOBATCH"):
+        return None
+    try:
+        buf = client._websock_connection.get_message_buffer()
+        for name in ("atomic_start", "buffer_lock", "event_loop", "message_event"):
+            getattr(buf, name)
+        if not isinstance(buf.atomic_counter, int):
+            return None
+        return buf
+    except AttributeError:
+        return None
+
+
+class _Batch:
+    """One display frame of many clients, released to viser together.
+
+    Drawing a client inside ``client.atomic()`` wakes viser's event loop (a write to its
+    self-pipe, from this thread) once per client when the block ends — the largest single
+    cost of a frame with many viewers. Here each client's buffer is held in viser's own
+    atomic state while its messages are queued; :meth:`release` lets them all go and
+    wakes the loop once (and flushes the clients whose change must go out at once).
+    """
+
+    def __init__(self) -> None:
+        self.held: list[Any] = []
+        self.urgent: list[Any] = []
+
+    def draw(self, draw: Callable[..., bool], cv: _ClientView, *args: Any) -> None:
+        """``draw(cv, *args)`` queues the frame; True means it should go out at once."""
+        buf = cv.buffer
+        if buf is None:  # viser's public path
+            with cv.client.atomic():
+                urgent = draw(cv, *args)
+            if urgent:
+                cv.client.flush()
+            return
+        buf.atomic_start()
+        self.held.append(buf)
+        if draw(cv, *args):
+            self.urgent.append(buf)
+
+    def release(self) -> None:
+        if not self.held:
+            return
+        held, urgent = self.held, self.urgent
+        self.held, self.urgent = [], []
+        for buf in held:
+            with buf.buffer_lock:
+                buf.atomic_counter -= 1
+
+        def wake() -> None:
+            for buf in held:
+                buf.message_event.set()
+            for buf in urgent:
+                buf.flush_event.set()
+
+        try:
+            held[0].event_loop.call_soon_threadsafe(wake)
+        except RuntimeError:  # viser's loop has stopped: nobody left to send to
+            pass
+
+
 @dataclass
 class _ClientView:
     client: Any
@@ -63,6 +131,7 @@ class _ClientView:
     geometry_version: int = 0
     count: int = 0
     drag_offset: np.ndarray | None = None
+    buffer: Any = None
     extra: dict = field(default_factory=dict)
 
 
@@ -159,7 +228,9 @@ class ViewerHub:
             p = session.p.copy()
             version = session.geometry_version
         view = SystemView(client.scene, compiled, p)
-        cv = _ClientView(client, session, view, geometry_version=version)
+        cv = _ClientView(
+            client, session, view, geometry_version=version, buffer=_message_buffer(client)
+        )
         cv.status = client.gui.add_markdown(self._status_text(session))
         self._add_controls(cv)
         self._add_drags(cv)
@@ -236,42 +307,45 @@ class ViewerHub:
         v = np.array([st[1] for st in states])
         u = np.array([st[2] for st in states]).reshape(len(states), -1)
         p = np.array([st[3] for st in states])
-        poses = compiled.pose(q, v, u, p)
-        for i, (s, views) in enumerate(todo):
-            pose = poses.row(i)
-            if pose.trace is not None and np.all(np.isfinite(pose.trace)):
-                s.trace.append(pose.trace.copy())
-            frame, version = states[i][4], states[i][5]
-            for cv in views:
-                try:
-                    self._draw(cv, pose, p[i], frame, version)
-                except Exception:
-                    log.debug("drawing for client %s failed", cv.client.client_id, exc_info=True)
-            with s.lock:
-                s.scene_updates += 1
+        poses = compiled.pose(q, v, u, p).rounded(VISIBLE_DECIMALS)
+        batch = _Batch()
+        try:
+            for i, (s, views) in enumerate(todo):
+                pose = poses.row(i)
+                if pose.trace is not None and np.all(np.isfinite(pose.trace)):
+                    s.trace.append(pose.trace.copy())
+                frame, version = states[i][4], states[i][5]
+                for cv in views:
+                    try:
+                        batch.draw(self._draw, cv, pose, p[i], frame, version)
+                    except Exception:
+                        log.debug(
+                            "drawing for client %s failed", cv.client.client_id, exc_info=True
+                        )
+                with s.lock:
+                    s.scene_updates += 1
+        finally:
+            batch.release()
 
-    def _draw(self, cv: _ClientView, pose, p: np.ndarray, frame: int, version: int) -> None:
-        client = cv.client
+    def _draw(self, cv: _ClientView, pose, p: np.ndarray, frame: int, version: int) -> bool:
+        """Queue one frame of ``cv``'s scene; True if it should go out at once."""
         changed = version != cv.geometry_version
-        with client.atomic():
-            if changed:
-                cv.view.set_geometry(cv.view.compiled.geometry(p))
-                cv.geometry_version = version
-            cv.view.set_pose(pose)
-            cv.count += 1
-            # a paused session draws only when something changed (reset, drag, PATCH):
-            # then the trace and the numbers must follow at once
-            still = not cv.session.running
-            if still or cv.count % TRACE_EVERY == 0 or cv.frame < 0:
-                cv.view.set_trace(np.array(cv.session.trace))
-            if still or cv.count % STATUS_EVERY == 0:
-                cv.status.content = self._status_text(cv.session)
+        if changed:
+            cv.view.set_geometry(cv.view.compiled.geometry(p))
+            cv.geometry_version = version
+        cv.view.set_pose(pose)
+        cv.count += 1
+        # a paused session draws only when something changed (reset, drag, PATCH): then
+        # the trace and the numbers must follow at once
+        still = not cv.session.running
+        if still or cv.count % TRACE_EVERY == 0 or cv.frame < 0:
+            cv.view.set_trace(np.array(cv.session.trace))
+        if still or cv.count % STATUS_EVERY == 0:
+            cv.status.content = self._status_text(cv.session)
         cv.frame = frame
-        if still or changed:
-            # a student's change (a slider, a drag, while paused) goes out at once; the
-            # steady motion rides viser's own 1/60 s send window, which saves waking its
-            # event loop from this thread once per client and frame
-            client.flush()
+        # a student's change (a slider, a drag, while paused) goes out at once; the steady
+        # motion rides viser's own 1/60 s send window
+        return still or changed
 
     @staticmethod
     def _status_text(s: Session) -> str:

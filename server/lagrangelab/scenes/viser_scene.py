@@ -22,10 +22,11 @@ from .description import CompiledScene, SceneGeometry, ScenePose, Shape
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ROOT", "SystemView"]
+__all__ = ["ROOT", "VISIBLE_DECIMALS", "SystemView"]
 
 ROOT = "/lagrangelab"
-_ROUND = 5  # 10 µm / 1e-5 rad: finer changes are invisible, and not re-sent
+VISIBLE_DECIMALS = 5
+"""10 µm / 1e-5 rad: finer changes are invisible, and not re-sent."""
 
 
 def _key(a) -> tuple[float, ...]:
@@ -33,7 +34,12 @@ def _key(a) -> tuple[float, ...]:
     3 or 4 numbers, and this runs for every moving frame of every session, 60 times a
     second)."""
     flat = a.ravel().tolist() if isinstance(a, np.ndarray) else list(a)
-    return tuple(round(x, _ROUND) for x in flat)
+    return tuple(round(x, VISIBLE_DECIMALS) for x in flat)
+
+
+def _exact(a: np.ndarray) -> tuple[float, ...]:
+    """The values of an array rounded already (:meth:`BatchPose.rounded`)."""
+    return tuple(a.ravel().tolist())
 
 
 def _pose_sender(handle: Any, attr: str):
@@ -183,8 +189,7 @@ class SystemView:
             h.position, h.wxyz = pos, wxyz
         self._geometry = geometry
 
-    def _set(self, key: str, handle: Any, attr: str, value: np.ndarray) -> None:
-        k = _key(value)
+    def _set(self, key: str, handle: Any, attr: str, k: tuple[float, ...]) -> None:
         if self._last.get(key) != k:
             self._last[key] = k
             send = self._senders.get(key)
@@ -195,15 +200,16 @@ class SystemView:
     def set_pose(self, pose: ScenePose) -> None:
         """Move the frames, the rods and the arrows to one state (unchanged values are
         skipped). Call it inside ``client.atomic()`` so the frame is applied at once."""
+        key = _exact if pose.rounded else _key
         for name, (p, w) in pose.frames.items():
             h = self.frame_handles[name]
-            self._set(name + ".p", h, "position", p)
-            self._set(name + ".q", h, "wxyz", w)
+            self._set(name + ".p", h, "position", key(p))
+            self._set(name + ".q", h, "wxyz", key(w))
         for name, (p, w, length) in pose.segments.items():
             h = self.frame_handles[name]
-            self._set(name + ".p", h, "position", p)
-            self._set(name + ".q", h, "wxyz", w)
-            length = round(length, _ROUND)
+            self._set(name + ".p", h, "position", key(p))
+            self._set(name + ".q", h, "wxyz", key(w))
+            length = round(length, VISIBLE_DECIMALS)
             if self._rod_length.get(name) != length:
                 self._rod_length[name] = length
                 for sh in self._shapes_on.get(name, ()):
@@ -219,7 +225,7 @@ class SystemView:
                 h.visible = visible
             if seg is not None:
                 pts = np.stack(seg)[None]
-                k = _key(pts)
+                k = key(pts)
                 if self._last.get(name + ".a") != k:
                     self._last[name + ".a"] = k
                     h.points = pts

@@ -69,6 +69,13 @@ def _finite(x: np.ndarray) -> bool:
     return bool(np.all(np.isfinite(x)))
 
 
+def _finite_state(q: np.ndarray, v: np.ndarray) -> bool:
+    """q and q̇ finite (and below 1e150, far beyond any motion worth showing): one dot
+    product each instead of two array tests — this runs for every session and frame."""
+    with np.errstate(all="ignore"):  # an overflow here is the answer, not a problem
+        return math.isfinite(float(q @ q) + float(v @ v))
+
+
 class Session:
     """State and settings of one live simulation (see the module doc).
 
@@ -147,6 +154,8 @@ class Session:
         """Callables run (on the ticker thread) after a frame that changed the state, and
         when the session ends: the API's state streams."""
         self.notified_frame = -1
+        self._no_input = np.zeros(len(model.input_names))
+        self._no_force = np.zeros(model.n)
         self._B_const = model.input_matrix(self.q, self.p) if model.constant_input_matrix else None
         self._c = model.c if integrator == "rk4" and not model.has_pose_map else None
         self.u = self._input_now()
@@ -246,14 +255,16 @@ class Session:
     def _input_now(self) -> np.ndarray:
         if not self.model.input_names:
             return np.zeros(0)
+        if self._input.kind == "none":
+            return self._no_input
         try:
             return np.asarray(self._input(self.t, self.q, self.v), float)
         except Exception:  # a controller that fails at a strange state shows no arrow
             return np.zeros(len(self.model.input_names))
 
     def _tau(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        if not self.model.input_names:
-            return np.zeros(self.model.n)
+        if not self.model.input_names or self._input.kind == "none":
+            return self._no_force
         u = self._input(t, q, v)
         B = self._B_const if self._B_const is not None else self.model.input_matrix(q, self.p)
         return B @ u
@@ -357,7 +368,7 @@ class Session:
             except (FloatingPointError, SingularMassMatrix, np.linalg.LinAlgError) as exc:
                 self._stop(q, v, t, f"paused at t = {t:.4g} s: {exc}")
                 return True
-            if not (_finite(self.q) and _finite(self.v)):
+            if not _finite_state(self.q, self.v):
                 self._stop(q, v, t, f"paused at t = {t:.4g} s: the state became non-finite")
                 return True
             self.u = self._input_now()
