@@ -12,8 +12,10 @@ a browser does, and then read every scene update (they do not render).
 2. **CPU per live session** at 60 Hz (physics at 1 ms + energies + drawing for one
    viewer + the proxy), for the pendulum, planar_elbow and the PUMA 560: the server's CPU
    time over a window, minus its idle CPU, per session.
-3. **Capacity**: how many sessions with a viewer each keep 60 Hz with < 1 % late frames
-   (``GET /api/sessions``: frames and late frames of the shared ticker).
+3. **Capacity**: how many sessions with a viewer each keep 60 Hz: < 1 % late frames
+   (``GET /api/sessions``: frames and late frames of the shared ticker) *and* at least
+   99 % of the ticks arriving at every viewer as scene updates (a ticker on time is not
+   enough: when viser's event loop falls behind, it merges frames, and viewers see fewer).
 
     .venv/bin/python bench/sessions.py [--quick]
 """
@@ -225,8 +227,10 @@ async def cpu_per_session(server: Server, system: str, n: int, window: float, *,
     vs = await _attach(server, ids) if viewers else []
     await asyncio.sleep(1.5)
     s0, c0, w0 = server.stats(), server.cpu(), time.perf_counter()
+    m0 = sum(v.messages for v in vs)
     await asyncio.sleep(window)
     s1, c1, w1 = server.stats(), server.cpu(), time.perf_counter()
+    m1 = sum(v.messages for v in vs)
     for v in vs:
         await v.close()
     server.delete_all(ids)
@@ -237,6 +241,8 @@ async def cpu_per_session(server: Server, system: str, n: int, window: float, *,
         "late": late / frames if frames else 1.0,
         "tick_ms": s1["mean_tick_ms"],
         "fps": frames / (w1 - w0),
+        # what a viewer receives: scene updates per second, each viewer
+        "rx": (m1 - m0) / len(vs) / (w1 - w0) if vs else 0.0,
     }
 
 
@@ -274,14 +280,17 @@ async def main(quick: bool) -> None:
                 )
         print()
 
-        print("Sessions that keep 60 Hz (< 1 % late frames of the shared ticker)")
+        print(
+            "Sessions that keep 60 Hz: < 1 % late frames of the shared ticker and, with a "
+            "viewer, ≥ 99 % of the ticks reaching each viewer as scene updates"
+        )
         print(
             f"  {'system':<18}{'viewer':>7}{'sessions':>9}{'late':>8}{'tick ms':>9}"
-            f"{'fps':>6}{'CPU':>7}"
+            f"{'fps':>6}{'rx/s':>7}{'CPU':>7}"
         )
         best: dict[tuple[str, bool], int] = {}
         plans = (
-            (True, (20, 30, 40, 50) if quick else (20, 25, 30, 35, 40, 50)),
+            (True, (10, 15, 20, 30, 40, 50) if quick else (10, 15, 20, 25, 30, 35, 40, 50)),
             (False, (100, 200) if quick else (100, 200, 300, 400)),
         )
         for with_viewer, counts in plans:
@@ -291,9 +300,11 @@ async def main(quick: bool) -> None:
                     print(
                         f"  {system:<18}{'yes' if with_viewer else 'no':>7}{n:>9}"
                         f"{100 * r['late']:>7.2f}%{r['tick_ms']:>9.2f}{r['fps']:>6.1f}"
-                        f"{100 * r['cpu']:>6.0f}%"
+                        f"{r['rx'] if with_viewer else float('nan'):>7.1f}{100 * r['cpu']:>6.0f}%"
                     )
-                    if r["late"] >= 0.01:
+                    # every tick reaches every viewer (the ticker's own rate is measured
+                    # between two HTTP reads of its counters: 59.7 is 60)
+                    if r["late"] >= 0.01 or (with_viewer and r["rx"] < 0.99 * r["fps"]):
                         break
                     best[system, with_viewer] = n
         print()

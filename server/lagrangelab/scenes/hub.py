@@ -79,12 +79,11 @@ class _Batch:
     self-pipe, from this thread) once per client when the block ends — the largest single
     cost of a frame with many viewers. Here each client's buffer is held in viser's own
     atomic state while its messages are queued; :meth:`release` lets them all go and
-    wakes the loop once (and flushes the clients whose change must go out at once).
+    wakes the loop once, flushing every client: each tick is one update on every screen.
     """
 
     def __init__(self) -> None:
         self.held: list[Any] = []
-        self.urgent: list[Any] = []
 
     def draw(self, draw: Callable[..., bool], cv: _ClientView, *args: Any) -> None:
         """``draw(cv, *args)`` queues the frame; True means it should go out at once."""
@@ -97,22 +96,22 @@ class _Batch:
             return
         buf.atomic_start()
         self.held.append(buf)
-        if draw(cv, *args):
-            self.urgent.append(buf)
+        draw(cv, *args)
 
     def release(self) -> None:
         if not self.held:
             return
-        held, urgent = self.held, self.urgent
-        self.held, self.urgent = [], []
+        held, self.held = self.held, []
         for buf in held:
             with buf.buffer_lock:
                 buf.atomic_counter -= 1
 
         def wake() -> None:
+            # every client's frame goes out now, not at the end of viser's own 1/60 s
+            # window timer: that timer starts after each send, so it runs a little slower
+            # than the ticker and would merge every sixth frame or so into the next
             for buf in held:
                 buf.message_event.set()
-            for buf in urgent:
                 buf.flush_event.set()
 
         try:

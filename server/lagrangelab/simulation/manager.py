@@ -22,6 +22,7 @@ drops every session (no thread, task or memory left behind).
 
 from __future__ import annotations
 
+import gc
 import logging
 import secrets
 import threading
@@ -84,6 +85,7 @@ class SessionManager:
         self.max_sessions = int(max_sessions)
         self.physics_dt = float(physics_dt)
         self._sessions: dict[str, Session] = {}
+        self._models: set[int] = set()
         self._lock = threading.Lock()
         self._listeners: list[FrameListener] = []
         self._removed_listeners: list[Callable[[Session], None]] = []
@@ -140,6 +142,14 @@ class SessionManager:
         session = Session(sid, model, physics_dt=self.physics_dt, **settings)
         with self._lock:
             self._sessions[sid] = session
+            first = id(model) not in self._models
+            self._models.add(id(model))
+        if first:
+            # The derivation behind a model is millions of long-lived sympy objects; every
+            # full collection of the garbage collector walks them all, holding the GIL for
+            # tens of milliseconds — a late frame for every session. Objects alive now are
+            # moved out of its sight (gc.freeze; they are still freed by reference count).
+            gc.freeze()
         self.start()
         log.info("session %s created (%s)", sid, model.system_id)
         return session
