@@ -23,7 +23,7 @@ import {
   patchSession,
   postSimulate,
 } from "./api.js";
-import { el, throttle } from "./dom.js";
+import { el, formatNumber, throttle } from "./dom.js";
 import { createNumbers } from "./numbers.js";
 import { createPlots } from "./plots.js";
 import { createRegressor } from "./regressor.js";
@@ -167,7 +167,7 @@ export async function mountLive(root, system, options = {}) {
     boxes.controls,
     boxes.warning,
     panel("Parameters", boxes.parameters),
-    panel(m ? "Inputs (constant)" : "Inputs", boxes.inputs),
+    panel(m && !options.controller ? "Inputs (constant)" : "Inputs", boxes.inputs),
     panel("Initial state (restarts the motion)", boxes.state, { open: false }),
     panel("Plots", boxes.plots),
     panel("Numbers at the live state", boxes.numbers),
@@ -325,6 +325,8 @@ export async function mountLive(root, system, options = {}) {
   // With a lesson's controller on, moving an input slider hands the inputs to the sliders;
   // the button gives them back to the controller.
   const controllerNote = el("p", { class: "muted controller-note", role: "status" });
+  // what the controller applies now (the sliders show constant values, not these)
+  const controllerNow = el("p", { class: "controller-now", "aria-live": "off" });
   const controllerButton = el("button", { type: "button", class: "secondary" });
   const showController = () => {
     controllerNote.textContent = controlled
@@ -332,7 +334,20 @@ export async function mountLive(root, system, options = {}) {
       : `The sliders set the inputs; the lesson's controller (${controller?.type}) is off.`;
     controllerButton.textContent = "Use the lesson's controller";
     controllerButton.hidden = controlled;
+    controllerNow.hidden = !controlled;
   };
+  const showControllerInputs = throttle(
+    /** @param {number[] | undefined} u */
+    (u) => {
+      if (!controller || !controlled || !u) return;
+      const parts = system.inputs.map(
+        // round-off of a zero torque (1e-28) reads as 0
+        (inp, i) => `${inp.name} = ${formatNumber(Math.abs(u[i] ?? 0) < 1e-9 ? 0 : u[i])}${inp.unit ? ` ${inp.unit}` : ""}`,
+      );
+      controllerNow.textContent = `It applies now: ${parts.join(", ")}`;
+    },
+    250,
+  );
   const sendInput = throttle(() => {
     if (session) patchSession(session.id, { input: inputBody() }).catch(onError);
   }, PATCH_MS);
@@ -368,7 +383,7 @@ export async function mountLive(root, system, options = {}) {
       recompute?.();
     });
     showController();
-    boxes.inputs.append(controllerNote, controllerButton);
+    boxes.inputs.prepend(controllerNote, controllerNow, controllerButton);
   }
   if (!m) boxes.inputs.append(el("p", { class: "muted", text: "No inputs." }));
 
@@ -415,6 +430,7 @@ export async function mountLive(root, system, options = {}) {
       (state) => {
         plots.push(state);
         numbers.update(state, params);
+        showControllerInputs(state.u);
         root.dataset.t = String(state.t);
         if (state.warning) boxes.warning.textContent = state.warning;
       },

@@ -31,7 +31,7 @@ export function createNumbers(container, systemId) {
       { class: "skew" },
       el("span", { text: "Skew check xᵀ(Ḋ − 2C)x = " }),
       skew,
-      el("span", { class: "muted", text: " (x = (1, −1, 1, …)/√n; " }),
+      el("span", { class: "muted", text: " (x = (1, −2, 3, …)/|…|; " }),
       scale,
       el("span", { class: "muted", text: ")" }),
     ),
@@ -67,7 +67,10 @@ export function createNumbers(container, systemId) {
         Ddot = here.mass_matrix.map((row) => row.map(() => 0));
       }
       const n = qd.length;
-      const x = Array.from({ length: n }, (_, i) => (i % 2 ? -1 : 1) / Math.sqrt(n));
+      // not (1, −1, …): for the elbow in relative angles xᵀḊx and xᵀCx both vanish for
+      // that x, and the check would show nothing; alternating, growing entries do not
+      const norm = Math.sqrt((n * (n + 1) * (2 * n + 1)) / 6);
+      const x = Array.from({ length: n }, (_, i) => ((i % 2 ? -1 : 1) * (i + 1)) / norm);
       const quad = (M) => x.reduce((s, xi, i) => s + xi * M[i].reduce((t, m, j) => t + m * x[j], 0), 0);
       const C = here.coriolis_matrix;
       const value = quad(Ddot.map((row, i) => row.map((v, j) => v - 2 * C[i][j])));
