@@ -1,5 +1,6 @@
-"""Shared fixtures: derivations are built once per test session (uncached, so a stale disk
-cache can never hide a regression)."""
+"""Shared fixtures: derivations are built once per test session, in a disk cache of this
+run alone (a stale cache from elsewhere can never hide a regression, and the app's servers
+in the browser tests reuse what the engine tests derived — the PUMA 560 once, not thrice)."""
 
 from __future__ import annotations
 
@@ -14,6 +15,10 @@ from pathlib import Path
 import pytest
 
 import lagrangelab as ll
+
+# One fresh cache folder per run, for every derivation and compiled kernel of the run
+# (never the user's ~/.cache/lagrangelab, never a stale one).
+os.environ["LAGRANGELAB_CACHE"] = tempfile.mkdtemp(prefix="lagrangelab-cache-")
 
 # Tests never write attempts into the user's database: one throw-away SQLite file per run.
 os.environ.setdefault(
@@ -40,7 +45,7 @@ def derived():
 
     def get(system_id: str):
         if system_id not in cache:
-            cache[system_id] = ll.derive(ll.load_system(system_id), cache=False)
+            cache[system_id] = ll.derive(ll.load_system(system_id))  # this run's cache
         return cache[system_id]
 
     return get
@@ -54,7 +59,6 @@ def base_url(tmp_path_factory) -> Iterator[str]:
 
     from lagrangelab.app import Settings, create_app
 
-    os.environ.setdefault("LAGRANGELAB_CACHE", str(tmp_path_factory.mktemp("cache")))
     app = create_app(Settings(warm=False, session_expiry=30.0))
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.bind(("127.0.0.1", 0))

@@ -12,10 +12,7 @@ from lagrangelab.app import Settings, create_app
 
 
 @pytest.fixture(scope="module")
-def client(tmp_path_factory):
-    import os
-
-    os.environ.setdefault("LAGRANGELAB_CACHE", str(tmp_path_factory.mktemp("cache")))
+def client():
     with TestClient(create_app(Settings(warm=False))) as c:
         yield c
 

@@ -21,10 +21,7 @@ from lagrangelab.export import substitute_to_dict
 
 
 @pytest.fixture(scope="module")
-def client(tmp_path_factory):
-    import os
-
-    os.environ.setdefault("LAGRANGELAB_CACHE", str(tmp_path_factory.mktemp("cache")))
+def client():
     with TestClient(create_app(Settings(warm=False, viewer=False))) as c:
         yield c
 

@@ -14,6 +14,7 @@ import sympy as sp
 from fastapi.testclient import TestClient
 
 import lagrangelab as ll
+from browsing import NO_WEBGL, needs_browser, needs_npm
 from lagrangelab.app import Settings, create_app
 from lagrangelab.mechanics.grasp import GraspError, grasp_model
 from lagrangelab.numeric.grasp import analyse, balancing_forces, compile_grasp
@@ -178,8 +179,11 @@ def test_grasp_rejects_bad_input(client, change, field):
 
 
 # --- the widget in the lesson page ------------------------------------------------------------
+@needs_npm
+@needs_browser
 def test_grasp_widget_in_the_lesson_page(base_url, browser):
     page = browser.new_page(viewport={"width": 1300, "height": 1000})
+    page.add_init_script(NO_WEBGL)  # the widget is SVG; the 3D view is not under test here
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))

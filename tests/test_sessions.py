@@ -21,10 +21,7 @@ EXPIRY = 1.0  # short, but longer than a stall of a busy 2-core machine
 
 
 @pytest.fixture(scope="module")
-def client(tmp_path_factory):
-    import os
-
-    os.environ.setdefault("LAGRANGELAB_CACHE", str(tmp_path_factory.mktemp("cache")))
+def client():
     app = create_app(Settings(warm=False, session_expiry=EXPIRY))
     with TestClient(app) as c:
         yield c
