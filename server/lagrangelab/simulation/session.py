@@ -70,10 +70,11 @@ def _finite(x: np.ndarray) -> bool:
 
 
 def _finite_state(q: np.ndarray, v: np.ndarray) -> bool:
-    """q and q̇ finite (and below 1e150, far beyond any motion worth showing): one dot
-    product each instead of two array tests — this runs for every session and frame."""
-    with np.errstate(all="ignore"):  # an overflow here is the answer, not a problem
-        return math.isfinite(float(q @ q) + float(v @ v))
+    """q and q̇ finite (and their sum below 1e308, far beyond any motion worth showing).
+    Plain Python floats — a sum with an inf or nan in it is not finite, and float
+    addition never raises — since this runs for every session and frame, and numpy's
+    array tests and error-state switches cost more than the few numbers themselves."""
+    return math.isfinite(sum(q.tolist()) + sum(v.tolist()))
 
 
 class Session:
@@ -271,7 +272,7 @@ class Session:
 
     def _power_now(self) -> float:
         """P = τᵀ q̇ with τ = B(q) u at the current state (u as applied, see :attr:`u`)."""
-        if not self.model.input_names or not self.u.any():
+        if not self.model.input_names or self._input.kind == "none" or not self.u.any():
             return 0.0
         try:
             B = (
