@@ -28,7 +28,7 @@ RNG = np.random.default_rng(560)
 @pytest.fixture(scope="module")
 def puma(derived):
     der = derived("puma560")
-    return der, pc.puma_constants(der, cache=False)
+    return der, pc.puma_constants(der)  # this run's cache (tests/conftest.py)
 
 
 @pytest.fixture(scope="module")
