@@ -255,3 +255,50 @@ def test_viewer_page_and_proxy_handshake(client):
         assert ws.accepted_subprotocol == protocol  # passed through from viser
         assert ws.receive_bytes()  # viser's first messages arrive through the proxy
     client.delete(f"/api/sessions/{sid}")
+
+
+def test_one_systems_sessions_are_stepped_together_as_they_would_be_alone():
+    """The ticker steps the sessions whose τ is constant over a frame in one batched C
+    call; each ends exactly where it ends stepping alone (Session.advance) — the others
+    (a controller) are stepped one by one in the same tick."""
+    import numpy as np
+
+    import lagrangelab as ll
+    from lagrangelab.simulation.manager import SessionManager
+    from lagrangelab.simulation.session import Session
+
+    model = ll.compile(ll.derive(ll.load_system("planar_elbow")))
+    if model.c is None:
+        pytest.skip("no C compiler: every session is stepped alone")
+    settings = [
+        {"q0": [0.5, 0.3]},
+        {"q0": [-1.0, 2.0], "params": {"m2": 2.0}, "speed": 2.5},
+        {"q0": [0.1, 0.0], "input": {"type": "constant", "values": [3.0, -1.0]}},
+        {"q0": [0.0, 0.0], "input": {"type": "pd_gravity", "kp": 30, "target": [1, 0]}},
+        {"q0": [0.3, 0.3], "running": False},
+    ]
+    alone = [Session(f"a{i}", model, **kw) for i, kw in enumerate(settings)]
+    together = [Session(f"b{i}", model, **kw) for i, kw in enumerate(settings)]
+    calls = []
+    c = model.c
+    real = c.rk4_batch
+
+    def counted(q, *args):
+        calls.append(len(q))
+        return real(q, *args)
+
+    c.rk4_batch = counted
+    try:
+        for k in range(40):
+            dt = 1 / 60 if k % 7 else 1 / 45  # an uneven frame now and then
+            for s in alone:
+                s.advance(dt)
+            SessionManager._step(model, together, dt, 1e-3)
+    finally:
+        del c.rk4_batch
+    assert calls and set(calls) == {3}  # the three with a constant τ, every frame
+    for a, b in zip(alone, together, strict=True):
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.v, b.v), (a.q, b.q)
+        assert a.t == b.t and a.work == b.work and a.frame == b.frame
+    assert together[1].t > 2 * together[0].t - 0.01  # speed 2.5 took more steps
+    assert together[4].t == 0.0  # paused

@@ -12,8 +12,11 @@ Generated functions (n = velocities, nq = coordinates, P = parameters):
 * ``fd(q, v, tau, p, qdd) -> int`` — q̈ = D⁻¹(τ − C v − g); returns 1 if D is not SPD;
 * ``fd_batch(N, q, v, tau, p, qdd) -> int`` — the same over N contiguous states;
 * ``id(q, v, qdd, p, tau)`` and ``id_batch`` — τ = D q̈ + C q̇ + g;
-* ``rk4(q, v, tau, p, h, steps, q_out, v_out) -> int`` — ``steps`` RK4 steps with constant τ
-  (only for systems with q̇ = v).
+* ``rk4(q, v, tau, p, h, steps) -> int`` — ``steps`` RK4 steps with constant τ, in place
+  (only for systems with q̇ = v);
+* ``rk4_batch(N, q, v, tau, p, P, h, steps, bad) -> int`` — the same for N states, each with
+  its own τ, parameters and number of steps (the live sessions of one system, stepped in
+  one call per display frame).
 """
 
 from __future__ import annotations
@@ -168,6 +171,17 @@ int rk4(double* q, double* v, const double* tau, const double* p, double h, long
   }}
   return 0;
 }}
+/* rk4 for many sessions of one system: session s takes steps[s] steps with its own τ and
+   parameters; bad[s] = 1 where D(q) stopped being positive definite. */
+int rk4_batch(long count, double* q, double* v, const double* tau, const double* p,
+              long p_stride, double h, const long* steps, int* bad) {{
+  int any = 0;
+  for (long s = 0; s < count; s++) {{
+    bad[s] = rk4(q + s * NQ, v + s * N, tau + s * N, p + s * p_stride, h, steps[s]);
+    any |= bad[s];
+  }}
+  return any;
+}}
 """
 
 
@@ -186,6 +200,9 @@ class CDynamics:
         lib.id.restype = ctypes.c_int
         lib.rk4.argtypes = [_P, _P, _P, _P, ctypes.c_double, ctypes.c_long]
         lib.rk4.restype = ctypes.c_int
+        lib.rk4_batch.argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, ctypes.c_double]
+        lib.rk4_batch.argtypes += [_P, _P]
+        lib.rk4_batch.restype = ctypes.c_int
 
     @staticmethod
     def _c(a) -> np.ndarray:
@@ -233,6 +250,27 @@ class CDynamics:
             q.ctypes.data, v.ctypes.data, tau.ctypes.data, p.ctypes.data, float(h), int(steps)
         )
         return None if bad else (q, v)
+
+    def rk4_batch(self, q, v, tau, p, h: float, steps):
+        """:meth:`rk4` for N states at once: q (N, nq), v, τ (N, n), p (N, P), steps (N,).
+        Returns (q, v, bad): the new states and, per state, whether D went singular (that
+        row is then left part-way)."""
+        q, v = np.array(q, float, order="C"), np.array(v, float, order="C")
+        tau, p = self._c(tau), self._c(p)
+        steps = np.ascontiguousarray(steps, dtype=np.int64)  # C long on LP64
+        bad = np.zeros(len(q), dtype=np.intc)
+        self.lib.rk4_batch(
+            len(q),
+            q.ctypes.data,
+            v.ctypes.data,
+            tau.ctypes.data,
+            p.ctypes.data,
+            p.shape[-1],
+            float(h),
+            steps.ctypes.data,
+            bad.ctypes.data,
+        )
+        return q, v, bad.astype(bool)
 
 
 def _compiler() -> str | None:

@@ -2,8 +2,10 @@
 
 Each tick (1/60 s by default) the ticker
 
-1. advances every running session by the wall time since the previous tick
-   (:meth:`Session.advance`, physics at its own fine step);
+1. advances every running session by the wall time since the previous tick, physics at
+   its own fine step: the sessions of one system whose τ is constant over the frame in one
+   call of the compiled batched RK4 (:meth:`Session.plan_batch`), the others one by one
+   (:meth:`Session.advance`);
 2. evaluates T and V of all sessions of one system in *one* batched call of the compiled
    energies (the generated code takes arrays with a leading batch dimension), and runs
    the energy part of the blow-up check;
@@ -202,13 +204,9 @@ class SessionManager:
         """One display frame for every session (see the module doc)."""
         groups: dict[int, tuple[CompiledModel, list[Session]]] = {}
         for s in self.sessions():
-            try:
-                s.advance(wall_dt)
-            except Exception:  # one broken session must not stop the others
-                log.exception("session %s failed to step; pausing it", s.id)
-                with s.lock:
-                    s.running, s.warning = False, "paused: internal error while stepping"
             groups.setdefault(id(s.model), (s.model, []))[1].append(s)
+        for model, group in groups.values():
+            self._step(model, group, wall_dt, self.physics_dt)
         listeners = tuple(self._listeners)
         for model, group in groups.values():
             self._energies(model, group)
@@ -221,6 +219,49 @@ class SessionManager:
                 if s.watchers and s.frame != s.notified_frame:
                     s.notified_frame = s.frame
                     _notify(s)
+
+    @staticmethod
+    def _step(model: CompiledModel, group: list[Session], wall_dt: float, h: float) -> None:
+        """Advance one system's sessions: those with a τ constant over the frame (no input,
+        or a constant one through a constant B) in one call of the compiled batched RK4,
+        the others one by one."""
+
+        def broken(s: Session) -> None:  # one broken session must not stop the others
+            log.exception("session %s failed to step; pausing it", s.id)
+            with s.lock:
+                s.running, s.warning = False, "paused: internal error while stepping"
+
+        batch: list[tuple[Session, int, np.ndarray]] = []
+        for s in group:
+            try:
+                plan = s.plan_batch(wall_dt, h)
+                if plan is None:
+                    s.advance(wall_dt)
+                elif plan[0] > 0:
+                    batch.append((s, *plan))
+            except Exception:
+                broken(s)
+        if not batch:
+            return
+        try:
+            q, v, bad = model.c.rk4_batch(
+                [s.q for s, _, _ in batch],
+                [s.v for s, _, _ in batch],
+                [tau for _, _, tau in batch],
+                [s.p for s, _, _ in batch],
+                h,
+                [steps for _, steps, _ in batch],
+            )
+        except Exception:
+            for s, _, _ in batch:
+                s.finish_batch(0, s._no_force, s.q, s.v, False)  # nothing moved
+                broken(s)
+            return
+        for i, (s, steps, tau) in enumerate(batch):
+            try:
+                s.finish_batch(steps, tau, q[i], v[i], bool(bad[i]))
+            except Exception:
+                broken(s)
 
     @staticmethod
     def _energies(model: CompiledModel, group: list[Session]) -> None:

@@ -155,6 +155,7 @@ class Session:
         """Callables run (on the ticker thread) after a frame that changed the state, and
         when the session ends: the API's state streams."""
         self.notified_frame = -1
+        self._planned: tuple | None = None  # (frame, q, v, t) of a batched step under way
         self._no_input = np.zeros(len(model.input_names))
         self._no_force = np.zeros(model.n)
         self._B_const = model.input_matrix(self.q, self.p) if model.constant_input_matrix else None
@@ -351,6 +352,51 @@ class Session:
         q, mom = z[:nq], z[nq:]
         v = np.linalg.solve(m.mass_matrix(q, self.p), mom)
         return np.concatenate([v, m.dL_dq(q, v, self.p) + self._tau(t, q, v)])
+
+    # --- stepping many sessions in one call (the ticker) ------------------------------------
+    def plan_batch(self, wall_dt: float, h: float) -> tuple[int, np.ndarray] | None:
+        """For the ticker's batched C stepping at the physics step ``h``: take this frame's
+        whole steps off the time debt and return ``(steps, τ)`` — or ``None`` when this
+        session cannot be stepped that way (another integrator or step, a τ that changes
+        within the frame): then call :meth:`advance`. ``(0, τ)``: nothing to do this frame
+        (paused, or less than a step due). Pair every plan of steps with
+        :meth:`finish_batch`.
+        """
+        with self.lock:
+            kind = self._input.kind
+            constant = kind == "none" or (kind == "constant" and self._B_const is not None)
+            if self._c is None or not constant or self.h != h:
+                return None
+            if not self.running:
+                return 0, self._no_force
+            self._debt += min(max(wall_dt, 0.0), MAX_FRAME) * self.speed
+            steps = int(self._debt / self.h + 1e-9)
+            if steps <= 0:
+                return 0, self._no_force
+            self._debt -= steps * self.h
+            self._planned = (self.frame, self.q, self.v, self.t)
+            return steps, self._tau(self.t, self.q, self.v)
+
+    def finish_batch(self, steps: int, tau: np.ndarray, q, v, singular: bool) -> None:
+        """The result of the batched steps planned by :meth:`plan_batch` (what
+        :meth:`advance` does after its own C call). A change in between — a PATCH, a
+        reset, a drag — wins: the result is dropped."""
+        with self.lock:
+            planned, self._planned = self._planned, None
+            if planned is None or planned[0] != self.frame:
+                return
+            _, q0, v0, t0 = planned
+            if singular:
+                self._stop(q0, v0, t0, f"paused at t = {t0:.4g} s: D(q) became singular")
+                return
+            if not _finite_state(q, v):
+                self._stop(q0, v0, t0, f"paused at t = {t0:.4g} s: the state became non-finite")
+                return
+            self.work += float(tau @ (q - q0))  # τ held over the frame: ∫ τᵀ q̇ dt = τᵀ Δq
+            self.q, self.v, self.t = q, v, t0 + steps * self.h
+            self.u = self._input_now()
+            self.power = self._power_now()
+            self.frame += 1
 
     def advance(self, wall_dt: float) -> bool:
         """Integrate ``speed × wall_dt`` seconds (whole steps); True if the state moved."""
