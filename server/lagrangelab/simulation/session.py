@@ -389,14 +389,9 @@ class Session:
             if singular:
                 self._stop(q0, v0, t0, f"paused at t = {t0:.4g} s: D(q) became singular")
                 return
-            if not _finite_state(q, v):
-                self._stop(q0, v0, t0, f"paused at t = {t0:.4g} s: the state became non-finite")
-                return
             self.work += float(tau @ (q - q0))  # τ held over the frame: ∫ τᵀ q̇ dt = τᵀ Δq
             self.q, self.v, self.t = q, v, t0 + steps * self.h
-            self.u = self._input_now()
-            self.power = self._power_now()
-            self.frame += 1
+            self._moved(q0, v0, t0)
 
     def advance(self, wall_dt: float) -> bool:
         """Integrate ``speed × wall_dt`` seconds (whole steps); True if the state moved."""
@@ -415,13 +410,17 @@ class Session:
             except (FloatingPointError, SingularMassMatrix, np.linalg.LinAlgError) as exc:
                 self._stop(q, v, t, f"paused at t = {t:.4g} s: {exc}")
                 return True
-            if not _finite_state(self.q, self.v):
-                self._stop(q, v, t, f"paused at t = {t:.4g} s: the state became non-finite")
-                return True
-            self.u = self._input_now()
-            self.power = self._power_now()
-            self.frame += 1
+            self._moved(q, v, t)
             return True
+
+    def _moved(self, q, v, t) -> None:
+        """After steps from (q, v, t): a new frame, or a pause there if the state blew up."""
+        if not _finite_state(self.q, self.v):
+            self._stop(q, v, t, f"paused at t = {t:.4g} s: the state became non-finite")
+            return
+        self.u = self._input_now()
+        self.power = self._power_now()
+        self.frame += 1
 
     def _stop(self, q, v, t, warning: str) -> None:
         """Pause at the last good state (q, v, t) and say why."""
