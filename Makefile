@@ -47,6 +47,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/derive.py
 	$(BIN)/python bench/dynamics.py
 	$(BIN)/python bench/checks.py
+	$(BIN)/python bench/sessions.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis node_modules
