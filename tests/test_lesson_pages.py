@@ -254,7 +254,11 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
             assert page.locator("a[rel=next]").get_attribute("href") == (
                 f"/lessons/{data['next']['slug']}"
             )
-        page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0")
+        # the stream reaches the page (a cold PUMA page is still busy typesetting its 6×6
+        # matrices on a loaded 2-core machine: give it time)
+        page.wait_for_function(
+            "Number(document.getElementById('live').dataset.t) > 0", timeout=120_000
+        )
         page.screenshot(path=str(artifact(f"lesson-{slug}.png")))
         page.screenshot(path=str(artifact(f"lesson-{slug}-full.png")), full_page=True)
         assert p.errors == [], p.errors
