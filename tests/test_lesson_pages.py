@@ -210,6 +210,15 @@ def test_index_shows_a_broken_lesson_greyed_with_its_error(base_url: str, browse
 @pytest.mark.parametrize("slug", SLUGS)
 def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
     data = httpx.get(f"{base_url}/api/lessons/{slug}", timeout=120).json()
+    if data["system"] == "puma560":
+        # the PUMA's first use builds its derivation export (~20 s here), C kernels (~10 s)
+        # and abbreviated constants (~15 s); built first, so that the page is tested as a
+        # student meets it after the server's warm-up, not as a cold start
+        base = f"{base_url}/api/systems/puma560"
+        assert httpx.get(f"{base}/derivation", timeout=300).status_code == 200
+        assert httpx.get(f"{base}/puma-constants", timeout=300).status_code == 200
+        warm = httpx.post(f"{base_url}/api/sessions", json={"system": "puma560"}, timeout=300)
+        httpx.delete(f"{base_url}/api/sessions/{warm.json()['id']}", timeout=30)
     # software WebGL costs a core per page: the 3D view is drawn in one lesson, the
     # others take the page's no-WebGL path (the same live column, plots and sliders)
     webgl = slug in WEBGL_LESSONS
