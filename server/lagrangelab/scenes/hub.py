@@ -57,10 +57,6 @@ def _rotation(wxyz: np.ndarray) -> np.ndarray:
 def _message_buffer(client: Any) -> Any:
     """viser's outgoing message buffer of one client, or None if viser's internals are not
     those of 1.1 (then every client is drawn with the public ``client.atomic()``)."""
-    import os
-
-    if os.environ.get("LL_NOBATCH"):
-        return None
     try:
         buf = client._websock_connection.get_message_buffer()
         for name in ("atomic_start", "buffer_lock", "event_loop", "message_event"):
