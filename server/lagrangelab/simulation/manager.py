@@ -147,10 +147,12 @@ class SessionManager:
             first = id(model) not in self._models
             self._models.add(id(model))
         if first:
-            # The derivation behind a model is millions of long-lived sympy objects; every
-            # full collection of the garbage collector walks them all, holding the GIL for
-            # tens of milliseconds — a late frame for every session. Objects alive now are
-            # moved out of its sight (gc.freeze; they are still freed by reference count).
+            # The derivation behind a model is tens of thousands of long-lived sympy
+            # objects (more once its lazy results are built); a full collection of the
+            # garbage collector walks them all, holding the GIL for tens of milliseconds
+            # (56 ms measured with three systems loaded) — a late frame for every session.
+            # Objects alive now are moved out of its sight (gc.freeze; they are still freed
+            # by reference count).
             gc.freeze()
         self.start()
         log.info("session %s created (%s)", sid, model.system_id)

@@ -369,11 +369,9 @@ class Session:
                 return None
             if not self.running:
                 return 0, self._no_force
-            self._debt += min(max(wall_dt, 0.0), MAX_FRAME) * self.speed
-            steps = int(self._debt / self.h + 1e-9)
+            steps = self._due_steps(wall_dt)
             if steps <= 0:
                 return 0, self._no_force
-            self._debt -= steps * self.h
             self._planned = (self.frame, self.q, self.v, self.t)
             return steps, self._tau(self.t, self.q, self.v)
 
@@ -398,11 +396,9 @@ class Session:
         with self.lock:
             if not self.running:
                 return False
-            self._debt += min(max(wall_dt, 0.0), MAX_FRAME) * self.speed
-            steps = int(self._debt / self.h + 1e-9)
+            steps = self._due_steps(wall_dt)
             if steps <= 0:
                 return False
-            self._debt -= steps * self.h
             q, v, t = self.q, self.v, self.t
             try:
                 with np.errstate(over="raise", invalid="raise"):
@@ -412,6 +408,14 @@ class Session:
                 return True
             self._moved(q, v, t)
             return True
+
+    def _due_steps(self, wall_dt: float) -> int:
+        """Add ``speed × wall_dt`` to the time debt and take off the whole steps due."""
+        self._debt += min(max(wall_dt, 0.0), MAX_FRAME) * self.speed
+        steps = int(self._debt / self.h + 1e-9)
+        if steps > 0:
+            self._debt -= steps * self.h
+        return steps
 
     def _moved(self, q, v, t) -> None:
         """After steps from (q, v, t): a new frame, or a pause there if the state blew up."""
