@@ -790,8 +790,7 @@ def build_compare(x: _Expressions, data: dict, first: int) -> dict[str, Any]:
             raise ContentError(path, first, f"a {{compare}} block needs '{key}'")
     printed = x.parse(data["printed"], _line(data, "printed"))
     engine = x.parse(data["engine"], _line(data, "engine"))
-    names = {sp.Symbol(k): v for k, v in x.latex.items()}
-    verdict = Checker(x.ranges, state=x.state, latex_names=names).compare(printed, engine)
+    verdict = Checker(x.ranges, state=x.state, latex_names=x.latex).compare(printed, engine)
     found = "agrees" if verdict.correct else "differs"
     if data["expect"] not in ("agrees", "differs"):
         raise ContentError(path, _line(data, "expect"), "'expect' is agrees or differs")

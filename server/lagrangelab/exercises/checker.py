@@ -63,10 +63,11 @@ class Checker:
         *,
         seed: int = 0,
         state: Sequence[str] | None = None,
-        latex_names: Mapping[sp.Symbol, str] | None = None,
+        latex_names: Mapping[str, str] | None = None,
     ):
         self.symbols = {name: sp.Symbol(name) for name in ranges}
-        self.latex_names = dict(latex_names or {})
+        # symbol name → its LaTeX, for the names in the feedback
+        self.latex_names = {sp.Symbol(k): v for k, v in (latex_names or {}).items()}
         self.ranges = dict(ranges)
         self.parser = Parser(self.symbols)
         rng = random.Random(seed)

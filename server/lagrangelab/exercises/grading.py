@@ -77,8 +77,7 @@ def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
 
 def grade(job: GradeJob) -> dict[str, Any]:
     """Parse and check ``job.answer``; the reply of the check endpoint (see module doc)."""
-    names = {sp.Symbol(k): v for k, v in job.latex_names.items()}
-    checker = Checker(job.ranges, seed=job.seed, state=job.state, latex_names=names)
+    checker = Checker(job.ranges, seed=job.seed, state=job.state, latex_names=job.latex_names)
     try:
         parsed = checker.parser.parse(job.answer)
     except ParseError as exc:
