@@ -8,6 +8,12 @@ file); the client opens its websocket on its own URL without the trailing slash,
 viewer hub (:mod:`lagrangelab.scenes.hub`) knows whose scene to build, so a
 ``viewer_url`` shows that session and no other.
 
+The proxy also carries the poses, which do not go through viser: it registers a
+:class:`~lagrangelab.scenes.hub.ViewerLink` with the hub, names it in the upstream URL,
+and a third task sends the pose frames the session ticker drops on it. It opens the link
+once it has passed on viser's frame with the link's marker node (the end of the scene),
+so every pose arrives after the nodes it moves.
+
 viser checks its client's version through the websocket subprotocol ``viser-v{version}``:
 the proxy offers the browser's subprotocols upstream and accepts the browser with the one
 viser chose (a version mismatch comes back as viser's close code 1002).
@@ -86,24 +92,47 @@ async def _pump_browser_to_viser(ws: WebSocket, upstream) -> None:
         await upstream.send(data if data is not None else msg.get("text", ""))
 
 
-async def _pump_viser_to_browser(ws: WebSocket, upstream) -> None:
+async def _pump_viser_to_browser(ws: WebSocket, upstream, link) -> None:
+    from .scenes.wire import payload
+
     async for data in upstream:
         if isinstance(data, bytes):
             await ws.send_bytes(data)
+            if not link.ready and link.marker in payload(data):
+                link.open()
         else:
             await ws.send_text(data)
 
 
+async def _pump_poses_to_browser(ws: WebSocket, link) -> None:
+    while True:
+        await link.event.wait()
+        frame = link.take()
+        if frame is not None:
+            await ws.send_bytes(frame)
+            link.sent += 1
+
+
 async def _proxy(ws: WebSocket, upstream_path: str) -> None:
-    import websockets
-    from websockets.asyncio.client import connect
+    from .scenes.hub import LINK_PARAM
 
     hub = getattr(ws.app.state, "viewer", None)
     if hub is None or not hub.running:
         await ws.close(code=1013, reason="the 3D viewer is not running")
         return
     offered = [p for p in ws.scope.get("subprotocols", []) if p.startswith("viser-v")]
-    url = f"ws://127.0.0.1:{hub.port}{upstream_path}"
+    link = hub.open_link(asyncio.get_running_loop())
+    url = f"ws://127.0.0.1:{hub.port}{upstream_path}?{LINK_PARAM}={link.id}"
+    try:
+        await _relay(ws, url, offered, link)
+    finally:
+        hub.close_link(link)
+
+
+async def _relay(ws: WebSocket, url: str, offered: list[str], link) -> None:
+    import websockets
+    from websockets.asyncio.client import connect
+
     try:
         upstream = await connect(
             url,
@@ -121,7 +150,8 @@ async def _proxy(ws: WebSocket, upstream_path: str) -> None:
         await ws.accept(subprotocol=upstream.subprotocol)
         tasks = [
             asyncio.create_task(_pump_browser_to_viser(ws, upstream)),
-            asyncio.create_task(_pump_viser_to_browser(ws, upstream)),
+            asyncio.create_task(_pump_viser_to_browser(ws, upstream, link)),
+            asyncio.create_task(_pump_poses_to_browser(ws, link)),
         ]
         try:
             await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)

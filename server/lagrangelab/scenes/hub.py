@@ -8,6 +8,16 @@ client's own ``client.scene`` (nothing is shared between clients), and from then
 every frame the session ticker hands it — all sessions of one system posed in one batched
 evaluation, each client's updates inside ``client.atomic()`` and flushed at once.
 
+**The poses take a shorter way.** A viewer that comes through the app's proxy has a
+:class:`ViewerLink`: the proxy's end of its connection. Each tick, the hub encodes the
+session's whole pose as one viser frame (:mod:`.wire`) and drops it on the link; the
+proxy sends it to the browser, between viser's own frames. viser still builds the scene,
+resizes it, draws the trace and the numbers and handles the GUI and the drags. The link
+opens for poses only once the proxy has passed on the frame with the end of the scene
+(a marker node named after the link), so a pose never reaches the browser before its
+nodes; until then, and when the browser is slow, only the newest pose is kept — each is
+the whole pose, so nothing is lost by skipping one.
+
 A student can grab a body (viser's scene-node drag): the session pauses, the body follows
 the pointer through damped least squares on the same kinematics
 (:meth:`CompiledScene.solve_drag`), and on release the pose becomes the new initial state
@@ -16,7 +26,10 @@ the pointer through damped least squares on the same kinematics
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import math
+import secrets
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -28,14 +41,17 @@ from ..numeric.model import CompiledModel
 from ..simulation.manager import SessionManager
 from ..simulation.session import Session
 from .description import CompiledScene, compile_scene, describe
-from .viser_scene import VISIBLE_DECIMALS, SystemView
+from .viser_scene import ROOT, VISIBLE_DECIMALS, SystemView
+from .wire import PoseEncoder, scene_owner
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SESSION_PATH", "ViewerHub"]
+__all__ = ["LINK_PARAM", "SESSION_PATH", "ViewerHub", "ViewerLink"]
 
 SESSION_PATH = "/session/"
 """Upstream path prefix the proxy uses: ``/session/{session_id}``."""
+LINK_PARAM = "link"
+"""The proxy's upstream URL carries its link: ``/session/{session_id}?link={id}``."""
 TRACE_EVERY = 6
 """Send the trace every 6th frame (10 Hz): it is the largest message, and a trace needs
 no more."""
@@ -94,9 +110,11 @@ class _Batch:
         self.held.append(buf)
         draw(cv, *args)
 
-    def release(self) -> None:
+    def release(self) -> Callable[[], None] | None:
+        """Let the held frames go; returns the call that wakes viser's loop to send them
+        (any thread may make it; None if nothing was held)."""
         if not self.held:
-            return
+            return None
         held, self.held = self.held, []
         for buf in held:
             with buf.buffer_lock:
@@ -110,10 +128,82 @@ class _Batch:
                 buf.message_event.set()
                 buf.flush_event.set()
 
-        try:
-            held[0].event_loop.call_soon_threadsafe(wake)
-        except RuntimeError:  # viser's loop has stopped: nobody left to send to
-            pass
+        loop = held[0].event_loop
+        return lambda: _call_soon(loop, wake)
+
+
+def _call_soon(loop: Any, fn: Callable, *args: Any) -> None:
+    try:
+        loop.call_soon_threadsafe(fn, *args)
+    except RuntimeError:  # that loop has stopped: nobody left to send to
+        pass
+
+
+class ViewerLink:
+    """The app's end of one proxied viewer connection, where the hub drops pose frames.
+
+    Lives on the app's event loop: :meth:`offer` runs there (the ticker hands frames over
+    with one ``call_soon_threadsafe`` per tick for all links). The proxy's frame pump
+    waits on :attr:`event` and sends :attr:`pending`; a frame not sent yet is replaced by
+    the next (each is a whole pose).
+    """
+
+    def __init__(self, loop: asyncio.AbstractEventLoop):
+        self.id = secrets.token_urlsafe(12)
+        self.loop = loop
+        self.marker = f"{ROOT}/ready/{self.id}".encode()
+        """Bytes of the marker node's name: the last thing viser sends of the scene."""
+        self.ready = False
+        self.pending: bytes | None = None
+        self.event = asyncio.Event()
+        self.offered = 0
+        self.sent = 0
+
+    def offer(self, frame: bytes) -> None:
+        self.pending = frame
+        self.offered += 1
+        if self.ready:
+            self.event.set()
+
+    def open(self) -> None:
+        """The scene has reached the browser: poses may follow (the newest at once)."""
+        self.ready = True
+        if self.pending is not None:
+            self.event.set()
+
+    def take(self) -> bytes | None:
+        self.event.clear()
+        frame, self.pending = self.pending, None
+        return frame
+
+
+class _Linked:
+    """A batch of poses as plain lists, per session: what the encoder and
+    :meth:`SystemView.extra_updates` take (one numpy → list conversion per batch)."""
+
+    def __init__(self, poses):
+        self.positions = np.concatenate((poses.frame_position, poses.segment_position))
+        self.positions = self.positions.transpose(1, 0, 2).tolist()
+        self.wxyzs = np.concatenate((poses.frame_wxyz, poses.segment_wxyz))
+        self.wxyzs = self.wxyzs.transpose(1, 0, 2).tolist()
+        self.lengths = poses.segment_length.T.tolist()
+        ends = np.concatenate((poses.arrow_start, poses.arrow_end), axis=2)
+        self.ends = ends.transpose(1, 0, 2).tolist()
+        self.visible = poses.arrow_visible.T.tolist()
+
+    def row(self, i: int) -> tuple[list, list]:
+        return self.positions[i], self.wxyzs[i]
+
+    def extras(self, i: int) -> tuple[list, list]:
+        arrows = [e if vis else None for e, vis in zip(self.ends[i], self.visible[i], strict=True)]
+        return self.lengths[i], arrows
+
+
+def _deliver(items: list[tuple[ViewerLink, bytes]], then: Callable[[], None] | None) -> None:
+    for link, frame in items:
+        link.offer(frame)
+    if then is not None:
+        then()
 
 
 @dataclass
@@ -127,6 +217,8 @@ class _ClientView:
     count: int = 0
     drag_offset: np.ndarray | None = None
     buffer: Any = None
+    link: ViewerLink | None = None
+    encoder: PoseEncoder | None = None
     extra: dict = field(default_factory=dict)
 
 
@@ -139,6 +231,8 @@ class ViewerHub:
         self.server: Any = None
         self._lock = threading.Lock()
         self._session_of_client: dict[int, str] = {}
+        self._link_of_client: dict[int, str] = {}
+        self._links: dict[str, ViewerLink] = {}
         self._views: dict[str, list[_ClientView]] = {}
         self._scenes: dict[int, CompiledScene] = {}
 
@@ -174,10 +268,13 @@ class ViewerHub:
             except (AttributeError, KeyError):
                 log.error("cannot read the viewer's request path (viser changed?)")
                 return
-            path = path.partition("?")[0]
+            path, _, query = path.partition("?")
+            link = dict(kv.partition("=")[::2] for kv in query.split("&")).get(LINK_PARAM)
             if path.startswith(SESSION_PATH):
                 with self._lock:
                     self._session_of_client[conn.client_id] = path[len(SESSION_PATH) :]
+                    if link:
+                        self._link_of_client[conn.client_id] = link
 
         ws.on_client_connect(remember_path)
         server.on_client_connect(self._on_connect)
@@ -194,9 +291,22 @@ class ViewerHub:
             views = [v for vs in self._views.values() for v in vs]
             self._views.clear()
             self._session_of_client.clear()
+            self._link_of_client.clear()
         for v in views:
             with v.session.lock:
                 v.session.viewers = max(0, v.session.viewers - 1)
+
+    # --- links to the proxy ------------------------------------------------------------------
+    def open_link(self, loop: asyncio.AbstractEventLoop) -> ViewerLink:
+        """A link for a new proxied connection (its id goes in the upstream URL)."""
+        link = ViewerLink(loop)
+        with self._lock:
+            self._links[link.id] = link
+        return link
+
+    def close_link(self, link: ViewerLink) -> None:
+        with self._lock:
+            self._links.pop(link.id, None)
 
     # --- scenes -----------------------------------------------------------------------------
     def compiled(self, model: CompiledModel) -> CompiledScene:
@@ -211,6 +321,8 @@ class ViewerHub:
     def _on_connect(self, client: Any) -> None:
         with self._lock:
             sid = self._session_of_client.pop(client.client_id, None)
+            link_id = self._link_of_client.pop(client.client_id, None)
+            link = self._links.get(link_id) if link_id else None
         session = self.manager.find(sid) if sid else None
         if session is None:
             client.gui.add_markdown(
@@ -224,7 +336,15 @@ class ViewerHub:
             version = session.geometry_version
         view = SystemView(client.scene, compiled, p)
         cv = _ClientView(
-            client, session, view, geometry_version=version, buffer=_message_buffer(client)
+            client,
+            session,
+            view,
+            geometry_version=version,
+            # viewers out of step: the trace of every sixth frame and the numbers of every
+            # thirtieth are not all drawn in the same tick (with 50 viewers in phase, those
+            # ticks ran late)
+            count=client.client_id,
+            buffer=_message_buffer(client),
         )
         cv.status = client.gui.add_markdown(self._status_text(session))
         self._add_controls(cv)
@@ -238,6 +358,12 @@ class ViewerHub:
         # elsewhere (a blank view)
         client.camera.position = look + np.asarray(offset)
         client.camera.look_at = look
+        owner = scene_owner(client.scene)
+        if link is not None and owner is not None:
+            # the end of the scene: once the proxy has passed this on, poses may follow
+            client.scene.add_frame(link.marker.decode(), show_axes=False, visible=False)
+            trace = view.trace.name if view.trace is not None else None
+            cv.link, cv.encoder = link, PoseEncoder(view.pose_paths, owner, trace)
         with self._lock:
             self._views.setdefault(session.id, []).append(cv)
         with session.lock:
@@ -249,6 +375,7 @@ class ViewerHub:
     def _on_disconnect(self, client: Any) -> None:
         with self._lock:
             self._session_of_client.pop(client.client_id, None)
+            self._link_of_client.pop(client.client_id, None)
             found = None
             for sid, views in self._views.items():
                 for cv in views:
@@ -303,38 +430,100 @@ class ViewerHub:
         u = np.array([st[2] for st in states]).reshape(len(states), -1)
         p = np.array([st[3] for st in states])
         poses = compiled.pose(q, v, u, p).rounded(VISIBLE_DECIMALS)
+        linked = _Linked(poses) if any(cv.link for _, vs in todo for cv in vs) else None
+        traces = None if poses.trace is None else poses.trace.tolist()
         batch = _Batch()
+        frames: list[tuple[ViewerLink, bytes]] = []
         try:
             for i, (s, views) in enumerate(todo):
-                pose = poses.row(i)
-                if pose.trace is not None and np.all(np.isfinite(pose.trace)):
-                    s.trace.append(pose.trace.copy())
                 frame, version = states[i][4], states[i][5]
+                with s.lock:
+                    if traces is not None and all(map(math.isfinite, traces[i])):
+                        s.trace.append(traces[i])
+                    s.scene_updates += 1
+                pose = segments = None
                 for cv in views:
                     try:
-                        batch.draw(self._draw, cv, pose, p[i], frame, version)
+                        if cv.link is None:  # viser draws it all
+                            pose = pose or poses.row(i)
+                            batch.draw(self._draw, cv, pose, p[i], frame, version, None)
+                            continue
+                        trace = None
+                        if cv.view.trace is not None and self._trace_due(cv):
+                            if segments is None:
+                                with s.lock:
+                                    segments = s.trace.segments() if len(s.trace) > 1 else False
+                            trace = segments if segments is not False else None
+                        frames.append((cv.link, cv.encoder.encode(*linked.row(i), trace)))
+                        extras = cv.view.extra_updates(*linked.extras(i))
+                        if extras or self._due(cv, version):
+                            batch.draw(self._draw, cv, None, p[i], frame, version, extras)
+                        else:
+                            cv.count += 1
+                            cv.frame = frame
                     except Exception:
                         log.debug(
                             "drawing for client %s failed", cv.client.client_id, exc_info=True
                         )
-                with s.lock:
-                    s.scene_updates += 1
         finally:
-            batch.release()
+            self._send(frames, batch.release())
 
-    def _draw(self, cv: _ClientView, pose, p: np.ndarray, frame: int, version: int) -> bool:
-        """Queue one frame of ``cv``'s scene; True if it should go out at once."""
+    @staticmethod
+    def _send(frames: list[tuple[ViewerLink, bytes]], wake: Callable[[], None] | None) -> None:
+        """Hand the pose frames to their links, and ``wake`` viser's loop for the rest.
+
+        A cross-thread call makes the ticker give up the GIL (a write to the loop's
+        self-pipe) and then queue behind the busy loops to get it back, so it makes one
+        per tick: the app loop wakes viser's after delivering the frames."""
+        by_loop: dict[Any, list[tuple[ViewerLink, bytes]]] = {}
+        for link, frame in frames:
+            by_loop.setdefault(link.loop, []).append((link, frame))
+        for loop, items in by_loop.items():
+            _call_soon(loop, _deliver, items, wake)
+            wake = None
+        if wake is not None:
+            wake()
+
+    @staticmethod
+    def _trace_due(cv: _ClientView) -> bool:
+        """The trace goes out every TRACE_EVERY-th frame, and with every frame while
+        paused (then the frames are the student's changes)."""
+        return (cv.count + 1) % TRACE_EVERY == 0 or cv.frame < 0 or not cv.session.running
+
+    @staticmethod
+    def _due(cv: _ClientView, version: int) -> bool:
+        """Whether this frame of a linked ``cv`` has anything for viser (see
+        :meth:`_draw`)."""
+        n = cv.count + 1
+        return (
+            version != cv.geometry_version
+            or not cv.session.running
+            or cv.frame < 0
+            or n % STATUS_EVERY == 0
+        )
+
+    def _draw(self, cv: _ClientView, pose, p: np.ndarray, frame: int, version: int, extras) -> bool:
+        """Queue one frame of ``cv``'s scene in viser; True if it should go out at once.
+
+        ``extras`` is None when viser draws the whole frame (a viewer without a link).
+        Otherwise the pose and the trace went by the link, and ``extras`` are the rest of
+        :meth:`SystemView.extra_updates`."""
         changed = version != cv.geometry_version
         if changed:
             cv.view.set_geometry(cv.view.compiled.geometry(p))
             cv.geometry_version = version
-        cv.view.set_pose(pose)
         cv.count += 1
         # a paused session draws only when something changed (reset, drag, PATCH): then
         # the trace and the numbers must follow at once
         still = not cv.session.running
-        if still or cv.count % TRACE_EVERY == 0 or cv.frame < 0:
-            cv.view.set_trace(np.array(cv.session.trace))
+        if extras is None:
+            cv.view.set_pose(pose)
+            if still or cv.count % TRACE_EVERY == 0 or cv.frame < 0:
+                cv.view.set_trace(cv.session.trace.points())
+        else:
+            for update in extras:
+                update()
+            cv.view.show_trace(len(cv.session.trace) > 1)
         if still or cv.count % STATUS_EVERY == 0:
             cv.status.content = self._status_text(cv.session)
         cv.frame = frame

@@ -89,6 +89,7 @@ class SystemView:
         self._last: dict[str, tuple] = {}
         self._senders: dict[str, Any] = {}
         self._rod_length: dict[str, float] = {}
+        self._extras: tuple | None = None
         self.shape_handles: dict[str, Any] = {}
         self.frame_handles: dict[str, Any] = {}
         self.arrow_handles: dict[str, Any] = {}
@@ -197,6 +198,16 @@ class SystemView:
                 send = self._senders[key] = _pose_sender(handle, attr)
             send(k)
 
+    @property
+    def pose_paths(self) -> list[str]:
+        """The scene paths of the moving frames and then the segments, in the order of
+        :class:`~.description.BatchPose`'s rows (what :class:`~.wire.PoseEncoder` sets)."""
+        d = self.compiled.desc
+        return [
+            self.frame_handles[n].name
+            for n in (*(f.name for f in d.frames), *(s.name for s in d.segments))
+        ]
+
     def set_pose(self, pose: ScenePose) -> None:
         """Move the frames, the rods and the arrows to one state (unchanged values are
         skipped). Call it inside ``client.atomic()`` so the frame is applied at once."""
@@ -205,46 +216,70 @@ class SystemView:
             h = self.frame_handles[name]
             self._set(name + ".p", h, "position", key(p))
             self._set(name + ".q", h, "wxyz", key(w))
+        lengths = []
         for name, (p, w, length) in pose.segments.items():
             h = self.frame_handles[name]
             self._set(name + ".p", h, "position", key(p))
             self._set(name + ".q", h, "wxyz", key(w))
-            length = round(length, VISIBLE_DECIMALS)
-            if self._rod_length.get(name) != length:
-                self._rod_length[name] = length
-                for sh in self._shapes_on.get(name, ()):
-                    if sh.kind == "rod":
-                        rod = self.shape_handles[sh.key]
-                        rod.height = max(length, 1e-4)
-                        rod.position = (0.0, 0.0, length / 2)
-        for name, seg in pose.arrows.items():
-            h = self.arrow_handles[name]
-            visible = seg is not None
-            if self._last.get(name + ".v") != visible:
-                self._last[name + ".v"] = visible
-                h.visible = visible
-            if seg is not None:
-                pts = np.stack(seg)[None]
-                k = key(pts)
-                if self._last.get(name + ".a") != k:
-                    self._last[name + ".a"] = k
-                    h.points = pts
+            lengths.append(round(length, VISIBLE_DECIMALS))
+        arrows = [
+            None if seg is None else list(key(np.concatenate(seg))) for seg in pose.arrows.values()
+        ]
+        for update in self.extra_updates(lengths, arrows):
+            update()
         # the trace is sent by set_trace, at a lower rate
+
+    def extra_updates(self, lengths: list[float], arrows: list[list[float] | None]) -> list:
+        """What else changes with the state besides the frames' poses, as calls that send
+        it (none when nothing changed): the rods' ``lengths`` (in the order of the
+        description's segments) and the ``arrows`` (start and end, six numbers, or None
+        when not drawn), all rounded to what is visible. The frames' poses are
+        :meth:`set_pose`'s, or the hub's :class:`~.wire.PoseEncoder`'s."""
+        if (lengths, arrows) == self._extras:  # the usual case: nothing changed
+            return []
+        self._extras = (lengths, arrows)
+        d = self.compiled.desc
+        out = []
+        for seg, length in zip(d.segments, lengths, strict=True):
+            if self._rod_length.get(seg.name) != length:
+                out.append(lambda name=seg.name, length=length: self._set_rod(name, length))
+        for arrow, ends in zip(d.arrows, arrows, strict=True):
+            name, visible = arrow.name, ends is not None
+            if self._last.get(name + ".v") != visible:
+                out.append(lambda name=name, visible=visible: self._set_visible(name, visible))
+            if ends is not None and self._last.get(name + ".a") != ends:
+                out.append(lambda name=name, ends=ends: self._set_arrow(name, ends))
+        return out
+
+    def _set_rod(self, name: str, length: float) -> None:
+        self._rod_length[name] = length
+        for sh in self._shapes_on.get(name, ()):
+            if sh.kind == "rod":
+                rod = self.shape_handles[sh.key]
+                rod.height = max(length, 1e-4)
+                rod.position = (0.0, 0.0, length / 2)
+
+    def _set_visible(self, name: str, visible: bool) -> None:
+        self._last[name + ".v"] = visible
+        self.arrow_handles[name].visible = visible
+
+    def _set_arrow(self, name: str, ends: list[float]) -> None:
+        self._last[name + ".a"] = ends
+        self.arrow_handles[name].points = np.array(ends, float).reshape(1, 2, 3)
 
     def set_trace(self, points: np.ndarray) -> None:
         """Draw the path of the trace point through ``points`` (shape (K, 3))."""
         if self.trace is None:
             return
-        if len(points) < 2:
-            if self._last.get("trace.v") is not False:
-                self._last["trace.v"] = False
-                self.trace.visible = False
-            return
-        segs = np.stack([points[:-1], points[1:]], axis=1).astype(np.float32)
-        self.trace.points = segs
-        if self._last.get("trace.v") is not True:
-            self._last["trace.v"] = True
-            self.trace.visible = True
+        if len(points) >= 2:
+            self.trace.points = np.stack([points[:-1], points[1:]], axis=1).astype(np.float32)
+        self.show_trace(len(points) >= 2)
+
+    def show_trace(self, visible: bool) -> None:
+        """Show or hide the trace (sent only when that changes)."""
+        if self.trace is not None and self._last.get("trace.v") is not visible:
+            self._last["trace.v"] = visible
+            self.trace.visible = visible
 
     def remove(self) -> None:
         """Remove everything this view added (children go with the root)."""

@@ -35,7 +35,6 @@ import logging
 import math
 import threading
 import time
-from collections import deque
 from collections.abc import Mapping
 from typing import Any
 
@@ -47,7 +46,7 @@ from ..numeric.model import CompiledModel, SingularMassMatrix
 
 log = logging.getLogger(__name__)
 
-__all__ = ["INTEGRATORS", "MAX_SPEED", "MIN_SPEED", "Session", "SessionError"]
+__all__ = ["INTEGRATORS", "MAX_SPEED", "MIN_SPEED", "Session", "SessionError", "Trace"]
 
 INTEGRATORS = ("rk4", "midpoint", "rk45")
 MIN_SPEED, MAX_SPEED = 0.01, 10.0
@@ -55,6 +54,38 @@ MAX_FRAME = 0.1
 """Longest wall-clock gap one frame integrates (s): after a stall the motion slows down
 instead of computing seconds of physics in one go."""
 TRACE_SECONDS = 2.0
+
+
+class Trace:
+    """The last ``n`` positions of a point (a ring buffer): appending writes one row, and
+    the path comes out in order with :meth:`points` or as line segments."""
+
+    def __init__(self, n: int):
+        self._xyz = np.zeros((n, 3))
+        self._next = 0
+        self._len = 0
+
+    def __len__(self) -> int:
+        return self._len
+
+    def append(self, xyz) -> None:
+        self._xyz[self._next] = xyz
+        self._next = (self._next + 1) % len(self._xyz)
+        self._len = min(self._len + 1, len(self._xyz))
+
+    def clear(self) -> None:
+        self._next = self._len = 0
+
+    def points(self) -> np.ndarray:
+        """The positions, oldest first, shape (len, 3)."""
+        if self._len < len(self._xyz):
+            return self._xyz[: self._len].copy()
+        return np.concatenate((self._xyz[self._next :], self._xyz[: self._next]))
+
+    def segments(self) -> np.ndarray:
+        """The path as float32 line segments (len − 1, 2, 3), as viser draws them."""
+        pts = self.points()
+        return np.stack((pts[:-1], pts[1:]), axis=1).astype(np.float32)
 
 
 class SessionError(ValueError):
@@ -143,7 +174,8 @@ class Session:
         self.geometry_version = 0
         """Counts parameter changes; a viewer re-sizes its shapes when it moves."""
         n_trace = max(2, int(TRACE_SECONDS * 60))
-        self.trace: deque[np.ndarray] = deque(maxlen=n_trace)
+        self.trace = Trace(n_trace)
+        """The path of the scene's trace point (written by the viewer hub)."""
         self.created = time.monotonic()
         self.last_active = self.created
         self.viewers = 0
@@ -151,9 +183,10 @@ class Session:
         self.scene_updates = 0
         """Frames sent to this session's viewers (for tests and the benchmark)."""
         self._drag_running: bool | None = None
-        self.watchers: list = []
-        """Callables run (on the ticker thread) after a frame that changed the state, and
-        when the session ends: the API's state streams."""
+        self.watchers: list[tuple[Any, Any]] = []
+        """``(event_loop, fn)`` pairs, the API's state streams: after a frame that changed
+        the state, the ticker has ``fn(snapshot)`` run on ``event_loop``, and
+        ``fn(None)`` when the session ends."""
         self.notified_frame = -1
         self._planned: tuple | None = None  # (frame, q, v, t) of a batched step under way
         self._no_input = np.zeros(len(model.input_names))
