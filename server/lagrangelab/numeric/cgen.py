@@ -188,8 +188,12 @@ int rk4_batch(long count, double* q, double* v, const double* tau, const double*
 class CDynamics:
     """ctypes handles of the compiled forward dynamics of one system."""
 
-    def __init__(self, lib: ctypes.CDLL, n: int, nq: int):
+    def __init__(self, lib: ctypes.CDLL, n: int, nq: int, held: ctypes.PyDLL | None = None):
         self.lib, self.n, self.nq = lib, n, nq
+        # rk4_batch is the session ticker's: one short call a frame. Called through a
+        # PyDLL it keeps the GIL, so the ticker does not queue for it again after each
+        # call behind the event loops (a CDLL call lets it go; the others may be long).
+        self._held = held if held is not None else lib
         for name in ("fd", "dynamics"):
             getattr(lib, name).argtypes = [_P] * 5
             getattr(lib, name).restype = ctypes.c_int
@@ -200,9 +204,9 @@ class CDynamics:
         lib.id.restype = ctypes.c_int
         lib.rk4.argtypes = [_P, _P, _P, _P, ctypes.c_double, ctypes.c_long]
         lib.rk4.restype = ctypes.c_int
-        lib.rk4_batch.argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, ctypes.c_double]
-        lib.rk4_batch.argtypes += [_P, _P]
-        lib.rk4_batch.restype = ctypes.c_int
+        batch = self._held.rk4_batch
+        batch.argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, ctypes.c_double, _P, _P]
+        batch.restype = ctypes.c_int
 
     @staticmethod
     def _c(a) -> np.ndarray:
@@ -259,7 +263,7 @@ class CDynamics:
         tau, p = self._c(tau), self._c(p)
         steps = np.ascontiguousarray(steps, dtype=np.int64)  # C long on LP64
         bad = np.zeros(len(q), dtype=np.intc)
-        self.lib.rk4_batch(
+        self._held.rk4_batch(
             len(q),
             q.ctypes.data,
             v.ctypes.data,
@@ -307,7 +311,9 @@ def build_c_dynamics(der, q, v, p) -> CDynamics | None:
             log.warning("C backend unavailable for %s (%s); using numpy", der.spec.id, exc)
             return None
     try:
-        return CDynamics(ctypes.CDLL(str(lib_path)), len(v), len(q))
+        return CDynamics(
+            ctypes.CDLL(str(lib_path)), len(v), len(q), held=ctypes.PyDLL(str(lib_path))
+        )
     except OSError as exc:
         log.warning("cannot load %s (%s); using numpy", lib_path, exc)
         return None
