@@ -27,10 +27,12 @@ from __future__ import annotations
 import gc
 import logging
 import secrets
+import sys
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -43,14 +45,32 @@ __all__ = ["FrameListener", "SessionLimit", "SessionManager", "TickStats"]
 
 FrameListener = Callable[[CompiledModel, list[Session]], None]
 """Called on the ticker thread with one system's sessions after each tick."""
+SWITCH_INTERVAL = 2e-4
+"""The longest a thread holds the GIL while another waits for it (s): see :meth:`start`."""
 
 
-def _notify(session: Session) -> None:
-    for fn in tuple(session.watchers):
+def _run_watchers(items: list[tuple[Callable, dict | None]]) -> None:
+    """On a watcher's event loop: hand each its snapshot."""
+    for fn, snap in items:
         try:
-            fn()
-        except Exception:  # e.g. the stream's event loop has closed
+            fn(snap)
+        except Exception:
             log.debug("a session watcher failed", exc_info=True)
+
+
+def _publish(items: list[tuple[Session, dict | None]]) -> None:
+    """Send the snapshots to the sessions' watchers: one call into each watcher's event
+    loop for all of them (a cross-thread call makes the ticker give up the GIL and queue
+    to get it back)."""
+    by_loop: dict[Any, list[tuple[Callable, dict | None]]] = {}
+    for session, snap in items:
+        for loop, fn in tuple(session.watchers):
+            by_loop.setdefault(loop, []).append((fn, snap))
+    for loop, calls in by_loop.items():
+        try:
+            loop.call_soon_threadsafe(_run_watchers, calls)
+        except RuntimeError:  # e.g. the stream's event loop has closed
+            log.debug("a session watcher's loop has stopped", exc_info=True)
 
 
 class SessionLimit(RuntimeError):
@@ -64,6 +84,9 @@ class TickStats:
     frames: int = 0
     late: int = 0
     busy: float = 0.0
+    cpu: float = 0.0
+    """CPU time of the ticker's thread in its frames (s); ``busy`` − ``cpu`` is the time
+    it waited for the GIL or a core."""
     worst: float = 0.0
 
     @property
@@ -106,6 +129,12 @@ class SessionManager:
             if self.running:
                 return
             self._stop.clear()
+            # The ticker shares the GIL with two event loops (the app's and viser's). At
+            # Python's default switch interval a thread that gives the GIL up — the
+            # ticker does, at each call of the C kernels — waits up to 5 ms to get it
+            # back from a busy loop: with 50 viewers, ticks of 12.7 ms and 20 % late
+            # frames, though a core was free. 0.5 ms keeps each wait short.
+            sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
             self._thread = threading.Thread(
                 target=self._run, name="lagrangelab-sessions", daemon=True
             )
@@ -184,7 +213,7 @@ class SessionManager:
                 fn(session)
             except Exception:
                 log.exception("a session-removed listener failed")
-        _notify(session)
+        _publish([(session, None)])  # None: the session has ended
         log.info("session %s removed", session_id)
         return True
 
@@ -210,6 +239,7 @@ class SessionManager:
         for model, group in groups.values():
             self._step(model, group, wall_dt, self.physics_dt)
         listeners = tuple(self._listeners)
+        changed: list[tuple[Session, dict | None]] = []
         for model, group in groups.values():
             self._energies(model, group)
             for fn in listeners:
@@ -220,7 +250,9 @@ class SessionManager:
             for s in group:
                 if s.watchers and s.frame != s.notified_frame:
                     s.notified_frame = s.frame
-                    _notify(s)
+                    changed.append((s, s.snapshot()))  # T and V are this frame's already
+        if changed:
+            _publish(changed)
 
     @staticmethod
     def _step(model: CompiledModel, group: list[Session], wall_dt: float, h: float) -> None:
@@ -297,7 +329,7 @@ class SessionManager:
             if now < deadline:
                 self._stop.wait(deadline - now)
                 continue
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             try:
                 self.tick(start - last)
             except Exception:
@@ -308,6 +340,7 @@ class SessionManager:
             st = self.stats
             st.frames += 1
             st.busy += busy
+            st.cpu += time.thread_time() - cpu
             st.worst = max(st.worst, busy)
             deadline += period
             if end > deadline:

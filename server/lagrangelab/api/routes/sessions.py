@@ -185,6 +185,8 @@ class TickerOut(BaseModel):
     late_fraction: float
     mean_tick_ms: float = Field(description="mean time one frame of all sessions took")
     worst_tick_ms: float
+    busy_seconds: float = Field(description="time the frames took, in all")
+    cpu_seconds: float = Field(description="CPU time of the ticker's thread in them")
 
 
 @router.get("", response_model=TickerOut, summary="How the session ticker keeps up")
@@ -198,6 +200,8 @@ def ticker_stats(manager: ManagerDep) -> dict[str, Any]:
         "late_fraction": st.late_fraction,
         "mean_tick_ms": 1e3 * st.busy / st.frames if st.frames else 0.0,
         "worst_tick_ms": 1e3 * st.worst,
+        "busy_seconds": st.busy,
+        "cpu_seconds": st.cpu,
     }
 
 
@@ -255,13 +259,18 @@ async def stream_session(ws: WebSocket, session_id: str) -> None:
         await ws.close(code=4404, reason="no such session")
         return
     await ws.accept()
-    loop = asyncio.get_running_loop()
     wake = asyncio.Event()
+    latest: list[dict | None] = [s.snapshot()]
 
-    def notify() -> None:  # on the ticker thread, after a frame that changed the state
-        loop.call_soon_threadsafe(wake.set)
+    def on_state(snap: dict | None) -> None:
+        # on this loop; the ticker takes the snapshot after the frame (with its
+        # energies), so the loop never waits for the session's lock, which the ticker
+        # holds while it steps
+        latest[0] = snap
+        wake.set()
 
-    s.watchers.append(notify)
+    watcher = (asyncio.get_running_loop(), on_state)
+    s.watchers.append(watcher)
     with s.lock:
         s.streams += 1
         s.touch()
@@ -276,10 +285,10 @@ async def stream_session(ws: WebSocket, session_id: str) -> None:
     last = -1
     try:
         while not reader.done():
-            if manager.find(session_id) is None:
+            snap = latest[0]
+            if snap is None or manager.find(session_id) is None:
                 await ws.close(code=4404, reason="the session has ended")
                 break
-            snap = s.snapshot()
             if snap["frame"] != last:
                 last = snap["frame"]
                 await ws.send_text(json.dumps(snap))
@@ -294,7 +303,7 @@ async def stream_session(ws: WebSocket, session_id: str) -> None:
         with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, Exception):
             await reader
         with contextlib.suppress(ValueError):
-            s.watchers.remove(notify)
+            s.watchers.remove(watcher)
         with s.lock:
             s.streams = max(0, s.streams - 1)
             s.touch()
