@@ -3,7 +3,8 @@
 Runs the app under uvicorn in a child process (so its CPU time can be read from
 ``/proc``) and, in this process, fake 3D viewers: websocket clients of ``/viewer/{id}``
 through the app's proxy, which introduce themselves to viser with one camera message, as
-a browser does, and then read every scene update (they do not render).
+a browser does, and then read every websocket frame, counting those that move the scene
+(they do not render). Their own CPU time is printed too: they share the two cores.
 
 1. **Latency**: a running planar_elbow session with one viewer; ``PATCH`` ``l1`` back and
    forth; the time from sending the PATCH to the first websocket frame that carries the
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import math
 import os
 import socket
 import statistics
@@ -145,7 +147,7 @@ class Viewer:
 
         self.url = base.replace("http", "ws", 1) + f"/viewer/{sid}"
         self.protocol = f"viser-v{viser.__version__}"
-        self.messages = 0
+        self.poses = 0
         self.watch: bytes | None = None
         self.seen: asyncio.Future | None = None
         self.ws = None
@@ -164,9 +166,11 @@ class Viewer:
     async def _read(self) -> None:
         try:
             async for data in self.ws:
-                self.messages += 1
+                body = _payload(data)
+                if b"SetOrientationMessage" in body or b"SetPositionMessage" in body:
+                    self.poses += 1
                 if self.seen is not None and not self.seen.done():
-                    if self.watch is None or self.watch in _payload(data):
+                    if self.watch is None or self.watch in body:
                         self.seen.set_result(time.perf_counter())
         except websockets.exceptions.ConnectionClosed:
             pass
@@ -224,24 +228,33 @@ async def latency(server: Server, n: int) -> dict[str, float]:
 
 async def cpu_per_session(server: Server, system: str, n: int, window: float, *, viewers: bool):
     ids = [server.create(system, q0=Q0[system]) for _ in range(n)]
-    vs = await _attach(server, ids) if viewers else []
+    try:
+        vs = await _attach(server, ids) if viewers else []
+    except RuntimeError:
+        server.delete_all(ids)
+        raise
     await asyncio.sleep(1.5)
     s0, c0, w0 = server.stats(), server.cpu(), time.perf_counter()
-    m0 = sum(v.messages for v in vs)
+    m0, b0 = sum(v.poses for v in vs), sum(os.times()[:2])
     await asyncio.sleep(window)
     s1, c1, w1 = server.stats(), server.cpu(), time.perf_counter()
-    m1 = sum(v.messages for v in vs)
+    m1, b1 = sum(v.poses for v in vs), sum(os.times()[:2])
     for v in vs:
         await v.close()
     server.delete_all(ids)
     frames = s1["frames"] - s0["frames"]
     late = s1["late"] - s0["late"]
+    per_frame = 1e3 / frames if frames else math.nan
     return {
         "cpu": (c1 - c0) / (w1 - w0),
         "late": late / frames if frames else 1.0,
-        "tick_ms": s1["mean_tick_ms"],
+        # this window's ticks: wall time, and the ticker thread's own CPU time
+        "tick_ms": (s1["busy_seconds"] - s0["busy_seconds"]) * per_frame,
+        "tick_cpu_ms": (s1["cpu_seconds"] - s0["cpu_seconds"]) * per_frame,
+        # the fake viewers' own CPU (this process): they share the machine
+        "viewers_cpu": (b1 - b0) / (w1 - w0),
         "fps": frames / (w1 - w0),
-        # what a viewer receives: scene updates per second, each viewer
+        # what a viewer receives: frames that move the scene per second, each viewer
         "rx": (m1 - m0) / len(vs) / (w1 - w0) if vs else 0.0,
     }
 
@@ -286,21 +299,27 @@ async def main(quick: bool) -> None:
         )
         print(
             f"  {'system':<18}{'viewer':>7}{'sessions':>9}{'late':>8}{'tick ms':>9}"
-            f"{'fps':>6}{'rx/s':>7}{'CPU':>7}"
+            f"{'its CPU':>8}{'fps':>6}{'rx/s':>7}{'server':>8}{'viewers':>8}"
         )
         best: dict[tuple[str, bool], int] = {}
         plans = (
-            (True, (10, 15, 20, 30, 40, 50) if quick else (10, 15, 20, 25, 30, 35, 40, 50)),
+            (True, (20, 40, 50, 60) if quick else (10, 20, 30, 40, 50, 60, 70, 80)),
             (False, (100, 200) if quick else (100, 200, 300, 400)),
         )
         for with_viewer, counts in plans:
             for system in ("inverted_pendulum", "planar_elbow"):
                 for n in counts:
-                    r = await cpu_per_session(server, system, n, window, viewers=with_viewer)
+                    try:
+                        r = await cpu_per_session(server, system, n, window, viewers=with_viewer)
+                    except RuntimeError as exc:  # e.g. viewers that did not attach in time
+                        print(f"  {system:<18}{'yes' if with_viewer else 'no':>7}{n:>9}  {exc}")
+                        break
+                    rx = f"{r['rx']:>7.1f}" if with_viewer else f"{'–':>7}"
+                    cpus = f"{100 * r['cpu']:>7.0f}%{100 * r['viewers_cpu']:>7.0f}%"
                     print(
                         f"  {system:<18}{'yes' if with_viewer else 'no':>7}{n:>9}"
-                        f"{100 * r['late']:>7.2f}%{r['tick_ms']:>9.2f}{r['fps']:>6.1f}"
-                        f"{r['rx'] if with_viewer else float('nan'):>7.1f}{100 * r['cpu']:>6.0f}%"
+                        f"{100 * r['late']:>7.2f}%{r['tick_ms']:>9.2f}{r['tick_cpu_ms']:>8.2f}"
+                        f"{r['fps']:>6.1f}{rx}{cpus}"
                     )
                     # every tick reaches every viewer (the ticker's own rate is measured
                     # between two HTTP reads of its counters: 59.7 is 60)
