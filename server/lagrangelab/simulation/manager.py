@@ -27,7 +27,6 @@ from __future__ import annotations
 import gc
 import logging
 import secrets
-import sys
 import threading
 import time
 from collections.abc import Callable
@@ -45,8 +44,6 @@ __all__ = ["FrameListener", "SessionLimit", "SessionManager", "TickStats"]
 
 FrameListener = Callable[[CompiledModel, list[Session]], None]
 """Called on the ticker thread with one system's sessions after each tick."""
-SWITCH_INTERVAL = 2e-4
-"""The longest a thread holds the GIL while another waits for it (s): see :meth:`start`."""
 
 
 def _run_watchers(items: list[tuple[Callable, dict | None]]) -> None:
@@ -129,12 +126,6 @@ class SessionManager:
             if self.running:
                 return
             self._stop.clear()
-            # The ticker shares the GIL with two event loops (the app's and viser's). At
-            # Python's default switch interval a thread that gives the GIL up — the
-            # ticker does, at each call of the C kernels — waits up to 5 ms to get it
-            # back from a busy loop: with 50 viewers, ticks of 12.7 ms and 20 % late
-            # frames, though a core was free. 0.5 ms keeps each wait short.
-            sys.setswitchinterval(min(sys.getswitchinterval(), SWITCH_INTERVAL))
             self._thread = threading.Thread(
                 target=self._run, name="lagrangelab-sessions", daemon=True
             )
