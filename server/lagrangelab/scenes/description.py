@@ -450,11 +450,12 @@ class CompiledScene:
         k = 0
         F = len(d.frames)
         fp = np.empty((F, N, 3))
-        fw = np.empty((F, N, 4))
+        R = np.empty((F, N, 3, 3))
         for i in range(F):
             fp[i] = E[k : k + 3].T
-            fw[i] = quat_from_matrix(E[k + 3 : k + 12].T.reshape(N, 3, 3))
+            R[i] = E[k + 3 : k + 12].T.reshape(N, 3, 3)
             k += 12
+        fw = quat_from_matrix(R) if F else np.empty((0, N, 4))  # all frames in one go
         S = len(d.segments)
         sp_, sw, sl = np.empty((S, N, 3)), np.empty((S, N, 4)), np.empty((S, N))
         for i in range(S):

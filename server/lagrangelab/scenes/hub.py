@@ -6,17 +6,25 @@ proxies ``/viewer/{session_id}`` to ``ws://127.0.0.1:{port}/session/{session_id}
 which session the client belongs to, builds the session's :class:`SystemView` in the
 client's own ``client.scene`` (nothing is shared between clients), and from then on draws
 every frame the session ticker hands it — all sessions of one system posed in one batched
-evaluation, each client's updates inside ``client.atomic()`` and flushed at once.
+evaluation.
 
-**The poses take a shorter way.** A viewer that comes through the app's proxy has a
-:class:`ViewerLink`: the proxy's end of its connection. Each tick, the hub encodes the
-session's whole pose as one viser frame (:mod:`.wire`) and drops it on the link; the
-proxy sends it to the browser, between viser's own frames. viser still builds the scene,
-resizes it, draws the trace and the numbers and handles the GUI and the drags. The link
-opens for poses only once the proxy has passed on the frame with the end of the scene
-(a marker node named after the link), so a pose never reaches the browser before its
-nodes; until then, and when the browser is slow, only the newest pose is kept — each is
-the whole pose, so nothing is lost by skipping one.
+**The poses take a shorter way than viser's.** A viewer that comes through the app's
+proxy has a :class:`ViewerLink`: the proxy's end of its connection. Each tick, the hub
+encodes the session's whole pose as one viser frame (:mod:`.wire`; the browser applies a
+frame's messages together, as those of one ``client.atomic()`` block) and drops it on the
+link; the proxy sends it to the browser, between viser's own frames. viser still builds
+the scene, resizes it, shows the numbers and handles the GUI and the drags; what it is
+given in a tick is held in its atomic state and flushed at once (:class:`_Batch`). The
+link opens for poses only once the proxy has passed on the frame with the end of the
+scene (a marker node named after the link), so a pose never reaches the browser before
+its nodes; until then, and when the browser is slow, only the newest pose is kept — each
+is the whole pose, so nothing is lost by skipping one. A viewer without a link (straight
+to viser's port) gets everything from viser, inside ``client.atomic()``.
+
+Measured on the 2-core machine of ``bench/sessions.py``: viser's per-client path cost
+about 0.6 ms of GIL time per viewer and frame (message objects, its buffer and window
+timer, serialization, the proxy's second hop), which capped the live viewers at about 15;
+the link's frame costs ~6 µs to encode and one send.
 
 A student can grab a body (viser's scene-node drag): the session pauses, the body follows
 the pointer through damped least squares on the same kinematics
