@@ -159,3 +159,27 @@ def test_the_proxy_sends_poses_only_after_the_scene_and_keeps_sending_them():
         assert poses == 30, f"only {poses} pose frames in 60 s"
         assert elapsed < 29 / 60 * 4, f"29 frames took {elapsed:.2f} s"  # ~0.5 s at 60 Hz
         client.delete(f"/api/sessions/{sid}")
+
+
+def test_departed_viewers_garbage_is_collected_when_idle_or_after_many(monkeypatch):
+    """The hub freezes each new viewer's objects out of the collector's sight; what a
+    departed one leaves in reference cycles is collected once no viewer is left (nobody
+    sees the stall), or after RECLAIM_AFTER departures."""
+    import gc
+
+    from lagrangelab.scenes import hub as hub_mod
+    from lagrangelab.simulation.manager import SessionManager
+
+    calls = []
+    monkeypatch.setattr(gc, "collect", lambda *a: calls.append("collect") or 0)
+    monkeypatch.setattr(gc, "unfreeze", lambda: calls.append("unfreeze"))
+    monkeypatch.setattr(gc, "freeze", lambda: calls.append("freeze"))
+    hub = hub_mod.ViewerHub(SessionManager())
+    hub._reclaim(1)  # the last viewer left
+    assert calls == ["unfreeze", "collect", "freeze"]
+    calls.clear()
+    hub._views["s"] = [object()]  # someone is still watching
+    hub._reclaim(hub_mod.RECLAIM_AFTER - 1)
+    assert calls == []
+    hub._reclaim(1)
+    assert calls == ["unfreeze", "collect", "freeze"]

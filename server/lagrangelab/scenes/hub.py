@@ -35,6 +35,7 @@ the pointer through damped least squares on the same kinematics
 from __future__ import annotations
 
 import asyncio
+import gc
 import logging
 import math
 import secrets
@@ -63,6 +64,9 @@ LINK_PARAM = "link"
 TRACE_EVERY = 6
 """Send the trace every 6th frame (10 Hz): it is the largest message, and a trace needs
 no more."""
+RECLAIM_AFTER = 200
+"""Departed viewers between two collections of their cyclic garbage (see
+:meth:`ViewerHub._reclaim`)."""
 STATUS_EVERY = 30
 """Refresh the numbers twice a second (a markdown update costs as much as many frames)."""
 
@@ -241,6 +245,7 @@ class ViewerHub:
         self._session_of_client: dict[int, str] = {}
         self._link_of_client: dict[int, str] = {}
         self._links: dict[str, ViewerLink] = {}
+        self._departed = 0
         self._views: dict[str, list[_ClientView]] = {}
         self._scenes: dict[int, CompiledScene] = {}
 
@@ -378,6 +383,12 @@ class ViewerHub:
             session.viewers += 1
             session.touch()
             session.frame += 1  # draw it at the next tick even when paused
+        # A viewer's scene and viser's state for it are long-lived objects. The collector's
+        # full and middle collections walk every such object, holding the GIL: with 50
+        # viewers they took 50–150 ms, a stall of every session (3–9 late frames). Moved
+        # out of its sight as the derivations are (gc.freeze, see SessionManager.create);
+        # what a departed viewer leaves in reference cycles is collected by _reclaim.
+        gc.freeze()
         log.info("viewer %d attached to session %s", client.client_id, session.id)
 
     def _on_disconnect(self, client: Any) -> None:
@@ -398,6 +409,7 @@ class ViewerHub:
             with s.lock:
                 s.viewers = max(0, s.viewers - 1)
                 s.touch()
+            self._reclaim(1)
 
     def _on_removed(self, session: Session) -> None:
         with self._lock:
@@ -410,6 +422,22 @@ class ViewerHub:
                 log.debug("status of a gone client", exc_info=True)
         with session.lock:
             session.viewers = 0
+        if views:
+            self._reclaim(len(views))
+
+    def _reclaim(self, departed: int) -> None:
+        """Collect the cyclic garbage of departed viewers, which gc.freeze hid (about
+        0.23 MB a viewer, measured): when the last viewer has left, so that no one sees
+        the collection's stall, or after RECLAIM_AFTER departures."""
+        with self._lock:
+            self._departed += departed
+            due = not self._views or self._departed >= RECLAIM_AFTER
+            if due:
+                self._departed = 0
+        if due:
+            gc.unfreeze()
+            gc.collect()
+            gc.freeze()
 
     def views_of(self, session_id: str) -> int:
         with self._lock:
