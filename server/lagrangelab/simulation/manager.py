@@ -29,8 +29,9 @@ import logging
 import secrets
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -85,6 +86,8 @@ class TickStats:
     """CPU time of the ticker's thread in its frames (s); ``busy`` − ``cpu`` is the time
     it waited for the GIL or a core."""
     worst: float = 0.0
+    recent: deque = field(default_factory=lambda: deque(maxlen=600))
+    """(wall, CPU) seconds of the last 600 frames (10 s at 60 Hz)."""
 
     @property
     def late_fraction(self) -> float:
@@ -330,8 +333,10 @@ class SessionManager:
             busy = end - start
             st = self.stats
             st.frames += 1
+            cpu = time.thread_time() - cpu
             st.busy += busy
-            st.cpu += time.thread_time() - cpu
+            st.cpu += cpu
+            st.recent.append((busy, cpu))
             st.worst = max(st.worst, busy)
             deadline += period
             if end > deadline:

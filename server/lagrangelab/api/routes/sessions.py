@@ -187,6 +187,10 @@ class TickerOut(BaseModel):
     worst_tick_ms: float
     busy_seconds: float = Field(description="time the frames took, in all")
     cpu_seconds: float = Field(description="CPU time of the ticker's thread in them")
+    recent_ms: dict[str, float] = Field(
+        description="the last 10 s of frames: p50, p99 and max of their time (ms), and the "
+        "CPU time of the slowest"
+    )
 
 
 @router.get("", response_model=TickerOut, summary="How the session ticker keeps up")
@@ -202,6 +206,20 @@ def ticker_stats(manager: ManagerDep) -> dict[str, Any]:
         "worst_tick_ms": 1e3 * st.worst,
         "busy_seconds": st.busy,
         "cpu_seconds": st.cpu,
+        "recent_ms": _recent(list(st.recent)),
+    }
+
+
+def _recent(ticks: list[tuple[float, float]]) -> dict[str, float]:
+    if not ticks:
+        return {"p50": 0.0, "p99": 0.0, "max": 0.0, "max_cpu": 0.0}
+    wall = sorted(w for w, _ in ticks)
+    slowest = max(ticks)
+    return {
+        "p50": 1e3 * wall[len(wall) // 2],
+        "p99": 1e3 * wall[min(len(wall) - 1, int(0.99 * len(wall)))],
+        "max": 1e3 * slowest[0],
+        "max_cpu": 1e3 * slowest[1],
     }
 
 
