@@ -38,6 +38,8 @@ import httpx
 import websockets
 from websockets.asyncio.client import connect
 
+from lagrangelab.scenes.wire import camera_message, payload
+
 ROOT = Path(__file__).resolve().parents[1]
 TICKS = os.sysconf("SC_CLK_TCK")
 Q0 = {  # away from equilibria, so that every frame moves
@@ -57,36 +59,6 @@ def _cpu_seconds(pid: int) -> float:
     """utime + stime of a process and its threads (s), from /proc/<pid>/stat."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / TICKS
-
-
-def _camera_message() -> bytes:
-    # a browser's first message: its camera; viser registers the client on it
-    import msgspec
-    from viser import _messages
-
-    msg = _messages.ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0),
-        position=(3.0, -3.0, 2.0),
-        fov=1.0,
-        near=0.01,
-        far=100.0,
-        image_height=480,
-        image_width=640,
-        look_at=(0.0, 0.0, 0.0),
-        up_direction=(0.0, 0.0, 1.0),
-    )
-    return msgspec.msgpack.encode(msg.as_serializable_dict())
-
-
-def _payload(data: bytes | str) -> bytes:
-    """The msgpack part of one viser websocket frame: [8 bytes: size] [8 bytes:
-    compressed size] [zstd(msgpack)] [binary buffers] (viser's wire format)."""
-    import zstandard
-
-    if not isinstance(data, bytes) or len(data) < 16:
-        return b""
-    n = int.from_bytes(data[8:16], "little")
-    return zstandard.ZstdDecompressor().decompress(data[16 : 16 + n])
 
 
 class Server:
@@ -160,13 +132,13 @@ class Viewer:
             max_size=None,
             compression=None,  # type: ignore[list-item]
         )
-        await self.ws.send(_camera_message())
+        await self.ws.send(camera_message())
         self.task = asyncio.create_task(self._read())
 
     async def _read(self) -> None:
         try:
             async for data in self.ws:
-                body = _payload(data)
+                body = payload(data) if isinstance(data, bytes) else b""
                 if b"SetOrientationMessage" in body or b"SetPositionMessage" in body:
                     self.poses += 1
                 if self.seen is not None and not self.seen.done():

@@ -9,7 +9,13 @@ import numpy as np
 import pytest
 import zstandard
 
-from lagrangelab.scenes.wire import PoseEncoder, decode, scene_owner, zstd_raw
+from lagrangelab.scenes.wire import (
+    PoseEncoder,
+    camera_message,
+    decode,
+    scene_owner,
+    zstd_raw,
+)
 from lagrangelab.simulation.session import Trace
 
 viser = pytest.importorskip("viser")
@@ -93,24 +99,6 @@ def test_trace_ring_keeps_the_last_points_in_order():
     assert len(tr) == 0
 
 
-def _camera_message() -> bytes:
-    import msgspec
-    from viser import _messages
-
-    msg = _messages.ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0),
-        position=(3.0, -3.0, 2.0),
-        fov=1.0,
-        near=0.01,
-        far=100.0,
-        image_height=480,
-        image_width=640,
-        look_at=(0.0, 0.0, 0.0),
-        up_direction=(0.0, 0.0, 1.0),
-    )
-    return msgspec.msgpack.encode(msg.as_serializable_dict())
-
-
 def test_the_proxy_sends_poses_only_after_the_scene_and_keeps_sending_them():
     """Through the app's proxy: viser's frames build the scene, ending with the link's
     marker node; every pose frame comes after it, moves nodes the scene has, and they
@@ -128,7 +116,7 @@ def test_the_proxy_sends_poses_only_after_the_scene_and_keeps_sending_them():
         created: set[str] = set()
         marker_seen, poses, t_first = False, 0, None
         with client.websocket_connect(f"/viewer/{sid}", subprotocols=[protocol]) as ws:
-            ws.send_bytes(_camera_message())  # a browser's first message: viser waits for it
+            ws.send_bytes(camera_message())  # a browser's first message: viser waits for it
             deadline = time.monotonic() + 60
             while poses < 30 and time.monotonic() < deadline:
                 doc = decode(ws.receive_bytes())

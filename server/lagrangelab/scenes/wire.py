@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["PoseEncoder", "decode", "payload", "scene_owner", "zstd_raw"]
+__all__ = ["PoseEncoder", "camera_message", "decode", "payload", "scene_owner", "zstd_raw"]
 
 
 def _template(message: Any) -> dict[str, Any]:
@@ -123,6 +123,26 @@ def zstd_raw(data: bytes) -> bytes:
         last = start + _ZSTD_BLOCK >= n
         out += [((len(block) << 3) | last).to_bytes(3, "little"), block]  # type 0: raw
     return b"".join(out)
+
+
+def camera_message() -> bytes:
+    """A browser's first message, its camera: viser registers a client only on it. For
+    clients without a browser (the tests, ``bench/sessions.py``)."""
+    import msgspec
+    from viser import _messages
+
+    msg = _messages.ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(3.0, -3.0, 2.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=480,
+        image_width=640,
+        look_at=(0.0, 0.0, 0.0),
+        up_direction=(0.0, 0.0, 1.0),
+    )
+    return msgspec.msgpack.encode(msg.as_serializable_dict())
 
 
 def payload(frame: bytes) -> bytes:
