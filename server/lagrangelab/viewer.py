@@ -110,7 +110,6 @@ async def _pump_poses_to_browser(ws: WebSocket, link) -> None:
         frame = link.take()
         if frame is not None:
             await ws.send_bytes(frame)
-            link.sent += 1
 
 
 async def _proxy(ws: WebSocket, upstream_path: str) -> None:

@@ -168,12 +168,9 @@ class ViewerLink:
         self.ready = False
         self.pending: bytes | None = None
         self.event = asyncio.Event()
-        self.offered = 0
-        self.sent = 0
 
     def offer(self, frame: bytes) -> None:
         self.pending = frame
-        self.offered += 1
         if self.ready:
             self.event.set()
 
