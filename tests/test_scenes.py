@@ -126,7 +126,7 @@ def test_the_viser_view_builds_and_moves_every_system():
             d = scene.desc
             view.set_pose(scene.pose([q], np.ones((1, len(d.v))), np.ones((1, len(d.u))), p).row(0))
             view.set_geometry(scene.geometry(p * 1.1))
-            view.set_trace(np.random.default_rng(0).normal(size=(10, 3)))
+            view.set_trace(np.random.default_rng(0).normal(size=(9, 2, 3)).astype(np.float32))
             view.remove()
     finally:
         server.stop()

@@ -485,8 +485,8 @@ class ViewerHub:
                         if cv.view.trace is not None and self._trace_due(cv):
                             if segments is None:
                                 with s.lock:
-                                    segments = s.trace.segments() if len(s.trace) > 1 else False
-                            trace = segments if segments is not False else None
+                                    segments = s.trace.segments()
+                            trace = segments if len(segments) else None
                         frames.append((cv.link, cv.encoder.encode(*linked.row(i), trace)))
                         extras = cv.view.extra_updates(*linked.extras(i))
                         if extras or self._due(cv, version):
@@ -552,7 +552,7 @@ class ViewerHub:
         if extras is None:
             cv.view.set_pose(pose)
             if still or cv.count % TRACE_EVERY == 0 or cv.frame < 0:
-                cv.view.set_trace(cv.session.trace.points())
+                cv.view.set_trace(cv.session.trace.segments())
         else:
             for update in extras:
                 update()

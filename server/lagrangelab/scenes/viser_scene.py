@@ -267,13 +267,14 @@ class SystemView:
         self._last[name + ".a"] = ends
         self.arrow_handles[name].points = np.array(ends, float).reshape(1, 2, 3)
 
-    def set_trace(self, points: np.ndarray) -> None:
-        """Draw the path of the trace point through ``points`` (shape (K, 3))."""
+    def set_trace(self, segments: np.ndarray) -> None:
+        """Draw the path of the trace point as line ``segments`` (K, 2, 3) — a session's
+        ``trace.segments()``; hidden while there are none."""
         if self.trace is None:
             return
-        if len(points) >= 2:
-            self.trace.points = np.stack([points[:-1], points[1:]], axis=1).astype(np.float32)
-        self.show_trace(len(points) >= 2)
+        if len(segments):
+            self.trace.points = segments
+        self.show_trace(len(segments) > 0)
 
     def show_trace(self, visible: bool) -> None:
         """Show or hide the trace (sent only when that changes)."""

@@ -8,10 +8,11 @@ system, as inside ``client.atomic()``). It uses ``timestampSec`` (the server's
 ``time.perf_counter()``) to space the frames it applies as they were sent.
 
 Building viser's message objects, pushing them through its per-client buffer and window
-timer and serializing them one by one cost about 0.4 ms per viewer and frame on the
-machine the benchmark ran on. The hub encodes the frame itself instead: the message
-dicts come from viser's own serializer (:func:`_template`), once per scene node, so the
-wire form is viser's; each frame only puts the new numbers in. The msgpack goes in a
+timer, serializing them one by one and the proxy's second hop cost about 0.6 ms of GIL
+time per viewer and frame on the machine the benchmark ran on. The hub encodes the frame
+itself instead: the message dicts come from viser's own serializer
+(``as_serializable_dict``), once per scene node, so the wire form is viser's; each frame
+only puts the new numbers in. The msgpack goes in a
 zstd frame of raw blocks (:func:`zstd_raw`): the format asks for zstd, and compressing
 a few hundred bytes is not worth its time. The proxy
 (:mod:`lagrangelab.viewer`) sends it to the browser.
@@ -23,13 +24,10 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+import msgspec
 import numpy as np
 
 __all__ = ["PoseEncoder", "camera_message", "decode", "payload", "scene_owner", "zstd_raw"]
-
-
-def _template(message: Any) -> dict[str, Any]:
-    return message.as_serializable_dict()
 
 
 def scene_owner(scene: Any) -> str | None:
@@ -55,8 +53,8 @@ class PoseEncoder:
             position = _messages.SetPositionMessage(path, (0.0, 0.0, 0.0))
             wxyz = _messages.SetOrientationMessage(path, (1.0, 0.0, 0.0, 0.0))
             position.owner = wxyz.owner = owner  # as viser's SceneApi stamps them
-            self._position.append(_template(position))
-            self._wxyz.append(_template(wxyz))
+            self._position.append(position.as_serializable_dict())
+            self._wxyz.append(wxyz.as_serializable_dict())
 
     def encode(
         self,
@@ -66,8 +64,6 @@ class PoseEncoder:
     ) -> bytes:
         """One frame that sets node ``k`` to ``positions[k]``, ``wxyzs[k]`` (and the trace
         node's points to ``trace``, float32 (K, 2, 3), if given)."""
-        import msgspec
-
         messages: list[dict[str, Any]] = []
         for t, v in zip(self._position, positions, strict=True):
             d = t.copy()
@@ -128,7 +124,6 @@ def zstd_raw(data: bytes) -> bytes:
 def camera_message() -> bytes:
     """A browser's first message, its camera: viser registers a client only on it. For
     clients without a browser (the tests, ``bench/sessions.py``)."""
-    import msgspec
     from viser import _messages
 
     msg = _messages.ViewerCameraMessage(
@@ -160,6 +155,4 @@ def payload(frame: bytes) -> bytes:
 
 def decode(frame: bytes) -> dict[str, Any]:
     """The document of one viser frame (binary buffers left as placeholders)."""
-    import msgspec
-
     return msgspec.msgpack.decode(payload(frame))
