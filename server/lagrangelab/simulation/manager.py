@@ -93,6 +93,21 @@ class TickStats:
     def late_fraction(self) -> float:
         return self.late / self.frames if self.frames else 0.0
 
+    def recent_ms(self) -> dict[str, float]:
+        """p50, p99 and max of the recent frames' time (ms), and the CPU time of the
+        slowest (a slow frame with little CPU waited: for the GIL, a collector's pause)."""
+        ticks = list(self.recent)
+        if not ticks:
+            return {"p50": 0.0, "p99": 0.0, "max": 0.0, "max_cpu": 0.0}
+        wall = sorted(w for w, _ in ticks)
+        slowest = max(ticks)
+        return {
+            "p50": 1e3 * wall[len(wall) // 2],
+            "p99": 1e3 * wall[min(len(wall) - 1, int(0.99 * len(wall)))],
+            "max": 1e3 * slowest[0],
+            "max_cpu": 1e3 * slowest[1],
+        }
+
 
 class SessionManager:
     """Create, find, change and delete sessions; step them at ``rate`` Hz."""

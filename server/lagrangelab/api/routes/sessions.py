@@ -206,20 +206,7 @@ def ticker_stats(manager: ManagerDep) -> dict[str, Any]:
         "worst_tick_ms": 1e3 * st.worst,
         "busy_seconds": st.busy,
         "cpu_seconds": st.cpu,
-        "recent_ms": _recent(list(st.recent)),
-    }
-
-
-def _recent(ticks: list[tuple[float, float]]) -> dict[str, float]:
-    if not ticks:
-        return {"p50": 0.0, "p99": 0.0, "max": 0.0, "max_cpu": 0.0}
-    wall = sorted(w for w, _ in ticks)
-    slowest = max(ticks)
-    return {
-        "p50": 1e3 * wall[len(wall) // 2],
-        "p99": 1e3 * wall[min(len(wall) - 1, int(0.99 * len(wall)))],
-        "max": 1e3 * slowest[0],
-        "max_cpu": 1e3 * slowest[1],
+        "recent_ms": st.recent_ms(),
     }
 
 
