@@ -103,7 +103,10 @@ FRONT_KEYS = {
 }
 EXERCISE_KEYS = {"id", "prompt", "type", "answer", "symbols", "hints", "solution", "feedback"}
 EXERCISE_KEYS |= {"tests"}
-COMPARE_KEYS = {"source", "printed", "engine", "expect", "note"}
+# ``quote``: the source's own text of the formula, verbatim (OCR and all), or a list of
+# such excerpts — what ``printed`` transcribes; tests/test_seed_quotes.py finds each in
+# the transcripts and reads it back to check the transcription
+COMPARE_KEYS = {"source", "printed", "engine", "expect", "note", "quote"}
 REF = re.compile(r"derivation\.([A-Za-z_]+)((?:\[\s*\d+\s*\])*)")
 # results of the engine a lesson may name: derivation.<name> → Derivation attribute
 RESULTS = {
@@ -788,6 +791,10 @@ def build_compare(x: _Expressions, data: dict, first: int) -> dict[str, Any]:
     for key in ("source", "printed", "engine", "expect"):
         if key not in data:
             raise ContentError(path, first, f"a {{compare}} block needs '{key}'")
+    quote = data.get("quote", [])
+    quotes = [quote] if isinstance(quote, str) else quote
+    if not isinstance(quotes, list) or not all(isinstance(q, str) and q.strip() for q in quotes):
+        raise ContentError(path, _line(data, "quote"), "'quote' is a text or a list of texts")
     printed = x.parse(data["printed"], _line(data, "printed"))
     engine = x.parse(data["engine"], _line(data, "engine"))
     verdict = Checker(x.ranges, state=x.state, latex_names=x.latex).compare(printed, engine)
@@ -807,6 +814,7 @@ def build_compare(x: _Expressions, data: dict, first: int) -> dict[str, Any]:
             detail = detail.replace(old, new)
     return {
         "source": str(data["source"]),
+        "quote": [q.strip() for q in quotes],
         "printed": x.tex(printed),
         "engine": x.tex(engine),
         "verdict": found,
