@@ -577,3 +577,35 @@ def test_the_checks_catch_a_false_quote():
     assert compare_problems(good) == []
     assert not found(r"\ell_2", chunk("6.4.21"))  # "(6.4.21) prints ℓ₂" is caught
     assert found(r"\ell_2 \sin(q_1 + q_2)", chunk("6.4.20"))  # the V₂ line does print it
+
+
+LESSON = """\
+---
+title: A pendulum
+chapter: 1
+order: 1
+summary: One line.
+objectives: [Derive it.]
+system: inverted_pendulum
+---
+```{compare}
+source: Lecture L9, "Inverted Pendulum"
+quote: QUOTE
+printed: m g l cos(theta)
+engine: derivation.potential_energy
+expect: agrees
+```
+"""
+
+
+def test_a_quote_is_kept_with_its_comparison_and_must_be_text(tmp_path):
+    from lagrangelab.content.lessons import Course
+    from lagrangelab.content.system_yaml import ContentError
+
+    f = tmp_path / "01-pendulum.md"
+    f.write_text(LESSON.replace("QUOTE", "'V = mgl \\cos \\theta'"), encoding="utf-8")
+    lesson = Course(tmp_path).lesson("pendulum")
+    assert lesson.comparisons[0]["quote"] == [r"V = mgl \cos \theta"]
+    f.write_text(LESSON.replace("QUOTE", "3"), encoding="utf-8")
+    with pytest.raises(ContentError, match="'quote' is a text or a list of texts"):
+        Course(tmp_path).lesson("pendulum")
