@@ -1,13 +1,16 @@
-"""The derivation disk cache: keyed by the spec's hash, rebuilt when it does not load."""
+"""The disk cache: keyed by the spec's hash and the engine's code, rebuilt when it does not load."""
 
 from __future__ import annotations
 
 import time
 
 import pytest
+import sympy
 
 import lagrangelab as ll
-from lagrangelab.mechanics import cache
+from lagrangelab import export
+from lagrangelab.mechanics import cache, lagrange
+from lagrangelab.numeric import model as numeric_model
 
 
 @pytest.fixture
@@ -16,17 +19,19 @@ def tmp_cache(tmp_path, monkeypatch):
     return tmp_path
 
 
-def test_cached_derivation_round_trips_and_loads_fast(tmp_cache):
+def test_cached_derivation_round_trips_without_deriving_again(tmp_cache, monkeypatch):
     spec = ll.load_system("planar_elbow")
     first = ll.derive(spec)
     path = cache.cache_path(spec)
     assert path.exists() and path.is_relative_to(tmp_cache)
-    t0 = time.perf_counter()
+
+    def no_derivation(*args, **kwargs):
+        raise AssertionError("derived again instead of loading the cache entry")
+
+    monkeypatch.setattr(lagrange, "derive_uncached", no_derivation)
     again = ll.derive(spec)
-    elapsed = time.perf_counter() - t0
     assert again is not first and again.mass_matrix == first.mass_matrix
     assert [s.id for s in again.steps] == [s.id for s in first.steps]
-    assert elapsed < 1.0  # generous; the benchmark measures the real figure
 
 
 def test_corrupt_cache_entry_is_rebuilt_not_trusted(tmp_cache):
@@ -57,10 +62,15 @@ def test_fingerprint_changes_with_the_spec():
     assert heavier.fingerprint() != spec.fingerprint()
 
 
-def test_clear_removes_entries(tmp_cache):
-    ll.derive(ll.load_system("falling_mass"))
-    assert cache.clear() >= 1
-    assert not list((tmp_cache / "derivations").glob("*.pickle"))
+def test_clear_removes_entries_of_every_kind_and_keeps_the_key(tmp_cache):
+    der = ll.derive(ll.load_system("falling_mass"))
+    export.clear_cache()  # this process's copy: export it to the disk cache again
+    export.derivation_to_dict(der)
+    (tmp_cache / "unrelated.txt").write_text("not the cache's")
+    counts = cache.clear()
+    assert counts["derivations"] == 1 and counts["exports"] == 1
+    assert not [p for p in tmp_cache.rglob("*") if p.is_file() and p.parent != tmp_cache]
+    assert (tmp_cache / "unrelated.txt").exists() and (tmp_cache / cache.KEY_FILE).exists()
 
 
 def test_large_fields_load_lazily_and_equal_the_original(tmp_cache):
@@ -79,18 +89,16 @@ def test_large_fields_load_lazily_and_equal_the_original(tmp_cache):
 
 
 def test_corrupt_lazy_field_is_detected_and_rebuilt(tmp_cache):
-    import pickle
-
     spec = ll.load_system("mls_3link")
     ll.derive(spec)
     path = cache.cache_path(spec)
-    outer = pickle.loads(path.read_bytes())
-    name, (digest, blob) = next(iter(outer["lazy"].items()))
-    outer["lazy"][name] = (digest, blob[:-10] + b"0123456789")
-    path.write_bytes(pickle.dumps(outer))
+    raw = bytearray(path.read_bytes())
+    raw[-20:-10] = b"0123456789"  # inside the last (large, lazily loaded) field
+    path.write_bytes(bytes(raw))
     der = ll.derive(spec)
-    assert name in der.__dict__ or getattr(der, name) is not None
+    assert "_lazy_blobs" not in der.__dict__  # rebuilt, not the corrupt entry
     assert der.checks["skew_symmetry"].ok
+    assert path.read_bytes() != bytes(raw)
 
 
 def test_free_body_is_cached_too(tmp_cache):
@@ -124,3 +132,112 @@ def test_concurrent_cache_misses_derive_once(tmp_cache):
         t.join()
     assert len(builds) == 1 and len(out) == 3
     assert all(d.mass_matrix == out[0].mass_matrix for d in out)
+
+
+# --- the key is the engine: code and library versions ------------------------------------------
+def counting_build(spec, builds: list):
+    def build():
+        builds.append(spec.id)
+        return ll.derive(spec, cache=False)
+
+    return build
+
+
+def test_same_inputs_hit_and_a_code_change_misses(tmp_cache, monkeypatch):
+    spec = ll.load_system("cartpole")
+    builds: list = []
+    cache.load_or_derive(spec, counting_build(spec, builds))
+    cache.load_or_derive(spec, counting_build(spec, builds))
+    assert builds == ["cartpole"]  # the second call was a hit
+    old_path = cache.cache_path(spec)
+    real = cache.code_hash
+    monkeypatch.setattr(cache, "code_hash", lambda parts: real(parts) + "-edited")
+    cache.load_or_derive(spec, counting_build(spec, builds))
+    assert builds == ["cartpole", "cartpole"]  # mechanics/ changed: derived again
+    assert cache.cache_path(spec) != old_path and old_path.exists()
+
+
+def test_a_sympy_upgrade_misses(tmp_cache, monkeypatch):
+    spec = ll.load_system("cartpole")
+    builds: list = []
+    cache.load_or_derive(spec, counting_build(spec, builds))
+    monkeypatch.setattr(sympy, "__version__", sympy.__version__ + ".post1")
+    cache.load_or_derive(spec, counting_build(spec, builds))
+    assert builds == ["cartpole", "cartpole"]
+
+
+def test_a_stale_entry_is_not_served_after_the_engine_changed(tmp_cache, monkeypatch):
+    """An authentic entry written by the old engine (here: wrong equations on purpose,
+    the pendulum's under the cart-pole's key) is served while the engine is the same, and
+    never once the engine's code or sympy changed."""
+    cart, pend = ll.load_system("cartpole"), ll.load_system("inverted_pendulum")
+    cache.load_or_derive(cart, lambda: ll.derive(pend, cache=False))
+    assert ll.derive(cart).mass_matrix.shape == (1, 1)  # the same engine: a hit
+    monkeypatch.setattr(sympy, "__version__", sympy.__version__ + ".post1")
+    assert ll.derive(cart).mass_matrix.shape == (2, 2)
+
+
+def test_code_hash_covers_the_source_of_each_kind(monkeypatch):
+    parts = ("cartpole", "abc")
+    before = {k.name: cache.entry_key(k, parts) for k in cache.KINDS}
+    assert len(set(before.values())) == len(cache.KINDS)  # kinds never share a key
+    real = cache._source_digest
+    for kind in cache.KINDS:
+        for package in kind.code:  # an edit of any one of its packages changes the key
+            with monkeypatch.context() as m:
+                m.setattr(cache, "_source_digest", lambda p, x=package: real(p) + (p == x) * "!")
+                assert cache.entry_key(kind, parts) != before[kind.name], (kind, package)
+    assert "mechanics" in cache.DERIVATIONS.code and "numeric" in cache.KERNELS.code
+
+
+def test_every_artefact_goes_through_the_one_cache(tmp_cache, monkeypatch):
+    """Derivation, kernel source, compiled C and export: after a code change each is built
+    again under a new key (a new file beside the old one, which is not read)."""
+    import numpy as np
+
+    from lagrangelab.numeric import cgen
+
+    def produce():
+        monkeypatch.setattr(numeric_model, "_MODELS", {})
+        export.clear_cache()
+        der = ll.derive(ll.load_system("cartpole"))
+        model = ll.compile(der)
+        model.mass_matrix(np.zeros(2))
+        model.forward_dynamics(np.zeros(2), np.zeros(2), np.zeros(2))
+        export.derivation_to_dict(der)
+
+    def entries():
+        return {k.name: len(list((tmp_cache / k.name).glob(f"*{k.suffix}"))) for k in cache.KINDS}
+
+    kinds = {"derivations", "kernels", "exports"}
+    if cgen._compiler() is not None:
+        kinds.add("cdynamics")
+    produce()
+    first = entries()
+    assert all(first[k] >= 1 for k in kinds), first
+    produce()
+    assert entries() == first  # the same engine: every artefact a hit
+    real = cache.code_hash
+    monkeypatch.setattr(cache, "code_hash", lambda parts: real(parts) + "-edited")
+    produce()
+    again = entries()
+    for k in kinds:
+        assert again[k] == 2 * first[k], (k, first, again)
+
+
+def test_puma_constants_use_the_one_cache(monkeypatch):
+    """The PUMA's constants (15 s to match: tests/test_puma_constants.py runs them) go
+    through ``get_or_build`` with their kind and the spec's fingerprint in the key."""
+    from lagrangelab.mechanics import puma_constants as pc
+
+    calls = []
+
+    def record(kind, key_parts, build, **kwargs):
+        calls.append((kind, tuple(key_parts)))
+        return "from the cache"
+
+    monkeypatch.setattr(cache, "get_or_build", record)
+    der = ll.derive(ll.load_system("cartpole"), cache=False)
+    assert pc.puma_constants(der) == "from the cache"
+    [(kind, parts)] = calls
+    assert kind is cache.PUMA_CONSTANTS and der.spec.fingerprint() in parts

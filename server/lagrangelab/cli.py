@@ -223,9 +223,18 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 def _cmd_cache(args: argparse.Namespace) -> int:
     from .mechanics import cache
 
+    reason = cache.refusal()
+    if reason is not None:
+        print(f"{PROG}: the cache is not used: {reason}", file=sys.stderr)
     if args.action == "clear":
-        n = cache.clear()
-        print(f"removed {n} cached derivation{'s' if n != 1 else ''} from {cache.cache_dir()}")
+        counts = cache.clear()
+        n = counts.pop(cache.DERIVATIONS.name)
+        others = sum(counts.values())
+        print(
+            f"removed {n} cached derivation{'s' if n != 1 else ''} and {others} other "
+            f"entr{'ies' if others != 1 else 'y'} (compiled kernels, exports) "
+            f"from {cache.cache_dir()}"
+        )
     else:
         print(cache.cache_dir())
     return 0
@@ -294,11 +303,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     der.set_defaults(run=_cmd_derive)
 
-    cache = sub.add_parser("cache", help="manage the derivation cache")
+    cache = sub.add_parser("cache", help="manage the disk cache (derivations, kernels, exports)")
     cache.add_argument(
         "action",
         choices=("clear", "path"),
-        help="clear: delete every cached derivation; path: print the folder",
+        help="clear: delete every cached entry; path: print the folder",
     )
     cache.set_defaults(run=_cmd_cache)
 

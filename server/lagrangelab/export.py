@@ -33,6 +33,7 @@ expanded, the free body has no Christoffel symbols — keeps its keys with ``lat
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
@@ -41,6 +42,7 @@ from typing import Any
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
+from .mechanics import cache as disk_cache
 from .mechanics.lagrange import Derivation
 from .mechanics.regressor import RegressorResult
 from .mechanics.spec import SystemSpec
@@ -366,54 +368,24 @@ def derivation_to_dict(der: Derivation) -> dict[str, Any]:
     spec = der.spec
     key = (spec.id, spec.fingerprint())
     cached = _CACHE.get(key)
-    if cached is None:
-        cached = _load_disk(der)
-        if cached is None:
-            cached = _build(der)
-            _store_disk(der, cached)
+    if cached is None:  # the PUMA's takes ~8 s to build: kept on disk too
+        cached = disk_cache.get_or_build(
+            disk_cache.EXPORTS,
+            key,
+            lambda: _build(der),
+            serialize=lambda data: json.dumps(data).encode(),
+            deserialize=_exported,
+            label=spec.id,
+        )
         _CACHE[key] = cached
     return cached
 
 
-EXPORT_FORMAT = 1
-
-
-def _disk_path(der: Derivation):
-    from .mechanics.cache import cache_dir
-
-    spec = der.spec
-    return cache_dir() / "exports" / f"{spec.id}-{spec.fingerprint()}-e{EXPORT_FORMAT}.json"
-
-
-def _load_disk(der: Derivation) -> dict[str, Any] | None:
-    """The exported dict from the disk cache (the PUMA's takes ~8 s to build), or None."""
-    import json
-
-    try:
-        data = json.loads(_disk_path(der).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        return None
-    except (OSError, ValueError) as exc:
-        log.warning("export cache of %s not used (%s); rebuilding", der.spec.id, exc)
-        return None
-    ok = isinstance(data, dict) and {"steps", "results", "checks"} <= data.keys()
-    return data if ok else None
-
-
-def _store_disk(der: Derivation, data: dict[str, Any]) -> None:
-    import json
-    import os
-    import tempfile
-
-    path = _disk_path(der)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh)
-        os.replace(tmp, path)
-    except (OSError, TypeError, ValueError) as exc:
-        log.warning("cannot write the export cache of %s: %s", der.spec.id, exc)
+def _exported(payload: bytes) -> dict[str, Any]:
+    data = json.loads(payload)
+    if not (isinstance(data, dict) and {"steps", "results", "checks"} <= data.keys()):
+        raise ValueError("not an exported derivation")
+    return data
 
 
 def _build(der: Derivation) -> dict[str, Any]:

@@ -41,20 +41,17 @@ True
 
 from __future__ import annotations
 
-import hashlib
 import logging
 import math
-import os
 import pickle
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from math import comb
-from pathlib import Path
 from typing import Any
 
 import sympy as sp
 
+from . import cache as disk_cache
 from .kinematics import Chain, Link, ModifiedDH, link_frames
 from .lagrange import Derivation
 
@@ -71,9 +68,6 @@ __all__ = [
     "puma_constants",
     "trig_normal_form",
 ]
-
-# Bump when the matching or the abbreviated form changes: old cache entries are ignored.
-VERSION = 1
 
 # engine angle = lecture angle + shift. q1 enters neither D nor g (the waist turns about
 # the vertical); the frame map of akb_parameters also turns the base by π (q1 + π).
@@ -449,31 +443,33 @@ def _in_span(der: Derivation, name: str, exprs: dict[str, sp.Expr], zero: Mappin
     return True
 
 
-def _cache_file(der: Derivation) -> Path:
-    from .cache import cache_dir
-
-    spec = der.spec
-    h = hashlib.sha256(f"{VERSION}:{spec.fingerprint()}:{sorted(spec.defaults().items())}".encode())
-    return cache_dir() / "puma_constants" / f"{spec.id}-{h.hexdigest()[:16]}.pickle"
-
-
 def puma_constants(der: Derivation, *, cache: bool = True) -> PumaConstants:
     """Match the abbreviated form against ``der`` (the ``puma560`` derivation).
 
-    About 15 s the first time (normal forms of the large entries), then read from a disk
-    cache next to the derivations.
+    About 15 s the first time (normal forms of the large entries), then read from the disk
+    cache (:mod:`.cache`: keyed by the spec, its default values and this package's code).
     """
-    path = _cache_file(der)
-    if cache:
-        try:
-            with path.open("rb") as fh:
-                hit = pickle.load(fh)
-            if isinstance(hit, PumaConstants):
-                return hit
-        except FileNotFoundError:
-            pass
-        except Exception as exc:  # stale or corrupt: rebuild
-            log.warning("puma constants cache %s not used (%s)", path, exc)
+    if not cache:
+        return _match(der)
+    spec = der.spec
+    return disk_cache.get_or_build(
+        disk_cache.PUMA_CONSTANTS,
+        (spec.id, spec.fingerprint(), sorted(spec.defaults().items())),
+        lambda: _match(der),
+        serialize=lambda result: pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL),
+        deserialize=_unpickle_constants,
+        label=spec.id,
+    )
+
+
+def _unpickle_constants(payload: bytes) -> PumaConstants:
+    hit = pickle.loads(payload)  # an authenticated entry (see .cache)
+    if not isinstance(hit, PumaConstants):
+        raise TypeError(f"a {type(hit).__name__}, not PumaConstants")
+    return hit
+
+
+def _match(der: Derivation) -> PumaConstants:
     zero = _assumptions(der.spec.defaults())
     entries = abbreviated_entries()
     exprs, count = _solve(der, entries, zero)
@@ -482,23 +478,13 @@ def puma_constants(der: Derivation, *, cache: bool = True) -> PumaConstants:
         for n in ENTRY_INDEX
         if n.startswith("a") and n not in entries
     }
-    result = PumaConstants(
+    return PumaConstants(
         expressions=exprs,
         entries=entries,
         assumptions={str(k): v for k, v in zero.items()},
         span_check=span,
         equations=count,
     )
-    if cache:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-            with os.fdopen(fd, "wb") as fh:
-                pickle.dump(result, fh, protocol=pickle.HIGHEST_PROTOCOL)
-            os.replace(tmp, path)
-        except (OSError, pickle.PicklingError) as exc:
-            log.warning("cannot write %s: %s", path, exc)
-    return result
 
 
 # --- AKB's own parameter set, in the engine's frames ----------------------------------------

@@ -3,9 +3,10 @@
 Python-level code costs ~50 ns per operation; the PUMA 560's D(q) and C q̇ + g take
 thousands of operations, so single-state forward dynamics in C (D, the bias, a Cholesky
 solve, all in one call) is ~50× faster, and a whole RK4 step is done in C too.
-Built with ``cc -O2 -shared -fPIC`` into the per-user cache, keyed by a hash of the source;
-loaded with ctypes. Where no compiler exists (``cc`` not on PATH, or ``LAGRANGELAB_NO_CC``
-set) :func:`build_c_dynamics` returns ``None`` and the numpy/math code is used.
+Built with ``cc -O2 -shared -fPIC`` into the per-user cache (keyed by a hash of the source
+and the compiler, authenticated before use: :mod:`..mechanics.cache`); loaded with ctypes.
+Where no compiler exists (``cc`` not on PATH, or ``LAGRANGELAB_NO_CC`` set)
+:func:`build_c_dynamics` returns ``None`` and the numpy/math code is used.
 
 Generated functions (n = velocities, nq = coordinates, P = parameters):
 
@@ -22,6 +23,7 @@ Generated functions (n = velocities, nq = coordinates, P = parameters):
 from __future__ import annotations
 
 import ctypes
+import functools
 import hashlib
 import logging
 import os
@@ -34,7 +36,7 @@ import numpy as np
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
-from ..mechanics.cache import cache_dir
+from ..mechanics import cache as disk_cache
 
 log = logging.getLogger(__name__)
 
@@ -283,37 +285,62 @@ def _compiler() -> str | None:
     return shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
 
 
-def build_c_dynamics(der, q, v, p) -> CDynamics | None:
-    """Compile (or load from the cache) the C forward dynamics; ``None`` without a compiler."""
+_FLAGS = ("-O2", "-shared", "-fPIC")
+
+
+@functools.cache
+def _compiler_version(cc: str) -> str:
+    """The first line of ``cc --version``: part of the cache key (an upgraded compiler
+    builds anew)."""
+    try:
+        out = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30)
+        return out.stdout.splitlines()[0] if out.stdout else "?"
+    except (OSError, subprocess.SubprocessError, IndexError):
+        return "?"
+
+
+def _compile(cc: str, src: str) -> bytes:
+    """The bytes of the shared library built from ``src``."""
+    with tempfile.TemporaryDirectory(prefix="lagrangelab-cc-") as tmp:
+        c_file = Path(tmp) / "dyn.c"
+        c_file.write_text(src)
+        out = Path(tmp) / "dyn.so"
+        subprocess.run(
+            [cc, *_FLAGS, "-o", str(out), str(c_file), "-lm"],
+            check=True,
+            capture_output=True,
+            timeout=300,
+        )
+        return out.read_bytes()
+
+
+def build_c_dynamics(der, q, v, p, *, cache: bool = True) -> CDynamics | None:
+    """Compile (or load from the cache) the C forward dynamics; ``None`` without a compiler.
+
+    The library is a cache entry like any other (:mod:`..mechanics.cache`: keyed by the C
+    source, the compiler and the engine's code, authenticated before use) and is loaded
+    from a private copy of the authenticated bytes, never from the cache file itself.
+    """
     cc = _compiler()
     if cc is None:
         return None
     D, hv = der.mass_matrix, der.coriolis_matrix * sp.Matrix(v) + der.gravity
     src = _c_source(D, hv, q, v, p)
-    digest = hashlib.sha256(src.encode()).hexdigest()[:20]
-    folder = cache_dir() / "compiled"
-    lib_path = folder / f"{der.spec.id}-{digest}.so"
-    if not lib_path.exists():
-        try:
-            folder.mkdir(parents=True, exist_ok=True)
-            with tempfile.TemporaryDirectory(dir=folder) as tmp:
-                c_file = Path(tmp) / "dyn.c"
-                c_file.write_text(src)
-                out = Path(tmp) / "dyn.so"
-                subprocess.run(
-                    [cc, "-O2", "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"],
-                    check=True,
-                    capture_output=True,
-                    timeout=300,
-                )
-                os.replace(out, lib_path)
-        except (OSError, subprocess.SubprocessError) as exc:
-            log.warning("C backend unavailable for %s (%s); using numpy", der.spec.id, exc)
-            return None
+    digest = hashlib.sha256(src.encode()).hexdigest()
     try:
-        return CDynamics(
-            ctypes.CDLL(str(lib_path)), len(v), len(q), held=ctypes.PyDLL(str(lib_path))
-        )
+        if cache:
+            parts = (der.spec.id, digest, cc, _compiler_version(cc), *_FLAGS)
+            lib = disk_cache.get_or_build(
+                disk_cache.CDYNAMICS, parts, lambda: _compile(cc, src), label=der.spec.id
+            )
+        else:
+            lib = _compile(cc, src)
+    except (OSError, subprocess.SubprocessError) as exc:
+        log.warning("C backend unavailable for %s (%s); using numpy", der.spec.id, exc)
+        return None
+    try:
+        with disk_cache.private_copy(lib, ".so") as path:
+            return CDynamics(ctypes.CDLL(str(path)), len(v), len(q), held=ctypes.PyDLL(str(path)))
     except OSError as exc:
-        log.warning("cannot load %s (%s); using numpy", lib_path, exc)
+        log.warning("cannot load the C backend of %s (%s); using numpy", der.spec.id, exc)
         return None

@@ -25,24 +25,20 @@ True
 
 from __future__ import annotations
 
+import json
 import logging
-import os
-import pickle
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 import sympy as sp
 
-from ..mechanics.cache import cache_dir
+from ..mechanics import cache as disk_cache
 from .codegen import Kernel, build_kernel, kernel_from_source
 
 log = logging.getLogger(__name__)
 
 __all__ = ["CompiledModel", "SingularMassMatrix", "compile_model"]
-
-CODEGEN_FORMAT = 2
 
 
 class SingularMassMatrix(np.linalg.LinAlgError):
@@ -61,6 +57,8 @@ class CompiledModel:
     defaults: np.ndarray
     backend: str = "auto"
     """``auto`` (C where a compiler exists, else numpy), ``c`` or ``numpy``."""
+    cache: bool = True
+    """Read and write generated kernels in the disk cache (:mod:`..mechanics.cache`)."""
     _kernels: dict = field(default_factory=dict, repr=False)
     _sources: dict = field(default_factory=dict, repr=False)
 
@@ -103,6 +101,26 @@ class CompiledModel:
         return k
 
     def _build(self, name: str) -> Kernel:
+        src = self._sources.get(name)  # generated for a sibling model (with_backend)
+        if src is not None:
+            return kernel_from_source(name, *src)
+        if self.cache:
+            spec = self.der.spec
+            k = disk_cache.get_or_build(
+                disk_cache.KERNELS,
+                (spec.id, spec.fingerprint(), name),
+                lambda: self._generate(name),
+                serialize=_kernel_bytes,
+                deserialize=lambda payload: _kernel_of(name, payload),
+                label=spec.id,
+            )
+        else:
+            k = self._generate(name)
+        self._sources[name] = (k.arg_names, k.shapes, k.source, k.ops)
+        return k
+
+    def _generate(self, name: str) -> Kernel:
+        """Generate kernel ``name`` from the derivation (CSE and code, :mod:`.codegen`)."""
         der, spec = self.der, self.der.spec
         q, v, a = self._symbols()
         p = spec.params
@@ -147,13 +165,7 @@ class CompiledModel:
             args = (("p", p),)
         else:
             raise KeyError(name)
-        src = self._sources.get(name)
-        if src is not None:
-            return kernel_from_source(name, *src)
-        k = build_kernel(name, outputs, args)
-        self._sources[name] = (k.arg_names, k.shapes, k.source, k.ops)
-        _store_sources(self)
-        return k
+        return build_kernel(name, outputs, args)
 
     def _symbols(self):
         # the free body's velocities are its twist ξ, not q̇: the derivation says which
@@ -258,7 +270,7 @@ class CompiledModel:
                 from .cgen import build_c_dynamics
 
                 q, v, _ = self._symbols()
-                c = build_c_dynamics(self.der, q, v, self.der.spec.params)
+                c = build_c_dynamics(self.der, q, v, self.der.spec.params, cache=self.cache)
                 if c is None and self.backend == "c":
                     raise RuntimeError("backend 'c' requested but no C compiler is available")
             self._kernels["_c"] = c
@@ -290,6 +302,7 @@ class CompiledModel:
             self.input_names,
             self.defaults,
             backend,
+            self.cache,
         )
         other._sources = self._sources
         other._kernels = {k: v for k, v in self._kernels.items() if k != "_c"}
@@ -326,34 +339,20 @@ def _cholesky_solve(L: list, b: list) -> np.ndarray:
     return np.array(x)
 
 
-# --- cache of generated sources ---------------------------------------------------------------
-def _sources_path(der):
-    spec = der.spec
-    return cache_dir() / "compiled" / f"{spec.id}-{spec.fingerprint()}-c{CODEGEN_FORMAT}.pickle"
+# --- generated kernels in the disk cache -----------------------------------------------------
+def _kernel_bytes(k: Kernel) -> bytes:
+    """A kernel as JSON: its source and argument order (no pickle: it is exec'd anyway,
+    but only after :mod:`..mechanics.cache` authenticated it)."""
+    shapes = {out: list(shape) for out, shape in k.shapes.items()}
+    return json.dumps(
+        {"arg_names": list(k.arg_names), "shapes": shapes, "source": k.source, "ops": k.ops}
+    ).encode()
 
 
-def _load_sources(der) -> dict:
-    try:
-        with _sources_path(der).open("rb") as fh:
-            data = pickle.load(fh)
-        return data if isinstance(data, dict) else {}
-    except FileNotFoundError:
-        return {}
-    except Exception as exc:  # corrupt: rebuild
-        log.warning("compiled-model cache does not load (%s); rebuilding", exc)
-        return {}
-
-
-def _store_sources(model: CompiledModel) -> None:
-    path = _sources_path(model.der)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as fh:
-            pickle.dump(model._sources, fh, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, path)
-    except OSError as exc:
-        log.warning("cannot write compiled-model cache: %s", exc)
+def _kernel_of(name: str, payload: bytes) -> Kernel:
+    d = json.loads(payload)
+    shapes = {out: tuple(shape) for out, shape in d["shapes"].items()}
+    return kernel_from_source(name, tuple(d["arg_names"]), shapes, d["source"], int(d["ops"]))
 
 
 _MODELS: dict = {}
@@ -361,7 +360,8 @@ _MODELS: dict = {}
 
 def compile_model(der, *, cache: bool = True, backend: str = "auto") -> CompiledModel:
     """Compile a derivation to numeric functions (kernels are generated on first use and
-    cached on disk with the derivation, keyed by the spec's hash)."""
+    cached on disk, keyed by the spec's hash and the engine's code; ``cache=False``
+    neither reads nor writes them)."""
     if backend not in ("auto", "c", "numpy"):
         raise ValueError(f"unknown backend {backend!r}; allowed: auto, c, numpy")
     spec = der.spec
@@ -376,8 +376,8 @@ def compile_model(der, *, cache: bool = True, backend: str = "auto") -> Compiled
         input_names=tuple(i.name for i in spec.inputs),
         defaults=np.array([p.default for p in spec.parameters], float),
         backend=backend,
+        cache=cache,
     )
     if cache:
-        model._sources.update(_load_sources(der))
         _MODELS[key] = model
     return model
