@@ -53,6 +53,9 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import TypeVar
 
+import numpy
+import sympy
+
 from .spec import SystemSpec
 
 log = logging.getLogger(__name__)
@@ -142,25 +145,12 @@ def code_hash(parts: Sequence[str]) -> str:
     return hashlib.sha256(" ".join(_source_digest(p) for p in parts).encode()).hexdigest()
 
 
-@functools.cache
-def _numpy_version() -> str:
-    # mechanics/ does not import numpy for this: its installed version is enough
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("numpy")
-    except PackageNotFoundError:
-        return "-"
-
-
 def _engine(kind: Kind) -> tuple[str, ...]:
-    import sympy
-
     py = sys.version_info
     return (
         f"python {py[0]}.{py[1]}",
-        f"sympy {sympy.__version__}",
-        f"numpy {_numpy_version()}",
+        f"sympy {sympy.__version__}",  # read each time: a test may pretend an upgrade
+        f"numpy {numpy.__version__}",
         f"code {code_hash(kind.code)}",
     )
 
