@@ -62,6 +62,38 @@ def test_fingerprint_changes_with_the_spec():
     assert heavier.fingerprint() != spec.fingerprint()
 
 
+def test_a_changed_default_or_range_is_a_new_fingerprint_and_a_new_model(tmp_cache):
+    """The checks sample the ranges, the base parameters are found at the defaults and a
+    compiled model carries the defaults: a lesson that edits them gets none of the old."""
+    import dataclasses
+
+    spec = ll.load_system("cartpole")
+    M, *rest = spec.parameters
+    heavier = dataclasses.replace(spec, parameters=(dataclasses.replace(M, default=2.5), *rest))
+    wider = dataclasses.replace(spec, parameters=(dataclasses.replace(M, max=99.0), *rest))
+    kg = dataclasses.replace(spec, parameters=(dataclasses.replace(M, unit="g"), *rest))
+    reworded = dataclasses.replace(
+        spec, parameters=(dataclasses.replace(M, description="the cart"), *rest)
+    )
+    prints = {s.fingerprint() for s in (spec, heavier, wider, kg)}
+    assert len(prints) == 4 and reworded.fingerprint() == spec.fingerprint()
+    assert ll.compile(ll.derive(spec)).defaults[0] == M.default
+    assert ll.compile(ll.derive(heavier)).defaults[0] == 2.5
+
+
+def test_an_edited_title_is_exported_fresh(tmp_cache):
+    """The title is not in the fingerprint (the same derivation serves both), so the
+    exported ``system`` block is never taken from the cache."""
+    import dataclasses
+
+    spec = ll.load_system("cartpole")
+    assert export.derivation_to_dict(ll.derive(spec))["system"]["title"] == spec.title
+    edited = dataclasses.replace(spec, title="Cart and pole, edited")
+    d = export.derivation_to_dict(ll.derive(edited))
+    assert d["system"]["title"] == "Cart and pole, edited"
+    assert list(d) == ["system", "steps", "results", "checks"]
+
+
 def test_clear_removes_entries_of_every_kind_and_keeps_the_key(tmp_cache):
     der = ll.derive(ll.load_system("falling_mass"))
     export.clear_cache()  # this process's copy: export it to the disk cache again

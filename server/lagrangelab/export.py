@@ -355,8 +355,10 @@ def derivation_to_dict(der: Derivation) -> dict[str, Any]:
     and ``expr``, see the module doc) and ``body_form`` when the derivation has one;
     ``checks`` maps a check name to ``{ok, method, detail, title}``.
 
-    The dict is built once per spec (keyed by ``(spec.id, spec.fingerprint())``) and then
-    shared: treat it as read-only.
+    Everything but ``system`` is built once per spec (keyed by ``(spec.id,
+    spec.fingerprint())``, and on disk by the engine's code too) and then shared: treat
+    it as read-only. ``system`` (titles, descriptions: not in the fingerprint) is made
+    fresh each call.
 
     >>> from lagrangelab import derive, load_system
     >>> d = derivation_to_dict(derive(load_system("falling_mass"), cache=False))
@@ -378,12 +380,12 @@ def derivation_to_dict(der: Derivation) -> dict[str, Any]:
             label=spec.id,
         )
         _CACHE[key] = cached
-    return cached
+    return {"system": system_to_dict(spec), **cached}
 
 
 def _exported(payload: bytes) -> dict[str, Any]:
     data = json.loads(payload)
-    if not (isinstance(data, dict) and {"steps", "results", "checks"} <= data.keys()):
+    if not (isinstance(data, dict) and data.keys() == {"steps", "results", "checks"}):
         raise ValueError("not an exported derivation")
     return data
 
@@ -436,8 +438,7 @@ def _build(der: Derivation) -> dict[str, Any]:
     }
     if der.body_form:
         results["body_form"] = _body_form(der.body_form, names)
-    return {
-        "system": system_to_dict(spec),
+    return {  # without "system": derivation_to_dict adds it fresh
         "steps": [
             {"id": s.id, "title": s.title, "latex": s.latex, "text": s.text} for s in der.steps
         ],

@@ -381,7 +381,12 @@ class SystemSpec:
                         yield f"body {b.name}", sp.sympify(e)
 
     def fingerprint(self) -> str:
-        """A stable hash of everything that changes the derivation (for the disk cache).
+        """A stable hash of everything in the spec that changes the derivation or a
+        compiled model (for the caches): coordinates, bodies, energies, inputs and each
+        parameter's name, LaTeX, unit, default and range (the checks sample the range,
+        the base parameters are found at the defaults, D is collected by the masses).
+        Not the title, descriptions or notes. The engine's own code and library versions
+        are keyed separately (:mod:`.cache`).
 
         Memoized on the (immutable) spec: hashing the PUMA's bodies takes ~70 ms.
         """
@@ -395,7 +400,10 @@ class SystemSpec:
         h = hashlib.sha256()
         parts: list[str] = [self.id, self.kind, repr(self.up)]
         parts += [repr(c) for c in self.coordinates]
-        parts += [repr((p.name, p.latex)) for p in self.parameters]
+        parts += [
+            repr((p.name, p.latex, p.unit, p.default, p.min, p.max, p.positive))
+            for p in self.parameters
+        ]
         parts += [repr(i) for i in self.inputs]
         parts += [sp.srepr(e) for _, e in self._expressions()]
         for b in self.bodies:
