@@ -19,8 +19,9 @@ that is ``exec``'d and shared libraries loaded with ctypes. So
 
 * the folder and its sub-folders are created ``0700``; a folder owned by another user or
   writable by group or others is refused (logged once; everything then works uncached);
-* each entry is ``MAGIC | tag | payload`` with ``tag = HMAC-SHA256(key, kind, entry key,
-  payload)`` under a random key kept in ``hmac.key`` (``0600``) beside the entries. The
+* each entry is ``MAGIC | tag | payload`` with ``tag = HMAC-SHA256(key, kind, file name,
+  payload)`` (the file name holds the entry key) under a random key kept in ``hmac.key``
+  (``0600``) beside the entries. The
   whole file is read into memory and authenticated *before* a byte of it is unpickled,
   compiled or loaded; a tampered, truncated, foreign or moved entry is a miss (logged once)
   and is rebuilt. Binding the entry key into the tag stops an entry of one spec being
@@ -165,7 +166,12 @@ def entry_key(kind: Kind, key_parts: Sequence[object]) -> str:
 
 
 def entry_path(kind: Kind, key_parts: Sequence[object], *, label: str = "entry") -> Path:
-    """Where the entry of ``key_parts`` lives (``<folder>/<kind>/<label>-<key><suffix>``)."""
+    """Where the entry of ``key_parts`` lives (``<folder>/<kind>/<label>-<key><suffix>``).
+
+    ``label`` (a system id) is only for people listing the folder; it is kept to letters,
+    digits, ``_`` and ``-`` so it can never name a path elsewhere.
+    """
+    label = "".join(c if c.isalnum() or c in "_-" else "_" for c in label)[:64] or "entry"
     return cache_dir() / kind.name / f"{label}-{entry_key(kind, key_parts)}{kind.suffix}"
 
 
@@ -188,15 +194,19 @@ def _untrusted(st: os.stat_result, what: Path) -> str | None:
     return None
 
 
-def _private_dir(path: Path, *, follow: bool) -> str | None:
-    """Create ``path`` 0700 if absent; why it cannot be trusted, or None."""
+def _private_dir(path: Path, *, root: bool) -> str | None:
+    """Create ``path`` 0700 if absent; why it cannot be trusted, or None.
+
+    The root may need its parents made and may be a symlink the user set up; a
+    sub-folder must be a real folder of its own.
+    """
     try:
         try:
-            path.mkdir(mode=0o700, parents=follow)
+            path.mkdir(mode=0o700, parents=root)
             os.chmod(path, 0o700)  # whatever the umask
         except FileExistsError:
             pass
-        st = os.stat(path) if follow else os.lstat(path)
+        st = os.stat(path) if root else os.lstat(path)
     except OSError as exc:
         return f"{path} cannot be created ({exc})"
     if not stat.S_ISDIR(st.st_mode):
@@ -206,10 +216,10 @@ def _private_dir(path: Path, *, follow: bool) -> str | None:
 
 def refusal(kind: Kind | None = None) -> str | None:
     """Why the cache folder (and ``kind``'s sub-folder) is refused, or None when it is usable."""
-    root = cache_dir()
-    reason = _private_dir(root, follow=True)
+    folder = cache_dir()
+    reason = _private_dir(folder, root=True)
     if reason is None and kind is not None:
-        reason = _private_dir(root / kind.name, follow=False)
+        reason = _private_dir(folder / kind.name, root=False)
     return reason
 
 
@@ -317,7 +327,10 @@ def get_or_build(
         except OSError as exc:
             reason = str(exc)
     if reason is not None:
-        _warn_once(f"cache folder not used: {reason}; working without a disk cache")
+        _warn_once(
+            f"cache folder not used: {reason}; working without a disk cache (make it "
+            f"yours and private, `chmod 700`, or set LAGRANGELAB_CACHE to a new folder)"
+        )
         return build()
     path = entry_path(kind, key_parts, label=label)
     found = _load(kind, key, path, deserialize)
