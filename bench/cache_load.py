@@ -45,10 +45,11 @@ out["load_ms"] = (time.perf_counter() - t0) * 1e3
 out["load_cpu_ms"] = (time.process_time() - c0) * 1e3
 assert der.mass_matrix.shape == (6, 6)
 if hasattr(cache, "code_hash"):
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for part in ("mechanics", "numeric"):
         cache._source_digest.__wrapped__(part)  # what the first key of a process pays
     out["code_hash_ms"] = (time.perf_counter() - t0) * 1e3
+    out["code_hash_cpu_ms"] = (time.process_time() - c0) * 1e3
     raw = cache.cache_path(spec).read_bytes()
     key = cache.secret_key()
     t0 = time.perf_counter()
@@ -81,6 +82,7 @@ def main(argv=None) -> int:
     print(f"{args.server}: medians of {args.repeat} fresh processes")
     for name, label in (
         ("code_hash_ms", "hash of mechanics/ + numeric/ (once a process)"),
+        ("code_hash_cpu_ms", "  the same, CPU time"),
         ("hmac_ms", "HMAC-SHA256 of the PUMA 560 derivation entry"),
         ("load_ms", "ll.derive(puma560) from the warm cache, cold process"),
         ("load_cpu_ms", "  the same, CPU time (steadier on a busy machine)"),
