@@ -33,6 +33,7 @@ expanded, the free body has no Christoffel symbols — keeps its keys with ``lat
 
 from __future__ import annotations
 
+import json
 import logging
 from collections.abc import Mapping, Sequence
 from functools import lru_cache
@@ -41,6 +42,7 @@ from typing import Any
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
+from .mechanics import cache as disk_cache
 from .mechanics.lagrange import Derivation
 from .mechanics.regressor import RegressorResult
 from .mechanics.spec import SystemSpec
@@ -353,8 +355,10 @@ def derivation_to_dict(der: Derivation) -> dict[str, Any]:
     and ``expr``, see the module doc) and ``body_form`` when the derivation has one;
     ``checks`` maps a check name to ``{ok, method, detail, title}``.
 
-    The dict is built once per spec (keyed by ``(spec.id, spec.fingerprint())``) and then
-    shared: treat it as read-only.
+    Everything but ``system`` is built once per spec (keyed by ``(spec.id,
+    spec.fingerprint())``, and on disk by the engine's code too) and then shared: treat
+    it as read-only. ``system`` (titles, descriptions: not in the fingerprint) is made
+    fresh each call.
 
     >>> from lagrangelab import derive, load_system
     >>> d = derivation_to_dict(derive(load_system("falling_mass"), cache=False))
@@ -366,54 +370,24 @@ def derivation_to_dict(der: Derivation) -> dict[str, Any]:
     spec = der.spec
     key = (spec.id, spec.fingerprint())
     cached = _CACHE.get(key)
-    if cached is None:
-        cached = _load_disk(der)
-        if cached is None:
-            cached = _build(der)
-            _store_disk(der, cached)
+    if cached is None:  # the PUMA's takes ~8 s to build: kept on disk too
+        cached = disk_cache.get_or_build(
+            disk_cache.EXPORTS,
+            key,
+            lambda: _build(der),
+            serialize=lambda data: json.dumps(data).encode(),
+            deserialize=_exported,
+            label=spec.id,
+        )
         _CACHE[key] = cached
-    return cached
+    return {"system": system_to_dict(spec), **cached}
 
 
-EXPORT_FORMAT = 1
-
-
-def _disk_path(der: Derivation):
-    from .mechanics.cache import cache_dir
-
-    spec = der.spec
-    return cache_dir() / "exports" / f"{spec.id}-{spec.fingerprint()}-e{EXPORT_FORMAT}.json"
-
-
-def _load_disk(der: Derivation) -> dict[str, Any] | None:
-    """The exported dict from the disk cache (the PUMA's takes ~8 s to build), or None."""
-    import json
-
-    try:
-        data = json.loads(_disk_path(der).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        return None
-    except (OSError, ValueError) as exc:
-        log.warning("export cache of %s not used (%s); rebuilding", der.spec.id, exc)
-        return None
-    ok = isinstance(data, dict) and {"steps", "results", "checks"} <= data.keys()
-    return data if ok else None
-
-
-def _store_disk(der: Derivation, data: dict[str, Any]) -> None:
-    import json
-    import os
-    import tempfile
-
-    path = _disk_path(der)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh)
-        os.replace(tmp, path)
-    except (OSError, TypeError, ValueError) as exc:
-        log.warning("cannot write the export cache of %s: %s", der.spec.id, exc)
+def _exported(payload: bytes) -> dict[str, Any]:
+    data = json.loads(payload)
+    if not (isinstance(data, dict) and data.keys() == {"steps", "results", "checks"}):
+        raise ValueError("not an exported derivation")
+    return data
 
 
 def _build(der: Derivation) -> dict[str, Any]:
@@ -464,8 +438,7 @@ def _build(der: Derivation) -> dict[str, Any]:
     }
     if der.body_form:
         results["body_form"] = _body_form(der.body_form, names)
-    return {
-        "system": system_to_dict(spec),
+    return {  # without "system": derivation_to_dict adds it fresh
         "steps": [
             {"id": s.id, "title": s.title, "latex": s.latex, "text": s.text} for s in der.steps
         ],
