@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import tempfile
 from pathlib import Path
@@ -14,15 +15,29 @@ import pytest
 
 from lagrangelab.app import DEFAULT_NODE_MODULES
 
-CHROMIUM = Path("/usr/bin/chromium")
+# Debian's Chromium (LAGRANGELAB_CHROMIUM names another binary, or a missing one to see
+# the suite without a browser).
+CHROMIUM = Path(os.environ.get("LAGRANGELAB_CHROMIUM", "/usr/bin/chromium"))
 HAVE_NPM = all(
     (DEFAULT_NODE_MODULES / f).is_file()
     for f in ("katex/dist/katex.mjs", "uplot/dist/uPlot.esm.js", "mathlive/mathlive.min.mjs")
 )
 needs_npm = pytest.mark.skipif(not HAVE_NPM, reason="node_modules is missing: run `npm ci`")
 needs_browser = pytest.mark.skipif(
-    not CHROMIUM.exists(), reason="Debian's Chromium is not installed at /usr/bin/chromium"
+    not CHROMIUM.exists(), reason=f"Debian's Chromium is not installed at {CHROMIUM}"
 )
+
+
+def browser_missing() -> str | None:
+    """Why the browser tests cannot run here, or None when they can."""
+    if not CHROMIUM.exists():
+        return f"Debian's Chromium is not installed at {CHROMIUM}"
+    if importlib.util.find_spec("playwright") is None:
+        return "the playwright package is not installed"
+    if not HAVE_NPM:
+        return "node_modules is missing: run `npm ci`"
+    return None
+
 
 # As a browser without WebGL: the viewer's software rendering costs seconds of CPU per page,
 # and most page tests do not need it (the fallback itself is tested on its own).

@@ -10,11 +10,11 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
 
 import lagrangelab as ll
+from browsing import CHROMIUM, browser_missing
 
 # One fresh cache folder per run, for every derivation and compiled kernel of the run
 # (never the user's ~/.cache/lagrangelab, never a stale one).
@@ -26,7 +26,6 @@ os.environ.setdefault(
     f"sqlite:///{tempfile.mkdtemp(prefix='lagrangelab-attempts-')}/attempts.sqlite",
 )
 
-CHROMIUM = Path("/usr/bin/chromium")
 CHROMIUM_ARGS = [
     "--no-sandbox",
     "--disable-gpu",
@@ -78,10 +77,45 @@ def base_url(tmp_path_factory) -> Iterator[str]:
 
 @pytest.fixture(scope="module")
 def browser():
-    """Debian's Chromium driven by Playwright (never a downloaded browser)."""
+    """Debian's Chromium driven by Playwright (never a downloaded browser); without it, or
+    without Playwright or the npm packages, every test that asks for it skips."""
+    missing = browser_missing()
+    if missing:
+        pytest.skip(missing)
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         yield b
         b.close()
+
+
+# --- the browser tests: marked, and skipped loudly when the browser cannot run ------------
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Every test that drives the browser carries the ``browser`` mark (``-m "not browser"``
+    runs the rest), and skips at collection when Chromium, Playwright or the npm packages
+    are missing (no server started, no fixture errors)."""
+    missing = browser_missing()
+    skip = pytest.mark.skip(reason=missing) if missing else None
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)
+            if skip is not None:
+                item.add_marker(skip)
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    """One loud line when browser tests were skipped, saying why and how to run them."""
+    missing = browser_missing()
+    if not missing:
+        return
+    skipped = [r for r in terminalreporter.stats.get("skipped", []) if "browser" in r.keywords]
+    if skipped:
+        terminalreporter.write_line(
+            f"SKIPPED {len(skipped)} BROWSER TESTS: {missing}. "
+            "Install Debian's Chromium (`apt-get install chromium`; .ci/run does) to run them.",
+            yellow=True,
+            bold=True,
+        )
