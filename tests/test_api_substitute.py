@@ -8,14 +8,13 @@ d₁₂ = m₂(lc₂² + l₁ lc₂ cos q₂) + I₂).
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import sympy as sp
 from fastapi.testclient import TestClient
 
 import lagrangelab as ll
+from lagrangelab import export
 from lagrangelab.app import Settings, create_app
 from lagrangelab.export import substitute_to_dict
 
@@ -97,15 +96,17 @@ def test_puma_gravity_and_b_substituted_d_and_c_not(derived):
     assert out["parameter_vector"] is None  # the PUMA's symbolic regressor is not expanded
 
 
-def test_small_systems_are_fast_and_repeats_are_cached(client):
-    _post(client, "mls_3link")  # derivation loaded once
-    start = time.perf_counter()
-    _post(client, "mls_3link", params={"m3": 1.3})
-    first = time.perf_counter() - start
-    start = time.perf_counter()
-    _post(client, "mls_3link", params={"m3": 1.3})
-    again = time.perf_counter() - start
-    assert first < 1.0 and again < first, (first, again)
+def test_repeats_are_cached(client, monkeypatch):
+    """A slider dragged back to a value it had is answered from the cache, not substituted
+    again (how fast a substitution is belongs to bench/, not here)."""
+    calls = []
+    substituted = export._substituted
+    monkeypatch.setattr(export, "_substituted", lambda *a: calls.append(a) or substituted(*a))
+    first = _post(client, "mls_3link", params={"m3": 1.3})
+    again = _post(client, "mls_3link", params={"m3": 1.3})
+    assert len(calls) == 1 and again == first
+    _post(client, "mls_3link", params={"m3": 1.31})
+    assert len(calls) == 2
 
 
 @pytest.mark.parametrize(

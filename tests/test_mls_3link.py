@@ -208,11 +208,12 @@ def test_mls_3link_parameters_as_the_design_table():
     assert spec.parameter("Ix1").latex == "I_{x1}" and spec.parameter("r0").latex == "r_0"
 
 
-def test_mls_3link_derives_fast():
-    """The 3-DOF arm is a lesson page: its full derivation should take well under a second."""
-    import time
-
-    spec = ll.load_system("mls_3link")
-    t0 = time.perf_counter()
-    ll.derive(spec, cache=False)
-    assert time.perf_counter() - t0 < 5.0  # generous: a guard against regressions only
+def test_mls_3link_takes_the_small_path_with_tidy_results():
+    """The 3-DOF arm is a lesson page: its D is tidy enough to expand (the fast path of the
+    derivation), and D, C, g stay the size a student reads (77, 294 and 20 operations
+    today). Bounded by work, not by a stopwatch: bench/derive.py measures the time."""
+    der = ll.derive(ll.load_system("mls_3link"), cache=False)
+    assert der.small
+    ops = [sum(sp.count_ops(e) for e in M) for M in (der.mass_matrix, der.coriolis_matrix)]
+    assert ops[0] <= 120 and ops[1] <= 450, ops
+    assert sum(sp.count_ops(e) for e in der.gravity) <= 30

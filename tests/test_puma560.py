@@ -9,8 +9,6 @@ states with Ḋ from finite differences of D along q̇, and the zero-pose frame 
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 import sympy as sp
@@ -30,15 +28,9 @@ QZ = np.zeros(6)
 QR = np.array([0.0, np.pi / 2, -np.pi / 2, 0.0, 0.0, 0.0])
 
 
-ELAPSED: dict[str, float] = {}
-
-
 @pytest.fixture(scope="module")
-def der():
-    t0 = time.perf_counter()
-    d = ll.derive(ll.load_system("puma560"), cache=False)
-    ELAPSED["derive"] = time.perf_counter() - t0
-    return d
+def der(derived):
+    return derived("puma560")  # once per run, shared with the other PUMA tests
 
 
 @pytest.fixture(scope="module")
@@ -59,9 +51,9 @@ def at(M, spec, params, q, qd=None):
     return out.T.reshape(k, M.rows, M.cols)
 
 
-def test_puma560_derivation_is_fast_and_its_checks_pass(der):
-    # the large path (no expansion); generous bound, a guard against regressions only
-    assert ELAPSED["derive"] < 30.0
+def test_puma560_takes_the_large_path_and_its_checks_pass(der):
+    # the large path (no expansion, no symbolic regressor): bench/derive.py times it
+    assert not der.small
     assert der.regressor is None
     failed = {k: c.method for k, c in der.checks.items() if not c.ok}
     assert not failed

@@ -124,9 +124,18 @@ def test_the_viser_view_builds_and_moves_every_system():
             if spec.kind == "free_body":
                 q[3:7] = (1, 0, 0, 0)
             d = scene.desc
-            view.set_pose(scene.pose([q], np.ones((1, len(d.v))), np.ones((1, len(d.u))), p).row(0))
+            pose = scene.pose([q], np.ones((1, len(d.v))), np.ones((1, len(d.u))), p).row(0)
+            view.set_pose(pose)
+            moved = {**pose.frames, **{n: (pos, w) for n, (pos, w, _) in pose.segments.items()}}
+            for name, (position, wxyz) in moved.items():
+                handle = view.frame_handles[name]  # every moving frame went where it should
+                assert np.allclose(handle.position, position, atol=1e-3), (system_id, name)
+                assert np.allclose(handle.wxyz, wxyz, atol=1e-3), (system_id, name)
             view.set_geometry(scene.geometry(p * 1.1))
-            view.set_trace(np.random.default_rng(0).normal(size=(9, 2, 3)).astype(np.float32))
+            segments = np.random.default_rng(0).normal(size=(9, 2, 3)).astype(np.float32)
+            view.set_trace(segments)
+            if view.trace is not None:
+                assert view.trace.visible and np.allclose(view.trace.points, segments)
             view.remove()
     finally:
         server.stop()

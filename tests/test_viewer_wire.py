@@ -60,7 +60,9 @@ def test_pose_frames_carry_the_messages_viser_itself_would_send():
         assert owner is not None
         enc = PoseEncoder([a.name, b.name], owner, trace.name)
 
+        before = time.perf_counter()
         frame = enc.encode([list(pa), list(pb)], [list(wa), list(wb)], segs)
+        after = time.perf_counter()
         doc = decode(frame)
         buffers: list = []
         expected = [m.as_serializable_dict(buffers) for m in sent]
@@ -75,7 +77,7 @@ def test_pose_frames_carry_the_messages_viser_itself_would_send():
         start = 16 + int.from_bytes(frame[8:16], "little")
         start += -start % 8
         assert np.array_equal(np.frombuffer(frame[start : start + n], np.float32), segs.ravel())
-        assert abs(doc["timestampSec"] - time.perf_counter()) < 5
+        assert before <= doc["timestampSec"] <= after  # viser's clock, read at encode time
         # without a trace: the poses only
         doc = decode(enc.encode([list(pa), list(pb)], [list(wa), list(wb)]))
         assert len(doc["messages"]) == 4 and doc["binaryBufferLengths"] == []
@@ -114,7 +116,7 @@ def test_the_proxy_sends_poses_only_after_the_scene_and_keeps_sending_them():
         sid = r.json()["id"]
         protocol = f"viser-v{viser.__version__}"
         created: set[str] = set()
-        marker_seen, poses, t_first = False, 0, None
+        marker_seen, poses = False, 0
         with client.websocket_connect(f"/viewer/{sid}", subprotocols=[protocol]) as ws:
             ws.send_bytes(camera_message())  # a browser's first message: viser waits for it
             deadline = time.monotonic() + 60
@@ -142,10 +144,8 @@ def test_the_proxy_sends_poses_only_after_the_scene_and_keeps_sending_them():
                     assert names <= created, names - created
                     assert "/lagrangelab/link2" in names
                     poses += 1
-                    t_first = t_first or time.monotonic()
-            elapsed = time.monotonic() - t_first
+        # (that they come at 60 Hz is bench/sessions.py's to measure, not a test's)
         assert poses == 30, f"only {poses} pose frames in 60 s"
-        assert elapsed < 29 / 60 * 4, f"29 frames took {elapsed:.2f} s"  # ~0.5 s at 60 Hz
         client.delete(f"/api/sessions/{sid}")
 
 
