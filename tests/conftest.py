@@ -12,6 +12,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 import lagrangelab as ll
 from browsing import CHROMIUM, browser_missing
@@ -25,6 +26,18 @@ os.environ.setdefault(
     "LAGRANGELAB_ATTEMPTS_URL",
     f"sqlite:///{tempfile.mkdtemp(prefix='lagrangelab-attempts-')}/attempts.sqlite",
 )
+
+# Property tests never fail on a loaded machine's timing (no deadline) and, in CI, run the
+# same examples every time (derandomized: a failure there is reproducible, not a dice roll).
+settings.register_profile("dev", deadline=None)
+settings.register_profile(
+    "ci",
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 CHROMIUM_ARGS = [
     "--no-sandbox",
