@@ -18,8 +18,11 @@ import lagrangelab as ll
 from browsing import CHROMIUM, browser_missing
 
 # One fresh cache folder per run, for every derivation and compiled kernel of the run
-# (never the user's ~/.cache/lagrangelab, never a stale one).
-os.environ["LAGRANGELAB_CACHE"] = tempfile.mkdtemp(prefix="lagrangelab-cache-")
+# (never the user's ~/.cache/lagrangelab, never a stale one). The controller of a parallel
+# run (pytest-xdist) makes it before it starts its workers, which inherit it: each system
+# is derived once per run, not once per worker.
+os.environ.setdefault("LAGRANGELAB_TEST_RUN_CACHE", tempfile.mkdtemp(prefix="lagrangelab-cache-"))
+os.environ["LAGRANGELAB_CACHE"] = os.environ["LAGRANGELAB_TEST_RUN_CACHE"]
 
 # Tests never write attempts into the user's database: one throw-away SQLite file per run.
 os.environ.setdefault(
@@ -63,7 +66,7 @@ def derived():
     return get
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def base_url(tmp_path_factory) -> Iterator[str]:
     """The whole app served by uvicorn on a free loopback port, for the browser tests."""
     pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
@@ -88,7 +91,7 @@ def base_url(tmp_path_factory) -> Iterator[str]:
     sock.close()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def browser():
     """Debian's Chromium driven by Playwright (never a downloaded browser); without it, or
     without Playwright or the npm packages, every test that asks for it skips."""
@@ -108,13 +111,15 @@ def browser():
 
 def pytest_collection_modifyitems(config, items) -> None:
     """Every test that drives the browser carries the ``browser`` mark (``-m "not browser"``
-    runs the rest), and skips at collection when Chromium, Playwright or the npm packages
+    runs the rest), runs in the one xdist group that owns the server and Chromium, and skips at collection when Chromium, Playwright or the npm packages
     are missing (no server started, no fixture errors)."""
     missing = browser_missing()
     skip = pytest.mark.skip(reason=missing) if missing else None
     for item in items:
         if "browser" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.browser)
+            # one worker of a parallel run takes them all: one server and one Chromium
+            item.add_marker(pytest.mark.xdist_group("browser"))
             if skip is not None:
                 item.add_marker(skip)
 

@@ -617,9 +617,9 @@ def test_share_link_reopens_the_lesson_view(base_url: str, browser) -> None:
 @needs_npm
 @needs_browser
 def test_lesson_page_weight_and_first_render(base_url: str, browser) -> None:
-    """A measurement for the notes: bytes over the wire, and the time until the lesson's
-    equations are on screen — on a first visit and again with the browser's cache warm
-    (the server's derivation cache is warm either way after the first request)."""
+    """Bytes over the wire on a first visit (bounded) and again with the browser's cache
+    warm (less: the static files come from the cache). The time until the lesson's
+    equations are on screen is written down for the notes; speed is bench/'s to measure."""
     slug = SLUGS[0]
     httpx.get(f"{base_url}/api/lessons/{slug}", timeout=120)  # built and derived once
     context = browser.new_context()
@@ -650,6 +650,9 @@ def test_lesson_page_weight_and_first_render(base_url: str, browser) -> None:
                 httpx.delete(f"{base_url}/api/sessions/{session}", timeout=10)
         artifact(f"lesson-{slug}-weight.json").write_text(json.dumps(stats, indent=1))
         print(f"lesson {slug}: {stats}")
-        assert stats["warm"]["equations_ms"] < 5000, stats
+        first, warm = stats["first"], stats["warm"]
+        assert first["equations_ms"] > 0 and warm["equations_ms"] > 0, stats
+        assert first["decoded"] < 4_000_000 and first["requests"] < 60, stats
+        assert warm["transferred"] < first["transferred"], stats
     finally:
         context.close()

@@ -217,7 +217,8 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
 @needs_npm
 @needs_browser
 def test_page_weight_and_first_render(base_url: str, browser) -> None:
-    """Not a limit, a measurement for the notes: bytes over the wire and time to equations."""
+    """The page's weight on a first visit, bounded: what a student's phone downloads. (The
+    time to equations is written down for the notes; bench/ measures speed, not tests.)"""
     context = browser.new_context()  # a fresh HTTP cache: a first visit
     page = context.new_page()
     session = None
@@ -240,7 +241,8 @@ def test_page_weight_and_first_render(base_url: str, browser) -> None:
         )
         artifact("system-planar_elbow-weight.json").write_text(json.dumps(stats, indent=1))
         print(f"planar_elbow page: {stats}")
-        assert stats["equations_ms"] < 5000, stats
+        assert stats["equations_ms"] > 0, stats  # the page said when its equations were up
+        assert stats["decoded"] < 4_000_000 and stats["requests"] < 60, stats
     finally:
         context.close()
         if session:
