@@ -111,8 +111,9 @@ def browser():
 
 def pytest_collection_modifyitems(config, items) -> None:
     """Every test that drives the browser carries the ``browser`` mark (``-m "not browser"``
-    runs the rest), runs in the one xdist group that owns the server and Chromium, and skips at collection when Chromium, Playwright or the npm packages
-    are missing (no server started, no fixture errors)."""
+    runs the rest), runs in the one xdist group that owns the server and Chromium, and
+    skips at collection when Chromium, Playwright or the npm packages are missing (no
+    server started, no fixture errors)."""
     missing = browser_missing()
     skip = pytest.mark.skip(reason=missing) if missing else None
     for item in items:

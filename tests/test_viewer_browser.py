@@ -81,6 +81,15 @@ def _wait_attached(base_url: str, sid: str, timeout: float = 30.0) -> dict:
     raise AssertionError(f"the viewer did not attach: {s}")
 
 
+def _wait_state(base_url: str, sid: str, ok, timeout: float = 60.0) -> dict:
+    """The session's state once ``ok(state)`` holds (a hang guard of ``timeout`` s)."""
+    deadline = time.monotonic() + timeout
+    while not ok(s := _state(base_url, sid)):
+        assert time.monotonic() < deadline, f"the session never got there: {json.dumps(s)}"
+        time.sleep(0.1)
+    return s
+
+
 def _settle_canvas(page) -> None:
     # Headless Chromium leaves viser's WebGL drawing buffer at 0×0 until the window
     # resizes once; a real browser resizes on load.
@@ -102,15 +111,19 @@ def test_viewer_shows_the_session_and_receives_scene_updates(base_url, browser):
         s1 = _wait_attached(base_url, sid)
         _settle_canvas(page)
         page.wait_for_function(
-            f"(name) => ({JS_NODE_POSITION})(name) !== null", arg="/lagrangelab/link2"
+            f"(name) => ({JS_NODE_POSITION})(name) !== null",
+            arg="/lagrangelab/link2",
+            timeout=60_000,
         )
         p1 = page.evaluate(JS_NODE_POSITION, "/lagrangelab/link2")
-        time.sleep(0.4)
-        p2 = page.evaluate(JS_NODE_POSITION, "/lagrangelab/link2")
-        s2 = _state(base_url, sid)
-        assert p1 != p2, "the browser's link 2 did not move"
+        # waits on what must happen, not on a fixed sleep (a loaded machine is only slower)
+        page.wait_for_function(
+            f"([name, p1]) => JSON.stringify(({JS_NODE_POSITION})(name)) !== JSON.stringify(p1)",
+            arg=["/lagrangelab/link2", p1],
+            timeout=60_000,
+        )  # the browser's link 2 moved
+        s2 = _wait_state(base_url, sid, lambda s: s["scene_updates"] > s1["scene_updates"] + 5)
         assert s2["t"] > s1["t"] and s2["q"] != s1["q"]
-        assert s2["scene_updates"] > s1["scene_updates"] + 5
 
         # pause on a pose, let the view settle, keep the picture
         r = httpx.patch(f"{base_url}/api/sessions/{sid}", json={"running": False, "reset": True})
@@ -148,13 +161,7 @@ def test_dragging_the_tip_sets_the_initial_state(base_url, browser):
             page.mouse.move(x - 8 * k, y + 10 * k)
             page.wait_for_timeout(60)
         page.mouse.up()
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline:
-            s = _state(base_url, sid)
-            if s["q0"] != [0.3, 0.6]:
-                break
-            time.sleep(0.1)
-        assert s["q0"] != [0.3, 0.6], f"the drag did not set q0: {json.dumps(s)}"
+        s = _wait_state(base_url, sid, lambda s: s["q0"] != [0.3, 0.6])  # the drag set q0
         assert s["qd0"] == [0.0, 0.0] and s["t"] < 0.5 and s["running"] is False
     finally:
         page.close()
