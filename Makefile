@@ -10,7 +10,7 @@ NPM    ?= npm
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 
-.PHONY: serve test lint jscheck bench clean
+.PHONY: serve test test-fast test-durations lint jscheck bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -39,8 +39,24 @@ lint: $(STAMP)
 jscheck: $(NPM_STAMP)
 	node_modules/.bin/tsc -p jsconfig.json
 
+# pytest-xdist: the browser tests in one group (one server, one Chromium), the rest spread
+# over the other workers. The derivations and kernels of the runs are kept in a folder of
+# their own (git-ignored); its keys hash the engine's code, so a change of mechanics/ or
+# numeric/ re-derives instead of loading an old entry.
+PYTEST_WORKERS ?= 2
+TEST_CACHE := $(CURDIR)/.cache/test-derivations
+PYTEST := LAGRANGELAB_TEST_RUN_CACHE=$(TEST_CACHE) $(BIN)/python -m pytest
+
 test: lint jscheck $(NPM_STAMP)
-	$(BIN)/python -m pytest
+	$(PYTEST) -n $(PYTEST_WORKERS) --dist loadgroup --durations=30
+
+# the part a developer runs while working: no browser, nothing marked slow (under a minute)
+test-fast: $(STAMP)
+	$(PYTEST) -n $(PYTEST_WORKERS) -m "not browser and not slow" -q
+
+# the 30 slowest tests, one process (no xdist), to see where the time goes
+test-durations: $(STAMP) $(NPM_STAMP)
+	$(PYTEST) -p no:xdist --durations=30 -q
 
 bench: $(STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[test,bench]"
@@ -50,4 +66,4 @@ bench: $(STAMP)
 	$(BIN)/python bench/sessions.py
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis node_modules
+	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .cache node_modules

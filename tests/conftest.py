@@ -1,6 +1,7 @@
-"""Shared fixtures: derivations are built once per test session, in a disk cache of this
-run alone (a stale cache from elsewhere can never hide a regression, and the app's servers
-in the browser tests reuse what the engine tests derived — the PUMA 560 once, not thrice)."""
+"""Shared fixtures: derivations are built once, in a disk cache of the test runs alone
+(keyed by the engine's code, so a stale entry can never hide a regression), shared by the
+workers of a parallel run and by the app's server of the browser tests — the PUMA 560 is
+derived once, not once per consumer."""
 
 from __future__ import annotations
 
@@ -17,10 +18,11 @@ from hypothesis import HealthCheck, settings
 import lagrangelab as ll
 from browsing import CHROMIUM, browser_missing
 
-# One fresh cache folder per run, for every derivation and compiled kernel of the run
-# (never the user's ~/.cache/lagrangelab, never a stale one). The controller of a parallel
-# run (pytest-xdist) makes it before it starts its workers, which inherit it: each system
-# is derived once per run, not once per worker.
+# One cache folder for every derivation and compiled kernel of the run, never the user's
+# ~/.cache/lagrangelab: the folder `make test` names (LAGRANGELAB_TEST_RUN_CACHE, kept
+# between runs: its keys hash the engine's code, so an edit re-derives), else a fresh one.
+# The controller of a parallel run (pytest-xdist) sets it before it starts its workers,
+# which inherit it: each system is derived once, not once per worker.
 os.environ.setdefault("LAGRANGELAB_TEST_RUN_CACHE", tempfile.mkdtemp(prefix="lagrangelab-cache-"))
 os.environ["LAGRANGELAB_CACHE"] = os.environ["LAGRANGELAB_TEST_RUN_CACHE"]
 
