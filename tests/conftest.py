@@ -1,6 +1,7 @@
-"""Shared fixtures: derivations are built once per test session, in a disk cache of this
-run alone (a stale cache from elsewhere can never hide a regression, and the app's servers
-in the browser tests reuse what the engine tests derived — the PUMA 560 once, not thrice)."""
+"""Shared fixtures: derivations are built once, in a disk cache of the test runs alone
+(keyed by the engine's code, so a stale entry can never hide a regression), shared by the
+workers of a parallel run and by the app's server of the browser tests — the PUMA 560 is
+derived once, not once per consumer."""
 
 from __future__ import annotations
 
@@ -10,15 +11,20 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator
-from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 import lagrangelab as ll
+from browsing import CHROMIUM, browser_missing
 
-# One fresh cache folder per run, for every derivation and compiled kernel of the run
-# (never the user's ~/.cache/lagrangelab, never a stale one).
-os.environ["LAGRANGELAB_CACHE"] = tempfile.mkdtemp(prefix="lagrangelab-cache-")
+# One cache folder for every derivation and compiled kernel of the run, never the user's
+# ~/.cache/lagrangelab: the folder `make test` names (LAGRANGELAB_TEST_RUN_CACHE, kept
+# between runs: its keys hash the engine's code, so an edit re-derives), else a fresh one.
+# The controller of a parallel run (pytest-xdist) sets it before it starts its workers,
+# which inherit it: each system is derived once, not once per worker.
+os.environ.setdefault("LAGRANGELAB_TEST_RUN_CACHE", tempfile.mkdtemp(prefix="lagrangelab-cache-"))
+os.environ["LAGRANGELAB_CACHE"] = os.environ["LAGRANGELAB_TEST_RUN_CACHE"]
 
 # Tests never write attempts into the user's database: one throw-away SQLite file per run.
 os.environ.setdefault(
@@ -26,7 +32,18 @@ os.environ.setdefault(
     f"sqlite:///{tempfile.mkdtemp(prefix='lagrangelab-attempts-')}/attempts.sqlite",
 )
 
-CHROMIUM = Path("/usr/bin/chromium")
+# Property tests never fail on a loaded machine's timing (no deadline) and, in CI, run the
+# same examples every time (derandomized: a failure there is reproducible, not a dice roll).
+settings.register_profile("dev", deadline=None)
+settings.register_profile(
+    "ci",
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
 CHROMIUM_ARGS = [
     "--no-sandbox",
     "--disable-gpu",
@@ -51,7 +68,7 @@ def derived():
     return get
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def base_url(tmp_path_factory) -> Iterator[str]:
     """The whole app served by uvicorn on a free loopback port, for the browser tests."""
     pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
@@ -76,12 +93,50 @@ def base_url(tmp_path_factory) -> Iterator[str]:
     sock.close()
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture(scope="session")
 def browser():
-    """Debian's Chromium driven by Playwright (never a downloaded browser)."""
+    """Debian's Chromium driven by Playwright (never a downloaded browser); without it, or
+    without Playwright or the npm packages, every test that asks for it skips."""
+    missing = browser_missing()
+    if missing:
+        pytest.skip(missing)
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         yield b
         b.close()
+
+
+# --- the browser tests: marked, and skipped loudly when the browser cannot run ------------
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Every test that drives the browser carries the ``browser`` mark (``-m "not browser"``
+    runs the rest), runs in the one xdist group that owns the server and Chromium, and
+    skips at collection when Chromium, Playwright or the npm packages are missing (no
+    server started, no fixture errors)."""
+    missing = browser_missing()
+    skip = pytest.mark.skip(reason=missing) if missing else None
+    for item in items:
+        if "browser" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.browser)
+            # one worker of a parallel run takes them all: one server and one Chromium
+            item.add_marker(pytest.mark.xdist_group("browser"))
+            if skip is not None:
+                item.add_marker(skip)
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
+    """One loud line when browser tests were skipped, saying why and how to run them."""
+    missing = browser_missing()
+    if not missing:
+        return
+    skipped = [r for r in terminalreporter.stats.get("skipped", []) if "browser" in r.keywords]
+    if skipped:
+        terminalreporter.write_line(
+            f"SKIPPED {len(skipped)} BROWSER TESTS: {missing}. "
+            "Install Debian's Chromium (`apt-get install chromium`; .ci/run does) to run them.",
+            yellow=True,
+            bold=True,
+        )
