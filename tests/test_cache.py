@@ -273,3 +273,30 @@ def test_puma_constants_use_the_one_cache(monkeypatch):
     assert pc.puma_constants(der) == "from the cache"
     [(kind, parts)] = calls
     assert kind is cache.PUMA_CONSTANTS and der.spec.fingerprint() in parts
+
+
+def test_processes_sharing_the_folder_build_an_entry_once(tmp_cache):
+    """Two processes asking for the same entry at once (the workers of a server or of a
+    parallel test run): one builds, the other waits for its lock and loads the entry."""
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent(
+        """
+        import sys, time
+        from lagrangelab.mechanics import cache
+        def build():
+            print("built", flush=True)
+            time.sleep(1.0)  # long enough for the other process to arrive and wait
+            return b"value"
+        assert cache.get_or_build(cache.EXPORTS, ("shared",), build, label="t") == b"value"
+        """
+    )
+    runs = [
+        subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+        for _ in range(2)
+    ]
+    outs = [r.communicate(timeout=120)[0] for r in runs]
+    assert all(r.returncode == 0 for r in runs), outs
+    assert sum(out.count("built") for out in outs) == 1, outs

@@ -126,7 +126,8 @@ def test_tampered_kernel_source_is_not_executed(tmp_cache, marker):
     der = ll.derive(ll.load_system("cartpole"))
     before = set(tmp_cache.rglob("*"))
     expected = ll.compile(der, backend="numpy").mass_matrix(q)
-    kernels = [p for p in set(tmp_cache.rglob("*")) - before if p.is_file() and p.suffix != ".so"]
+    new = set(tmp_cache.rglob("*")) - before
+    kernels = [p for p in new if p.is_file() and p.suffix not in (".so", ".lock")]
     kernels = [p for p in kernels if p.parent.name in ("kernels", "compiled")]
     assert kernels
     for path in kernels:

@@ -318,7 +318,8 @@ def get_or_build(
 
     ``deserialize`` gets authenticated bytes only; any exception it raises makes the entry
     a miss. A refused folder, a failing ``serialize`` or a full disk never stop the build:
-    the value is returned uncached. Concurrent calls for one entry in a process build once.
+    the value is returned uncached. Concurrent calls for one entry build it once, across
+    threads and across processes sharing the folder.
     """
     reason = refusal(kind)
     if reason is None:
@@ -338,8 +339,8 @@ def get_or_build(
         return found[0]
     with _BUILDING_GUARD:
         lock = _BUILDING.setdefault(path, threading.Lock())
-    with lock:
-        found = _load(kind, key, path, deserialize)  # built by the thread we waited for
+    with lock, _across_processes(path):
+        found = _load(kind, key, path, deserialize)  # built by whoever we waited for
         if found is not None:
             return found[0]
         value = build()
@@ -348,6 +349,31 @@ def get_or_build(
         except Exception as exc:  # a value that does not store is still a value
             _warn_once(f"cannot write cache entry {path}: {exc}")
         return value
+
+
+@contextlib.contextmanager
+def _across_processes(path: Path) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on ``<entry>.lock`` while one entry is built, so the
+    workers of a server (or of a parallel test run) that ask for the same derivation at
+    once build it once: the others wait, then load it. Locks are taken from the outer
+    artefact inwards (kernels, then their derivation) by every process, so they cannot
+    deadlock; a process that dies releases its lock. Without ``fcntl`` (Windows) each
+    process builds on its own, as before."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield
+        return
+    try:
+        fd = os.open(path.with_name(path.name + ".lock"), os.O_RDWR | os.O_CREAT, 0o600)
+    except OSError:  # a read-only cache folder: build without the lock
+        yield
+        return
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)  # closing releases the lock
 
 
 def _load(kind: Kind, key: bytes, path: Path, deserialize: Callable[[bytes], T]):
@@ -421,7 +447,7 @@ def clear() -> dict[str, int]:
             for f in folder.iterdir():
                 if f.is_file() or f.is_symlink():
                     f.unlink(missing_ok=True)
-                    n += 1
+                    n += not f.name.endswith(".lock")  # entries, not their build locks
         counts[name] = n
     for leftover in root.glob(".load-*"):  # a process killed while loading a library
         shutil.rmtree(leftover, ignore_errors=True)
