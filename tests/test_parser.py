@@ -2,15 +2,26 @@
 
 from __future__ import annotations
 
+import json
 import re
-import time
+import subprocess
+import sys
+import textwrap
 
 import pytest
 import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagrangelab.exercises.parser import MAX_LENGTH, ParseError, Parser, tokenize
+from lagrangelab.exercises.parser import (
+    MAX_EXPONENT,
+    MAX_LENGTH,
+    MAX_NUMBER_DIGITS,
+    MAX_POWER_OF_TEN,
+    ParseError,
+    Parser,
+    tokenize,
+)
 
 NAMES = [
     "q1",
@@ -138,6 +149,160 @@ def test_bounded_input():
         P.parse("(" * 200 + "q1" + ")" * 200)
 
 
+class TooMuchWork(Exception):
+    pass
+
+
+def calls(fn, *, limit: int) -> int:
+    """Run ``fn`` and count the function calls it makes (Python and C): a measure of work
+    that does not depend on the machine's load. Stops ``fn`` with :class:`TooMuchWork`
+    past ``limit``, so that an exponential search fails the test instead of hanging it."""
+    count = 0
+
+    def profile(frame, event, arg):
+        nonlocal count
+        if event in ("call", "c_call"):
+            count += 1
+            if count > limit:
+                raise TooMuchWork(f"more than {limit} calls")
+
+    sys.setprofile(profile)
+    try:
+        fn()
+    finally:
+        sys.setprofile(None)
+    return count
+
+
+def in_a_child(code: str, timeout: float = 120.0):
+    """Run ``code`` in a fresh interpreter and return what it prints as JSON. A hang guard
+    only: a literal like ``1e999999999`` spins inside one C call (building 10^999999999)
+    that no in-process limit can interrupt; the timeout is generous and nothing is timed."""
+    out = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        check=True,
+    )
+    return json.loads(out.stdout)
+
+
+TINY_BUT_HUGE = [
+    ("1e999999999", f"powers of ten are limited to ±{MAX_POWER_OF_TEN}"),
+    ("1E-999999999", f"powers of ten are limited to ±{MAX_POWER_OF_TEN}"),
+    ("2.5e+400", f"powers of ten are limited to ±{MAX_POWER_OF_TEN}"),
+    ("9^9^9^9", f"exponents are limited to ±{MAX_EXPONENT}"),
+    ("q1^1e9", f"exponents are limited to ±{MAX_EXPONENT}"),
+    ("((((((10^6)^3)^3)^3)^3)^3)^3", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
+    ("(1e300)^2", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
+    ("1e300 1e300", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
+    ("1e300/1e-300", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
+    ("(99^99)^99", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
+    ("(10^99 + 1)^5", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
+    ("9" * 41, "too many digits (at most 40)"),
+]
+
+
+def test_tiny_inputs_with_huge_numbers_are_refused_before_the_number_is_built():
+    """Each is refused with a message naming the limit; the child process is only there
+    so that a regression hangs no test run (10^999999999 cannot be interrupted)."""
+    results = in_a_child(
+        f"""
+        import json, sympy as sp
+        from lagrangelab.exercises.parser import Parser, ParseError
+        p = Parser({{"q1": sp.Symbol("q1")}})
+        out = []
+        for text in {[t for t, _ in TINY_BUT_HUGE]!r}:
+            try:
+                out.append(["parsed", str(p.parse(text))[:40]])
+            except ParseError as exc:
+                out.append([str(exc), exc.start, exc.end])
+        print(json.dumps(out))
+        """
+    )
+    for (text, limit), (message, *span) in zip(TINY_BUT_HUGE, results, strict=True):
+        assert limit in message, (text, message)
+        assert span[0] is not None and 0 <= span[0] < span[1] <= len(text), (text, span)
+
+
+def test_numbers_below_the_limits_are_exact():
+    assert P.parse("1e300") == sp.Integer(10) ** 300
+    assert P.parse("2.5e-3") == sp.Rational(1, 400)
+    assert P.parse("(((10^6)^3)^3)^3") == sp.Integer(10) ** 162  # 163 digits: allowed
+    assert P.parse("2^100") == sp.Integer(2) ** 100
+    assert P.parse("q1^1e2") == S["q1"] ** 100
+
+
+def test_splitting_run_together_names_takes_linear_work():
+    """``aaa…ab`` with the names a, aa, … a×30: a search of all ways to split it takes
+    ~2^39 steps (seconds already at 30 names); the dynamic program ~len × names."""
+    names = {"a" * k: sp.Symbol("a" * k) for k in range(1, 31)}
+    p = Parser(names)
+
+    def parse():
+        with pytest.raises(ParseError, match="unknown name"):
+            p.parse("a" * 39 + "b")
+
+    assert calls(parse, limit=200_000) < 200_000
+    # still the unique split when there is one, and none when there are several
+    x, xy, y = sp.symbols("x xy y")
+    assert Parser({"xy": xy, "z": sp.Symbol("z")}).parse("xyz") == xy * sp.Symbol("z")
+    with pytest.raises(ParseError, match="unknown name 'xyz'"):
+        Parser({"x": x, "xy": xy, "y": y, "yz": sp.Symbol("yz"), "z": sp.Symbol("z")}).parse("xyz")
+
+
+@pytest.mark.parametrize(
+    ("text", "bad"),
+    [
+        ("m1 + foo", "foo"),
+        ("m1 + l_{x7}", "l_{x7}"),
+        ("ẋ + q1", "ẋ"),  # a precomposed letter is two characters inside the parser
+        ("q̇1 + ℓ1 + θ̇ + zz", "zz"),
+        ("m1 + (q1", ""),
+        ("m1 # q1", "#"),
+        ("q1^1e9", "^1e9"),
+        ("1e999999999 + q1", "1e999999999"),
+    ],
+)
+def test_errors_carry_the_span_of_the_text_as_typed(text, bad):
+    with pytest.raises(ParseError) as e:
+        P.parse(text)
+    start, end = e.value.start, e.value.end
+    assert text[start:end] == bad, (text, start, end, str(e.value))
+    assert e.value.column == start + 1 and e.value.span == {"start": start, "end": end}
+
+
+def test_spans_after_a_precomposed_dotted_letter_are_in_the_typed_text():
+    x, xd = sp.symbols("x x_dot")
+    text = "ẋ ẋ + x zz"  # each ẋ is read as x + a combining dot: one more character
+    with pytest.raises(ParseError) as e:
+        Parser({"x": x, "x_dot": xd}).parse(text)
+    assert text[e.value.start : e.value.end] == "zz"
+
+
+def test_a_quantity_may_stand_alone_on_one_side_of_an_equation():
+    """The name of what an exercise asks for (``F``) is allowed as one side of ``=`` and
+    nowhere else: ``F = m (h_ddot + g)`` is an answer, ``F`` inside a formula is unknown."""
+    F, m, g, hdd = sp.symbols("F m g h_ddot")
+    p = Parser({"m": m, "g": g, "h_ddot": hdd}, quantities={"F": F})
+    eq = p.parse("F = m(h_ddot + g)")
+    assert isinstance(eq, sp.Eq) and eq.lhs == F and same(eq.rhs, m * (hdd + g))
+    assert p.parse("m g = F").rhs == F
+    for text, message in [
+        ("F", "unknown name 'F'"),
+        ("F + m = g", "may only stand alone"),
+        ("2 F = m g", "may only stand alone"),
+        ("m = F m g", "may only stand alone"),
+    ]:
+        with pytest.raises(ParseError, match=message):
+            p.parse(text)
+    th, thdd = sp.symbols("theta theta_ddot")
+    p = Parser({"theta": th}, quantities={"theta_ddot": thdd})
+    assert p.parse(r"\ddot{\theta} = sin(theta)").lhs == thdd
+    assert p.parse("θ̈ = sin(theta)").lhs == thdd
+
+
 def test_error_names_the_column():
     with pytest.raises(ParseError) as e:
         P.parse("m1 + foo")
@@ -253,13 +418,15 @@ def test_hostile_inputs_are_refused_without_side_effects(text, tmp_path):
 
 @settings(max_examples=300, deadline=None)
 @given(st.text(alphabet=st.characters(codec="utf-8"), max_size=300))
-def test_any_text_parses_or_gives_a_parse_error_quickly(text):
-    start = time.perf_counter()
-    try:
-        P.parse(text)
-    except ParseError:
-        pass
-    assert time.perf_counter() - start < 0.5
+def test_any_text_parses_or_gives_a_parse_error_with_bounded_work(text):
+    # 300 characters of the worst shape measured ("q1+" × 100) take ~2·10^5 calls
+    def parse():
+        try:
+            P.parse(text)
+        except ParseError:
+            pass
+
+    assert calls(parse, limit=2_000_000) <= 2_000_000
 
 
 @settings(max_examples=200, deadline=None)
