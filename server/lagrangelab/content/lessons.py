@@ -57,7 +57,7 @@ from markdown_it.token import Token
 from mdit_py_plugins.dollarmath import dollarmath_plugin
 
 from ..exercises.checker import Checker, FeedbackRule
-from ..exercises.grading import GradeJob, grade, latex_of_answer
+from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
 from ..exercises.parser import ParseError, Parser
 from ..mechanics.lagrange import Derivation
 from ..mechanics.spec import SystemSpec
@@ -179,6 +179,7 @@ class Exercise:
     solution: str = ""  # HTML
     rules: tuple[FeedbackRule, ...] = ()  # messages: plain text with $…$ math, like feedback
     state: tuple[str, ...] = ()  # q, q̇, q̈, u: an equation may be rescaled by anything else
+    quantities: tuple[str, ...] = ()  # what the prompt asks for by name: "F = …" answers
     tests: tuple[TestAnswer, ...] = ()
     path: str = ""
     line: int = 0
@@ -194,6 +195,7 @@ class Exercise:
             self.latex_names,
             seed=0,
             state=self.state,
+            quantities=self.quantities,
         )
 
     def run_tests(self) -> list[str]:
@@ -731,6 +733,11 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
         solution=_markdown(str(data.get("solution", ""))),
         rules=tuple(rules),
         state=tuple(n for n in x.state if n in ranges),
+        quantities=asked_quantities(
+            str(data["prompt"]),
+            {n: sp.Symbol(n) for n in {**x.ranges, **ranges}},
+            expected,
+        ),
         tests=tuple(tests),
         path=str(path),
         line=first,
@@ -760,15 +767,15 @@ def _convention_rules(x: _Expressions, answer: str, ranges) -> list[FeedbackRule
 _REPHRASE = (
     ("Off by a constant factor: your answer", "the printed formula"),
     ("Check the sign: your answer is", "the printed formula is"),
-    ("Almost: one term is missing", "the printed formula lacks one term"),
-    ("Almost: one term is there twice", "the printed formula has one term twice"),
+    ("Almost: the term", "in the printed formula the term"),
+    ("Check the indices: you wrote", "the printed formula has"),
     ("These entries are not right", "these entries differ"),
-    ("Almost: one term has the wrong sign", "one term of the printed formula has the wrong sign"),
     (
         "Your matrix is the transpose of the expected one",
         "the printed matrix is the transpose of the derived one",
     ),
     ("Your answer", "the printed formula"),
+    ("yours is", "the printed one is"),
     ("yours", "the printed one"),
     ("The expected answer", "the derived one"),
     ("the expected one", "the derived one"),

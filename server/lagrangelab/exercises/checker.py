@@ -3,13 +3,20 @@
 An answer is compared with the expected expression by evaluating both at random points of
 the declared sampling ranges (never by simplifying: a correct answer in another form must
 pass, and ``simplify`` can change form without deciding equality). Before saying "wrong",
-the checker tries the diagnoses a tutor would: a sign error, a constant factor (a missing
-½ or 2), a single missing or extra term of the expected sum or one term with the wrong
-sign, a transposed matrix, the answer of another quantity (``feedback`` rules given by the
-instructor, with partial score — checked first).
+the checker tries the diagnoses a tutor would, and names what is wrong: a sign error, a
+constant factor (a missing ½ or 2), a decimal that is close but rounded, a wrong index
+(``q1`` where ``q2`` belongs), the one term of the expected sum that is missing, there
+twice, of the wrong sign or with the wrong factor (and which term), a transposed matrix,
+the entries of a vector that are wrong and what is wrong with each, the answer of another
+quantity (``feedback`` rules given by the instructor, with partial score — checked first).
 
 Equations compare ``lhs − rhs`` up to a non-zero constant factor (``m a = F`` equals
-``F − m a = 0``); vectors and matrices entry by entry.
+``F − m a = 0``); vectors and matrices entry by entry. When an exercise asks for a
+quantity by name (its ``quantities``: ``F``, ``theta_ddot``), an answer ``F = …`` is
+checked as its right-hand side.
+
+Feedback is plain text whose math is always between single dollars (``$q_{1}$``), so the
+page renders each fragment with KaTeX (``content.lessons.feedback_html`` marks them).
 
 >>> import sympy as sp
 >>> m, v = sp.symbols("m v")
@@ -18,12 +25,15 @@ Equations compare ``lhs − rhs`` up to a non-zero constant factor (``m a = F`` 
 True
 >>> c.check("m v^2", m * v**2 / 2).message
 'Off by a constant factor: your answer is $2$ times the expected one.'
+>>> c.check("m v^2 / 2", m * v**2 / 2 + m * v).message
+'Almost: the term $m v$ is missing.'
 """
 
 from __future__ import annotations
 
 import random
-from collections.abc import Mapping, Sequence
+import re
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -34,6 +44,13 @@ __all__ = ["Checker", "FeedbackRule", "Verdict"]
 
 SAMPLES = 12
 RTOL = 1e-9
+ROUNDED = 1e-3
+"""A pure number within this relative error (but not within the tolerance) is "close,
+but rounded" (3.1416 for π), not "off by a factor 3927/3125"."""
+MAX_TERMS = 30
+"""The term diagnoses look at expected sums of 2 to this many terms."""
+MAX_INDEX_TRIES = 300
+"""Substitutions the wrong-index diagnosis tries at most (each costs one evaluation)."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +71,17 @@ class Verdict:
     parsed: sp.Basic | None = field(default=None, compare=False)
 
 
+@dataclass(frozen=True)
+class Finding:
+    """What a diagnosis found, said two ways: ``sentence`` about the whole answer ("Check
+    the sign: …"), ``clause`` about one entry of a vector ("has the wrong sign")."""
+
+    diagnosis: str
+    score: float
+    sentence: str
+    clause: str
+
+
 class Checker:
     """Check answers over the symbols ``ranges = {name: (low, high)}`` (sampling ranges)."""
 
@@ -64,12 +92,19 @@ class Checker:
         seed: int = 0,
         state: Sequence[str] | None = None,
         latex_names: Mapping[str, str] | None = None,
+        quantities: Sequence[str] = (),
+        tolerance: float | None = None,
     ):
         self.symbols = {name: sp.Symbol(name) for name in ranges}
         # symbol name → its LaTeX, for the names in the feedback
         self.latex_names = {sp.Symbol(k): v for k, v in (latex_names or {}).items()}
         self.ranges = dict(ranges)
-        self.parser = Parser(self.symbols)
+        # what the exercise asks for, by name: ``F = …`` is an answer ``…`` (see compare)
+        self.quantities = {sp.Symbol(n) for n in quantities}
+        self.parser = Parser(self.symbols, quantities={q.name: q for q in self.quantities})
+        # the relative tolerance of a numeric comparison: 1e-9 (exact up to rounding of
+        # the evaluation), or the exercise's own when it accepts rounded values
+        self.rtol = max(RTOL, float(tolerance or 0.0))
         rng = random.Random(seed)
         self.points = [
             {self.symbols[n]: sp.Float(rng.uniform(lo, hi), 20) for n, (lo, hi) in ranges.items()}
@@ -100,10 +135,9 @@ class Checker:
             out.append(v)
         return out
 
-    @staticmethod
-    def _close(a: list[complex], b: list[complex]) -> bool:
+    def _close(self, a: list[complex], b: list[complex]) -> bool:
         scale = max([1e-12, *(abs(x) for x in a), *(abs(x) for x in b)])
-        return all(abs(x - y) <= RTOL * scale for x, y in zip(a, b, strict=True))
+        return all(abs(x - y) <= self.rtol * scale for x, y in zip(a, b, strict=True))
 
     def _ratio(self, a: list[complex], b: list[complex]) -> complex | None:
         """The constant c with a = c·b at every point, if there is one."""
@@ -131,6 +165,15 @@ class Checker:
         return self.compare(answer, expected, rules=rules)
 
     def compare(self, answer, expected, *, rules: Sequence[FeedbackRule] = ()) -> Verdict:
+        parsed = answer
+        if _kind(expected) == "expression" and isinstance(answer, sp.Eq):
+            # "Which force F …?" answered ``F = m (h_ddot + g)``: the value is the other side
+            value = self._asked(answer, expected)
+            if value is not None:
+                verdict = self.compare(value, expected, rules=rules)
+                return Verdict(
+                    verdict.correct, verdict.score, verdict.message, verdict.diagnosis, parsed
+                )
         kind_a, kind_e = _kind(answer), _kind(expected)
         if kind_a != kind_e:
             return Verdict(
@@ -152,6 +195,7 @@ class Checker:
                 for c in range(E.cols)
                 if not self._equal(A[r, c], E[r, c])
             ]
+
             if not wrong:
                 return Verdict(True, 1.0, "Correct.", "", answer)
             for rule in rules:  # the instructor's anticipated mistakes come first
@@ -168,10 +212,13 @@ class Checker:
                     "transpose",
                     answer,
                 )
-            where = ", ".join(f"({r + 1}, {c + 1})" for r, c in wrong[:6])
             score = 1.0 - len(wrong) / (E.rows * E.cols)
             return Verdict(
-                False, round(score, 3), f"These entries are not right: {where}.", "entries", answer
+                False,
+                round(score, 3),
+                f"These entries are not right: {self._entries(A, E, wrong, E.cols == 1)}.",
+                "entries",
+                answer,
             )
         if kind_e == "equation":
             a = answer.lhs - answer.rhs
@@ -182,6 +229,26 @@ class Checker:
         if self._equal(answer, expected):
             return Verdict(True, 1.0, "Correct.", "", answer)
         return self._diagnose(answer, expected, answer, rules)
+
+    def _asked(self, answer: sp.Eq, expected) -> sp.Basic | None:
+        """The side of ``Q = value`` (or ``value = Q``) that is not the asked quantity Q."""
+        for side, other in ((answer.lhs, answer.rhs), (answer.rhs, answer.lhs)):
+            if side in self.quantities and side not in expected.free_symbols:
+                if not isinstance(other, sp.MatrixBase):
+                    return other
+        return None
+
+    def _entries(self, A, E, wrong, vector: bool) -> str:
+        """The wrong entries, each with what is wrong with it ("(2, 1) has the wrong
+        sign"); an entry without a specific finding is only named."""
+        parts = []
+        for r, c in wrong[:6]:
+            where = f"entry {r + 1}" if vector else f"({r + 1}, {c + 1})"
+            finding = self._find(A[r, c], E[r, c])
+            parts.append(f"{where} {finding.clause}" if finding is not None else where)
+        if len(wrong) > 6:
+            parts.append(f"and {len(wrong) - 6} more")
+        return "; ".join(parts) if any(" " in p for p in parts[:6]) else ", ".join(parts)
 
     def _proportional(self, a, e) -> bool:
         """a = k·e with k ≠ 0 independent of the state (when the state is declared), else
@@ -234,80 +301,209 @@ class Checker:
                 target = target.lhs - target.rhs
             if same(a, target):
                 return Verdict(False, rule.score, rule.message, "rule", answer)
+        finding = self._find(a, e, equation=equation)
+        if finding is not None:
+            return Verdict(False, finding.score, finding.sentence, finding.diagnosis, answer)
+        return Verdict(False, 0.0, "Not right yet.", "wrong", answer)
+
+    def _find(self, a, e, *, equation: bool = False) -> Finding | None:
+        """The first diagnosis that fits a wrong answer ``a`` for ``e`` (in the order of
+        the table in docs/authoring.md §7), or None."""
+        same = self._proportional if equation else self._equal
+        index = self._index_slip(a, e, same)
+        if index is not None:
+            wrong, right = (self._tex(s) for s in index)
+            return Finding(
+                "index",
+                0.0,
+                f"Check the indices: you wrote ${wrong}$ where ${right}$ belongs.",
+                f"has ${wrong}$ where ${right}$ belongs",
+            )
         extra = set(a.free_symbols) - set(e.free_symbols)
         if extra:
             names = self._names(extra)
-            return Verdict(
-                False,
+            return Finding(
+                "symbols",
                 0.0,
                 f"Your answer depends on {names}, the expected one does not.",
-                "symbols",
-                answer,
+                f"depends on {names}, the expected one does not",
             )
         missing = set(e.free_symbols) - set(a.free_symbols)
         va, ve = self._values(a), self._values(e)
         if va is None or ve is None:
-            return Verdict(
-                False,
+            return Finding(
+                "undefined",
                 0.0,
                 "Your answer cannot be evaluated in the allowed "
                 "ranges (division by zero or an undefined value).",
-                "undefined",
-                answer,
+                "cannot be evaluated in the allowed ranges",
             )
         c = self._ratio(va, ve)
         if c is not None and not equation:
             if abs(c + 1) < 1e-9:
-                return Verdict(
-                    False,
+                return Finding(
+                    "sign",
                     0.0,
                     "Check the sign: your answer is the negative of the expected one.",
-                    "sign",
-                    answer,
+                    "has the wrong sign",
+                )
+            if abs(c - 1) < ROUNDED and not a.free_symbols:
+                return Finding(
+                    "rounded",
+                    0.0,
+                    "Close, but rounded: give the exact value "
+                    "(with pi, sqrt(…) or fractions, not decimals).",
+                    "is close, but rounded: give the exact value",
+                )
+            if abs(c - 1) < ROUNDED:  # 3.1416 sqrt(l/g) for pi sqrt(l/g)
+                return Finding(
+                    "rounded",
+                    0.0,
+                    "Close, but not exact: a number in your answer is rounded "
+                    "(write pi, sqrt(…) or fractions, not decimals).",
+                    "is close, but a number in it is rounded",
                 )
             if abs(c.imag) < 1e-12 and 1e-6 < abs(c.real) < 1e6:
                 factor = sp.latex(sp.nsimplify(round(c.real, 9), rational=True))
-                return Verdict(
-                    False,
+                return Finding(
+                    "factor",
                     0.0,
                     f"Off by a constant factor: your answer is ${factor}$ times the expected one.",
-                    "factor",
-                    answer,
+                    f"is ${factor}$ times the expected one",
                 )
-        terms = sp.Add.make_args(sp.expand(e))
-        if 1 < len(terms) <= 30:
-            for t in terms:  # one term of the expected sum missing, one too many, one flipped
-                if same(a, e - t):
-                    return Verdict(
-                        False, 0.5, "Almost: one term is missing.", "missing-term", answer
-                    )
-                if same(a, e + t):
-                    return Verdict(
-                        False, 0.5, "Almost: one term is there twice.", "extra-term", answer
-                    )
-                if same(a, e - 2 * t):
-                    return Verdict(
-                        False,
-                        0.5,
-                        "Almost: one term has the wrong sign.",
-                        "term-sign",
-                        answer,
-                    )
+        term = self._term_slip(a, e, va, ve, same, equation=equation)
+        if term is not None:
+            return term
         if missing:
             names = self._names(missing)
-            return Verdict(
-                False,
+            return Finding(
+                "symbols",
                 0.0,
                 f"The expected answer depends on {names}; yours does not.",
-                "symbols",
-                answer,
+                f"does not depend on {names}, the expected one does",
             )
-        return Verdict(False, 0.0, "Not right yet.", "wrong", answer)
+        return None
+
+    def _term_slip(self, a, e, va, ve, same, *, equation: bool) -> Finding | None:
+        """One term ``t`` of the expected sum is wrong: ``a = e + r·t``. For an
+        expression ``r`` is read off the values (r = −1: missing, +1: there twice, −2: the
+        wrong sign, else the factor 1 + r on it); an equation, whose scale is free, is
+        tried for the first three only."""
+        terms = sp.Add.make_args(sp.expand(e))
+        if not 1 < len(terms) <= MAX_TERMS:
+            return None
+        diff = [x - y for x, y in zip(va, ve, strict=True)]
+        for t in terms:
+            if equation:
+                r = next((r for r in (-1, 1, -2) if same(a, e + r * t)), None)
+            else:
+                vt = self._values(t)
+                ratio = self._ratio(diff, vt) if vt is not None else None
+                r = None
+                if ratio is not None and abs(ratio.imag) < 1e-9:
+                    k = sp.nsimplify(round(1 + ratio.real, 9), rational=True)
+                    # a factor a student writes (½, 2, 3/2), not a numeric accident
+                    if (
+                        isinstance(k, sp.Rational)
+                        and k != 1
+                        and k.q <= 12
+                        and abs(k.p) <= 24
+                        and self._equal(a, e + (k - 1) * t)
+                    ):
+                        r = k - 1
+            if r is None:
+                continue
+            # in an equation a term may sit on either side: name it without its sign
+            shown = -t if equation and t.could_extract_minus_sign() else t
+            name = f"${self._tex(shown)}$"
+            if r == -1:
+                return Finding(
+                    "missing-term",
+                    0.5,
+                    f"Almost: the term {name} is missing.",
+                    f"lacks the term {name}",
+                )
+            if r == 1:
+                return Finding(
+                    "extra-term",
+                    0.5,
+                    f"Almost: the term {name} is there twice.",
+                    f"has the term {name} twice",
+                )
+            if r == -2:
+                return Finding(
+                    "term-sign",
+                    0.5,
+                    f"Almost: the term {name} has the wrong sign.",
+                    f"has the term {name} with the wrong sign",
+                )
+            factor = sp.latex(r + 1)
+            return Finding(
+                "term-factor",
+                0.5,
+                f"Almost: the term {name} has the wrong factor: yours is ${factor}$ times it.",
+                f"has the term {name} with the wrong factor (${factor}$ times it)",
+            )
+        return None
+
+    def _index_slip(self, a, e, same) -> tuple[sp.Symbol, sp.Symbol] | None:
+        """``(wrong, right)`` when the answer is right with one symbol replaced by a
+        sibling that differs only in its index (``q1`` for ``q2``, ``lc1`` for ``lc2``,
+        ``q1_dot`` for ``q2_dot``): everywhere, or in one term of the answer."""
+        # one sample point first (and its twin, for an equation's state-free factor):
+        # most candidates fail there, and the full comparison is 12 or 24 evaluations
+        probe = [self.points[0], self.twins[0]] if same == self._proportional else self.points[:1]
+        ve = self._values(e, probe)
+        if ve is None:
+            return None
+        for n, (candidate, slip) in enumerate(self._index_candidates(a)):
+            if n >= MAX_INDEX_TRIES:
+                break
+            vc = self._values(candidate, probe)
+            if vc is None:
+                continue
+            if same == self._proportional:
+                if abs(ve[0]) < 1e-12 or abs(ve[-1]) < 1e-12:
+                    continue
+                k1, k2 = vc[0] / ve[0], vc[-1] / ve[-1]
+                if abs(k1) < 1e-12 or abs(k1 - k2) > 1e-7 * max(abs(k1), abs(k2)):
+                    continue
+            elif not self._close(vc, ve):
+                continue
+            if same(candidate, e):
+                return slip
+        return None
+
+    def _index_candidates(self, a) -> Iterator[tuple[sp.Basic, tuple[sp.Symbol, sp.Symbol]]]:
+        siblings = _siblings(self.symbols.values())
+        used = sorted((s for s in a.free_symbols if siblings.get(s)), key=str)
+        for s in used:  # the slip everywhere: m2 lc1^2 + I2 for m2 lc2^2 + I2
+            for other in siblings[s]:
+                yield a.xreplace({s: other}), (s, other)
+        terms = sp.Add.make_args(sp.expand(a))
+        if 1 < len(terms) <= MAX_TERMS:  # in one term only: lc1 in link 2's term of d11
+            for t in terms:
+                for s in sorted((s for s in t.free_symbols if siblings.get(s)), key=str):
+                    for other in siblings[s]:
+                        yield a - t + t.xreplace({s: other}), (s, other)
+
+    def _tex(self, e) -> str:
+        return sp.latex(e, symbol_names=self.latex_names)
 
     def _names(self, symbols) -> str:
         """Symbols as inline math for the feedback ("$m_{2}$, $\\dot{q}_{1}$")."""
         ordered = sorted(symbols, key=str)
         return ", ".join(f"${sp.latex(s, symbol_names=self.latex_names)}$" for s in ordered)
+
+
+def _siblings(symbols) -> dict[sp.Symbol, list[sp.Symbol]]:
+    """Symbols whose names differ only in their digits: ``q1`` → [``q2``], ``lc1`` →
+    [``lc2``] (``q1_dot`` and ``q2_dot`` too; ``l1`` and ``lc1`` are not siblings)."""
+    groups: dict[str, list[sp.Symbol]] = {}
+    for s in symbols:
+        if re.search(r"\d", s.name):
+            groups.setdefault(re.sub(r"\d+", "#", s.name), []).append(s)
+    return {s: [o for o in g if o != s] for g in groups.values() for s in g}
 
 
 def _kind(x) -> str:

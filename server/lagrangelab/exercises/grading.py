@@ -7,7 +7,10 @@ answer with the safe parser, compares it with :class:`~.checker.Checker` and ret
 reply of ``POST /api/exercises/{id}/check``:
 
     {status: "correct" | "incorrect" | "invalid", score, feedback, interpreted_latex,
-     diagnosis}
+     diagnosis, error_span}
+
+``error_span`` is ``{start, end}`` when the answer could not be read: the offending part of
+the text as typed (``answer[start:end]``, offsets in characters), or None.
 
 :func:`interpret` only parses (the "we read your answer as …" line); :func:`grade_authoring`
 checks an :class:`AuthoringJob`, whose expected answer is untrusted text too
@@ -25,6 +28,7 @@ checks an :class:`AuthoringJob`, whose expected answer is untrusted text too
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -37,6 +41,7 @@ from .parser import ParseError, Parser
 __all__ = [
     "AuthoringJob",
     "GradeJob",
+    "asked_quantities",
     "grade",
     "grade_authoring",
     "interpret",
@@ -63,6 +68,11 @@ class GradeJob:
     seed: int = 0
     state: tuple[str, ...] = ()
     """Names of q, q̇, q̈ and the inputs: equations may differ by a factor free of them."""
+    quantities: tuple[str, ...] = ()
+    """Names of what the exercise asks for (``F``, ``theta_ddot``): ``F = …`` answers
+    ``…`` (see :func:`asked_quantities`)."""
+    tolerance: float | None = None
+    """A relative tolerance that accepts rounded numbers, if the exercise declares one."""
 
 
 def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
@@ -75,19 +85,69 @@ def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
     return sp.latex(value, symbol_names=names)
 
 
+def asked_quantities(
+    prompt: str, symbols: Mapping[str, sp.Symbol], expected: Any
+) -> tuple[str, ...]:
+    r"""The quantities a prompt asks for by name: its ``$…$`` fragments that are one symbol
+    (read by the safe parser over ``symbols``) on which the expected answer does not
+    depend. "Which force $F$ …?" with the answer ``m (h_ddot + g)`` asks for ``F``, so
+    ``F = m (h_ddot + g)`` is an answer; a prompt that names no such symbol asks for none.
+    Only an expression can be asked for this way (an equation is already one).
+
+    >>> F, m, g, hdd = sp.symbols("F m g h_ddot")
+    >>> names = {"F": F, "m": m, "g": g, "h_ddot": hdd}
+    >>> asked_quantities(r"Which force $F$ gives $\ddot h$? ($m$, $g$ known)", names, m * (hdd + g))
+    ('F',)
+    """
+    if isinstance(expected, sp.Eq | sp.MatrixBase):
+        return ()
+    parser = Parser(symbols)
+    found: list[str] = []
+    for fragment in re.findall(r"\$([^$]{1,80})\$", prompt):
+        try:
+            value = parser.parse(fragment)
+        except ParseError:
+            continue  # prose math such as $\partial L/\partial	heta$: not a name
+        if isinstance(value, sp.Symbol) and value not in expected.free_symbols:
+            if value.name not in found:
+                found.append(value.name)
+    return tuple(found)
+
+
+def _invalid(feedback: str, diagnosis: str, exc: ParseError | None = None) -> dict[str, Any]:
+    return {
+        "status": "invalid",
+        "score": 0.0,
+        "feedback": feedback,
+        "interpreted_latex": None,
+        "diagnosis": diagnosis,
+        "error_span": exc.span if exc is not None else None,
+    }
+
+
 def grade(job: GradeJob) -> dict[str, Any]:
-    """Parse and check ``job.answer``; the reply of the check endpoint (see module doc)."""
-    checker = Checker(job.ranges, seed=job.seed, state=job.state, latex_names=job.latex_names)
+    """Parse and check ``job.answer``; the reply of the check endpoint (see module doc).
+
+    >>> F, m, g, hdd = sp.symbols("F m g h_ddot")
+    >>> ranges = {"m": (0.5, 2.0), "g": (9.0, 10.0), "h_ddot": (-3.0, 3.0)}
+    >>> job = GradeJob("F = m (h_ddot + g)", m * (hdd + g), ranges, quantities=("F",))
+    >>> grade(job)["status"]
+    'correct'
+    >>> grade(GradeJob("m (h_ddot + g", m * (hdd + g), ranges))["error_span"]
+    {'start': 13, 'end': 13}
+    """
+    checker = Checker(
+        job.ranges,
+        seed=job.seed,
+        state=job.state,
+        latex_names=job.latex_names,
+        quantities=job.quantities,
+        tolerance=job.tolerance,
+    )
     try:
         parsed = checker.parser.parse(job.answer)
     except ParseError as exc:
-        return {
-            "status": "invalid",
-            "score": 0.0,
-            "feedback": f"I could not read your answer: {exc}",
-            "interpreted_latex": None,
-            "diagnosis": "parse",
-        }
+        return _invalid(f"I could not read your answer: {exc}", "parse", exc)
     verdict = checker.compare(parsed, job.expected, rules=job.rules)
     return {
         "status": "correct" if verdict.correct else "incorrect",
@@ -95,11 +155,13 @@ def grade(job: GradeJob) -> dict[str, Any]:
         "feedback": verdict.message,
         "interpreted_latex": latex_of_answer(parsed, job.latex_names),
         "diagnosis": verdict.diagnosis,
+        "error_span": None,
     }
 
 
 def interpret(job: GradeJob) -> dict[str, Any]:
-    r"""Only parse ``job.answer``: ``{ok, latex}``, or ``{ok: false, error, column}``.
+    r"""Only parse ``job.answer``: ``{ok, latex}``, or ``{ok: false, error, column,
+    error_span}`` (``error_span``: ``{start, end}`` offsets into the answer, see above).
 
     >>> import sympy as sp
     >>> job = GradeJob("m v^2/2", sp.Integer(0), {"m": (1.0, 2.0), "v": (-1.0, 1.0)})
@@ -108,11 +170,12 @@ def interpret(job: GradeJob) -> dict[str, Any]:
     >>> interpret(GradeJob("m v^", sp.Integer(0), {"m": (1.0, 2.0), "v": (-1.0, 1.0)}))["column"]
     5
     """
-    parser = Parser({name: sp.Symbol(name) for name in job.ranges})
+    quantities = {name: sp.Symbol(name) for name in job.quantities}
+    parser = Parser({name: sp.Symbol(name) for name in job.ranges}, quantities=quantities)
     try:
         parsed = parser.parse(job.answer)
     except ParseError as exc:
-        return {"ok": False, "error": str(exc), "column": exc.column}
+        return {"ok": False, "error": str(exc), "column": exc.column, "error_span": exc.span}
     return {"ok": True, "latex": latex_of_answer(parsed, job.latex_names)}
 
 
@@ -163,12 +226,7 @@ def grade_authoring(job: AuthoringJob) -> dict[str, Any]:
     try:
         expected = parser.parse(job.expected)
     except ParseError as exc:
-        return {
-            "status": "invalid",
-            "score": 0.0,
-            "feedback": f"The expected answer could not be read: {exc}",
-            "interpreted_latex": None,
-            "diagnosis": "expected",
-        }
+        # the span is in the expected text, not in the answer: the page must not mark it
+        return _invalid(f"The expected answer could not be read: {exc}", "expected")
     names = {name: latex_name(name) for name in job.ranges}
     return grade(GradeJob(job.answer, expected, job.ranges, (), job.format, names, job.seed))

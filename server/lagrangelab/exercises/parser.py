@@ -167,7 +167,10 @@ class ParseError(ValueError):
         self.message, self.allowed = message, allowed
         self.column = column
         self.start = None if column is None else column - 1
-        self.end = None if column is None else max(end if end is not None else column, column)
+        if self.start is None:
+            self.end = None
+        else:  # one character when no end is given (the column's own)
+            self.end = self.start + 1 if end is None else max(end, self.start)
         super().__init__(self._text())
 
     def _text(self) -> str:
