@@ -104,6 +104,7 @@ def test_a_correct_answer(client, app):
         "feedback_html": "Correct.",
         "interpreted_latex": r"g l m \cos{\left(\theta \right)}",
         "diagnosis": "",
+        "error_span": None,
     }
 
 
@@ -148,6 +149,7 @@ def test_an_unreadable_answer_says_where(client):
         "latex": None,
         "error": "unexpected character '$' at column 7",
         "column": 7,
+        "error_span": {"start": 6, "end": 7},
     }
     r = client.post("/api/exercises/pend-v/interpret", json={"answer": "m g l cos(theta)"})
     assert r.json()["ok"] is True and r.json()["latex"] == r"g l m \cos{\left(\theta \right)}"
@@ -200,6 +202,51 @@ def test_a_real_course_exercise(tmp_path, monkeypatch):
         r = check(c, "pend-t", "m l^2 theta_dot^2")
         assert r.json()["diagnosis"] == "factor", r.text
         assert check(c, "pend-x", "m").status_code == 404
+
+
+def test_parse_errors_carry_the_span_of_the_answer_as_typed(client):
+    """``error_span`` marks ``answer[start:end]`` for the page, in the text as sent."""
+    for answer, bad in [
+        ("m g l cos(thet)", "thet"),
+        ("m g l cos(theta", ""),  # something is missing at the end
+        ("m g 1e999999999", "1e999999999"),
+        ("m g l ∂", "∂"),
+    ]:
+        body = check(client, "pend-v", answer).json()
+        assert body["status"] == "invalid" and body["diagnosis"] == "parse", body
+        span = body["error_span"]
+        assert answer[span["start"] : span["end"]] == bad, (answer, span)
+        r = client.post("/api/exercises/pend-v/interpret", json={"answer": answer})
+        assert r.json()["error_span"] == span, r.text
+    assert check(client, "pend-v", "m g l sin(theta)").json()["error_span"] is None
+    # the OpenAPI documents the field
+    schema = client.get("/openapi.json").json()["components"]["schemas"]
+    assert "error_span" in schema["CheckOut"]["properties"]
+    assert set(schema["ErrorSpan"]["properties"]) == {"start", "end"}
+
+
+def test_the_course_exercises_through_the_api():
+    """Real exercises of lessons/: an answer naming the asked quantity, and feedback that
+    names the wrong term with its math marked for KaTeX."""
+    app = make_app()
+    app.state.course = Course()
+    with TestClient(app) as c:
+        r = check(c, "falling-id", "F = m(h_ddot + g)")
+        assert r.status_code == 200 and r.json()["status"] == "correct", r.text
+        r = check(c, "falling-id", r"F = m \left(\ddot{h} + g\right)", format="latex")
+        assert r.json()["status"] == "correct", r.text
+        r = check(c, "elbow-d11", "m1 lc1^2 + m2 (l1^2 + lc2^2 + l1 lc2 cos(q2)) + I1 + I2")
+        body = r.json()
+        assert body["diagnosis"] == "term-factor", body
+        assert body["feedback_html"].startswith(
+            'Almost: the term <span class="math inline">2 \\ell_1'
+        ), body
+        assert "$" not in body["feedback_html"], body
+        r = check(c, "falling-id", "F + m g")
+        assert r.json()["status"] == "invalid" and r.json()["error_span"] == {
+            "start": 0,
+            "end": 1,
+        }, r.text
 
 
 # --- authoring ---------------------------------------------------------------------------------

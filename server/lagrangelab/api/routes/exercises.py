@@ -1,9 +1,12 @@
 """Answer checks, the attempts of students and the instructor's view of them.
 
 * ``POST /api/exercises/{id}/check {answer, format, student?}`` → ``{status, score,
-  feedback, interpreted_latex, diagnosis}``; the attempt is recorded after the check.
+  feedback, feedback_html, interpreted_latex, diagnosis, error_span}``; the attempt is
+  recorded after the check. ``error_span`` ``{start, end}`` marks the part of the answer
+  that could not be read (``status: invalid``, ``diagnosis: parse``).
 * ``POST /api/exercises/{id}/interpret {answer, format}`` → ``{ok, latex}`` or
-  ``{ok: false, error, column}`` — the "we read your answer as …" line, before checking.
+  ``{ok: false, error, column, error_span}`` — the "we read your answer as …" line, before
+  checking.
 * ``POST /api/answers/check {expected, answer, symbols, format?}`` — for authors: both
   texts are untrusted and parsed by the safe parser; ``symbols`` maps every allowed name
   to its sampling range ``[low, high]``. Not recorded.
@@ -101,6 +104,15 @@ class AuthoringCheckIn(BaseModel):
     format: Format = "text"
 
 
+class ErrorSpan(BaseModel):
+    """Where an answer could not be read: ``answer[start:end]`` (offsets in characters —
+    Unicode code points — of the answer as sent; ``start == end`` is a place between two
+    characters, e.g. the end of the answer when something is missing there)."""
+
+    start: int = Field(ge=0, description="offset of the first character (0-based)")
+    end: int = Field(ge=0, description="offset just past the last character")
+
+
 class CheckOut(BaseModel):
     """The verdict on an answer."""
 
@@ -118,6 +130,11 @@ class CheckOut(BaseModel):
         description="what the checker found: `sign`, `factor`, `missing-term`, `symbols`, "
         "`rule`, `parse`, … or why it did not finish: `timeout`, `memory`, `crash`, `busy`",
     )
+    error_span: ErrorSpan | None = Field(
+        None,
+        description="for an answer that could not be read (`diagnosis: parse`): the part of "
+        "it to highlight, `answer[start:end]`; null otherwise",
+    )
 
 
 class InterpretOut(BaseModel):
@@ -127,6 +144,9 @@ class InterpretOut(BaseModel):
     latex: str | None = None
     error: str | None = None
     column: int | None = Field(None, description="1-based column of the problem")
+    error_span: ErrorSpan | None = Field(
+        None, description="the part of the answer that could not be read, `answer[start:end]`"
+    )
 
 
 class FeedbackCount(BaseModel):
