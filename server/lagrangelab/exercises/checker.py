@@ -239,16 +239,21 @@ class Checker:
         return None
 
     def _entries(self, A, E, wrong, vector: bool) -> str:
-        """The wrong entries, each with what is wrong with it ("(2, 1) has the wrong
-        sign"); an entry without a specific finding is only named."""
-        parts = []
+        """The wrong entries, each with what is wrong with it where a diagnosis finds it
+        ("entry 1 has the wrong sign"); the others are only named, after them."""
+        named, plain = [], []
         for r, c in wrong[:6]:
             where = f"entry {r + 1}" if vector else f"({r + 1}, {c + 1})"
             finding = self._find(A[r, c], E[r, c])
-            parts.append(f"{where} {finding.clause}" if finding is not None else where)
+            if finding is not None:
+                named.append(f"{where} {finding.clause}")
+            else:
+                plain.append(where)
         if len(wrong) > 6:
-            parts.append(f"and {len(wrong) - 6} more")
-        return "; ".join(parts) if any(" " in p for p in parts[:6]) else ", ".join(parts)
+            plain.append(f"{len(wrong) - 6} more")
+        if not named:
+            return ", ".join(plain)
+        return "; ".join(named) + (f"; also {', '.join(plain)}" if plain else "")
 
     def _proportional(self, a, e) -> bool:
         """a = k·e with k ≠ 0 independent of the state (when the state is declared), else
