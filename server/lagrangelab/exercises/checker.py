@@ -485,8 +485,10 @@ class Checker:
         for s in used:  # the slip everywhere: m2 lc1^2 + I2 for m2 lc2^2 + I2
             for other in siblings[s]:
                 yield a.xreplace({s: other}), (s, other)
-        terms = sp.Add.make_args(sp.expand(a))
-        if 1 < len(terms) <= MAX_TERMS:  # in one term only: lc1 in link 2's term of d11
+        # in one term only: lc1 in link 2's term of d11. The terms as written, not expanded:
+        # the answer is the student's, and (m + g + l)^100 would expand for minutes
+        terms = sp.Add.make_args(a)
+        if 1 < len(terms) <= MAX_TERMS:
             for t in terms:
                 for s in sorted((s for s in t.free_symbols if siblings.get(s)), key=str):
                     for other in siblings[s]:
