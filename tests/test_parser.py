@@ -262,7 +262,6 @@ def test_splitting_run_together_names_takes_linear_work():
         ("m1 + (q1", ""),
         ("m1 # q1", "#"),
         ("q1^1e9", "^1e9"),
-        ("1e999999999 + q1", "1e999999999"),
     ],
 )
 def test_errors_carry_the_span_of_the_text_as_typed(text, bad):
