@@ -34,7 +34,7 @@ from __future__ import annotations
 import random
 import re
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
@@ -170,10 +170,7 @@ class Checker:
             # "Which force F …?" answered ``F = m (h_ddot + g)``: the value is the other side
             value = self._asked(answer, expected)
             if value is not None:
-                verdict = self.compare(value, expected, rules=rules)
-                return Verdict(
-                    verdict.correct, verdict.score, verdict.message, verdict.diagnosis, parsed
-                )
+                return replace(self.compare(value, expected, rules=rules), parsed=parsed)
         kind_a, kind_e = _kind(answer), _kind(expected)
         if kind_a != kind_e:
             return Verdict(
@@ -195,7 +192,6 @@ class Checker:
                 for c in range(E.cols)
                 if not self._equal(A[r, c], E[r, c])
             ]
-
             if not wrong:
                 return Verdict(True, 1.0, "Correct.", "", answer)
             for rule in rules:  # the instructor's anticipated mistakes come first
