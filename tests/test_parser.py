@@ -201,6 +201,10 @@ TINY_BUT_HUGE = [
     ("(99^99)^99", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
     ("(10^99 + 1)^5", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
     ("9" * 41, "too many digits (at most 40)"),
+    # sympy keeps these unevaluated; sp.N of the first never returns (10^43-digit numbers)
+    ("exp(exp(exp(100)))", "limited to about 10^308"),
+    ("cosh(1000) q1", "limited to about 10^308"),
+    ("exp(100)^100", f"numbers are limited to {MAX_NUMBER_DIGITS} digits"),
 ]
 
 
@@ -232,6 +236,8 @@ def test_numbers_below_the_limits_are_exact():
     assert P.parse("(((10^6)^3)^3)^3") == sp.Integer(10) ** 162  # 163 digits: allowed
     assert P.parse("2^100") == sp.Integer(2) ** 100
     assert P.parse("q1^1e2") == S["q1"] ** 100
+    assert P.parse("exp(709) + sin(1e300)").is_number  # within the floats: kept as typed
+    assert P.parse("log(0)") == sp.zoo  # undefined, for the checker to say so
 
 
 def test_splitting_run_together_names_takes_linear_work():

@@ -44,6 +44,7 @@ lagrangelab.exercises.parser.ParseError: unknown name 'I' at column 1; allowed: 
 
 from __future__ import annotations
 
+import cmath
 import math
 import re
 import unicodedata
@@ -336,12 +337,72 @@ def _log10(x: sp.Basic) -> float | None:
         # math.log10 of a Python int works at any size (it never builds a float of x)
         return math.log10(abs(int(x.p))) - math.log10(int(x.q))
     try:
-        value = complex(sp.N(x, 5))
-    except (TypeError, ValueError, ZeroDivisionError, OverflowError):
+        value = approximate(x)
+    except OverflowError:
+        return math.inf  # beyond the floats: too large for any bound here
+    except (ValueError, ZeroDivisionError):
         return None
-    if value == 0 or value != value or abs(value) == float("inf"):
+    if value == 0:
         return None
     return math.log10(abs(value))
+
+
+_CMATH = {
+    sp.sin: cmath.sin,
+    sp.cos: cmath.cos,
+    sp.tan: cmath.tan,
+    sp.cot: lambda z: 1 / cmath.tan(z),
+    sp.sec: lambda z: 1 / cmath.cos(z),
+    sp.csc: lambda z: 1 / cmath.sin(z),
+    sp.asin: cmath.asin,
+    sp.acos: cmath.acos,
+    sp.atan: cmath.atan,
+    sp.sinh: cmath.sinh,
+    sp.cosh: cmath.cosh,
+    sp.tanh: cmath.tanh,
+    sp.exp: cmath.exp,
+    sp.log: cmath.log,
+    sp.Abs: lambda z: complex(abs(z)),
+}
+
+
+def approximate(x: sp.Basic) -> complex:
+    """The value of a numeric expression the parser built, in double precision, with work
+    proportional to its size — unlike ``sp.N``, which for ``exp(exp(exp(100)))`` tries to
+    build a number of 10^43 digits and never returns. ``OverflowError`` when the value (or
+    a part of it) is beyond the floats, ``ValueError`` for a node it does not know, and
+    ``ZeroDivisionError`` for 1/0.
+
+    >>> approximate(sp.sin(sp.pi / 6) + sp.sqrt(2) * sp.Rational(1, 2)).real
+    1.2071067811865475
+    >>> approximate(sp.exp(sp.exp(sp.exp(100))))
+    Traceback (most recent call last):
+    ...
+    OverflowError: math range error
+    """
+    if isinstance(x, sp.Rational):
+        value = complex(int(x.p) / int(x.q))  # int / int: OverflowError beyond 1e308
+    elif x is sp.pi:
+        value = complex(math.pi)
+    elif x is sp.E:
+        value = complex(math.e)
+    elif x is sp.I:
+        value = 1j
+    elif isinstance(x, sp.Add):
+        value = sum((approximate(a) for a in x.args), 0j)
+    elif isinstance(x, sp.Mul):
+        value = 1 + 0j
+        for a in x.args:
+            value *= approximate(a)
+    elif isinstance(x, sp.Pow):
+        value = approximate(x.base) ** approximate(x.exp)
+    elif type(x) in _CMATH:
+        value = _CMATH[type(x)](approximate(x.args[0]))
+    else:
+        raise ValueError(f"cannot approximate {type(x).__name__}")
+    if not (cmath.isfinite(value)):
+        raise OverflowError("math range error")
+    return value
 
 
 def _normal(name: str) -> str:
@@ -655,7 +716,7 @@ class Parser:
             self.next()
             exp = self.atom()
             arg = self.power()
-            return self._pow(fn(arg), exp, nxt.col, end=nxt.stop)
+            return self._pow(self._apply(fn, arg, tok), exp, nxt.col, end=nxt.stop)
         if nxt.text == "(":
             self.next()
             arg = self._group(")")
@@ -670,7 +731,25 @@ class Parser:
             raise ParseError(
                 f"{tok.text.lstrip(chr(92))} of a vector is not supported", tok.col, end=tok.stop
             )
-        return fn(arg)
+        return self._apply(fn, arg, tok)
+
+    def _apply(self, fn, arg, tok: Token):
+        """``fn(arg)``; of a number, only if its value is within the floats: sympy keeps
+        ``exp(exp(exp(100)))`` as it is, but evaluating it (the checker does) never ends."""
+        value = fn(arg)
+        if value.is_number:
+            try:
+                approximate(value)
+            except OverflowError:
+                raise ParseError(
+                    f"the number {tok.text.lstrip(chr(92))}(…) is too large to evaluate "
+                    "(numbers are limited to about 10^308)",
+                    tok.col,
+                    end=self._last_end(),
+                ) from None
+            except (ValueError, ZeroDivisionError):
+                pass  # log(0), 1/sin(0): the checker says "undefined"
+        return value
 
     def _subscript(self) -> str:
         """After ``_``: a single character or a braced group of letters and digits."""
