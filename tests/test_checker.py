@@ -157,6 +157,12 @@ def test_an_answer_may_name_the_quantity_the_prompt_asks_for(course):
     assert course.exercise("falling-id").quantities == ("F",)
     assert course.exercise("pendulum-fd").quantities == ("theta_ddot",)
     assert course.exercise("elbow-d11").quantities == ()  # d₁₁ is no symbol
+    # symbols the prompt only mentions are no label for the answer ("In $\tau_1$ the term
+    # …", "the $x$ component", "dual to $\dot\theta$", "its $q_2$")
+    for exercise_id in ("regressor-gravity-combination", "body-coriolis-x", "pendulum-gen-force"):
+        assert course.exercise(exercise_id).quantities == (), exercise_id
+    reply = grade_in(course, "regressor-gravity-combination", "tau1 = m1 lc1 + m2 l1")
+    assert reply["status"] == "invalid", reply
     for exercise_id, answer, fmt in [
         ("falling-id", "F = m(h_ddot + g)", "text"),
         ("falling-id", "m (h_ddot + g) = F", "text"),

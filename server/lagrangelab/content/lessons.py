@@ -564,6 +564,8 @@ class _Expressions:
         self.path, self.der = path, der
         self.ranges = default_ranges(spec, der)
         self.state = tuple(s.name for s in (*der.q, *der.q_dot, *der.q_ddot, *spec.u))
+        self.inputs = tuple(s.name for s in spec.u)
+        self.rates = tuple(s.name for s in (*der.q_dot, *der.q_ddot))
         self.latex = {s.name: t for s, t in spec.latex_names().items()}
         self.latex.update({s.name: t for s, t in der.spec.latex_names().items()})
         for s in (*der.q_dot, *der.q_ddot):
@@ -737,6 +739,9 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
             str(data["prompt"]),
             {n: sp.Symbol(n) for n in {**x.ranges, **ranges}},
             expected,
+            allowed=ranges,
+            inputs=x.inputs,
+            rates=x.rates,
         ),
         tests=tuple(tests),
         path=str(path),

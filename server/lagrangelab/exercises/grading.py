@@ -29,7 +29,7 @@ checks an :class:`AuthoringJob`, whose expected answer is untrusted text too
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -85,32 +85,61 @@ def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
     return sp.latex(value, symbol_names=names)
 
 
-def asked_quantities(
-    prompt: str, symbols: Mapping[str, sp.Symbol], expected: Any
-) -> tuple[str, ...]:
-    r"""The quantities a prompt asks for by name: its ``$…$`` fragments that are one symbol
-    (read by the safe parser over ``symbols``) on which the expected answer does not
-    depend. "Which force $F$ …?" with the answer ``m (h_ddot + g)`` asks for ``F``, so
-    ``F = m (h_ddot + g)`` is an answer; a prompt that names no such symbol asks for none.
-    Only an expression can be asked for this way (an equation is already one).
+_ASKING = re.compile(r"(?i)\b(?:which|what|write|find|compute|give|express)\b[^$.?!:;]{0,40}$")
+r"""The words before a ``$…$`` that ask for it: "Which force $F$", "write the acceleration
+$\ddot h$" — but not "In $\tau_1$ the term …" or "dual to $\dot\theta$"."""
 
-    >>> F, m, g, hdd = sp.symbols("F m g h_ddot")
-    >>> names = {"F": F, "m": m, "g": g, "h_ddot": hdd}
-    >>> asked_quantities(r"Which force $F$ gives $\ddot h$? ($m$, $g$ known)", names, m * (hdd + g))
+
+def asked_quantities(
+    prompt: str,
+    symbols: Mapping[str, sp.Symbol],
+    expected: Any,
+    *,
+    allowed: Collection[str],
+    inputs: Collection[str] = (),
+    rates: Collection[str] = (),
+) -> tuple[str, ...]:
+    r"""The quantities a prompt asks for by name, so that ``F = m (h_ddot + g)`` answers
+    "Which force $F$ …?" with the expected ``m (h_ddot + g)``.
+
+    A ``$…$`` fragment of the prompt names an asked quantity when all of these hold — each
+    rules out a symbol the prompt only mentions, which a student must not be able to use
+    as a label for anything (``tau1 = m1 lc1 + m2 l1`` for "In $\tau_1$ the term …"):
+
+    * it is one symbol (read by the safe parser over ``symbols``, all of the system's);
+    * the expected answer does not depend on it;
+    * it is an input (a force or torque: "which push $f$ …"), or a rate or acceleration
+      (``rates``) that the answer may not use (not ``allowed``): "write $\ddot\theta$ in
+      terms of …" — never a coordinate or a parameter ("the $x$ component");
+    * the words just before it ask for it (:data:`_ASKING`: which, what, write, find,
+      compute, give, express, at most 40 characters before it in the same sentence).
+
+    Only an expression can be asked for this way (an equation already is one).
+
+    >>> F, m, g, h, hdd = sp.symbols("F m g h h_ddot")
+    >>> names = {"F": F, "m": m, "g": g, "h": h, "h_ddot": hdd}
+    >>> prompt = r"Which force $F$ lifts the mass at $h$ with $\ddot h$?"
+    >>> asked_quantities(prompt, names, m * (hdd + g), allowed={"m", "g", "h_ddot"}, inputs={"F"})
     ('F',)
+    >>> asked_quantities("In $F$ the term …", names, m * (hdd + g), allowed={"m"}, inputs={"F"})
+    ()
     """
     if isinstance(expected, sp.Eq | sp.MatrixBase):
         return ()
     parser = Parser(symbols)
     found: list[str] = []
-    for fragment in re.findall(r"\$([^$]{1,80})\$", prompt):
+    for m in re.finditer(r"\$([^$]{1,80})\$", prompt):
+        if not _ASKING.search(prompt, 0, m.start()):
+            continue
         try:
-            value = parser.parse(fragment)
+            value = parser.parse(m.group(1))
         except ParseError:
-            continue  # prose math such as $\partial L/\partial	heta$: not a name
-        if isinstance(value, sp.Symbol) and value not in expected.free_symbols:
-            if value.name not in found:
-                found.append(value.name)
+            continue  # prose math such as $\partial L/\partial\theta$: not a name
+        if not isinstance(value, sp.Symbol) or value in expected.free_symbols:
+            continue
+        name = value.name
+        if (name in inputs or (name in rates and name not in allowed)) and name not in found:
+            found.append(name)
     return tuple(found)
 
 
