@@ -7,7 +7,10 @@ answer with the safe parser, compares it with :class:`~.checker.Checker` and ret
 reply of ``POST /api/exercises/{id}/check``:
 
     {status: "correct" | "incorrect" | "invalid", score, feedback, interpreted_latex,
-     diagnosis}
+     diagnosis, error_span}
+
+``error_span`` is ``{start, end}`` when the answer could not be read: the offending part of
+the text as typed (``answer[start:end]``, offsets in characters), or None.
 
 :func:`interpret` only parses (the "we read your answer as …" line); :func:`grade_authoring`
 checks an :class:`AuthoringJob`, whose expected answer is untrusted text too
@@ -25,7 +28,8 @@ checks an :class:`AuthoringJob`, whose expected answer is untrusted text too
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import re
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,6 +41,7 @@ from .parser import ParseError, Parser
 __all__ = [
     "AuthoringJob",
     "GradeJob",
+    "asked_quantities",
     "grade",
     "grade_authoring",
     "interpret",
@@ -63,6 +68,11 @@ class GradeJob:
     seed: int = 0
     state: tuple[str, ...] = ()
     """Names of q, q̇, q̈ and the inputs: equations may differ by a factor free of them."""
+    quantities: tuple[str, ...] = ()
+    """Names of what the exercise asks for (``F``, ``theta_ddot``): ``F = …`` answers
+    ``…`` (see :func:`asked_quantities`)."""
+    tolerance: float | None = None
+    """A relative tolerance that accepts rounded numbers, if the exercise declares one."""
 
 
 def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
@@ -75,19 +85,98 @@ def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
     return sp.latex(value, symbol_names=names)
 
 
+_ASKING = re.compile(r"(?i)\b(?:which|what|write|find|compute|give|express)\b[^$.?!:;]{0,40}$")
+r"""The words before a ``$…$`` that ask for it: "Which force $F$", "write the acceleration
+$\ddot h$" — but not "In $\tau_1$ the term …" or "dual to $\dot\theta$"."""
+
+
+def asked_quantities(
+    prompt: str,
+    symbols: Mapping[str, sp.Symbol],
+    expected: Any,
+    *,
+    allowed: Collection[str],
+    inputs: Collection[str] = (),
+    rates: Collection[str] = (),
+) -> tuple[str, ...]:
+    r"""The quantities a prompt asks for by name, so that ``F = m (h_ddot + g)`` answers
+    "Which force $F$ …?" with the expected ``m (h_ddot + g)``.
+
+    A ``$…$`` fragment of the prompt names an asked quantity when all of these hold — each
+    rules out a symbol the prompt only mentions, which a student must not be able to use
+    as a label for anything (``tau1 = m1 lc1 + m2 l1`` for "In $\tau_1$ the term …"):
+
+    * it is one symbol (read by the safe parser over ``symbols``, all of the system's);
+    * the expected answer does not depend on it;
+    * it is an input (a force or torque: "which push $f$ …"), or a rate or acceleration
+      (``rates``) that the answer may not use (not ``allowed``): "write $\ddot\theta$ in
+      terms of …" — never a coordinate or a parameter ("the $x$ component");
+    * the words just before it ask for it (:data:`_ASKING`: which, what, write, find,
+      compute, give, express, at most 40 characters before it in the same sentence).
+
+    Only an expression can be asked for this way (an equation already is one).
+
+    >>> F, m, g, h, hdd = sp.symbols("F m g h h_ddot")
+    >>> names = {"F": F, "m": m, "g": g, "h": h, "h_ddot": hdd}
+    >>> prompt = r"Which force $F$ lifts the mass at $h$ with $\ddot h$?"
+    >>> asked_quantities(prompt, names, m * (hdd + g), allowed={"m", "g", "h_ddot"}, inputs={"F"})
+    ('F',)
+    >>> asked_quantities("In $F$ the term …", names, m * (hdd + g), allowed={"m"}, inputs={"F"})
+    ()
+    """
+    if isinstance(expected, sp.Eq | sp.MatrixBase):
+        return ()
+    parser = Parser(symbols)
+    found: list[str] = []
+    for m in re.finditer(r"\$([^$]{1,80})\$", prompt):
+        if not _ASKING.search(prompt, 0, m.start()):
+            continue
+        try:
+            value = parser.parse(m.group(1))
+        except ParseError:
+            continue  # prose math such as $\partial L/\partial\theta$: not a name
+        if not isinstance(value, sp.Symbol) or value in expected.free_symbols:
+            continue
+        name = value.name
+        if (name in inputs or (name in rates and name not in allowed)) and name not in found:
+            found.append(name)
+    return tuple(found)
+
+
+def _invalid(feedback: str, diagnosis: str, exc: ParseError | None = None) -> dict[str, Any]:
+    return {
+        "status": "invalid",
+        "score": 0.0,
+        "feedback": feedback,
+        "interpreted_latex": None,
+        "diagnosis": diagnosis,
+        "error_span": exc.span if exc is not None else None,
+    }
+
+
 def grade(job: GradeJob) -> dict[str, Any]:
-    """Parse and check ``job.answer``; the reply of the check endpoint (see module doc)."""
-    checker = Checker(job.ranges, seed=job.seed, state=job.state, latex_names=job.latex_names)
+    """Parse and check ``job.answer``; the reply of the check endpoint (see module doc).
+
+    >>> F, m, g, hdd = sp.symbols("F m g h_ddot")
+    >>> ranges = {"m": (0.5, 2.0), "g": (9.0, 10.0), "h_ddot": (-3.0, 3.0)}
+    >>> job = GradeJob("F = m (h_ddot + g)", m * (hdd + g), ranges, quantities=("F",))
+    >>> grade(job)["status"]
+    'correct'
+    >>> grade(GradeJob("m (h_ddot + g", m * (hdd + g), ranges))["error_span"]
+    {'start': 13, 'end': 13}
+    """
+    checker = Checker(
+        job.ranges,
+        seed=job.seed,
+        state=job.state,
+        latex_names=job.latex_names,
+        quantities=job.quantities,
+        tolerance=job.tolerance,
+    )
     try:
         parsed = checker.parser.parse(job.answer)
     except ParseError as exc:
-        return {
-            "status": "invalid",
-            "score": 0.0,
-            "feedback": f"I could not read your answer: {exc}",
-            "interpreted_latex": None,
-            "diagnosis": "parse",
-        }
+        return _invalid(f"I could not read your answer: {exc}", "parse", exc)
     verdict = checker.compare(parsed, job.expected, rules=job.rules)
     return {
         "status": "correct" if verdict.correct else "incorrect",
@@ -95,11 +184,13 @@ def grade(job: GradeJob) -> dict[str, Any]:
         "feedback": verdict.message,
         "interpreted_latex": latex_of_answer(parsed, job.latex_names),
         "diagnosis": verdict.diagnosis,
+        "error_span": None,
     }
 
 
 def interpret(job: GradeJob) -> dict[str, Any]:
-    r"""Only parse ``job.answer``: ``{ok, latex}``, or ``{ok: false, error, column}``.
+    r"""Only parse ``job.answer``: ``{ok, latex}``, or ``{ok: false, error, column,
+    error_span}`` (``error_span``: ``{start, end}`` offsets into the answer, see above).
 
     >>> import sympy as sp
     >>> job = GradeJob("m v^2/2", sp.Integer(0), {"m": (1.0, 2.0), "v": (-1.0, 1.0)})
@@ -108,11 +199,12 @@ def interpret(job: GradeJob) -> dict[str, Any]:
     >>> interpret(GradeJob("m v^", sp.Integer(0), {"m": (1.0, 2.0), "v": (-1.0, 1.0)}))["column"]
     5
     """
-    parser = Parser({name: sp.Symbol(name) for name in job.ranges})
+    quantities = {name: sp.Symbol(name) for name in job.quantities}
+    parser = Parser({name: sp.Symbol(name) for name in job.ranges}, quantities=quantities)
     try:
         parsed = parser.parse(job.answer)
     except ParseError as exc:
-        return {"ok": False, "error": str(exc), "column": exc.column}
+        return {"ok": False, "error": str(exc), "column": exc.column, "error_span": exc.span}
     return {"ok": True, "latex": latex_of_answer(parsed, job.latex_names)}
 
 
@@ -163,12 +255,7 @@ def grade_authoring(job: AuthoringJob) -> dict[str, Any]:
     try:
         expected = parser.parse(job.expected)
     except ParseError as exc:
-        return {
-            "status": "invalid",
-            "score": 0.0,
-            "feedback": f"The expected answer could not be read: {exc}",
-            "interpreted_latex": None,
-            "diagnosis": "expected",
-        }
+        # the span is in the expected text, not in the answer: the page must not mark it
+        return _invalid(f"The expected answer could not be read: {exc}", "expected")
     names = {name: latex_name(name) for name in job.ranges}
     return grade(GradeJob(job.answer, expected, job.ranges, (), job.format, names, job.seed))
