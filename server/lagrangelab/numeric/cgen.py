@@ -7,16 +7,20 @@ Built with ``cc -O2 -shared -fPIC`` into the per-user cache, keyed by a hash of 
 loaded with ctypes. Where no compiler exists (``cc`` not on PATH, or ``LAGRANGELAB_NO_CC``
 set) :func:`build_c_dynamics` returns ``None`` and the numpy/math code is used.
 
-Generated functions (n = velocities, nq = coordinates, P = parameters):
+Generated functions (n = velocities, nq = coordinates, m = inputs, P = parameters):
 
 * ``fd(q, v, tau, p, qdd) -> int`` — q̈ = D⁻¹(τ − C v − g); returns 1 if D is not SPD;
 * ``fd_batch(N, q, v, tau, p, qdd) -> int`` — the same over N contiguous states;
 * ``id(q, v, qdd, p, tau)`` and ``id_batch`` — τ = D q̈ + C q̇ + g;
-* ``rk4(q, v, tau, p, h, steps) -> int`` — ``steps`` RK4 steps with constant τ, in place
-  (only for systems with q̇ = v);
-* ``rk4_batch(N, q, v, tau, p, P, h, steps, bad) -> int`` — the same for N states, each with
-  its own τ, parameters and number of steps (the live sessions of one system, stepped in
-  one call per display frame).
+* ``rk4(q, v, tau0, u, p, h, steps, work) -> int`` — ``steps`` RK4 steps in place, with
+  the generalized forces ``τ = τ₀ + B(q) u`` for a constant τ₀ and constant physical
+  inputs u. B(q) is evaluated at every stage: holding it at the first state would push
+  the inverted pendulum with the force's direction of θ₀ (τ = −f l cos θ) for the whole
+  run. The inputs' work ``∫ τᵀ q̇ dt`` is one more state of the same RK4, added to
+  ``*work``. Only for systems with q̇ = v;
+* ``rk4_batch(N, q, v, u, p, P, h, steps, bad, work) -> int`` — the same (τ₀ = 0) for N
+  states, each with its own u, parameters and number of steps (the live sessions of one
+  system, stepped in one call per display frame).
 """
 
 from __future__ import annotations
@@ -56,36 +60,62 @@ class _Printer(C99CodePrinter):
         return super()._print_Pow(expr)
 
 
-def _c_source(D: sp.MatrixBase, h: sp.MatrixBase, q, v, p) -> str:
-    n = len(v)
+def _c_statements(
+    lvalues: list[str], exprs: list[sp.Expr], arrays: tuple[tuple[str, list], ...], op: str = "="
+) -> list[str]:
+    """C statements ``lvalue op expr``, the expressions CSE'd together.
+
+    ``arrays`` says where each symbol is read from: ``("q", q)`` reads ``q[j]`` into a
+    local constant for the j-th symbol of q.
+    """
     rename = {}
     lines = []
-    for arr, syms in (("q", q), ("v", v), ("p", p)):
+    for arr, syms in arrays:
         for j, s in enumerate(syms):
             ident = f"a{len(rename)}"
             rename[s] = sp.Symbol(ident)
             lines.append(f"  const double {ident} = {arr}[{j}];")
-    flat = [D[i, j] for i in range(n) for j in range(i, n)] + list(h)
-    repl, reduced = sp.cse([e.xreplace(rename) for e in flat], symbols=sp.numbered_symbols("x"))
+    repl, reduced = sp.cse(
+        [sp.sympify(e).xreplace(rename) for e in exprs], symbols=sp.numbered_symbols("x")
+    )
     pr = _Printer()
     lines += [f"  const double {lhs} = {pr.doprint(rhs)};" for lhs, rhs in repl]
-    k = 0
-    for i in range(n):
-        for j in range(i, n):
-            lines.append(f"  D[{i * n + j}] = {pr.doprint(reduced[k])};")
-            if i != j:
-                lines.append(f"  D[{j * n + i}] = D[{i * n + j}];")
-            k += 1
-    for i in range(n):
-        lines.append(f"  hv[{i}] = {pr.doprint(reduced[k])};")
-        k += 1
+    lines += [f"  {lv} {op} {pr.doprint(e)};" for lv, e in zip(lvalues, reduced, strict=True)]
+    return lines
+
+
+def _c_source(D: sp.MatrixBase, h: sp.MatrixBase, B: sp.MatrixBase, q, v, p) -> str:
+    """The C source for D(q), h = C(q, q̇) q̇ + g(q) and the input map τ = B(q) u."""
+    n, nq, m = len(v), len(q), B.cols
+    upper = [(i, j) for i in range(n) for j in range(i, n)]
+    lines = _c_statements(
+        [f"D[{i * n + j}]" for i, j in upper] + [f"hv[{i}]" for i in range(n)],
+        [D[i, j] for i, j in upper] + list(h),
+        (("q", q), ("v", v), ("p", p)),
+    )
+    lines += [f"  D[{j * n + i}] = D[{i * n + j}];" for i, j in upper if i != j]
     body = "\n".join(lines)
-    nq = len(q)
+    # τ += B(q) u, only the rows of B that are not zero (a dummy u cannot clash with a name)
+    u = [sp.Dummy(f"u{j}") for j in range(m)]
+    Bu = [(i, sum((B[i, j] * u[j] for j in range(m)), sp.S.Zero)) for i in range(n)]
+    Bu = [(i, e) for i, e in Bu if e != 0]
+    force = "\n".join(
+        _c_statements(
+            [f"tau[{i}]" for i, _ in Bu], [e for _, e in Bu], (("q", q), ("u", u), ("p", p)), "+="
+        )
+        if Bu
+        else ["  (void)q; (void)u; (void)p;"]
+    )
     return f"""#include <math.h>
 #define N {n}
 #define NQ {nq}
+#define M {m}
 static void dyn(const double* q, const double* v, const double* p, double* D, double* hv) {{
 {body}
+}}
+/* τ += B(q) u: the generalized forces of the physical inputs u */
+static void force(const double* q, const double* u, const double* p, double* tau) {{
+{force}
 }}
 /* q̈ = D⁻¹(τ − h): Cholesky D = L Lᵀ in place, then two triangular solves. */
 static int solve(double* D, const double* rhs, double* x) {{
@@ -148,36 +178,52 @@ int dynamics(const double* q, const double* v, const double* p, double* D, doubl
   dyn(q, v, p, D, hv);
   return 0;
 }}
-int rk4(double* q, double* v, const double* tau, const double* p, double h, long steps) {{
-  double k1q[N], k1v[N], k2q[N], k2v[N], k3q[N], k3v[N], k4q[N], k4v[N], tq[N], tv[N];
-  for (long s = 0; s < steps; s++) {{
-    for (int i = 0; i < N; i++) k1q[i] = v[i];
-    if (fd(q, v, tau, p, k1v)) return 1;
-    for (int i = 0; i < N; i++) tq[i] = q[i] + 0.5 * h * k1q[i];
-    for (int i = 0; i < N; i++) tv[i] = v[i] + 0.5 * h * k1v[i];
-    for (int i = 0; i < N; i++) k2q[i] = tv[i];
-    if (fd(tq, tv, tau, p, k2v)) return 1;
-    for (int i = 0; i < N; i++) tq[i] = q[i] + 0.5 * h * k2q[i];
-    for (int i = 0; i < N; i++) tv[i] = v[i] + 0.5 * h * k2v[i];
-    for (int i = 0; i < N; i++) k3q[i] = tv[i];
-    if (fd(tq, tv, tau, p, k3v)) return 1;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h * k3q[i]; tv[i] = v[i] + h * k3v[i]; }}
-    for (int i = 0; i < N; i++) k4q[i] = tv[i];
-    if (fd(tq, tv, tau, p, k4v)) return 1;
-    for (int i = 0; i < N; i++) {{
-      q[i] += h / 6.0 * (k1q[i] + 2 * k2q[i] + 2 * k3q[i] + k4q[i]);
-      v[i] += h / 6.0 * (k1v[i] + 2 * k2v[i] + 2 * k3v[i] + k4v[i]);
-    }}
-  }}
-  return 0;
+/* The state's rate for RK4: q̈ = D⁻¹(τ − h) and the input power P = τᵀ q̇, where
+   τ = τ₀ + B(q) u is evaluated at the stage's own q. */
+static int rate(const double* q, const double* v, const double* tau0, const double* u,
+                const double* p, double* a, double* power) {{
+  double tau[N];
+  for (int i = 0; i < N; i++) tau[i] = tau0[i];
+  force(q, u, p, tau);
+  double s = 0.0;
+  for (int i = 0; i < N; i++) s += tau[i] * v[i];
+  *power = s;
+  return fd(q, v, tau, p, a);
 }}
-/* rk4 for many sessions of one system: session s takes steps[s] steps with its own τ and
-   parameters; bad[s] = 1 where D(q) stopped being positive definite. */
-int rk4_batch(long count, double* q, double* v, const double* tau, const double* p,
-              long p_stride, double h, const long* steps, int* bad) {{
+/* `steps` classical RK4 steps of (q, q̇, W), W the inputs' work ∫ τᵀ q̇ dt: with the same
+   weights as q, so ΔW = τᵀ Δq exactly where τ does not move. */
+int rk4(double* q, double* v, const double* tau0, const double* u, const double* p, double h,
+        long steps, double* work) {{
+  /* a_k: the stage accelerations; v_k, P_k: the stage velocities and input powers */
+  double a1[N], a2[N], a3[N], a4[N], v2[N], v3[N], v4[N], tq[N];
+  double P1, P2, P3, P4, W = 0.0;
+  int bad = 0;
+  for (long s = 0; s < steps && !bad; s++) {{
+    if ((bad = rate(q, v, tau0, u, p, a1, &P1))) break;
+    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h / 2 * v[i]; v2[i] = v[i] + h / 2 * a1[i]; }}
+    if ((bad = rate(tq, v2, tau0, u, p, a2, &P2))) break;
+    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h / 2 * v2[i]; v3[i] = v[i] + h / 2 * a2[i]; }}
+    if ((bad = rate(tq, v3, tau0, u, p, a3, &P3))) break;
+    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }}
+    if ((bad = rate(tq, v4, tau0, u, p, a4, &P4))) break;
+    for (int i = 0; i < N; i++) {{
+      q[i] += h / 6.0 * (v[i] + 2 * v2[i] + 2 * v3[i] + v4[i]);
+      v[i] += h / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
+    }}
+    W += h / 6.0 * (P1 + 2 * P2 + 2 * P3 + P4);
+  }}
+  *work += W;
+  return bad;
+}}
+/* rk4 for many sessions of one system: session s takes steps[s] steps with its own u and
+   parameters (τ₀ = 0); bad[s] = 1 where D(q) stopped being positive definite. */
+int rk4_batch(long count, double* q, double* v, const double* u, const double* p,
+              long p_stride, double h, const long* steps, int* bad, double* work) {{
+  static const double zero[N];
   int any = 0;
   for (long s = 0; s < count; s++) {{
-    bad[s] = rk4(q + s * NQ, v + s * N, tau + s * N, p + s * p_stride, h, steps[s]);
+    bad[s] = rk4(q + s * NQ, v + s * N, zero, u + s * M, p + s * p_stride, h, steps[s],
+                 work + s);
     any |= bad[s];
   }}
   return any;
@@ -188,8 +234,8 @@ int rk4_batch(long count, double* q, double* v, const double* tau, const double*
 class CDynamics:
     """ctypes handles of the compiled forward dynamics of one system."""
 
-    def __init__(self, lib: ctypes.CDLL, n: int, nq: int, held: ctypes.PyDLL | None = None):
-        self.lib, self.n, self.nq = lib, n, nq
+    def __init__(self, lib: ctypes.CDLL, n: int, nq: int, m: int, held: ctypes.PyDLL | None = None):
+        self.lib, self.n, self.nq, self.m = lib, n, nq, m
         # rk4_batch is the session ticker's: one short call a frame. Called through a
         # PyDLL it keeps the GIL, so the ticker does not queue for it again after each
         # call behind the event loops (a CDLL call lets it go; the others may be long).
@@ -202,10 +248,11 @@ class CDynamics:
             getattr(lib, name).restype = ctypes.c_int
         lib.id.argtypes = [_P] * 5
         lib.id.restype = ctypes.c_int
-        lib.rk4.argtypes = [_P, _P, _P, _P, ctypes.c_double, ctypes.c_long]
+        lib.rk4.argtypes = [_P, _P, _P, _P, _P, ctypes.c_double, ctypes.c_long, _P]
         lib.rk4.restype = ctypes.c_int
         batch = self._held.rk4_batch
-        batch.argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, ctypes.c_double, _P, _P]
+        batch.argtypes = [ctypes.c_long, _P, _P, _P, _P, ctypes.c_long, ctypes.c_double]
+        batch.argtypes += [_P, _P, _P]
         batch.restype = ctypes.c_int
 
     @staticmethod
@@ -246,35 +293,62 @@ class CDynamics:
         )
         return None if bad else out
 
-    def rk4(self, q, v, tau, p, h: float, steps: int):
-        """``steps`` RK4 steps with constant τ; returns (q, v) or None if D went singular."""
-        q, v = np.array(q, float), np.array(v, float)
-        tau, p = self._c(tau), self._c(p)
-        bad = self.lib.rk4(
-            q.ctypes.data, v.ctypes.data, tau.ctypes.data, p.ctypes.data, float(h), int(steps)
-        )
-        return None if bad else (q, v)
+    def _inputs(self, u, count: int | None = None) -> np.ndarray:
+        """u as the C code reads it, shape (m,) or (count, m); a zero of length one
+        stands in for a system without inputs (C has no arrays of length zero)."""
+        shape = (self.m,) if count is None else (count, self.m)
+        u = np.zeros(shape) if u is None else self._c(u)
+        if u.shape != shape:
+            raise ValueError(f"u has shape {u.shape}; this system's is {shape}")
+        return u if self.m else np.zeros(1)
 
-    def rk4_batch(self, q, v, tau, p, h: float, steps):
-        """:meth:`rk4` for N states at once: q (N, nq), v, τ (N, n), p (N, P), steps (N,).
-        Returns (q, v, bad): the new states and, per state, whether D went singular (that
-        row is then left part-way)."""
+    def rk4(self, q, v, p, h: float, steps: int, *, u=None, tau=None):
+        """``steps`` RK4 steps with ``τ = τ₀ + B(q) u``: τ₀ (``tau``, shape (n,)) and the
+        physical inputs u (shape (m,)) held constant, B(q) evaluated at every stage.
+
+        Returns ``(q, v, work)``, work = ∫ τᵀ q̇ dt over the steps, or ``None`` if D went
+        singular.
+        """
+        q, v = np.array(q, float), np.array(v, float)
+        tau = np.zeros(self.n) if tau is None else self._c(tau)
+        if tau.shape != (self.n,):
+            raise ValueError(f"tau has shape {tau.shape}; this system's is ({self.n},)")
+        u, p = self._inputs(u), self._c(p)
+        work = ctypes.c_double(0.0)
+        bad = self.lib.rk4(
+            q.ctypes.data,
+            v.ctypes.data,
+            tau.ctypes.data,
+            u.ctypes.data,
+            p.ctypes.data,
+            float(h),
+            int(steps),
+            ctypes.byref(work),
+        )
+        return None if bad else (q, v, work.value)
+
+    def rk4_batch(self, q, v, u, p, h: float, steps):
+        """:meth:`rk4` (τ₀ = 0) for N states at once: q (N, nq), v (N, n), u (N, m),
+        p (N, P), steps (N,). Returns (q, v, work, bad): the new states, the inputs' work
+        of each and whether D went singular (that row is then left part-way)."""
         q, v = np.array(q, float, order="C"), np.array(v, float, order="C")
-        tau, p = self._c(tau), self._c(p)
+        u, p = self._inputs(u, len(q)), self._c(p)
         steps = np.ascontiguousarray(steps, dtype=np.int64)  # C long on LP64
         bad = np.zeros(len(q), dtype=np.intc)
+        work = np.zeros(len(q))
         self._held.rk4_batch(
             len(q),
             q.ctypes.data,
             v.ctypes.data,
-            tau.ctypes.data,
+            u.ctypes.data,
             p.ctypes.data,
             p.shape[-1],
             float(h),
             steps.ctypes.data,
             bad.ctypes.data,
+            work.ctypes.data,
         )
-        return q, v, bad.astype(bool)
+        return q, v, work, bad.astype(bool)
 
 
 def _compiler() -> str | None:
@@ -289,7 +363,7 @@ def build_c_dynamics(der, q, v, p) -> CDynamics | None:
     if cc is None:
         return None
     D, hv = der.mass_matrix, der.coriolis_matrix * sp.Matrix(v) + der.gravity
-    src = _c_source(D, hv, q, v, p)
+    src = _c_source(D, hv, der.input_matrix, q, v, p)
     digest = hashlib.sha256(src.encode()).hexdigest()[:20]
     folder = cache_dir() / "compiled"
     lib_path = folder / f"{der.spec.id}-{digest}.so"
@@ -311,9 +385,8 @@ def build_c_dynamics(der, q, v, p) -> CDynamics | None:
             log.warning("C backend unavailable for %s (%s); using numpy", der.spec.id, exc)
             return None
     try:
-        return CDynamics(
-            ctypes.CDLL(str(lib_path)), len(v), len(q), held=ctypes.PyDLL(str(lib_path))
-        )
+        lib, held = ctypes.CDLL(str(lib_path)), ctypes.PyDLL(str(lib_path))
+        return CDynamics(lib, len(v), len(q), der.input_matrix.cols, held=held)
     except OSError as exc:
         log.warning("cannot load %s (%s); using numpy", lib_path, exc)
         return None

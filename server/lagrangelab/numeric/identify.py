@@ -135,10 +135,10 @@ def excite(
         u = torque(tk, q, v)
         Q[k], V[k], U[k] = q, v, u
         if c is not None:
-            res = c.rk4(q, v, u, p, h / sub, sub)
+            res = c.rk4(q, v, p, h / sub, sub, tau=u)  # u here is τ, the joint torques
             if res is None:
                 raise FloatingPointError("D(q) became singular during the experiment")
-            q, v = res
+            q, v, _ = res
         else:
             for _ in range(sub):
 

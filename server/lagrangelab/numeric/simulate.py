@@ -146,19 +146,21 @@ def simulate(
     E0 = Ts[0] + Vs[0]
     h_adapt = None
     t = 0.0
-    # Fast path: a whole run of RK4 steps inside C when τ is constant between samples.
+    # Fast path: a whole run of RK4 steps inside C when the input u is constant. The C code
+    # evaluates τ = B(q) u at every stage, as f does: B moves with q (the inverted
+    # pendulum's τ = −f l cos θ), so τ is not constant even where u is.
     c = model.c if integrator == "rk4" and not model.has_pose_map else None
-    const_tau = c is not None and (no_input or input.get("type") == "constant")
-    if const_tau:
-        tau_c, _ = tau_of(0.0, q, v)
+    const_u = c is not None and (no_input or input.get("type") == "constant")
+    if const_u:
+        u_c = np.asarray(ctrl(0.0, q, v), float)
         k = 0
         while k < steps:
             m = min(every, steps - k)
-            res = c.rk4(q, v, tau_c, p, dt, m)
+            res = c.rk4(q, v, p, dt, m, u=u_c)
             if res is None:
                 warning = f"stopped at t = {k * dt:.4g} s: D(q) became singular"
                 break
-            q, v = res
+            q, v, _ = res
             k += m
             t = k * dt if k < steps else duration
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):

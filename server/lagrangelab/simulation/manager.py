@@ -3,7 +3,7 @@
 Each tick (1/60 s by default) the ticker
 
 1. advances every running session by the wall time since the previous tick, physics at
-   its own fine step: the sessions of one system whose τ is constant over the frame in one
+   its own fine step: the sessions of one system whose input u is constant over the frame in one
    call of the compiled batched RK4 (:meth:`Session.plan_batch`), the others one by one
    (:meth:`Session.advance`);
 2. evaluates T and V of all sessions of one system in *one* batched call of the compiled
@@ -265,9 +265,9 @@ class SessionManager:
 
     @staticmethod
     def _step(model: CompiledModel, group: list[Session], wall_dt: float, h: float) -> None:
-        """Advance one system's sessions: those with a τ constant over the frame (no input,
-        or a constant one through a constant B) in one call of the compiled batched RK4,
-        the others one by one."""
+        """Advance one system's sessions: those with an input u constant over the frame
+        (none, or a constant one; the C code evaluates τ = B(q) u at every stage) in one
+        call of the compiled batched RK4, the others one by one."""
 
         def broken(s: Session) -> None:  # one broken session must not stop the others
             log.exception("session %s failed to step; pausing it", s.id)
@@ -287,22 +287,22 @@ class SessionManager:
         if not batch:
             return
         try:
-            q, v, bad = model.c.rk4_batch(
+            q, v, work, bad = model.c.rk4_batch(
                 [s.q for s, _, _ in batch],
                 [s.v for s, _, _ in batch],
-                [tau for _, _, tau in batch],
+                [u for _, _, u in batch],
                 [s.p for s, _, _ in batch],
                 h,
                 [steps for _, steps, _ in batch],
             )
         except Exception:
             for s, _, _ in batch:
-                s.finish_batch(0, s._no_force, s.q, s.v, False)  # nothing moved
+                s.finish_batch(0, 0.0, s.q, s.v, False)  # nothing moved
                 broken(s)
             return
-        for i, (s, steps, tau) in enumerate(batch):
+        for i, (s, steps, _) in enumerate(batch):
             try:
-                s.finish_batch(steps, tau, q[i], v[i], bool(bad[i]))
+                s.finish_batch(steps, float(work[i]), q[i], v[i], bool(bad[i]))
             except Exception:
                 broken(s)
 

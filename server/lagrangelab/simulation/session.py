@@ -3,9 +3,10 @@
 Physics runs at a fixed step ``h`` (1 ms by default) however often the display asks: each
 display frame :meth:`Session.advance` integrates ``speed × (wall time since the last
 frame)`` in whole steps and carries the remainder, so simulated time keeps pace with the
-wall clock. RK4 with a constant input runs the whole frame inside the compiled C code
-(:mod:`lagrangelab.numeric.cgen`); inputs that change in time or with the state are
-sampled once per physics step (a zero-order hold, as a digital controller applies them).
+wall clock. RK4 with a constant input u runs the whole frame inside the compiled C code
+(:mod:`lagrangelab.numeric.cgen`), which evaluates τ = B(q) u at every stage; inputs that
+change in time or with the state are sampled once per physics step (u held over the step,
+a zero-order hold, as a digital controller applies them; B(q) still follows q).
 
 Parameter changes take effect at the next step of the running motion (the state is kept;
 the energy changes with them); a new ``q0``/``q̇0`` or ``reset`` restarts from that state.
@@ -15,10 +16,10 @@ with no input — pauses the session, keeps the last good state and sets ``warni
 The inputs' power ``P = τᵀ q̇`` (τ = B(q) u; for the free body the wrench on the body
 twist) and their work ``W = ∫ P dt`` since the last restart are part of the state, so
 that the energy balance ``E(t) − E(0) = W(t)`` can be watched. W is accumulated with
-the integration itself, not sampled at the display rate: where τ is held over a step
-(the C path's zero-order hold) ``ΔW = τᵀ Δq`` exactly; the Python Runge–Kutta paths carry
-W as one more state; the implicit midpoint rule adds ``τ(z_½)ᵀ Δq``. The residual
-``E(t) − E(0) − W(t)`` is then the integrator's own energy error.
+the integration itself, not sampled at the display rate: the Runge–Kutta paths (the C
+one and the Python ones) carry W as one more state of the same integrator; the implicit
+midpoint rule adds ``τ(z_½)ᵀ Δq``. The residual ``E(t) − E(0) − W(t)`` is then the
+integrator's own energy error.
 
 >>> import lagrangelab as ll
 >>> model = ll.compile(ll.derive(ll.load_system("inverted_pendulum")))
@@ -297,6 +298,12 @@ class Session:
         except Exception:  # a controller that fails at a strange state shows no arrow
             return np.zeros(len(self.model.input_names))
 
+    def _u(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The physical inputs u at (t, q, q̇) (zeros without an input)."""
+        if not self.model.input_names or self._input.kind == "none":
+            return self._no_input
+        return np.asarray(self._input(t, q, v), float)
+
     def _tau(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         if not self.model.input_names or self._input.kind == "none":
             return self._no_force
@@ -335,23 +342,17 @@ class Session:
         work = 0.0
         kind = self._input.kind
         if self._c is not None:
-            # constant τ: the whole frame in one C call. A constant u through a B(q) that
-            # moves (the inverted pendulum's τ = −f l cos θ) is held per step instead.
-            if kind == "none" or (kind == "constant" and self._B_const is not None):
-                tau = self._tau(t, q, v)
-                res = self._c.rk4(q, v, tau, self.p, h, steps)
+            # a constant u: the whole frame in one C call (which evaluates τ = B(q) u at
+            # every stage); one that changes in time or with the state is held per step
+            chunks = (
+                [(0, steps)] if kind in ("none", "constant") else [(k, 1) for k in range(steps)]
+            )
+            for k, count in chunks:
+                res = self._c.rk4(q, v, self.p, h, count, u=self._u(t + k * h, q, v))
                 if res is None:
                     raise SingularMassMatrix("D(q) became singular")
-                work += float(tau @ (res[0] - q))  # τ held over the frame: ∫ τᵀ q̇ dt = τᵀ Δq
-                q, v = res
-            else:
-                for k in range(steps):
-                    tau = self._tau(t + k * h, q, v)
-                    res = self._c.rk4(q, v, tau, self.p, h, 1)
-                    if res is None:
-                        raise SingularMassMatrix("D(q) became singular")
-                    work += float(tau @ (res[0] - q))
-                    q, v = res
+                q, v, dw = res
+                work += dw
         elif self.integrator == "midpoint":
             for k in range(steps):
                 D = m.mass_matrix(q, self.p)
@@ -389,29 +390,29 @@ class Session:
     # --- stepping many sessions in one call (the ticker) ------------------------------------
     def plan_batch(self, wall_dt: float, h: float) -> tuple[int, np.ndarray] | None:
         """For the ticker's batched C stepping at the physics step ``h``: take this frame's
-        whole steps off the time debt and return ``(steps, τ)`` — or ``None`` when this
-        session cannot be stepped that way (another integrator or step, a τ that changes
-        within the frame): then call :meth:`advance`. ``(0, τ)``: nothing to do this frame
-        (paused, or less than a step due). Pair every plan of steps with
-        :meth:`finish_batch`.
+        whole steps off the time debt and return ``(steps, u)`` — or ``None`` when this
+        session cannot be stepped that way (another integrator or step, an input u that
+        changes within the frame): then call :meth:`advance`. ``(0, u)``: nothing to do
+        this frame (paused, or less than a step due). Pair every plan of steps with
+        :meth:`finish_batch`. The C code evaluates τ = B(q) u at every stage, so a
+        constant u through a B that moves with q (the inverted pendulum's push) is
+        batched too.
         """
         with self.lock:
-            kind = self._input.kind
-            constant = kind == "none" or (kind == "constant" and self._B_const is not None)
-            if self._c is None or not constant or self.h != h:
+            if self._c is None or self._input.kind not in ("none", "constant") or self.h != h:
                 return None
             if not self.running:
-                return 0, self._no_force
+                return 0, self._no_input
             steps = self._due_steps(wall_dt)
             if steps <= 0:
-                return 0, self._no_force
+                return 0, self._no_input
             self._planned = (self.frame, self.q, self.v, self.t)
-            return steps, self._tau(self.t, self.q, self.v)
+            return steps, self._u(self.t, self.q, self.v)
 
-    def finish_batch(self, steps: int, tau: np.ndarray, q, v, singular: bool) -> None:
+    def finish_batch(self, steps: int, work: float, q, v, singular: bool) -> None:
         """The result of the batched steps planned by :meth:`plan_batch` (what
-        :meth:`advance` does after its own C call). A change in between — a PATCH, a
-        reset, a drag — wins: the result is dropped."""
+        :meth:`advance` does after its own C call), with the inputs' work over the steps.
+        A change in between — a PATCH, a reset, a drag — wins: the result is dropped."""
         with self.lock:
             planned, self._planned = self._planned, None
             if planned is None or planned[0] != self.frame:
@@ -420,7 +421,7 @@ class Session:
             if singular:
                 self._stop(q0, v0, t0, f"paused at t = {t0:.4g} s: D(q) became singular")
                 return
-            self.work += float(tau @ (q - q0))  # τ held over the frame: ∫ τᵀ q̇ dt = τᵀ Δq
+            self.work += work
             self.q, self.v, self.t = q, v, t0 + steps * self.h
             self._moved(q0, v0, t0)
 
