@@ -148,7 +148,7 @@ def test_the_api_answers_with_curve_variations_and_formulas(client):
     "change, loc, words",
     [
         ({"duration": 11}, ["body", "duration"], "10"),
-        ({"duration": 0}, ["body", "duration"], "greater than 0"),
+        ({"duration": 0}, ["body", "duration"], "in [0.01, 10] (s)"),
         ({"amplitudes": [[0.3], [0.1]]}, ["body", "amplitudes"], "1 rows"),
         ({"amplitudes": [[0.1] * 7]}, ["body", "amplitudes"], "1 … 6"),
         ({"amplitudes": [[6.0]]}, ["body", "amplitudes", "0", "0"], "5"),

@@ -97,11 +97,11 @@ def test_simulate_returns_a_trajectory(client):
 @pytest.mark.parametrize(
     "patch, loc, text",
     [
-        ({"dt": 0.1}, "dt", "less than or equal to 0.05"),
-        ({"dt": 0}, "dt", "greater than 0"),
-        ({"duration": 100}, "duration", "less than or equal to 60"),
+        ({"dt": 0.1}, "dt", "in [1e-06, 0.05] (s)"),
+        ({"dt": 0}, "dt", "in [1e-06, 0.05] (s)"),
+        ({"duration": 100}, "duration", "in (0, 60] (s)"),
         ({"duration": 60, "dt": 1e-5}, "dt", "cap of 600000"),
-        ({"samples": 10**6}, "samples", "less than or equal to 5000"),
+        ({"samples": 10**6}, "samples", "integer in [2, 5000]"),
         ({"integrator": "euler"}, "integrator", "rk4"),
         ({"input": {"type": "pd"}}, "type", "fully actuated"),
         ({"input": {"type": "constant", "values": [1, 2]}}, "values", "list of 1 numbers"),

@@ -114,8 +114,8 @@ def test_small_systems_are_fast_and_repeats_are_cached(client):
         ({"params": {"m2": 100}}, ["body", "params", "m2"], "m2 must be in [0.001, 50] kg"),
         ({"params": {"m2": 0}}, ["body", "params", "m2"], "and > 0"),
         ({"params": {"mass": 1}}, ["body", "params", "mass"], "unknown parameter 'mass'"),
-        ({"digits": 1}, ["body", "digits"], "greater than or equal to 2"),
-        ({"digits": 12}, ["body", "digits"], "less than or equal to 8"),
+        ({"digits": 1}, ["body", "digits"], "integer in [2, 8]"),
+        ({"digits": 12}, ["body", "digits"], "integer in [2, 8]"),
         ({"q": [0, 0]}, ["body", "q"], "Extra inputs"),
     ],
 )

@@ -158,7 +158,8 @@ def test_session_work_matches_the_energy_change(system_id, input, integrator, to
 
 
 def test_blow_up_pauses_with_a_warning(client):
-    sid = _create(client, qd0=[1e200])["id"]
+    # the largest velocities allowed (1e6 rad/s): C(q, q̇) q̇ overflows within a frame
+    sid = _create(client, system="planar_elbow", qd0=[1e6, -1e6])["id"]
     s = _wait(client, sid, lambda s: s["warning"] is not None)
     assert s["running"] is False and "paused" in s["warning"]
     assert all(math.isfinite(x) for x in s["q"])  # the last good state is kept
@@ -183,7 +184,7 @@ def test_delete_then_404(client):
         ({"params": {"mass": 1}}, ["body", "params", "mass"], "unknown parameter"),
         ({"q0": [0.1, 0.2]}, ["body", "q0"], "q0 must have 1 entries (theta)"),
         ({"qd0": []}, ["body", "qd0"], "must have 1 entries"),
-        ({"speed": 100}, ["body", "speed"], "less than or equal to 10"),
+        ({"speed": 100}, ["body", "speed"], "in [0.01, 10]"),
         ({"input": {"type": "warp"}}, ["body", "input", "type"], "unknown input type"),
         ({"input": {"type": "pd"}}, ["body", "input", "type"], "fully actuated"),
         ({"reset": "maybe"}, ["body", "reset"], "valid boolean"),

@@ -16,7 +16,7 @@ intervals, and 0 … 500 steps (of at most 0.1 s) for the discrete check.
 from __future__ import annotations
 
 import threading
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -26,8 +26,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from ...mechanics.action import action_terms, perturbation_symbols, second_variation_integrand
 from ...numeric.action import action_scan, discrete_action_check
 from ..deps import SystemDep
-from ..schemas import ErrorOut
-from .dynamics import MODELS, Finite, Vector, check_params, check_vector
+from ..schemas import ErrorOut, integer, real
+from .dynamics import MODELS, Coordinates, Params, Velocities, check_params, check_vector
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 
@@ -37,33 +37,35 @@ MAX_MODES = 6
 MAX_AMPLITUDE = 5.0
 MAX_DISCRETE_DT = 0.1
 
-Amplitude = Annotated[float, Field(ge=-MAX_AMPLITUDE, le=MAX_AMPLITUDE, allow_inf_nan=False)]
+Amplitude = real(-MAX_AMPLITUDE, MAX_AMPLITUDE, "the coordinate's unit")
+MIN_DURATION = 0.01
+Duration = real(MIN_DURATION, MAX_DURATION, "s")
+EpsMax = real(0.0, 10.0, lo_open=True)
+EpsSamples = integer(3, 201)
+Intervals = integer(20, 2000)
+DiscreteSteps = integer(0, 500)
 
 
 class ActionIn(BaseModel):
     """The true motion (initial state, duration) and the shape of the perturbation."""
 
     model_config = ConfigDict(extra="forbid")
-    params: dict[str, Finite] | None = Field(
+    params: Params | None = Field(
         None, description="parameter values by name; missing ones take their defaults"
     )
-    q0: Vector = Field(description="initial coordinates of the true path")
-    qd0: Vector = Field(description="initial velocities of the true path")
-    duration: Finite = Field(gt=0, le=MAX_DURATION, description="t_f in seconds, 0 < t_f ≤ 10")
+    q0: Coordinates = Field(description="initial coordinates of the true path")
+    qd0: Velocities = Field(description="initial velocities of the true path")
+    duration: Duration = Field(description="t_f in seconds, 0.01 ≤ t_f ≤ 10")
     amplitudes: list[list[Amplitude]] = Field(
         description="a_ik: one row per coordinate, one column per sine mode sin(kπt/t_f) "
         "(1 … 6 modes, |a| ≤ 5, in the coordinate's unit)",
         examples=[[[0.3, 0.0, 0.0]]],
     )
-    eps_max: Finite = Field(1.0, gt=0, le=10, description="ε runs over [−ε_max, ε_max]")
-    eps_samples: int = Field(41, ge=3, le=201, description="values of ε, 3 … 201")
-    intervals: int = Field(
-        400, ge=20, le=2000, description="Simpson intervals of the time integral (even)"
-    )
-    discrete_steps: int = Field(
+    eps_max: EpsMax = Field(1.0, description="ε runs over [−ε_max, ε_max], 0 < ε_max ≤ 10")
+    eps_samples: EpsSamples = Field(41, description="values of ε, 3 … 201")
+    intervals: Intervals = Field(400, description="Simpson intervals of the time integral (even)")
+    discrete_steps: DiscreteSteps = Field(
         100,
-        ge=0,
-        le=500,
         description="steps of the discrete check (midpoint and rk4 paths); 0 skips it",
     )
 

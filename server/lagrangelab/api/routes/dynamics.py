@@ -1,17 +1,19 @@
 """``/api/systems/{id}/dynamics`` and ``/simulate``: numbers from the compiled equations.
 
 Validation answers 422 ``{detail: [{loc, msg}]}`` naming the field and the allowed range:
-arrays of the coordinate count, finite numbers, parameters inside their declared ranges
-(masses and inertias > 0), ``0 < dt ≤ 0.05``, ``duration ≤ 60 s``, at most 600 000 steps
-and 5 000 returned samples. A simulation that blows up returns what it has with a
-``warning`` (never a 500).
+arrays of the coordinate count, finite numbers in the state's ranges of
+:mod:`lagrangelab.api.schemas` (``|q|, |q̇| ≤ 1e6``, ``|q̈|, |τ| ≤ 1e9``), parameters
+inside their declared ranges (masses and inertias > 0), ``1e-6 ≤ dt ≤ 0.05``,
+``0 < duration ≤ 60 s``, at most 600 000 steps and 5 000 returned samples. A simulation
+that blows up returns what it has with a ``warning``; a state whose dynamics overflow a
+double is a 422 (never a 500).
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from typing import Annotated, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 from fastapi import APIRouter, HTTPException
@@ -22,30 +24,48 @@ from ...numeric.inputs import InputError, make_input
 from ...numeric.model import CompiledModel, SingularMassMatrix, compile_model
 from ...numeric.simulate import simulate
 from ..deps import SystemDep
-from ..schemas import ErrorOut
+from ..schemas import (
+    AccelerationValue,
+    CoordinateValue,
+    ErrorOut,
+    ForceValue,
+    ParamValue,
+    VelocityValue,
+    integer,
+    real,
+)
 
 router = APIRouter(prefix="/systems", tags=["dynamics"])
 
 MAX_DURATION = 60.0
 MAX_DT = 0.05
+MIN_DT = 1e-6
 MAX_STEPS = 600_000
 MAX_SAMPLES = 5000
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Vector = list[Finite]
+Params = dict[str, ParamValue]
+Coordinates = list[CoordinateValue]
+Velocities = list[VelocityValue]
+Duration = real(0.0, MAX_DURATION, "s", lo_open=True)
+PhysicsStep = real(MIN_DT, MAX_DT, "s")
+Samples = integer(2, MAX_SAMPLES)
 
 
 class DynamicsIn(BaseModel):
     """A state (q, q̇) and optionally q̈ (→ inverse dynamics) or τ (→ forward dynamics)."""
 
     model_config = ConfigDict(extra="forbid")
-    params: dict[str, Finite] | None = Field(
+    params: Params | None = Field(
         None, description="parameter values by name; missing ones take their defaults"
     )
-    q: Vector = Field(description="generalized coordinates, in the system's order")
-    qd: Vector = Field(description="generalized velocities")
-    qdd: Vector | None = Field(None, description="accelerations: returns τ (inverse dynamics)")
-    tau: Vector | None = Field(None, description="generalized forces: returns q̈ (forward)")
+    q: Coordinates = Field(description="generalized coordinates, in the system's order")
+    qd: Velocities = Field(description="generalized velocities")
+    qdd: list[AccelerationValue] | None = Field(
+        None, description="accelerations: returns τ (inverse dynamics)"
+    )
+    tau: list[ForceValue] | None = Field(
+        None, description="generalized forces: returns q̈ (forward)"
+    )
 
 
 class DynamicsOut(BaseModel):
@@ -64,11 +84,11 @@ class SimulateIn(BaseModel):
     """An initial state, a duration and the integrator and input to use."""
 
     model_config = ConfigDict(extra="forbid")
-    params: dict[str, Finite] | None = None
-    q0: Vector
-    qd0: Vector
-    duration: Finite = Field(gt=0, le=MAX_DURATION, description="seconds, at most 60")
-    dt: Finite = Field(1e-3, gt=0, le=MAX_DT, description="physics step, 0 < dt ≤ 0.05 s")
+    params: Params | None = None
+    q0: Coordinates
+    qd0: Velocities
+    duration: Duration = Field(description="seconds, 0 < duration ≤ 60")
+    dt: PhysicsStep = Field(1e-3, description="physics step, 1e-6 ≤ dt ≤ 0.05 s")
     integrator: Literal["rk4", "midpoint", "rk45"] = Field(
         "rk4", description="rk4 (fixed step), midpoint (symplectic), rk45 (adaptive)"
     )
@@ -76,7 +96,7 @@ class SimulateIn(BaseModel):
         None,
         description="{type: none|constant|step|ramp|sine|pd|pd_gravity|computed_torque|lqr, …}",
     )
-    samples: int = Field(1000, ge=2, le=MAX_SAMPLES, description="returned samples, ≤ 5000")
+    samples: Samples = Field(1000, description="returned samples, 2 … 5000")
 
 
 class SimulateOut(BaseModel):
@@ -182,24 +202,42 @@ def dynamics(spec: SystemDep, body: DynamicsIn) -> dict[str, Any]:
     qdd = check_vector("qdd", body.qdd, model.n, "accelerations")
     tau = check_vector("tau", body.tau, model.n, "generalized forces")
     q = model.normalize(q)
+    try:
+        with np.errstate(over="raise", invalid="raise"):
+            out = _evaluate(model, q, qd, qdd, tau, p)
+    except SingularMassMatrix as exc:
+        raise _error(["params"], str(exc)) from exc
+    except (ArithmeticError, ValueError):  # numpy's and math's overflow and domain errors
+        out = None
+    if out is None:
+        raise _error(
+            ["q" if np.abs(q).max(initial=0) > np.abs(qd).max(initial=0) else "qd"],
+            "the state is too large: its dynamics overflow a double (the fields' ranges "
+            "allow |q|, |qd| ≤ 1e6 and |qdd|, |tau| ≤ 1e9; so large a state and parameters "
+            "together are beyond them)",
+        )
+    return out
+
+
+def _evaluate(model: CompiledModel, q, qd, qdd, tau, p) -> dict[str, Any] | None:
+    """The dynamics route's numbers, or ``None`` if any is not finite."""
     T, V = model.energies(q, qd, p)
     out: dict[str, Any] = {
-        "mass_matrix": _lists(model.mass_matrix(q, p)),
-        "coriolis_matrix": _lists(model.coriolis_matrix(q, qd, p)),
-        "gravity": _lists(model.gravity(q, p)),
-        "input_matrix": _lists(model.input_matrix(q, p)),
-        "bias": _lists(model.bias(q, qd, p)),
-        "kinetic_energy": float(T),
-        "potential_energy": float(V),
+        "mass_matrix": model.mass_matrix(q, p),
+        "coriolis_matrix": model.coriolis_matrix(q, qd, p),
+        "gravity": model.gravity(q, p),
+        "input_matrix": model.input_matrix(q, p),
+        "bias": model.bias(q, qd, p),
+        "kinetic_energy": T,
+        "potential_energy": V,
     }
     if qdd is not None:
-        out["tau"] = _lists(model.inverse_dynamics(q, qd, qdd, p))
+        out["tau"] = model.inverse_dynamics(q, qd, qdd, p)
     if tau is not None:
-        try:
-            out["qdd"] = _lists(model.forward_dynamics(q, qd, tau, p))
-        except SingularMassMatrix as exc:
-            raise _error(["params"], str(exc)) from exc
-    return out
+        out["qdd"] = model.forward_dynamics(q, qd, tau, p)
+    if not all(np.all(np.isfinite(x)) for x in out.values()):
+        return None
+    return {k: float(x) if np.ndim(x) == 0 else _lists(x) for k, x in out.items()}
 
 
 @router.post(
@@ -234,17 +272,20 @@ def simulate_route(spec: SystemDep, body: SimulateIn) -> dict[str, Any]:
         raise _error(["input", exc.field], str(exc)) from exc
     except (TypeError, ValueError) as exc:
         raise _error(["input"], f"malformed input: {exc}") from exc
-    tr = simulate(
-        model,
-        q0,
-        qd0,
-        body.duration,
-        body.dt,
-        params=params,
-        integrator=body.integrator,
-        input=body.input,
-        max_samples=body.samples,
-    )
+    try:
+        tr = simulate(
+            model,
+            q0,
+            qd0,
+            body.duration,
+            body.dt,
+            params=params,
+            integrator=body.integrator,
+            input=body.input,
+            max_samples=body.samples,
+        )
+    except ValueError as exc:  # an initial state whose energy overflows a double
+        raise _error(["qd0"], str(exc)) from exc
     return {
         "t": _lists(tr.t),
         "q": _lists(tr.q),

@@ -46,7 +46,7 @@ from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
 from ...exercises.sandbox import SandboxPool
 from ..ratelimit import RateLimiter
-from ..schemas import ErrorOut
+from ..schemas import ErrorOut, real
 from .lessons import CourseDep
 
 log = logging.getLogger(__name__)
@@ -68,7 +68,7 @@ Student = Annotated[
     Field(description="an anonymous per-browser id or the name the student typed"),
 ]
 SymbolName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z][A-Za-z0-9_]{0,39}$")]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+SymbolBound = real(-1e6, 1e6)
 
 
 class CheckIn(BaseModel):
@@ -91,7 +91,7 @@ class AuthoringCheckIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
     expected: Answer = Field(examples=["m*g*l*cos(theta)"])
     answer: Answer = Field(examples=["m g l cos(theta)"])
-    symbols: dict[SymbolName, tuple[Finite, Finite]] = Field(
+    symbols: dict[SymbolName, tuple[SymbolBound, SymbolBound]] = Field(
         min_length=1,
         max_length=MAX_SYMBOLS,
         examples=[{"m": [0.5, 3], "g": [9, 10], "l": [0.2, 2], "theta": [-3, 3]}],

@@ -29,8 +29,8 @@ from ...mechanics.grasp import GraspError, grasp_model
 from ...mechanics.spec import SystemSpec
 from ...numeric.grasp import CompiledGrasp, analyse, balancing_forces, compile_grasp
 from ..deps import SystemDep
-from ..schemas import ErrorOut
-from .dynamics import Finite, check_params
+from ..schemas import CoordinateValue, ErrorOut, ForceValue, real
+from .dynamics import Params, check_params
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 
@@ -53,16 +53,19 @@ class GraspModelOut(BaseModel):
     tolerance: float = Field(description="'balanced' within this fraction of the weight")
 
 
+BoxMass = real(0.001, 10.0, "kg")
+Friction = real(0.0, 2.0)
+Squeeze = real(0.0, 100.0, "N")
+
+
 class GraspIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    q: list[Finite] = Field(description="the pose, one angle per coordinate (rad)")
-    tau: list[Finite] = Field(description="joint torques, one per coordinate (N m)")
-    params: dict[str, Finite] | None = None
-    box_mass: Finite = Field(0.2, ge=0.001, le=10.0, description="kg, 0.001 … 10")
-    mu: Finite = Field(0.5, ge=0.0, le=2.0, description="friction coefficient, 0 … 2")
-    squeeze: Finite = Field(
-        3.0, ge=0.0, le=100.0, description="normal force (N) of the suggested balance, 0 … 100"
-    )
+    q: list[CoordinateValue] = Field(description="the pose, one angle per coordinate (rad)")
+    tau: list[ForceValue] = Field(description="joint torques, one per coordinate (N m)")
+    params: Params | None = None
+    box_mass: BoxMass = Field(0.2, description="kg, 0.001 … 10")
+    mu: Friction = Field(0.5, description="friction coefficient, 0 … 2")
+    squeeze: Squeeze = Field(3.0, description="normal force (N) of the suggested balance, 0 … 100")
 
 
 class Contact(BaseModel):

@@ -26,8 +26,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from ...numeric.identify import Experiment, excite, forms_of, identify
 from ...numeric.model import CompiledModel
 from ..deps import SystemDep
-from ..schemas import ErrorOut
-from .dynamics import MODELS, Finite, Vector, check_params, check_vector
+from ..schemas import ErrorOut, integer, real
+from .dynamics import MODELS, Coordinates, Params, check_params, check_vector
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 
@@ -37,27 +37,32 @@ MAX_POINTS = 600
 """Samples of the time series returned for plotting (the fit uses all of them)."""
 
 
+Duration = real(1.0, MAX_DURATION, "s")
+Rate = real(20.0, 200.0, "Hz")
+Noise = real(0.0, 0.5)
+Seed = integer(0, 2**31 - 1)
+Amplitude = real(0.05, 1.5, "rad or m")
+
+
 class IdentifyIn(BaseModel):
     """The experiment (duration, excitation) and the measurement noise."""
 
     model_config = ConfigDict(extra="forbid")
-    params: dict[str, Finite] | None = Field(
+    params: Params | None = Field(
         None, description="the arm's true parameters; missing ones take their defaults"
     )
     form: str = Field("base", description="which θ: base, monomials or a regressor form name")
-    duration: Finite = Field(10.0, ge=1, le=MAX_DURATION, description="seconds, 1 … 30")
-    rate: Finite = Field(100.0, ge=20, le=200, description="samples per second, 20 … 200")
-    noise: Finite = Field(
-        0.0, ge=0, le=0.5, description="noise σ as a fraction of the channel's RMS, 0 … 0.5"
-    )
+    duration: Duration = Field(10.0, description="seconds, 1 … 30")
+    rate: Rate = Field(100.0, description="samples per second, 20 … 200")
+    noise: Noise = Field(0.0, description="noise σ as a fraction of the channel's RMS, 0 … 0.5")
     channel: Literal["tau", "q", "qd", "qdd"] = Field(
         "tau", description="the measured channel the noise is added to"
     )
-    seed: int = Field(0, ge=0, le=2**31 - 1, description="seed of the noise")
-    amplitude: Finite = Field(
-        0.5, ge=0.05, le=1.5, description="motion the excitation aims at (rad or m), 0.05 … 1.5"
+    seed: Seed = Field(0, description="seed of the noise")
+    amplitude: Amplitude = Field(
+        0.5, description="motion the excitation aims at (rad or m), 0.05 … 1.5"
     )
-    q_star: Vector | None = Field(None, description="the pose the experiment moves around")
+    q_star: Coordinates | None = Field(None, description="the pose the experiment moves around")
 
 
 class FormOut(BaseModel):

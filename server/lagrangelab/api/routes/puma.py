@@ -39,8 +39,8 @@ from ...mechanics.puma_constants import (
 from ...numeric.puma_gravity import abbreviated_gravity, gravity_sweep
 from ...systems.puma560 import data as puma_data
 from ..deps import SystemDep
-from ..schemas import ErrorOut
-from .dynamics import MODELS, Finite, check_params
+from ..schemas import CoordinateValue, ErrorOut, integer
+from .dynamics import MODELS, Params, check_params
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 
@@ -94,12 +94,16 @@ class ConstantsOut(BaseModel):
     gravity: float = Field(description="g of the engine's parameter set")
 
 
+Points = integer(2, MAX_POINTS)
+Joint = integer(2, 3)
+
+
 class GravityIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    q: list[Finite] = Field(description="the engine's joint angles q1…q6 (rad)")
-    params: dict[str, Finite] | None = None
-    joint: Literal[2, 3] = Field(2, description="the joint swept for the plot")
-    points: int = Field(181, ge=2, le=MAX_POINTS, description="samples of the sweep")
+    q: list[CoordinateValue] = Field(description="the engine's joint angles q1…q6 (rad)")
+    params: Params | None = None
+    joint: Joint = Field(2, description="the joint swept for the plot, 2 or 3")
+    points: Points = Field(181, description=f"samples of the sweep, 2 … {MAX_POINTS}")
 
 
 class SweepOut(BaseModel):

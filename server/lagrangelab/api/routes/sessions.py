@@ -33,11 +33,23 @@ from ...simulation.manager import SessionLimit, SessionManager
 from ...simulation.session import MAX_SPEED, MIN_SPEED, Session, SessionError
 from ...viewer import viewer_url
 from ..deps import get_system
-from .dynamics import MODELS, Finite, Vector, _error, check_params, check_vector
+from ..schemas import real
+from .dynamics import (
+    MODELS,
+    Coordinates,
+    Params,
+    Velocities,
+    _error,
+    check_params,
+    check_vector,
+)
 
 log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
+
+
+Speed = real(MIN_SPEED, MAX_SPEED)
 
 
 class SessionIn(BaseModel):
@@ -45,9 +57,9 @@ class SessionIn(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     system: str = Field(description="a built-in system id (GET /api/systems)")
-    params: dict[str, Finite] | None = Field(None, description="parameters by name")
-    q0: Vector | None = Field(None, description="initial coordinates (default: zeros)")
-    qd0: Vector | None = Field(None, description="initial velocities (default: zeros)")
+    params: Params | None = Field(None, description="parameters by name")
+    q0: Coordinates | None = Field(None, description="initial coordinates (default: zeros)")
+    qd0: Velocities | None = Field(None, description="initial velocities (default: zeros)")
     integrator: Literal["rk4", "midpoint", "rk45"] = Field(
         "rk4", description="rk4 (fixed 1 ms step), midpoint (symplectic), rk45 (adaptive)"
     )
@@ -55,22 +67,22 @@ class SessionIn(BaseModel):
         None, description="{type: none|constant|step|ramp|sine|pd|pd_gravity|…, …}"
     )
     running: bool = Field(True, description="start playing at once")
-    speed: Finite = Field(1.0, ge=MIN_SPEED, le=MAX_SPEED, description="time scale, 0.01 … 10")
+    speed: Speed = Field(1.0, description="time scale, 0.01 … 10")
 
 
 class SessionPatch(BaseModel):
     """Changes to a live simulation; every field is optional."""
 
     model_config = ConfigDict(extra="forbid")
-    params: dict[str, Finite] | None = Field(None, description="parameters to change")
+    params: Params | None = Field(None, description="parameters to change")
     input: dict[str, Any] | None = Field(
         None, description="the new input ({} or {type: none} removes it)"
     )
-    q0: Vector | None = Field(None, description="new initial coordinates: restarts")
-    qd0: Vector | None = Field(None, description="new initial velocities: restarts")
+    q0: Coordinates | None = Field(None, description="new initial coordinates: restarts")
+    qd0: Velocities | None = Field(None, description="new initial velocities: restarts")
     running: bool | None = Field(None, description="play (true) or pause (false)")
     reset: bool = Field(False, description="restart from the initial state")
-    speed: Finite | None = Field(None, ge=MIN_SPEED, le=MAX_SPEED, description="0.01 … 10")
+    speed: Speed | None = Field(None, description="0.01 … 10")
 
 
 class SessionState(BaseModel):

@@ -19,8 +19,8 @@ from starlette.concurrency import run_in_threadpool
 from ...export import substitute_to_dict, system_to_dict
 from ...mechanics import Derivation, SystemSpec, derive
 from ..deps import DerivationsDep, SystemDep, load_available
-from ..schemas import DerivationOut, ErrorOut, SystemOut
-from .dynamics import Finite, check_params
+from ..schemas import DerivationOut, ErrorOut, SystemOut, integer
+from .dynamics import Params, check_params
 
 router = APIRouter(prefix="/systems", tags=["systems"])
 
@@ -60,14 +60,17 @@ async def get_derivation(spec: SystemDep, derivations: DerivationsDep) -> dict[s
     return await run_in_threadpool(derivations.get, spec)
 
 
+Digits = integer(2, 8)
+
+
 class SubstituteIn(BaseModel):
     """Parameter values to put into the equations."""
 
     model_config = ConfigDict(extra="forbid")
-    params: dict[str, Finite] | None = Field(
+    params: Params | None = Field(
         None, description="parameter values by name; missing ones take their defaults"
     )
-    digits: int = Field(4, ge=2, le=8, description="significant digits of the numbers, 2 … 8")
+    digits: Digits = Field(4, description="significant digits of the numbers, 2 … 8")
 
 
 class SubstitutedResult(BaseModel):
