@@ -198,3 +198,19 @@ def test_live_session_with_constant_input_ends_where_rk45_says(models, system_id
     T, V = model.energies(s.q, s.v, s.p)
     T0, V0 = model.energies(q0, np.zeros(model.n), s.p)
     assert abs(float(T + V - T0 - V0) - s.work) < 1e-6 * max(1.0, abs(s.work))
+
+
+@pytest.mark.parametrize("system_id", ["inverted_pendulum", "two_fingers"])
+def test_fast_path_stops_at_a_duration_that_is_not_a_multiple_of_dt(models, system_id):
+    """The compiled path's last step is the short one the Python loop takes (it took a
+    whole dt, ending the motion later than the t it reported)."""
+    model = models(system_id)
+    if model.c is None:
+        pytest.skip("no C compiler: the fast path does not exist")
+    q0, u = _push(model)
+    cfg = {"type": "constant", "values": u.tolist()}
+    fast = simulate(model, q0, np.zeros(model.n), 0.0105, dt=1e-3, input=cfg)
+    plain = simulate(model.with_backend("numpy"), q0, np.zeros(model.n), 0.0105, dt=1e-3, input=cfg)
+    assert fast.t[-1] == plain.t[-1] == 0.0105
+    np.testing.assert_allclose(fast.q[-1], plain.q[-1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.qd[-1], plain.qd[-1], rtol=0, atol=1e-10)

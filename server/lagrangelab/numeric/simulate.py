@@ -2,9 +2,11 @@
 
 The state is (q, q̇); the acceleration is the forward dynamics with the generalized forces
 ``τ = B(q) u(t, q, q̇)``. Samples are returned at most every ``duration / max_samples``
-seconds (physics always runs at ``dt``). A run that blows up — a non-finite state, a
-singular D, or energy growing by more than 10 % without any input — stops and returns what
-it has, with a ``warning``; it never raises for a numerical failure.
+seconds (physics always runs at ``dt``; the last step is shorter when ``duration`` is not
+a multiple of it). A run that blows up — a non-finite state, an overflow, a singular D, or
+energy growing by more than 10 % without any input — stops and returns what it has, with
+a ``warning``; it never raises for a numerical failure. Only an initial state whose energy
+itself overflows a double raises (a ``ValueError``: there is no first sample to return).
 
 >>> import numpy as np, lagrangelab as ll
 >>> model = ll.compile(ll.derive(ll.load_system("inverted_pendulum"), cache=False))
@@ -119,16 +121,26 @@ def simulate(
 
     ts, qs, vs, us, Ts, Vs, Ps = [], [], [], [], [], [], []
 
-    def record(t):
-        T, V = model.energies(q, v, p)
-        tau, u = tau_of(t, q, v)
+    def record(t) -> bool:
+        """Append the sample at t; False (and nothing appended) where T, V or the power
+        overflow: the state is finite but too large for its energy to be."""
+        try:
+            with np.errstate(over="raise", invalid="raise"):
+                T, V = model.energies(q, v, p)
+                tau, u = tau_of(t, q, v)
+                P = float(tau @ v)
+        except (ArithmeticError, ValueError):  # math's overflow and domain errors too
+            return False
+        if not (math.isfinite(T) and math.isfinite(V) and math.isfinite(P)):
+            return False
         ts.append(t)
         qs.append(q.copy())
         vs.append(v.copy())
         us.append(np.asarray(u, float).copy())
         Ts.append(float(T))
         Vs.append(float(V))
-        Ps.append(float(tau @ v))
+        Ps.append(P)
+        return True
 
     def energy_warning(t) -> str | None:
         """A conservative run whose energy grew by > 10 % has gone unstable."""
@@ -141,9 +153,17 @@ def simulate(
             "'rk45'"
         )
 
+    if integrator == "midpoint" and rate is not None:
+        raise ValueError("the midpoint integrator needs q̇ = v (not free_body)")
     warning = None
-    record(0.0)
+    if not record(0.0):
+        raise ValueError(
+            "the initial state is too large: its energy is not a finite double "
+            f"(|q0| = {np.abs(q).max():g}, |qd0| = {np.abs(v).max():g})"
+        )
     E0 = Ts[0] + Vs[0]
+    blown = "the state became non-finite (blow-up)"
+    too_large = "the state became too large for its energy to be finite (blow-up)"
     h_adapt = None
     t = 0.0
     # Fast path: a whole run of RK4 steps inside C when the input u is constant. The C code
@@ -153,10 +173,19 @@ def simulate(
     const_u = c is not None and (no_input or input.get("type") == "constant")
     if const_u:
         u_c = np.asarray(ctrl(0.0, q, v), float)
+        h_last = duration - (steps - 1) * dt  # ≤ dt, as the Python loop's last step
+
+        def run(q, v, count: int, last: bool):
+            """``count`` steps of dt, the last of them h_last if ``last``."""
+            res = c.rk4(q, v, p, dt, count - 1 if last else count, u=u_c)
+            if res is not None and last:
+                res = c.rk4(res[0], res[1], p, h_last, 1, u=u_c)
+            return res
+
         k = 0
         while k < steps:
             m = min(every, steps - k)
-            res = c.rk4(q, v, p, dt, m, u=u_c)
+            res = run(q, v, m, k + m == steps)
             if res is None:
                 warning = f"stopped at t = {k * dt:.4g} s: D(q) became singular"
                 break
@@ -164,9 +193,11 @@ def simulate(
             k += m
             t = k * dt if k < steps else duration
             if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-                warning = f"stopped at t = {t:.4g} s: the state became non-finite (blow-up)"
+                warning = f"stopped at t = {t:.4g} s: {blown}"
                 break
-            record(t)
+            if not record(t):
+                warning = f"stopped at t = {t:.4g} s: {too_large}"
+                break
             warning = energy_warning(t) if no_input else None
             if warning:
                 break
@@ -187,23 +218,26 @@ def simulate(
                     )
                     q, v = x[:nq], x[nq:]
                 else:
-                    if rate is not None:
-                        raise ValueError("the midpoint integrator needs q̇ = v (not free_body)")
                     z = np.concatenate([q, model.mass_matrix(q, p) @ v])
                     z = midpoint_step(f_hamilton, t, z, h)
                     q = z[:nq]
                     v = np.linalg.solve(model.mass_matrix(q, p), z[nq:])
-        except (FloatingPointError, SingularMassMatrix, np.linalg.LinAlgError) as exc:
+        except (SingularMassMatrix, np.linalg.LinAlgError) as exc:
             warning = f"stopped at t = {t:.4g} s: {exc}"
+            break
+        except (ArithmeticError, ValueError) as exc:  # numpy's and math's overflow, domain
+            warning = f"stopped at t = {t:.4g} s: {too_large} ({exc})"
             break
         if renorm is not None:
             q = renorm(q)
         t = t_next
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            warning = f"stopped at t = {t:.4g} s: the state became non-finite (blow-up)"
+            warning = f"stopped at t = {t:.4g} s: {blown}"
             break
         if k % every == 0 or k == steps:
-            record(t)
+            if not record(t):
+                warning = f"stopped at t = {t:.4g} s: {too_large}"
+                break
             warning = energy_warning(t) if no_input else None
             if warning:
                 break
