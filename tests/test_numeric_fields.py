@@ -37,7 +37,8 @@ SYSTEMS = ["inverted_pendulum", "planar_elbow", "two_fingers", "puma560"]
 
 @pytest.fixture(scope="module")
 def client():
-    app = create_app(Settings(warm=False))
+    # the sessions the sweep creates expire soon: they would all keep running meanwhile
+    app = create_app(Settings(warm=False, session_expiry=1.0))
     with TestClient(app, raise_server_exceptions=False) as c:
         yield c
 
@@ -63,8 +64,10 @@ def _number(schema: dict) -> float | int:
                 return v
     lo = schema.get("minimum", schema.get("exclusiveMinimum"))
     hi = schema.get("maximum")
+    # small: 0 where allowed, a duration of 1 s, not half the cap (the runs stay short)
     if lo is not None and hi is not None:
-        v = (lo + hi) / 2 if schema.get("type") == "number" else int(lo + 1 if lo + 1 <= hi else lo)
+        zero_ok = lo < 0 or (lo == 0 and "minimum" in schema)
+        v = 0 if zero_ok and hi >= 0 else lo + 1 if lo + 1 <= hi else (lo + hi) / 2
     elif lo is not None:
         v = lo + 1
     else:
@@ -161,15 +164,20 @@ def _ask(client, method: str, url: str, body: Any, bad: str | None = None, query
     )
 
 
-def _url(client, path: str, system: dict | None) -> str:
-    url = path
-    if "{system_id}" in url:
-        url = url.replace("{system_id}", system["id"])
-    if "{session_id}" in url:
-        r = client.post("/api/sessions", json={"system": system["id"], "running": False})
-        assert r.status_code == 201, r.text
-        url = url.replace("{session_id}", r.json()["id"])
+def _url(client, path: str, system: dict) -> str:
+    url = path.replace("{system_id}", system["id"])
+    if "{session_id}" in url:  # a paused session of the system, made once
+        key = ("session", system["id"])
+        sid = SESSIONS.get(key)
+        if sid is None or client.get(f"/api/sessions/{sid}").status_code != 200:
+            r = client.post("/api/sessions", json={"system": system["id"], "running": False})
+            assert r.status_code == 201, r.text
+            sid = SESSIONS[key] = r.json()["id"]
+        url = url.replace("{session_id}", sid)
     return url
+
+
+SESSIONS: dict = {}
 
 
 def _systems(client) -> dict[str, dict]:
@@ -188,12 +196,16 @@ def test_the_sweep_finds_the_routes_with_numbers(client):
     } <= found
 
 
-def _cases(client):
-    """Per route: the system it works with, its valid body (checked) and the body's numbers."""
+def _cases(client, field: str | None = None):
+    """Per route (with a body field ``field``, if given): the system it works with, its
+    valid body (checked to succeed) and the body's numbers."""
     spec = client.app.openapi()
     systems = _systems(client)
     for method, path, schema, query in _routes(client):
-        if not query and not _slots(_valid(schema, spec, systems[SYSTEMS[0]])):
+        some = _valid(schema, spec, systems[SYSTEMS[0]]) if schema else {}
+        if field is not None and field not in some:
+            continue
+        if not query and not _slots(some):
             continue  # no number in it (an answer to an exercise is text)
         tried = []
         for sid in SYSTEMS:
@@ -244,6 +256,52 @@ def test_absurd_numbers_in_every_field_are_422s_naming_the_field_and_its_range(c
                         f"{method} {path} ?{p['name']}={bad[:12]}: {r.status_code} {r.text[:200]}"
                     )
     assert swept > 100
+    assert not failures, "\n".join(failures)
+
+
+# The input descriptions' numbers (the ``input`` object is free-form in the schema: these are
+# its fields, by type, as numeric/inputs.py reads them), for a system with one input.
+INPUT_FIELDS = [
+    ({"type": "constant", "values": [1.0]}, "values"),
+    ({"type": "step", "values": [1.0], "t0": 0.1}, "values"),
+    ({"type": "step", "values": [1.0], "t0": 0.1}, "t0"),
+    ({"type": "ramp", "slope": [1.0]}, "slope"),
+    ({"type": "sine", "amplitude": [1.0], "frequency": 1.0}, "amplitude"),
+    ({"type": "sine", "amplitude": [1.0], "offset": [0.0]}, "offset"),
+    ({"type": "sine", "amplitude": [1.0], "frequency": 1.0}, "frequency"),
+    ({"type": "sine", "amplitude": [1.0], "phase": 0.0}, "phase"),
+    ({"type": "lqr", "target": [0.0]}, "target"),
+    ({"type": "lqr", "R": [1.0]}, "R"),
+]
+
+
+def test_absurd_numbers_in_an_input_description_are_422s_naming_the_key(client):
+    """Every route whose body takes an ``input`` (simulate, a session's create and
+    PATCH): each number of each input type, absurd, is a 422 at ``input.<key>`` with the
+    range — never a 500 (``10**400`` overflowed ``float()`` into one)."""
+    failures, swept = [], 0
+    for method, path, _, system, body in _cases(client, "input"):
+        if len(system["inputs"]) != 1:
+            continue
+        for cfg, key in INPUT_FIELDS:
+            value = cfg[key]
+            marked = {**body, "input": {**cfg, key: [MARK] if isinstance(value, list) else MARK}}
+            for bad in BAD:
+                r = _ask(client, method, _url(client, path, system), marked, bad)
+                swept += 1
+                where = f"{method} {path} input {cfg['type']}.{key}={bad[:12]}"
+                if r.status_code >= 500:
+                    failures.append(f"{where}: {r.status_code} {r.text[:200]}")
+                elif r.status_code == 422:
+                    locs = [[str(x) for x in d["loc"]] for d in r.json()["detail"]]
+                    msgs = [d["msg"] for d in r.json()["detail"]]
+                    if ["body", "input", key] not in locs:
+                        failures.append(f"{where}: 422 not at input.{key}: {r.text[:300]}")
+                    elif bad != INSIDE and not any(INTERVAL.search(m) for m in msgs):
+                        failures.append(f"{where}: 422 without the range: {r.text[:300]}")
+                elif r.status_code >= 300 or bad != INSIDE:
+                    failures.append(f"{where}: {r.status_code} {r.text[:200]}")
+    assert swept >= 2 * len(INPUT_FIELDS) * len(BAD)
     assert not failures, "\n".join(failures)
 
 

@@ -41,6 +41,14 @@ CONTROLLERS = ("pd", "pd_gravity", "computed_torque", "lqr")
 INPUT_TYPES = TIME_FUNCTIONS + CONTROLLERS
 
 
+INPUT_LIMIT = 1e9
+"""Every number of an input description is finite and at most this in size (forces,
+gains, times, frequencies alike): wide, but nothing downstream overflows a double."""
+
+
+MIN_R = 1e-6
+
+
 class InputError(ValueError):
     """An input description is malformed; ``field`` names the offending key."""
 
@@ -49,24 +57,40 @@ class InputError(ValueError):
         self.field = field
 
 
+def _out_of_range(key: str, what: str) -> InputError:
+    return InputError(
+        key, f"'{key}' must be {what} in [{-INPUT_LIMIT:g}, {INPUT_LIMIT:g}] (finite)"
+    )
+
+
 def _vector(cfg: Mapping, key: str, size: int, default: float | None = None) -> np.ndarray:
     if key not in cfg:
         if default is None:
             raise InputError(key, f"'{key}' is required")
         return np.full(size, float(default))
     raw = cfg[key]
-    arr = np.full(size, float(raw)) if np.isscalar(raw) else np.asarray(raw, float)
+    try:
+        arr = np.full(size, float(raw)) if np.isscalar(raw) else np.asarray(raw, float)
+    except OverflowError:  # an integer too large for a float
+        raise _out_of_range(key, f"a number or a list of {size} numbers") from None
+    except (TypeError, ValueError):
+        raise InputError(key, f"'{key}' must be a number or a list of {size} numbers") from None
     if arr.shape != (size,):
         raise InputError(key, f"'{key}' must be a number or a list of {size} numbers")
-    if not np.all(np.isfinite(arr)):
-        raise InputError(key, f"'{key}' must be finite")
+    if not np.all(np.isfinite(arr) & (np.abs(arr) <= INPUT_LIMIT)):
+        raise _out_of_range(key, f"a number or a list of {size} numbers")
     return arr
 
 
 def _scalar(cfg: Mapping, key: str, default: float) -> float:
-    v = float(cfg.get(key, default))
-    if not np.isfinite(v):
-        raise InputError(key, f"'{key}' must be finite")
+    try:
+        v = float(cfg.get(key, default))
+    except OverflowError:
+        raise _out_of_range(key, "a number") from None
+    except (TypeError, ValueError):
+        raise InputError(key, f"'{key}' must be a number") from None
+    if not (np.isfinite(v) and abs(v) <= INPUT_LIMIT):
+        raise _out_of_range(key, "a number")
     return v
 
 
@@ -187,8 +211,11 @@ class _LQR(_Controller):
         self.target = _vector(cfg, "target", n, 0.0)
         Qd = _vector(cfg, "Q", 2 * n, 1.0)
         Rd = _vector(cfg, "R", m, 1.0)
-        if np.any(Qd < 0) or np.any(Rd <= 0):
-            raise InputError("Q", "LQR weights: Q ≥ 0 and R > 0")
+        if np.any(Qd < 0):
+            raise InputError("Q", "LQR weights Q must be ≥ 0")
+        if np.any(Rd < MIN_R):
+            # a tinier R leaves the Riccati equation too ill-conditioned to solve
+            raise InputError("R", f"LQR weights R must be in [{MIN_R:g}, {INPUT_LIMIT:g}]")
         A, Bl = linearize(model, self.target, params)
         try:
             P = solve_continuous_are(A, Bl, np.diag(Qd), np.diag(Rd))

@@ -437,7 +437,8 @@ class Session:
             try:
                 with np.errstate(over="raise", invalid="raise"):
                     self._steps(steps)
-            except (FloatingPointError, SingularMassMatrix, np.linalg.LinAlgError) as exc:
+            except (ArithmeticError, SingularMassMatrix, np.linalg.LinAlgError) as exc:
+                # numpy's FloatingPointError and math's OverflowError (the scalar kernels)
                 self._stop(q, v, t, f"paused at t = {t:.4g} s: {exc}")
                 return True
             self._moved(q, v, t)
