@@ -224,3 +224,139 @@ def test_gravity_endpoint_rejects_bad_input(client, body, field):
     r = client.post("/api/systems/puma560/puma-gravity", json=body)
     assert r.status_code == 422, r.text
     assert field in str(r.json()["detail"][0]["loc"])
+
+
+# --- Table A5: the Coriolis constants b_ijk ---------------------------------------------------
+from lagrangelab.numeric import puma_coriolis as pcor  # noqa: E402
+
+
+def test_b_split_reproduces_the_engines_coriolis_vector(model):
+    """B(q)[q̇q̇] + C_A(q)[q̇²] (AKB's split, built from the Christoffel kernel) equals the
+    engine's C(q, q̇) q̇ (a separately compiled kernel) at random states."""
+    p = model.params_array(model.der.spec.defaults())
+    q = RNG.uniform(-np.pi, np.pi, (8, 6))
+    qd = RNG.uniform(-3, 3, (8, 6))
+    B, CA = pcor.coriolis_split(model, q, p)
+    pairs, squares = pcor.velocity_products(qd)
+    split = np.einsum("nip,np->ni", B, pairs) + np.einsum("nij,nj->ni", CA, squares)
+    want = np.einsum("nij,nj->ni", model.coriolis_matrix(q, qd, p), qd)
+    np.testing.assert_allclose(split, want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
+
+
+def test_b_ijk_is_the_lectures_convention(model):
+    """b_ijk = ∂d_ij/∂q_k + ∂d_ik/∂q_j − ∂d_jk/∂q_i (so b112 = ∂d11/∂q2, the lecture's
+    first entry), by central differences of the compiled D; q1 and q6 do not enter D,
+    which is why the fitting grid holds them at zero."""
+    p = model.params_array(model.der.spec.defaults())
+    q = RNG.uniform(-np.pi, np.pi, 6)
+    h = 1e-5
+    dD = np.stack(
+        [
+            (model.mass_matrix(q + h * e, p) - model.mass_matrix(q - h * e, p)) / (2 * h)
+            for e in np.eye(6)
+        ]
+    )  # dD[k, i, j] = ∂d_ij/∂q_k
+    B, _ = pcor.coriolis_split(model, q, p)
+    for n, (j, k) in enumerate(pcor.PAIRS):
+        j, k = j - 1, k - 1
+        want = dD[k, :, j] + dD[j, :, k] - dD[:, j, k]
+        np.testing.assert_allclose(B[:, n], want, atol=1e-7)
+    np.testing.assert_allclose(B[0, 0], dD[1, 0, 0], atol=1e-7)
+    moved = q + np.array([1.3, 0, 0, 0, 0, -0.8])
+    np.testing.assert_allclose(pcor.coriolis_split(model, moved, p)[0], B, atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def coriolis_rows(puma, model):
+    der, _ = puma
+    spec = der.spec
+    akb, _ = pc.akb_parameters(spec.chain, puma560.data(), spec.defaults())
+    return pcor.coriolis_comparison(model, spec.defaults(), akb), akb
+
+
+def test_table_a5_fits_are_the_matched_table_a4_constants(puma, coriolis_rows):
+    """Where a printed product comes from one term of Table A4's a11 or a12 alone, the
+    fitted constant is that term's derivative: −2 I3 (SC2 in b112 = ∂a11/∂q2), 2 I5 (C223),
+    I10 (1 − 2SS23), −2 I12 (C2 S23 in b113), −2 I8 and 2 I13 (S23, C23 in b123) — with the
+    constants found by matching D, for both parameter sets. An independent route: the
+    matching works on the symbolic D, the fit on the compiled Christoffel symbols."""
+    der, consts = puma
+    rows, akb = coriolis_rows
+    by = {(r.entry, r.factors): r for r in rows}
+    relations = {
+        ("b112", ("SC2",)): {"I3": -2},
+        ("b112", ("C223",)): {"I5": 2},
+        ("b112", ("1-2SS23",)): {"I10": 1},
+        ("b113", ("C2", "S23")): {"I12": -2},
+        ("b123", ("S23",)): {"I8": -2},
+        ("b123", ("C23",)): {"I13": 2},
+    }
+    for params, attr in ((der.spec.defaults(), "engine"), (akb, "akb")):
+        values = consts.values(params)
+        for key, combo in relations.items():
+            want = sum(w * values[n] for n, w in combo.items())
+            assert getattr(by[key], attr) == pytest.approx(want, rel=1e-9), (key, attr)
+
+
+def test_table_a5_every_printed_constant_compared(coriolis_rows):
+    """Every readable printed constant of Table A5 is compared; the lines are identified by
+    the nearest engine b_ijk (clearly: the runner-up is at least twice as far), and the
+    test pins which constants differ beyond their printed rounding."""
+    rows, _ = coriolis_rows
+    assert len(rows) == sum(len(line.terms) for line in pc.PRINTED_B) == 18
+    entries = {r.label: r.entry for r in rows}
+    assert entries == {
+        "b114": "b112",
+        "b116": "b113",
+        "b118": "b114",
+        "b120": "b314",
+        "b122": "b315",
+        "b127": "b123",
+    }
+    for r in rows:
+        assert r.distance < 0.2 and r.runner_up[1] > 2 * r.distance, r.entry
+        assert r.verdict_akb == ("differs" if abs(r.akb - r.printed) > r.rounding else "agrees")
+    agree_akb = {(r.entry, r.factors) for r in rows if r.verdict_akb == "agrees"}
+    assert agree_akb == {
+        ("b112", ("C223",)),
+        ("b112", ("SC23",)),
+        ("b112", ("1-2SS23",)),
+        ("b113", ("C2", "C23")),
+        ("b113", ("SC23",)),
+        ("b113", ("1-2SS23",)),
+        ("b315", ("C23", "S4")),
+    }
+    # with the engine's (Corke's) data only the last one still agrees
+    assert {(r.entry, r.factors) for r in rows if r.verdict_engine == "agrees"} == {
+        ("b315", ("C23", "S4"))
+    }
+    # b123's C23 constant: printed −7.58e-5, the engine's is a hundred times larger
+    c23 = next(r for r in rows if r.entry == "b123" and r.factors == ("C23",))
+    assert 90 < c23.akb / c23.printed < 110
+    # the garbled factor is said, and read from the exact line
+    garbled = [r for r in rows if r.garbled]
+    assert [(r.entry, r.factors) for r in garbled] == [("b114", ("C2", "C23", "S4", "S5"))]
+
+
+def test_fit_does_not_depend_on_the_grid(model):
+    """The grid fit is the exact projection: a finer grid gives the same constants."""
+    p = model.params_array(model.der.spec.defaults())
+    shift = np.array([float(s) for s in pc.ANGLE_SHIFT])
+    line = pc.PRINTED_B[0]
+    fits = []
+    for n in (pcor.GRID_POINTS, pcor.GRID_POINTS + 3):
+        ql = pcor.lecture_grid(n)
+        B, _ = pcor.coriolis_split(model, ql + shift, p)
+        A = pcor._design(line, ql)
+        fits.append(np.linalg.lstsq(A, B[:, 0, 0], rcond=None)[0])
+    np.testing.assert_allclose(fits[0], fits[1], rtol=1e-10, atol=1e-14)
+
+
+def test_constants_endpoint_has_table_a5(client):
+    data = client.get("/api/systems/puma560/puma-constants").json()
+    rows = data["coriolis"]
+    assert len(rows) == 18 and data["coriolis_unread"]
+    first = rows[0]
+    assert first["entry"] == "b112" and first["label"] == "b114"
+    assert first["factor"] == "SC_{2}" and first["verdict_akb"] == "differs"
+    assert any(r["garbled"] for r in rows)

@@ -29,7 +29,9 @@ same constants (:attr:`PumaConstants.span_check`).
 :func:`akb_parameters` maps AKB's own link data (modified DH, ``akb86_modified_dh`` in the
 data file) into the engine's parameter names through the link frames, so each constant
 can be evaluated for both parameter sets, and :data:`PRINTED` holds Table A3 and the
-lecture's formulas *as printed*, for the comparison (:func:`comparison`).
+lecture's formulas *as printed*, for the comparison (:func:`comparison`). :data:`PRINTED_B`
+holds the numeric lines of Table A5 (the Coriolis constants b_ijk) that the transcript lets
+one read; :mod:`lagrangelab.numeric.puma_coriolis` fits the engine's b_ijk to them.
 
 >>> q2, q3 = sp.symbols("q2 q3")
 >>> nf = trig_normal_form(sp.sin(q2 + q3) ** 2, (q2, q3))
@@ -58,12 +60,18 @@ from .lagrange import Derivation
 log = logging.getLogger(__name__)
 
 __all__ = [
+    "ABBREVIATIONS",
     "ANGLE_SHIFT",
     "PRINTED",
+    "PRINTED_B",
+    "UNREAD_B",
     "ConstantRow",
+    "PrintedCoriolis",
+    "PrintedTerm",
     "PumaConstants",
     "abbreviated_entries",
     "akb_parameters",
+    "akb_term",
     "comparison",
     "puma_constants",
     "trig_normal_form",
@@ -164,6 +172,159 @@ PRINTED = {
     n: {"value": v, "uncertainty": u, "formula": _FORMULAS.get(n)} for n, (v, u) in _TABLE.items()
 }
 """Table A3 of the lecture (value, ±) and its Part I/II formula where it prints one."""
+
+
+# --- Table A5 (the Coriolis constants), as the transcript prints it ------------------------
+# AKB write the velocity terms as τ = A(q) q̈ + B(q)[q̇q̇] + C(q)[q̇²] + g(q), where [q̇q̇] lists
+# the 15 products q̇_j q̇_k (j < k) and b_ijk is the coefficient of q̇_j q̇_k in τ_i. The
+# transcript's first entry fixes the convention: b112 = 2{−I3 SC2 + I5 C223 + I7 SC23 −
+# I12 S223 …} is ∂a11/∂q2 of Table A4's a11 = … + I3 CC2 + I7 SS23 + 2 I5 C2 S23 + 2 I12 C2 C23,
+# i.e. b_ijk = ∂a_ij/∂q_k + ∂a_ik/∂q_j − ∂a_jk/∂q_i = Γ_ijk + Γ_ikj = 2Γ_ijk (MLS indexing).
+def _abbreviations() -> dict[str, sp.Expr]:
+    """AKB's trigonometric shorthand in the lecture's angles: ``C4 = cos q4``, ``SS23 =
+    sin²(q2+q3)``, ``SC2 = sin q2 cos q2``, ``C223 = cos(2q2 + q3)``, ``1-2SS4``, …"""
+    out: dict[str, sp.Expr] = {}
+    angles = {str(i): Q[i - 1] for i in range(1, 7)} | {"23": Q[1] + Q[2]}
+    for tag, a in angles.items():
+        c, s = sp.cos(a), sp.sin(a)
+        out |= {f"C{tag}": c, f"S{tag}": s, f"CC{tag}": c**2, f"SS{tag}": s**2}
+        out |= {f"SC{tag}": s * c, f"1-2SS{tag}": 1 - 2 * s**2}
+    out["C223"] = sp.cos(2 * Q[1] + Q[2])
+    out["S223"] = sp.sin(2 * Q[1] + Q[2])
+    return out
+
+
+ABBREVIATIONS = _abbreviations()
+
+
+def akb_term(factors: Sequence[str]) -> sp.Expr:
+    """The product of AKB abbreviations, e.g. ``akb_term(("SC23", "S4", "S5"))``.
+
+    >>> akb_term(("C2", "1-2SS23"))
+    (1 - 2*sin(q2 + q3)**2)*cos(q2)
+    """
+    return sp.Mul(*(ABBREVIATIONS[f] for f in factors))
+
+
+@dataclass(frozen=True)
+class PrintedTerm:
+    """One printed constant of Table A5 and the trigonometric product it multiplies."""
+
+    number: str  # as printed: "-2.76", "7.44e-1" (its digits fix the rounding)
+    factors: tuple[str, ...]  # AKB abbreviations, see akb_term
+    printed: str  # the term exactly as the transcript has it
+    garbled: str = ""  # why the factor is not the printed one, when the OCR broke it
+
+    @property
+    def value(self) -> float:
+        return float(self.number)
+
+    @property
+    def rounding(self) -> float:
+        """Half a unit of the last printed digit: ``"-2.13e-2"`` → 5·10⁻⁵, ``"0.60"`` →
+        0.005."""
+        mantissa, _, exp = self.number.lower().partition("e")
+        decimals = len(mantissa.partition(".")[2])
+        return 0.5 * 10.0 ** (-decimals + (int(exp) if exp else 0))
+
+
+@dataclass(frozen=True)
+class PrintedCoriolis:
+    """A numeric ("≈") line of the transcript's Table A5. ``label`` is the subscript the
+    transcript gives it; the OCR renumbered the lines of this table, so which b_ijk a line
+    is, is found by comparison with the engine (numeric.puma_coriolis.identify)."""
+
+    label: str
+    quote: str
+    terms: tuple[PrintedTerm, ...]
+
+
+def _t(number: str, factors: str, printed: str, garbled: str = "") -> PrintedTerm:
+    return PrintedTerm(number, tuple(factors.split()), printed, garbled)
+
+
+PRINTED_B = (
+    PrintedCoriolis(
+        "b114",
+        r"b_{114} &\approx -2.76 * SC2 + 7.44 \times 10^{-1} * C223 + 0.60 * SC23 "
+        r"- 2.13 \times 10^{-2} * (1 - 2 * SS23) .",
+        (
+            _t("-2.76", "SC2", "-2.76 * SC2"),
+            _t("7.44e-1", "C223", r"7.44 \times 10^{-1} * C223"),
+            _t("0.60", "SC23", "0.60 * SC23"),
+            _t("-2.13e-2", "1-2SS23", r"- 2.13 \times 10^{-2} * (1 - 2 * SS23)"),
+        ),
+    ),
+    PrintedCoriolis(
+        "b116",
+        r"b_{116} &\approx 7.44 \times 10^{-1} * C2 * C23 + 0.60 * SC23 "
+        r"+ 2.20 \times 10^{-2} * C2 * S23 - 2.13 \times 10^{-2} * (1 - 2 * SS23) .",
+        (
+            _t("7.44e-1", "C2 C23", r"7.44 \times 10^{-1} * C2 * C23"),
+            _t("0.60", "SC23", "0.60 * SC23"),
+            _t("2.20e-2", "C2 S23", r"2.20 \times 10^{-2} * C2 * S23"),
+            _t("-2.13e-2", "1-2SS23", r"- 2.13 \times 10^{-2} * (1 - 2 * SS23)"),
+        ),
+    ),
+    PrintedCoriolis(
+        "b118",
+        r"b_{118} &\approx -2.50 \times 10^{-3} * SC23 * S4 * S5 + 8.60 \times 10^{-4} * C4 * S5 "
+        r"- 2.48 \times 10^{-3} * C2 * S23 + 1 .",
+        (
+            _t("-2.50e-3", "SC23 S4 S5", r"-2.50 \times 10^{-3} * SC23 * S4 * S5"),
+            _t("8.60e-4", "C4 S5", r"8.60 \times 10^{-4} * C4 * S5"),
+            _t(
+                "-2.48e-3",
+                "C2 C23 S4 S5",
+                r"- 2.48 \times 10^{-3} * C2 * S23 + 1",
+                "the OCR's factor 'C2 * S23 + 1' is no trigonometric product; read as "
+                "C2 C23 S4 S5 from the exact line printed above it (−I16 * C2 * C23 * S4 * S5)",
+            ),
+        ),
+    ),
+    PrintedCoriolis(
+        "b120",
+        r"b_{120} &\approx -2.50 \times 10^{-3} * C23 * C4 * S5 + 1.64 \times 10^{-3} * S23 "
+        r"+ 0.30 \times 10^{-3} * S23 * (1 - 2 * SS4) .",
+        (
+            _t("-2.50e-3", "C23 C4 S5", r"-2.50 \times 10^{-3} * C23 * C4 * S5"),
+            _t("1.64e-3", "S23", r"1.64 \times 10^{-3} * S23"),
+            _t("0.30e-3", "S23 1-2SS4", r"0.30 \times 10^{-3} * S23 * (1 - 2 * SS4)"),
+        ),
+    ),
+    PrintedCoriolis(
+        "b122",
+        r"b_{122} &\approx -2.50 \times 10^{-3} * C23 * S4 * C5 - 6.42 \times 10^{-4} * C23 * S4 .",
+        (
+            _t("-2.50e-3", "C23 S4 C5", r"-2.50 \times 10^{-3} * C23 * S4 * C5"),
+            _t("-6.42e-4", "C23 S4", r"- 6.42 \times 10^{-4} * C23 * S4"),
+        ),
+    ),
+    PrintedCoriolis(
+        "b127",
+        r"b_{127} &\approx 2.67 \times 10^{-1} * S23 - 7.58 \times 10^{-5} * C23 .",
+        (
+            _t("2.67e-1", "S23", r"2.67 \times 10^{-1} * S23"),
+            _t("-7.58e-5", "C23", r"- 7.58 \times 10^{-5} * C23"),
+        ),
+    ),
+)
+"""The numeric lines of the transcript's Table A5, as printed (labels included)."""
+
+UNREAD_B = (
+    "The labels: the transcript numbers Table A5's lines b112, b113, b114, … b159 one after "
+    "the other, exact lines and their '≈' lines alike, so a label says nothing about the "
+    "entry (b118 … b159 name no product of six joint rates: a third index above 6).",
+    "The exact ('=') lines: operators and factors are lost (b115's 'I5 * C2 + C23' for "
+    "I5 C2 C23) and lines run into each other; they are not compared term by term.",
+    "Five lines print only '≈ 0' (after b124, b128, b129, b131 and b135 …): with no "
+    "number and no certain entry there is nothing to compare.",
+    "The relations 'b123 = −b116, b223 = 0' and 'b132 = b124 …', 'b133 = b124 …' (printed "
+    "twice, differently) cannot be attributed to entries.",
+    "From 'b135' on the transcript repeats Table A4's a23 and a33 (its '≈ 1.16' is a33 = "
+    "Im3 + I6 + …) and a34 ('≈ −1.25e-3 S4 S5'), not Coriolis constants.",
+)
+"""What of Table A5 cannot be read from the transcript (said, not compared)."""
 
 
 # --- the trigonometric normal form ---------------------------------------------------------
