@@ -5,7 +5,10 @@
 // GET /api/systems/puma560/puma-constants gives each constant I1…I23, Im1…Im6, g1…g5 as
 // an expression of the link parameters (LaTeX), its value from the engine's data and from
 // AKB's own data, the printed value and ±, the verdict and why they differ; a row opens to
-// show the expression and the lecture's printed formula. POST …/puma-gravity gives g(q)
+// show the expression and the lecture's printed formula. The same answer carries Table A5:
+// each readable printed Coriolis constant beside the engine's (fitted to the same
+// trigonometric product of its b_ijk), flagged when outside the printed rounding, and what
+// of that table the transcript does not let one read. POST …/puma-gravity gives g(q)
 // of the engine and of the abbreviated form (derived and printed constants) at the pose
 // of the sliders, and along a sweep of joint 2 or 3 for the plot.
 // Options (```{widget} block): q ([q1 … q6], the engine's angles), joint (2 or 3).
@@ -65,6 +68,7 @@ export async function mount(node, second, third) {
   const summary = el("p", { class: "pc-summary" });
   const method = el("details", { class: "pc-method" });
   const tableBox = el("div", { class: "pc-table-box" });
+  const coriolisBox = el("section", { class: "pc-coriolis", "aria-label": "Table A5" });
   const gravityBox = el("section", { class: "pc-gravity", "aria-label": "gravity torques" });
   node.classList.add("widget-box");
   node.replaceChildren(
@@ -73,6 +77,7 @@ export async function mount(node, second, third) {
     summary,
     method,
     tableBox,
+    coriolisBox,
     gravityBox,
   );
   setBusy(true, "Matching the abbreviated form against the engine's D(q) and g(q)…");
@@ -200,9 +205,94 @@ export async function mount(node, second, third) {
     table.append(body);
   }
   tableBox.replaceChildren(table);
+  fillCoriolis(coriolisBox, data);
 
   // --- gravity at a pose ----------------------------------------------------------------
   mountGravity(gravityBox, systemId, options, prefix, fail);
+}
+
+/** The printed digits' rounding: "agrees" when |engine − printed| ≤ half a last digit. */
+function coriolisBadge(verdict) {
+  return el("span", { class: `pc-badge ${verdict}`, text: verdict });
+}
+
+/**
+ * Table A5: each printed constant of a numeric ("≈") line beside the engine's constant for
+ * the same trigonometric product (least squares of the engine's b_ijk over a grid of poses).
+ * @param {HTMLElement} box
+ * @param {any} data  the puma-constants payload
+ */
+function fillCoriolis(box, data) {
+  const rows = data.coriolis || [];
+  const differs = rows.filter((r) => r.verdict_akb === "differs").length;
+  const table = el("table", { class: "pc-table pc-coriolis-table" });
+  const head = ["Line (as labelled)", "Entry", "Term", "Printed", "Engine", "AKB data", "Verdict"];
+  table.append(
+    el("caption", {
+      text:
+        "Table A5's numeric lines. Entry: the b_ijk (coefficient of q̇j q̇k in τi, j < k) " +
+        "nearest to the printed line — the transcript's labels are renumbered. Engine and " +
+        "AKB data: the constant that multiplies the same product in the engine's b_ijk, " +
+        "for each parameter set. Verdict (AKB data; engine data in brackets): differs when " +
+        "the constant is outside the rounding of the printed digits.",
+    }),
+    el("thead", {}, el("tr", {}, ...head.map((h) => el("th", { scope: "col", text: h })))),
+  );
+  const body = el("tbody", {});
+  let last = "";
+  for (const r of rows) {
+    const first = r.label !== last;
+    last = r.label;
+    const term = el("td", {}, tex(r.factor));
+    if (r.garbled) term.append(el("div", { class: "pc-why", text: `OCR: ${r.garbled}` }));
+    const rel = r.printed ? (r.akb - r.printed) / Math.abs(r.printed) : 0;
+    body.append(
+      el(
+        "tr",
+        { class: `pc-row ${r.verdict_akb}`, "data-entry": r.entry },
+        el("td", { text: first ? r.label : "" }),
+        el("td", {}, first ? tex(`b_{${r.entry.slice(1)}}`) : ""),
+        term,
+        el("td", {
+          class: "pc-num",
+          text: `${formatValue(r.printed)} ± ${formatValue(r.rounding, 1)}`,
+        }),
+        el("td", { class: "pc-num", text: formatValue(r.engine, 4) }),
+        el(
+          "td",
+          { class: "pc-num" },
+          formatValue(r.akb, 4),
+          el("span", {
+            class: "pc-units",
+            text: Math.abs(rel) < 5e-4 ? "" : `${(100 * rel).toFixed(1)} %`,
+          }),
+        ),
+        el(
+          "td",
+          {},
+          coriolisBadge(r.verdict_akb),
+          el("span", { class: "pc-units", text: ` (${r.verdict_engine})` }),
+        ),
+      ),
+    );
+  }
+  table.append(body);
+  box.replaceChildren(
+    el("h4", { text: "Table A5: the Coriolis constants b_ijk" }),
+    el(
+      "p",
+      { class: "pc-summary" },
+      el("strong", { text: `${differs} of ${rows.length} printed constants differ` }),
+      " from the engine's (AKB's data) beyond the rounding of their digits.",
+    ),
+    table,
+    el(
+      "details",
+      { class: "pc-method" },
+      el("summary", { text: "What of Table A5 the transcript does not let one read" }),
+      el("ul", {}, ...(data.coriolis_unread || []).map((t) => el("li", { text: t }))),
+    ),
+  );
 }
 
 /** The open row: derived expression, AKB's value, the printed formula and its check. */

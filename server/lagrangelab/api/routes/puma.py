@@ -4,7 +4,9 @@
   g1…g5 found from the engine's D(q) and g(q) (:mod:`lagrangelab.mechanics.puma_constants`):
   each as LaTeX in the link parameters, its value for the engine's (Corke's) data and for
   AKB's own link data, the printed value, the verdict and the reason for a difference; the
-  abbreviated entries used. The first call matches the normal forms (~15 s, then cached).
+  abbreviated entries used; and Table A5's readable printed Coriolis constants beside the
+  engine's b_ijk (:mod:`lagrangelab.numeric.puma_coriolis`), with what cannot be read. The
+  first call matches the normal forms (~15 s, then cached).
 * ``POST /api/systems/puma560/puma-gravity {q, params?, joint?, points?}`` — the gravity
   torques g(q) of the engine and of the abbreviated form (with the derived and with the
   printed constants) at one pose, and along a sweep of joint 2 or 3.
@@ -31,11 +33,13 @@ from ...mechanics.puma_constants import (
     LATEX,
     NAMES,
     PRINTED,
+    UNREAD_B,
     akb_names_values,
     akb_parameters,
     comparison,
     puma_constants,
 )
+from ...numeric.puma_coriolis import coriolis_comparison
 from ...numeric.puma_gravity import abbreviated_gravity, gravity_sweep
 from ...systems.puma560 import data as puma_data
 from ..deps import SystemDep
@@ -82,8 +86,30 @@ class EntryOut(BaseModel):
     latex: str
 
 
+class CoriolisOut(BaseModel):
+    label: str = Field(description="the transcript's label of the line (the OCR renumbered them)")
+    entry: str = Field(examples=["b112"], description="the b_ijk the line is: nearest engine entry")
+    distance: float = Field(description="‖printed line − engine b‖ / ‖printed line‖ (AKB's data)")
+    runner_up: str = Field(description="the next-nearest entry")
+    runner_up_distance: float
+    term: str = Field(description="the printed term, as the transcript has it")
+    factor: str = Field(description="LaTeX: the trigonometric product it multiplies")
+    garbled: str = Field(description="why the factor is not the printed one ('' if it is)")
+    printed: float
+    rounding: float = Field(description="half a unit of the printed last digit")
+    engine: float = Field(description="fitted from the engine's (Corke's) link data")
+    akb: float = Field(description="fitted from AKB's own link data")
+    verdict_engine: Literal["agrees", "differs"]
+    verdict_akb: Literal["agrees", "differs"]
+    left_out: float = Field(description="relative rms of b that the printed products miss")
+
+
 class ConstantsOut(BaseModel):
     constants: list[ConstantOut]
+    coriolis: list[CoriolisOut] = Field(
+        description="Table A5's printed constants beside the engine's b_ijk"
+    )
+    coriolis_unread: list[str] = Field(description="what of Table A5 cannot be read")
     entries: list[EntryOut] = Field(description="the abbreviated entries that were matched")
     assumptions: list[str]
     equations: int = Field(description="coefficient equations matched with no residual")
@@ -126,6 +152,18 @@ def _akb_latex(name: str) -> str:
     if name[0] == "r":
         return f"r_{{{name[1:]}}}"
     return f"{name[0]}_{{{name[1:]}}}" if len(name) > 1 else name
+
+
+def _factor_latex(factors: tuple[str, ...]) -> str:
+    """AKB's shorthand as LaTeX: ``("SC23", "S4")`` → ``SC_{23}\\, S_{4}``."""
+    out = []
+    for f in factors:
+        if f.startswith("1-2"):
+            out.append(rf"(1 - 2\,{f[3:5]}_{{{f[5:]}}})")
+        else:
+            head = f.rstrip("0123456789")
+            out.append(f"{head}_{{{f[len(head) :]}}}")
+    return r"\, ".join(out)
 
 
 class _Store:
@@ -199,11 +237,33 @@ class _Store:
             f"g = {defaults['g']:g} m/s² (Table A3's g1 with AKB's data implies "
             f"g ≈ {implied:.2f} m/s²).",
         ]
+        coriolis = [
+            {
+                "label": c.label,
+                "entry": c.entry,
+                "distance": c.distance,
+                "runner_up": c.runner_up[0],
+                "runner_up_distance": c.runner_up[1],
+                "term": c.term,
+                "factor": _factor_latex(c.factors),
+                "garbled": c.garbled,
+                "printed": c.printed,
+                "rounding": c.rounding,
+                "engine": c.engine,
+                "akb": c.akb,
+                "verdict_engine": c.verdict_engine,
+                "verdict_akb": c.verdict_akb,
+                "left_out": c.left_out,
+            }
+            for c in coriolis_comparison(MODELS.get(spec), defaults, akb)
+        ]
         return {
             "spec": spec,
             "constants": consts,
             "payload": {
                 "constants": out_rows,
+                "coriolis": coriolis,
+                "coriolis_unread": list(UNREAD_B),
                 "entries": consts.entries_latex(),
                 "assumptions": assumptions,
                 "equations": consts.equations,
