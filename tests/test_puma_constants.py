@@ -359,4 +359,5 @@ def test_constants_endpoint_has_table_a5(client):
     first = rows[0]
     assert first["entry"] == "b112" and first["label"] == "b114"
     assert first["factor"] == "SC_{2}" and first["verdict_akb"] == "differs"
+    assert first["printed_text"] == "-2.76" and first["rounding"] == pytest.approx(0.005)
     assert any(r["garbled"] for r in rows)

@@ -97,6 +97,7 @@ class CoriolisRow:
     factors: tuple[str, ...]
     garbled: str
     printed: float
+    number: str  # the printed number as the transcript has it ("0.60": its digits count)
     rounding: float  # half a unit of the printed last digit
     engine: float  # fitted from the engine's (Corke's) link data
     akb: float  # fitted from AKB's own link data (carried into the engine's frames)
@@ -159,6 +160,7 @@ def coriolis_comparison(
                     t.factors,
                     t.garbled,
                     t.value,
+                    t.number,
                     t.rounding,
                     float(e),
                     float(a),

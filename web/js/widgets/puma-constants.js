@@ -216,6 +216,23 @@ function coriolisBadge(verdict) {
   return el("span", { class: `pc-badge ${verdict}`, text: verdict });
 }
 
+/** The printed number with its own digits ("0.60", "2.50×10⁻³") and its rounding. */
+function printedNumber(r) {
+  const [m, e] = r.printed_text.toLowerCase().split("e");
+  const sup = (x) => x.replace(/[-0-9]/g, (c) => "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"["-0123456789".indexOf(c)]);
+  const text = (e ? `${m}×10${sup(String(Number(e)))}` : m).replace(/^-/, "−");
+  return `${text} ± ${formatValue(r.rounding, 1)}`;
+}
+
+/** How far AKB's value is from the printed one: a percentage, or a factor when large. */
+function offBy(r) {
+  if (!r.printed) return "";
+  const ratio = r.akb / r.printed;
+  if (Math.abs(ratio) > 10) return ` ×${Math.round(ratio)}`;
+  const rel = 100 * (ratio - 1);
+  return Math.abs(rel) < 0.05 ? "" : ` ${rel > 0 ? "+" : "−"}${Math.abs(rel).toFixed(1)} %`;
+}
+
 /**
  * Table A5: each printed constant of a numeric ("≈") line beside the engine's constant for
  * the same trigonometric product (least squares of the engine's b_ijk over a grid of poses).
@@ -243,29 +260,20 @@ function fillCoriolis(box, data) {
   for (const r of rows) {
     const first = r.label !== last;
     last = r.label;
-    const term = el("td", {}, tex(r.factor));
-    if (r.garbled) term.append(el("div", { class: "pc-why", text: `OCR: ${r.garbled}` }));
-    const rel = r.printed ? (r.akb - r.printed) / Math.abs(r.printed) : 0;
     body.append(
       el(
         "tr",
         { class: `pc-row ${r.verdict_akb}`, "data-entry": r.entry },
         el("td", { text: first ? r.label : "" }),
         el("td", {}, first ? tex(`b_{${r.entry.slice(1)}}`) : ""),
-        term,
-        el("td", {
-          class: "pc-num",
-          text: `${formatValue(r.printed)} ± ${formatValue(r.rounding, 1)}`,
-        }),
+        el("td", {}, tex(r.factor)),
+        el("td", { class: "pc-num", text: printedNumber(r) }),
         el("td", { class: "pc-num", text: formatValue(r.engine, 4) }),
         el(
           "td",
           { class: "pc-num" },
           formatValue(r.akb, 4),
-          el("span", {
-            class: "pc-units",
-            text: Math.abs(rel) < 5e-4 ? "" : `${(100 * rel).toFixed(1)} %`,
-          }),
+          el("span", { class: "pc-units", text: offBy(r) }),
         ),
         el(
           "td",
@@ -275,6 +283,16 @@ function fillCoriolis(box, data) {
         ),
       ),
     );
+    // an OCR repair is said where it is made, under its row
+    if (r.garbled) {
+      body.append(
+        el(
+          "tr",
+          { class: "pc-why-row" },
+          el("td", { colspan: "7", class: "pc-why", text: `OCR: ${r.garbled}` }),
+        ),
+      );
+    }
   }
   table.append(body);
   box.replaceChildren(
@@ -285,7 +303,7 @@ function fillCoriolis(box, data) {
       el("strong", { text: `${differs} of ${rows.length} printed constants differ` }),
       " from the engine's (AKB's data) beyond the rounding of their digits.",
     ),
-    table,
+    el("div", { class: "pc-table-box" }, table),
     el(
       "details",
       { class: "pc-method" },

@@ -96,6 +96,7 @@ class CoriolisOut(BaseModel):
     factor: str = Field(description="LaTeX: the trigonometric product it multiplies")
     garbled: str = Field(description="why the factor is not the printed one ('' if it is)")
     printed: float
+    printed_text: str = Field(description="the printed number as the transcript has it")
     rounding: float = Field(description="half a unit of the printed last digit")
     engine: float = Field(description="fitted from the engine's (Corke's) link data")
     akb: float = Field(description="fitted from AKB's own link data")
@@ -248,6 +249,7 @@ class _Store:
                 "factor": _factor_latex(c.factors),
                 "garbled": c.garbled,
                 "printed": c.printed,
+                "printed_text": c.number,
                 "rounding": c.rounding,
                 "engine": c.engine,
                 "akb": c.akb,
