@@ -1,4 +1,4 @@
-"""Per-client rate limits on answer checks: token buckets, in memory.
+"""Per-client rate limits: token buckets, in memory.
 
 A bucket holds at most ``limit`` tokens and refills at ``limit / window`` tokens per second;
 a check takes one. So a client may check ``limit`` answers in a burst, and then one every
@@ -8,6 +8,15 @@ bucket per IP address (``ip_factor`` times the tokens) stops one machine from ro
 browser ids, while a class behind one NAT address still works. Each ``kind`` of request
 has its own buckets, ``factors[kind]`` times as large (the "we read your answer as …"
 preview runs while the student types, so it may run 4× as often as a check).
+
+A request may cost more than one token: :meth:`RateLimiter.charge` takes the rest once its
+cost is known — an answer check pays for the worker time it used, so a check that ran into
+the 3 s timeout costs as much as a dozen quick ones. A bucket may go into debt (down to
+minus its capacity): the client then waits until it has paid it back.
+
+The app keeps one limiter per purpose (``app.state.check_limiter``, ``session_limiter``,
+``heavy_limiter``, ``attempt_limiter``, ``token_limiter``): answer checks, session
+creation, the heavy computations, stored attempts and failed instructor tokens.
 
 >>> clock = iter([0.0, 0.0, 0.0, 0.5, 0.5]).__next__
 >>> limits = RateLimiter(2, 1.0, clock=clock)
@@ -19,12 +28,13 @@ preview runs while the student types, so it may run 4× as often as a check).
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from collections import OrderedDict
 from collections.abc import Callable
 
-__all__ = ["RateLimiter"]
+__all__ = ["RateLimiter", "retry_after"]
 
 MAX_CLIENTS = 20_000
 """Buckets kept; the least recently seen go first (a missing bucket is a full one)."""
@@ -80,3 +90,54 @@ class RateLimiter:
                 tokens, last = self._buckets[own]
                 self._buckets[own] = (tokens + 1.0, last)
             return wait
+
+    def peek(self, ip: str, client: str = "", kind: str = "check") -> float | None:
+        """Like :meth:`hit` without taking a token: None if a request would be allowed,
+        else the seconds to wait."""
+        capacity = float(self.limit * self.factors.get(kind, 1))
+        with self._lock:
+            now = self._clock()
+            for key, cap in (
+                ((kind, ip, client), capacity),
+                ((kind, ip), capacity * self.ip_factor),
+            ):
+                rate = cap / self.window
+                have, last = self._buckets.get(key, (cap, now))
+                have = min(cap, have + (now - last) * rate)
+                if have < 1.0:
+                    return (1.0 - have) / rate
+        return None
+
+    def charge(self, ip: str, client: str = "", kind: str = "check", tokens: float = 0.0) -> None:
+        """Take ``tokens`` more from the buckets :meth:`hit` used (the rest of a request's
+        cost, known after it ran). A bucket may fall to minus its capacity, no lower.
+
+        >>> limits = RateLimiter(10, 10.0, clock=lambda: 0.0)
+        >>> limits.hit("10.0.0.1", "ada"), limits.charge("10.0.0.1", "ada", tokens=11)
+        (None, None)
+        >>> limits.hit("10.0.0.1", "ada")  # 2 tokens in debt: 3 s until one is there
+        3.0
+        """
+        if not tokens > 0:
+            return
+        capacity = float(self.limit * self.factors.get(kind, 1))
+        with self._lock:
+            now = self._clock()
+            for key, cap in (
+                ((kind, ip, client), capacity),
+                ((kind, ip), capacity * self.ip_factor),
+            ):
+                rate = cap / self.window
+                have, last = self._buckets.get(key, (cap, now))
+                have = min(cap, have + (now - last) * rate)
+                self._buckets[key] = (max(-cap, have - tokens), now)
+                self._buckets.move_to_end(key)
+
+
+def retry_after(wait: float) -> str:
+    """The ``Retry-After`` header for a wait in seconds (whole seconds, at least 1).
+
+    >>> retry_after(0.2), retry_after(3.4)
+    ('1', '4')
+    """
+    return str(max(1, math.ceil(wait)))

@@ -20,6 +20,17 @@ started once, which has already imported sympy and the checker: a replacement is
 itself (which runs threads) is never forked. The event loop never waits: each job is one
 exchange with one worker, done in one of the pool's own threads (one per worker).
 
+**Fair queueing.** A job names its ``client`` (the API passes the address and browser id).
+A client has at most one job queued or running (a second is refused at once with
+``diagnosis: concurrent``, which the API answers with 429), and the pool remembers the
+worker time each client used recently (seconds, decaying with a half-life of
+:data:`USAGE_HALF_LIFE`). When a worker comes free it goes to the waiting job whose client
+used the *least* recent worker time — not to the oldest — and a client that has used more
+than its share (:data:`SHARE_SECONDS`) may not take the last ``reserve`` free workers,
+which stay for clients that have not used theirs. One client sending slow answers (each a
+3 s timeout) thus holds at most one worker, and another student's check still starts at
+once on a reserved one (``bench/check_flood.py`` measures it).
+
 >>> import asyncio
 >>> import sympy as sp
 >>> from lagrangelab.exercises.grading import GradeJob
@@ -45,12 +56,11 @@ import signal
 import threading
 import time
 import traceback
-from collections import Counter
+from collections import Counter, OrderedDict
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
-from queue import SimpleQueue
 from typing import Any
 
 from . import grading
@@ -58,7 +68,7 @@ from .grading import AuthoringJob, GradeJob
 
 log = logging.getLogger(__name__)
 
-__all__ = ["FAILURES", "MEMORY_MB", "TIMEOUT", "Outcome", "SandboxPool"]
+__all__ = ["FAILURES", "MEMORY_MB", "SHARE_SECONDS", "TIMEOUT", "Outcome", "SandboxPool"]
 
 TIMEOUT = 3.0
 """Seconds of wall time a check may take (``Settings.check_timeout``)."""
@@ -69,6 +79,15 @@ START_TIMEOUT = 30.0
 which imports sympy: ~0.5 s on an idle machine, more on a loaded one)."""
 MAX_JOBS = 500
 """Checks a worker runs before it is replaced (sympy's caches only grow)."""
+
+USAGE_HALF_LIFE = 60.0
+"""Seconds in which a client's remembered worker time halves."""
+SHARE_SECONDS = 2.0
+"""Recent worker time above which a client has used its share: it then waits for a worker
+beyond the reserved ones (one timeout of the default 3 s limit is over it; a few quick
+checks are not)."""
+MAX_CLIENTS = 20_000
+"""Clients whose worker time is remembered; the least recently charged go first."""
 
 _PRELOAD = ["lagrangelab.exercises.grading", "lagrangelab.exercises.sandbox"]
 
@@ -82,6 +101,8 @@ FAILURES = {
     "error": "Your answer could not be checked because of a problem in the checker. Please "
     "tell your instructor.",
     "busy": "The checker is busy right now. Please try again in a few seconds.",
+    "concurrent": "Your previous answer is still being checked. Wait for its result, then "
+    "try again.",
     "closed": "The server is restarting. Please try again in a moment.",
 }
 """What a student reads when a check ends without a grading reply, by diagnosis."""
@@ -222,17 +243,29 @@ class _Slot:
         return p.exitcode
 
 
+class _Waiter:
+    """A job waiting for a worker: its client, its place in line, and the future the
+    slot is handed over in (resolved under the pool's lock; ``None``: the pool closed)."""
+
+    __slots__ = ("client", "future", "seq")
+
+    def __init__(self, client: str, seq: int):
+        self.client, self.seq = client, seq
+        self.future: Future[_Slot | None] = Future()
+
+
 class SandboxPool:
     """``size`` worker processes that run answer checks under limits (see the module doc).
 
-    ``await pool.run(job)`` grades a :class:`~.grading.GradeJob` or
-    :class:`~.grading.AuthoringJob`; ``await pool.interpret(job)`` only parses the answer.
-    Workers start on first use or with :meth:`start`; :meth:`close` stops them all (the
-    pool can be used again afterwards, it starts new ones).
+    ``await pool.run(job, client=…)`` grades a :class:`~.grading.GradeJob` or
+    :class:`~.grading.AuthoringJob`; ``await pool.interpret(job, client=…)`` only parses
+    the answer. Workers start on first use or with :meth:`start`; :meth:`close` stops them
+    all (the pool can be used again afterwards, it starts new ones).
 
     ``cpu_seconds`` (default: the wall limit + 1 s, a backstop — the wall limit fires first)
     bounds the CPU time of one job; ``queue_timeout`` how long a job may wait for a free
-    worker before the reply is ``busy``.
+    worker before the reply is ``busy``; ``reserve`` (default: half the workers, none of
+    one) how many free workers a client over its ``share`` of worker time may not take.
     """
 
     def __init__(
@@ -244,7 +277,11 @@ class SandboxPool:
         cpu_seconds: float | None = None,
         queue_timeout: float | None = None,
         max_jobs: int = MAX_JOBS,
+        reserve: int | None = None,
+        share: float = SHARE_SECONDS,
+        half_life: float = USAGE_HALF_LIFE,
         start_method: str = "forkserver",
+        clock: Callable[[], float] = time.monotonic,
     ):
         if size < 1:
             raise ValueError(f"a sandbox pool needs at least one worker, not {size}")
@@ -256,6 +293,10 @@ class SandboxPool:
         self.cpu_seconds = float(cpu_seconds) if cpu_seconds else math.ceil(timeout) + 1.0
         self.queue_timeout = float(queue_timeout) if queue_timeout else max(10.0, 4 * timeout)
         self.max_jobs = max_jobs
+        self.reserve = size // 2 if reserve is None else max(0, min(int(reserve), size - 1))
+        self.share = float(share)
+        self._decay = math.log(2) / float(half_life)
+        self._clock = clock
         self._ctx = multiprocessing.get_context(start_method)
         if start_method == "forkserver":
             # Process-wide: the one forkserver of this interpreter imports these once.
@@ -263,7 +304,11 @@ class SandboxPool:
         self._lock = threading.Lock()
         self._executor: ThreadPoolExecutor | None = None
         self._slots: list[_Slot] = []
-        self._idle: SimpleQueue[_Slot] = SimpleQueue()
+        self._free: list[_Slot] = []
+        self._waiting: list[_Waiter] = []
+        self._seq = 0
+        self._busy_clients: set[str] = set()
+        self._usage: OrderedDict[str, tuple[float, float]] = OrderedDict()
         self._closing = False
         self._generation = 0
         self.counts: Counter[str] = Counter()
@@ -276,10 +321,9 @@ class SandboxPool:
                 self._slots = [
                     _Slot(self._ctx, self.memory_bytes, self.cpu_seconds) for _ in range(self.size)
                 ]
-                self._idle = SimpleQueue()
+                self._free = list(self._slots)
                 self._generation += 1
-                for slot in self._slots:
-                    self._idle.put(slot)
+                # as many threads as slots: a job has its slot before it is submitted
                 self._executor = ThreadPoolExecutor(self.size, thread_name_prefix="sandbox")
             return self._executor
 
@@ -291,18 +335,24 @@ class SandboxPool:
             return
         self._open()
         with self._lock:
-            generation, idle, n = self._generation, self._idle, len(self._slots)
+            generation, n = self._generation, len(self._slots)
         for _ in range(n):
-            slot = idle.get()  # taking a slot from the queue makes it ours for a moment
+            with self._lock:  # a free slot taken out of the list is ours for a moment
+                if self._closing or self._generation != generation:
+                    return
+                cold = [s for s in self._free if s.process is None]
+                if not cold:
+                    return
+                slot = cold[0]
+                self._free.remove(slot)
             try:
                 with self._lock:  # close() must not reap the slots while we fill them
-                    if self._closing or self._generation != generation:
-                        return
-                    slot.ensure()
+                    if not self._closing and self._generation == generation:
+                        slot.ensure()
             except OSError:
                 log.exception("sandbox: could not start a check worker")
             finally:
-                idle.put(slot)
+                self._give_back(slot, generation)
 
     def close(self) -> None:
         """Stop every worker and reap it (blocking; jobs in flight answer ``closed``)."""
@@ -311,13 +361,16 @@ class SandboxPool:
             if executor is None:
                 return
             self._closing = True
+            waiting, self._waiting = self._waiting, []
+            for w in waiting:
+                w.future.set_result(None)
         for slot in slots:
             slot.signal_kill()  # an exchange in flight sees its worker's pipe close
         executor.shutdown(wait=True)
         for slot in slots:
             slot.discard(graceful=False)
         with self._lock:
-            self._executor, self._slots, self._closing = None, [], False
+            self._executor, self._slots, self._free, self._closing = None, [], [], False
 
     async def aclose(self) -> None:
         """:meth:`close` without blocking the event loop."""
@@ -328,58 +381,169 @@ class SandboxPool:
         with self._lock:
             return [pid for s in self._slots if (pid := s.pid) is not None]
 
+    # --- fair queueing -----------------------------------------------------------------------
+    def usage(self, client: str) -> float:
+        """The client's recent worker time (seconds, decayed; see the module doc)."""
+        with self._lock:
+            return self._usage_now(client, self._clock())
+
+    def _usage_now(self, client: str, now: float) -> float:
+        used, at = self._usage.get(client, (0.0, now))
+        return used * math.exp(-self._decay * max(0.0, now - at))
+
+    def _charge(self, client: str, seconds: float) -> None:
+        """Add ``seconds`` of worker time to ``client`` (under the lock)."""
+        now = self._clock()
+        self._usage[client] = (self._usage_now(client, now) + seconds, now)
+        self._usage.move_to_end(client)
+        while len(self._usage) > MAX_CLIENTS:
+            self._usage.popitem(last=False)
+
+    def _dispatch(self) -> None:
+        """Hand free slots to waiting jobs, least recent worker time first (under the
+        lock). A client over its share may not take one of the last ``reserve``."""
+        if self._closing:
+            return
+        now = self._clock()
+        while self._free and self._waiting:
+            ranked = sorted(self._waiting, key=lambda w: (self._usage_now(w.client, now), w.seq))
+            pick = None
+            for w in ranked:
+                over = w.client and self._usage_now(w.client, now) > self.share
+                if not over or len(self._free) > self.reserve:
+                    pick = w
+                    break
+            if pick is None:
+                return  # only clients over their share wait, and only reserved slots are free
+            self._waiting.remove(pick)
+            pick.future.set_result(self._free.pop())
+
+    def _give_back(self, slot: _Slot, generation: int) -> None:
+        with self._lock:
+            if self._generation == generation and not self._closing:
+                self._free.append(slot)
+                self._dispatch()
+
+    def _enqueue(self, client: str) -> _Waiter | None:
+        """A place in line for ``client``; None if it already has a job queued or running."""
+        with self._lock:
+            if client:
+                if client in self._busy_clients:
+                    return None
+                self._busy_clients.add(client)
+            self._seq += 1
+            waiter = _Waiter(client, self._seq)
+            self._waiting.append(waiter)
+            self._dispatch()
+            return waiter
+
+    def _withdraw(self, waiter: _Waiter) -> _Slot | None:
+        """Leave the line: None, or the slot that was handed over meanwhile."""
+        with self._lock:
+            if waiter in self._waiting:
+                self._waiting.remove(waiter)
+                return None
+        return waiter.future.result()
+
+    def _done(self, client: str, slot: _Slot | None, seconds: float, generation: int) -> None:
+        with self._lock:
+            self._busy_clients.discard(client)
+            if client and seconds > 0:
+                self._charge(client, seconds)
+        if slot is not None:
+            self._give_back(slot, generation)
+
     # --- jobs --------------------------------------------------------------------------------
-    async def call(self, fn: Callable[[Any], Any], arg: Any = None) -> Outcome:
-        """Run ``fn(arg)`` in a worker; ``fn`` must be a module-level function (it is sent by
-        reference). The building block of :meth:`run` and :meth:`interpret`."""
+    async def call(self, fn: Callable[[Any], Any], arg: Any = None, *, client: str = "") -> Outcome:
+        """Run ``fn(arg)`` in a worker for ``client`` (``""``: anonymous, no fairness);
+        ``fn`` must be a module-level function (it is sent by reference). The building
+        block of :meth:`run` and :meth:`interpret`."""
         loop = asyncio.get_running_loop()
+        executor = self._open()
+        with self._lock:
+            generation = self._generation
+        waiter = self._enqueue(client)
+        if waiter is None:
+            self._count("concurrent")
+            return Outcome("concurrent")
+        slot: _Slot | None = None
         try:
-            executor = self._open()
-            return await loop.run_in_executor(executor, self._exchange, fn, arg, time.monotonic())
+            wrapped = asyncio.wrap_future(waiter.future)
+            # asyncio.wait, not wait_for: a timeout must not cancel a future that may have
+            # just been handed a slot (the slot would be lost); _withdraw settles it
+            await asyncio.wait({wrapped}, timeout=self.queue_timeout)
+            slot = waiter.future.result() if waiter.future.done() else self._withdraw(waiter)
+        except BaseException:  # cancelled while waiting: give the place (or slot) back
+            slot = slot or self._withdraw(waiter)
+            self._done(client, slot, 0.0, generation)
+            raise
+        if slot is None:
+            self._done(client, None, 0.0, generation)
+            if self._closing or waiter.future.done():
+                return Outcome("closed")
+            self._count("busy")
+            return Outcome("busy")
+        try:
+            return await loop.run_in_executor(
+                executor, self._exchange, slot, fn, arg, client, generation
+            )
         except RuntimeError:  # the executor shut down between _open and submit
+            self._done(client, slot, 0.0, generation)
             return Outcome("closed")
 
-    async def run(self, job: GradeJob | AuthoringJob) -> dict[str, Any]:
+    async def run(self, job: GradeJob | AuthoringJob, *, client: str = "") -> dict[str, Any]:
         """Grade ``job``: the reply of :func:`~.grading.grade`, or an ``invalid`` reply
         whose ``diagnosis`` says why the check did not finish."""
+        return (await self.run_timed(job, client=client))[0]
+
+    async def run_timed(
+        self, job: GradeJob | AuthoringJob, *, client: str = ""
+    ) -> tuple[dict[str, Any], float]:
+        """:meth:`run`, and the seconds of worker time the job took (the API charges the
+        client's rate limit for them: a timeout costs as much as many quick checks)."""
         if not isinstance(job, AuthoringJob | GradeJob):
             raise TypeError(f"not a grading job: {type(job).__name__}")
         fn = grading.grade_authoring if isinstance(job, AuthoringJob) else grading.grade
-        outcome = await self.call(fn, job)
+        outcome = await self.call(fn, job, client=client)
         if outcome.kind == "ok":
-            return outcome.value
-        return {
+            return outcome.value, outcome.seconds
+        reply = {
             "status": "invalid",
             "score": 0.0,
             "feedback": FAILURES[outcome.kind],
             "interpreted_latex": None,
             "diagnosis": outcome.kind,
         }
+        return reply, outcome.seconds
 
-    async def interpret(self, job: GradeJob) -> dict[str, Any]:
-        """Parse ``job.answer`` only: ``{ok, latex}`` or ``{ok: false, error, column}``."""
-        outcome = await self.call(grading.interpret, job)
+    async def interpret(self, job: GradeJob, *, client: str = "") -> dict[str, Any]:
+        """Parse ``job.answer`` only: ``{ok, latex}`` or ``{ok: false, error, column}``
+        (``diagnosis`` says why, when it did not run)."""
+        outcome = await self.call(grading.interpret, job, client=client)
         if outcome.kind == "ok":
             return outcome.value
-        return {"ok": False, "error": FAILURES[outcome.kind], "column": None}
+        return {
+            "ok": False,
+            "error": FAILURES[outcome.kind],
+            "column": None,
+            "diagnosis": outcome.kind,
+        }
 
-    def _exchange(self, fn: Callable[[Any], Any], arg: Any, queued_at: float) -> Outcome:
-        """One job on one worker (in a pool thread). Never raises."""
-        if self._closing:
-            return Outcome("closed")
-        if time.monotonic() - queued_at > self.queue_timeout:
-            self.counts["busy"] += 1
-            return Outcome("busy")
-        idle = self._idle
-        slot = idle.get()  # as many slots as threads: waits only for start()
+    def _exchange(
+        self, slot: _Slot, fn: Callable[[Any], Any], arg: Any, client: str, generation: int
+    ) -> Outcome:
+        """One job on its slot's worker (in a pool thread); gives the slot back and
+        charges the client. Never raises."""
+        outcome = Outcome("closed")
         try:
-            outcome = self._on(slot, fn, arg)
+            if not self._closing:
+                outcome = self._on(slot, fn, arg)
         except Exception:  # e.g. fork failed (too many processes): keep the pool alive
             log.exception("sandbox: the check could not run")
             slot.discard()
             outcome = Outcome("crash")
         finally:
-            idle.put(slot)
+            self._done(client, slot, outcome.seconds, generation)
         self._count(outcome.kind)
         return outcome
 
