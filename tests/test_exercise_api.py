@@ -167,7 +167,7 @@ def test_unknown_exercise_is_404_and_a_broken_lesson_422_with_file_and_line(clie
     ("body", "field"),
     [
         ({"answer": "m" * 4001}, "answer"),
-        ({"answer": "x" * 100_000}, "answer"),
+        ({"answer": "x" * 50_000}, "answer"),  # a body over 64 KB is a 413 (test_security_*)
         ({"answer": "m", "format": "mathml"}, "format"),
         ({"answer": "m", "student": "x" * 101}, "student"),
         ({"answer": "m", "student": "a\nb"}, "student"),
@@ -276,7 +276,7 @@ def test_hostile_inputs_are_rejected_with_a_message(client, tmp_path):
         assert r.status_code == 200 and r.json()["diagnosis"] == "expected", text[:40]
         r = client.post("/api/exercises/pend-v/interpret", json={"answer": text})
         assert r.json()["ok"] is False and r.json()["error"], text[:40]
-    r = check(client, "pend-v", "x" * 100_000)
+    r = check(client, "pend-v", "x" * 50_000)
     assert r.status_code == 422
     assert not marker.exists()
 
@@ -289,12 +289,16 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
 
     async def scenario():
         transport = httpx.ASGITransport(app=app)
-        async with httpx.AsyncClient(transport=transport, base_url="http://test") as c:
+        # the hostile author is another client (one client has one check in flight)
+        async with (
+            httpx.AsyncClient(transport=transport, base_url="http://test") as c,
+            httpx.AsyncClient(transport=transport, base_url="http://test") as author,
+        ):
             # start both workers first, so that their start is not measured
             await asyncio.gather(*(check_async(c, "m") for _ in range(2)))
             start = time.monotonic()
             body = {"expected": "m l^2 g = 0", "answer": HOSTILE, "symbols": SYMBOLS}
-            hostile = asyncio.create_task(c.post("/api/answers/check", json=body))
+            hostile = asyncio.create_task(author.post("/api/answers/check", json=body))
             await asyncio.sleep(0.1)
             answered, latencies = 0, []
             while not hostile.done():
@@ -322,17 +326,21 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
 # --- rate limit --------------------------------------------------------------------------------
 def test_too_many_checks_get_429():
     with TestClient(make_app(check_limit=3, check_window=60.0)) as c:
+        c.get("/api/systems")  # the browser's cookie: from now on this client is bob's browser
         for _ in range(3):
             assert check(c, "pend-v", "m", student="bob").status_code == 200
         r = check(c, "pend-v", "m", student="bob")
         assert r.status_code == 429, r.text
         assert r.json()["detail"].startswith("Too many checks: at most 3 every 60 s")
         assert int(r.headers["Retry-After"]) >= 1
-        assert check(c, "pend-v", "m", student="eve").status_code == 200  # another browser
+        c.cookies.clear()  # another browser (a client is its cookie, or else its name)
+        assert check(c, "pend-v", "m", student="eve").status_code == 200
         # the preview has its own, larger budget
         assert c.post("/api/exercises/pend-v/interpret", json={"answer": "m"}).status_code == 200
         body = {"expected": "m", "answer": "m", "symbols": {"m": [1, 2]}}
-        for _ in range(3):  # a client without a name has its own bucket
+        c.cookies.clear()
+        c.get("/api/systems")  # a new browser (its cookie) has its own bucket
+        for _ in range(3):
             assert c.post("/api/answers/check", json=body).status_code == 200
         assert c.post("/api/answers/check", json=body).status_code == 429
 
@@ -343,8 +351,8 @@ def test_attempts_are_recorded(client, app):
     check(client, "pend-v", "-m g l", student="bob", format="text")
     rows = list(csv.DictReader(io.StringIO("".join(app.state.attempts.csv_lines()))))
     assert [(r["exercise_id"], r["student"], r["status"]) for r in rows] == [
-        ("pend-v", "ada", "correct"),
-        ("pend-v", "bob", "incorrect"),
+        ("pend-v", "ada (unverified)", "correct"),  # a typed name: anyone may type it
+        ("pend-v", "bob (unverified)", "incorrect"),
     ]
     assert rows[1]["answer"] == "'-m g l"  # a spreadsheet must not run it as a formula
 
@@ -357,8 +365,9 @@ def test_instructor_endpoints_need_the_token(client, headers):
         r = client.get(path, headers=headers)
         assert r.status_code == 401, r.text
         assert r.headers["WWW-Authenticate"] == "Bearer"
-    assert client.get("/api/instructor/attempts.csv?token=nope").status_code == 401
-    assert client.get("/api/instructor/summary?token=" + TOKEN).status_code == 401  # header only
+    # the token in the URL is refused (it would land in the history and the logs)
+    assert client.get("/api/instructor/attempts.csv?token=nope").status_code == 400
+    assert client.get("/api/instructor/summary?token=" + TOKEN).status_code == 400
 
 
 def test_without_a_configured_token_the_instructor_view_is_off():
@@ -395,10 +404,9 @@ def test_instructor_summary_and_csv(client):
     assert top[0]["count"] == 2 and top[0]["feedback"].startswith("Check the sign")
     assert len(top) == 3 and {t["count"] for t in top[1:]} == {1}
 
-    for url, headers in (
-        ("/api/instructor/attempts.csv", AUTH),
-        ("/api/instructor/attempts.csv?token=" + TOKEN, {}),
-    ):
+    r = client.get("/api/instructor/attempts.csv?token=" + TOKEN)
+    assert r.status_code == 400 and "Authorization" in r.json()["detail"], r.text
+    for url, headers in (("/api/instructor/attempts.csv", AUTH),):
         r = client.get(url, headers=headers)
         assert r.status_code == 200, r.text
         assert r.headers["content-type"].startswith("text/csv")
@@ -416,7 +424,7 @@ def test_instructor_summary_and_csv(client):
             "answer",
             "format",
         ]
-        assert rows[3]["diagnosis"] == "factor" and rows[3]["student"] == "bob"
+        assert rows[3]["diagnosis"] == "factor" and rows[3]["student"] == "bob (unverified)"
         assert rows[0]["time"].endswith("+00:00")
 
 

@@ -17,12 +17,16 @@ from fastapi.testclient import TestClient
 
 from lagrangelab.app import Settings, create_app
 
-EXPIRY = 1.0  # short, but longer than a stall of a busy 2-core machine
+EXPIRY = 3.0  # short, but longer than a stall of a busy 2-core machine and than the
+# tests that poll a session (a GET does not keep it alive) wait for it
 
 
 @pytest.fixture(scope="module")
 def client():
-    app = create_app(Settings(warm=False, session_expiry=EXPIRY))
+    # these tests start many sessions from one client: its quotas are test_security_*'s
+    app = create_app(
+        Settings(warm=False, session_expiry=EXPIRY, session_limit=1000, sessions_per_client=1000)
+    )
     with TestClient(app) as c:
         yield c
     # the lifespan stopped the ticker and the viewer: no thread of ours is left

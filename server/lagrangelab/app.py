@@ -44,7 +44,38 @@ variable                          default                         meaning
 ``LAGRANGELAB_ATTEMPTS_URL``      SQLite file in                  where attempts are recorded
                                   ~/.local/share/lagrangelab/     (any SQLAlchemy URL)
 ``LAGRANGELAB_INSTRUCTOR_TOKEN``  unset: the view is off          token of ``/instructor``
+``LAGRANGELAB_CHECK_COST``        ``0.25``                        worker seconds one check's
+                                                                  token pays for (a 3 s
+                                                                  timeout costs 12 checks)
+``LAGRANGELAB_ATTEMPTS_PER_DAY``  ``200``                         stored attempts per client
+                                                                  and exercise in 24 h
+``LAGRANGELAB_TOKEN_FAILURES``    ``10/60``                       wrong instructor tokens per
+                                                                  address / seconds, then 429
 ================================  ==============================  ============================
+
+Limits against one client taking the class down (``docs/security.md`` says which client
+each one counts: the address, the browser id, or both):
+
+=====================================  =============  =========================================
+variable                               default        meaning
+=====================================  =============  =========================================
+``LAGRANGELAB_MAX_BODY``               ``65536``      bytes of a request body (413 above)
+``LAGRANGELAB_WS_MAX_SIZE``            ``262144``     bytes of one websocket message
+``LAGRANGELAB_PUBLIC_ORIGINS``         none           extra origins allowed to open the
+                                                      websockets (comma-separated)
+``LAGRANGELAB_FORWARDED_ALLOW_IPS``    ``127.0.0.1``  proxies whose ``X-Forwarded-For`` is read
+``LAGRANGELAB_SESSIONS_PER_CLIENT``    ``4``          live sessions per browser
+``LAGRANGELAB_SESSIONS_PER_ADDRESS``   ``100``        live sessions per address
+``LAGRANGELAB_SESSION_RATE``           ``10/60``      sessions created per client / seconds
+``LAGRANGELAB_HEAVY_WORKERS``          ``2``          heavy computations at once
+``LAGRANGELAB_HEAVY_QUEUE``            ``4``          more that may wait (then 503)
+``LAGRANGELAB_HEAVY_RATE``             ``20/60``      heavy requests per client / seconds
+``LAGRANGELAB_MAX_WORK``               ``360000``     steps × degrees of freedom of one
+                                                      ``/simulate``
+``LAGRANGELAB_HEADER_TIMEOUT``         ``10``         seconds to send a request's headers
+``LAGRANGELAB_KEEP_ALIVE``             ``5``          seconds an idle connection stays open
+``LAGRANGELAB_MAX_CONNECTIONS``        ``1000``       open connections (then 503)
+=====================================  =============  =========================================
 
 >>> from fastapi.testclient import TestClient
 >>> client = TestClient(create_app(Settings(warm=False)))
@@ -67,11 +98,13 @@ from fastapi import FastAPI, HTTPException, Request
 from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.middleware.gzip import GZipMiddleware
+from uvicorn.middleware.proxy_headers import ProxyHeadersMiddleware
 
 from . import __version__
 from .api import api_router
-from .api.deps import DerivationStore, load_available
+from .api.deps import DerivationStore, HeavyGate, load_available
 from .api.errors import install_error_handlers
+from .api.guards import BodyLimit, PageGuard
 from .api.ratelimit import RateLimiter
 from .api.routes.lessons import get_course
 from .exercises.attempts import AttemptStore, default_attempts_url
@@ -83,7 +116,13 @@ from .viewer import router as viewer_router
 
 log = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_NODE_MODULES", "DEFAULT_WEB_DIR", "Settings", "create_app"]
+__all__ = ["BODY_LIMITS", "DEFAULT_NODE_MODULES", "DEFAULT_WEB_DIR", "Settings", "create_app"]
+
+BODY_LIMITS: tuple[tuple[str, int], ...] = ()
+"""``(path regex, bytes)`` of the routes whose bodies may be larger than
+``Settings.max_body`` (64 KB). None needs more today: the largest body is an author's
+check (two answers of at most 4,000 characters and 30 symbols). A route that takes a
+file would be listed here."""
 
 DEFAULT_WEB_DIR = Path(__file__).resolve().parents[2] / "web"
 """``web/`` at the top of the repository (``server/lagrangelab/app.py`` → ``../../web``)."""
@@ -144,6 +183,73 @@ def _check_settings(env: Mapping[str, str]) -> dict:
         raise ValueError(f"LAGRANGELAB_CHECK_RATE={raw!r}: both numbers must be > 0")
     out["attempts_url"] = env.get("LAGRANGELAB_ATTEMPTS_URL") or None
     out["instructor_token"] = env.get("LAGRANGELAB_INSTRUCTOR_TOKEN") or None
+    out["check_cost"] = _number(env, "LAGRANGELAB_CHECK_COST", 0.25, 0.001, 60.0)
+    out["attempts_per_day"] = int(_number(env, "LAGRANGELAB_ATTEMPTS_PER_DAY", 200, 1, 10**6))
+    out["token_failures"], out["token_window"] = _rate(env, "LAGRANGELAB_TOKEN_FAILURES", "10/60")
+    return out
+
+
+def _number(env: Mapping[str, str], name: str, default: float, low: float, high: float) -> float:
+    """A number from ``env[name]`` in ``[low, high]`` (``default`` when unset).
+
+    >>> _number({"N": "4"}, "N", 1, 1, 10), _number({}, "N", 1, 1, 10)
+    (4.0, 1.0)
+    """
+    raw = env.get(name)
+    if raw is None or not raw.strip():
+        return float(default)
+    try:
+        value = float(raw)
+    except ValueError:
+        raise ValueError(f"{name}={raw!r} is not a number") from None
+    if not low <= value <= high:
+        raise ValueError(f"{name}={raw} must be in [{low:g}, {high:g}]")
+    return value
+
+
+def _rate(env: Mapping[str, str], name: str, default: str) -> tuple[int, float]:
+    """``count/seconds`` from ``env[name]``.
+
+    >>> _rate({"R": "5/60"}, "R", "1/1")
+    (5, 60.0)
+    """
+    raw = env.get(name) or default
+    count, _, seconds = raw.partition("/")
+    try:
+        out = int(count), float(seconds)
+    except ValueError:
+        raise ValueError(f"{name}={raw!r}: expected count/seconds, like {default}") from None
+    if out[0] < 1 or not out[1] > 0:
+        raise ValueError(f"{name}={raw!r}: both numbers must be > 0")
+    return out
+
+
+def _limit_settings(env: Mapping[str, str]) -> dict:
+    """The fields of :class:`Settings` that keep one client from taking the class down.
+
+    >>> _limit_settings({"LAGRANGELAB_PUBLIC_ORIGINS": "https://a.edu, https://b.edu"})[
+    ...     "public_origins"]
+    ('https://a.edu', 'https://b.edu')
+    """
+    out: dict = {}
+    for field_name, var, default, low, high in (
+        ("max_body", "MAX_BODY", 65536, 1024, 2**30),
+        ("ws_max_size", "WS_MAX_SIZE", 262144, 1024, 2**30),
+        ("sessions_per_client", "SESSIONS_PER_CLIENT", 4, 1, 10_000),
+        ("sessions_per_address", "SESSIONS_PER_ADDRESS", 100, 1, 100_000),
+        ("heavy_workers", "HEAVY_WORKERS", 2, 1, 64),
+        ("heavy_queue", "HEAVY_QUEUE", 4, 0, 1000),
+        ("max_work", "MAX_WORK", 360_000, 1, 10**9),
+        ("max_connections", "MAX_CONNECTIONS", 1000, 1, 10**6),
+    ):
+        out[field_name] = int(_number(env, f"LAGRANGELAB_{var}", default, low, high))
+    out["header_timeout"] = _number(env, "LAGRANGELAB_HEADER_TIMEOUT", 10.0, 0.1, 3600)
+    out["keep_alive"] = _number(env, "LAGRANGELAB_KEEP_ALIVE", 5.0, 0.1, 3600)
+    out["session_limit"], out["session_window"] = _rate(env, "LAGRANGELAB_SESSION_RATE", "10/60")
+    out["heavy_limit"], out["heavy_window"] = _rate(env, "LAGRANGELAB_HEAVY_RATE", "20/60")
+    origins = env.get("LAGRANGELAB_PUBLIC_ORIGINS", "")
+    out["public_origins"] = tuple(o.strip() for o in origins.split(",") if o.strip())
+    out["forwarded_allow_ips"] = env.get("LAGRANGELAB_FORWARDED_ALLOW_IPS") or "127.0.0.1"
     return out
 
 
@@ -182,6 +288,43 @@ class Settings:
     """SQLAlchemy URL of the attempts database (None: :func:`default_attempts_url`)."""
     instructor_token: str | None = field(default=None, repr=False)
     """Token of the instructor view (None: the view answers 401)."""
+    check_cost: float = 0.25
+    """Worker seconds one token of the check rate limit pays for: a check is charged
+    ``seconds / check_cost`` tokens (at least one), so a 3 s timeout costs 12 checks."""
+    attempts_per_day: int = 200
+    """Attempts one client may store per exercise in 24 h (then 429)."""
+    token_failures: int = 10
+    token_window: float = 60.0
+    """Wrong instructor tokens per address in ``token_window`` seconds (then 429)."""
+    max_body: int = 65536
+    """Bytes of a request body (413 above; :data:`BODY_LIMITS` lists the larger ones)."""
+    ws_max_size: int = 262144
+    """Bytes of one websocket message from a browser (the socket closes with 1009)."""
+    public_origins: tuple[str, ...] = ()
+    """Origins (``https://lab.example.edu``) allowed to open the websockets besides the
+    ``Host`` the request came to."""
+    forwarded_allow_ips: str = "127.0.0.1"
+    """Proxies whose ``X-Forwarded-For`` names the client (comma-separated addresses or
+    networks, or ``*``); anyone else's header is ignored."""
+    sessions_per_client: int = 4
+    sessions_per_address: int = 100
+    """Live sessions one browser id / one address may hold (then 429)."""
+    session_limit: int = 10
+    session_window: float = 60.0
+    """Sessions one client may create per ``session_window`` seconds."""
+    heavy_workers: int = 2
+    heavy_queue: int = 4
+    """Heavy computations at once, and how many more may wait (then 503)."""
+    heavy_limit: int = 20
+    heavy_window: float = 60.0
+    """Heavy requests one client may send per ``heavy_window`` seconds."""
+    max_work: int = 360_000
+    """Steps × degrees of freedom of one ``/simulate`` (a PUMA 560's 60 s at 1 ms)."""
+    header_timeout: float = 10.0
+    keep_alive: float = 5.0
+    max_connections: int = 1000
+    """``lagrangelab serve``: seconds a client has to send its headers, seconds an idle
+    connection stays open, and open connections at most (then 503)."""
 
     @classmethod
     def from_env(
@@ -219,6 +362,7 @@ class Settings:
             session_expiry=expiry,
             viewer=_env_bool(env, "LAGRANGELAB_VIEWER", True),
             **_check_settings(env),
+            **_limit_settings(env),
         )
 
 
@@ -303,15 +447,32 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.settings = settings
     app.state.derivations = DerivationStore(cache=settings.cache)
-    app.state.sessions = SessionManager(expiry=settings.session_expiry)
+    app.state.sessions = SessionManager(
+        expiry=settings.session_expiry,
+        per_client=settings.sessions_per_client,
+        per_address=settings.sessions_per_address,
+    )
     app.state.viewer = ViewerHub(app.state.sessions, port=settings.viewer_port)
     app.state.sandbox = SandboxPool(
         settings.check_workers, timeout=settings.check_timeout, memory_mb=settings.check_memory_mb
     )
     app.state.attempts = AttemptStore(settings.attempts_url or default_attempts_url())
     app.state.check_limiter = RateLimiter(settings.check_limit, settings.check_window)
+    app.state.session_limiter = RateLimiter(settings.session_limit, settings.session_window)
+    app.state.heavy_limiter = RateLimiter(settings.heavy_limit, settings.heavy_window)
+    app.state.heavy_gate = HeavyGate(settings.heavy_workers, settings.heavy_queue)
+    # a class behind one address (NAT) stores many attempts: the address may hold 50×
+    app.state.attempt_limiter = RateLimiter(settings.attempts_per_day, 86400.0, ip_factor=50)
+    app.state.token_limiter = RateLimiter(
+        settings.token_failures, settings.token_window, ip_factor=1
+    )
+    # Outermost last: the proxy headers name the client first, then the security headers
+    # and the browser id, then the size limit (before any route reads a byte), then gzip.
     # The PUMA 560's derivation is ~6 MB of JSON, mostly repetitive sympy text: gzip ~10×.
     app.add_middleware(GZipMiddleware, minimum_size=2048, compresslevel=6)
+    app.add_middleware(BodyLimit, default=settings.max_body, routes=BODY_LIMITS)
+    app.add_middleware(PageGuard)
+    app.add_middleware(ProxyHeadersMiddleware, trusted_hosts=settings.forwarded_allow_ips)
     install_error_handlers(app)
     app.include_router(api_router)
     app.include_router(viewer_router)

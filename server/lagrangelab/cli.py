@@ -202,6 +202,59 @@ def _cmd_derive(args: argparse.Namespace) -> int:
     return 0
 
 
+def header_timeout_protocol(seconds: float) -> type:
+    """uvicorn's h11 protocol with a deadline for a request's headers.
+
+    uvicorn times out an idle connection only *after* a response (``timeout_keep_alive``):
+    a client that connects and sends half a request line, or nothing, is never closed —
+    1,500 such connections stayed open for 30 s and more. This protocol arms the same timer
+    when the connection opens; h11's complete request headers cancel it (uvicorn cancels
+    its keep-alive timer on every request), so only a client that has not sent its headers
+    within ``seconds`` is closed.
+    """
+    from uvicorn.protocols.http.h11_impl import H11Protocol
+
+    class HeaderTimeoutH11(H11Protocol):
+        def connection_made(self, transport) -> None:  # type: ignore[override]
+            super().connection_made(transport)
+            self.timeout_keep_alive_task = self.loop.call_later(
+                seconds, self.timeout_keep_alive_handler
+            )
+
+    return HeaderTimeoutH11
+
+
+def server_config(app, settings, **overrides):
+    """The ``uvicorn.Config`` of ``lagrangelab serve``: the limits against slow and
+    greedy clients (``docs/security.md``).
+
+    * headers within ``settings.header_timeout`` s (:func:`header_timeout_protocol`),
+      an idle keep-alive connection closed after ``settings.keep_alive`` s;
+    * at most ``settings.max_connections`` open connections (uvicorn's
+      ``limit_concurrency``: past it, new requests get 503);
+    * websocket messages of at most ``settings.ws_max_size`` bytes (``ws_max_size``), h11's
+      buffer of an incomplete request head at 64 KB;
+    * ``X-Forwarded-For`` is read by the app's own middleware from
+      ``settings.forwarded_allow_ips`` only, so uvicorn's is off (and ``forwarded_allow_ips``
+      is set explicitly all the same, never taken from uvicorn's environment variable).
+    """
+    import uvicorn
+
+    options = {
+        "host": settings.host,
+        "port": settings.port,
+        "http": header_timeout_protocol(settings.header_timeout),
+        "timeout_keep_alive": max(1, round(settings.keep_alive)),
+        "limit_concurrency": settings.max_connections,
+        "ws_max_size": settings.ws_max_size,
+        "h11_max_incomplete_event_size": 64 * 1024,
+        "proxy_headers": False,
+        "forwarded_allow_ips": settings.forwarded_allow_ips,
+        **overrides,
+    }
+    return uvicorn.Config(app, **options)
+
+
 def _cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn  # only here: `derive` should not pay for the web stack
 
@@ -216,7 +269,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         warm=False if args.no_warm else base.warm,
     )
     logging.basicConfig(level=logging.INFO, format="%(levelname)s:     %(name)s: %(message)s")
-    uvicorn.run(create_app(settings), host=settings.host, port=settings.port)
+    uvicorn.Server(server_config(create_app(settings), settings)).run()
     return 0
 
 

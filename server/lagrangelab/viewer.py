@@ -17,6 +17,15 @@ so every pose arrives after the nodes it moves.
 viser checks its client's version through the websocket subprotocol ``viser-v{version}``:
 the proxy offers the browser's subprotocols upstream and accepts the browser with the one
 viser chose (a version mismatch comes back as viser's close code 1002).
+
+The socket is a door into a student's simulation (pause, reset, drag), so the proxy
+checks it first: only a page of this app may open it (``Origin``, see
+:func:`~lagrangelab.api.guards.origin_allowed`; another site's page is refused with 4403),
+a browser's message may be at most ``Settings.ws_max_size`` bytes (else close 1009), and
+it must be a message viser can read (:func:`~lagrangelab.scenes.hub.client_message_ok`):
+anything else is logged in one line and the socket closed with 1003 — passed on, each junk
+frame made viser log a full traceback. viser's own frames may be at most
+:data:`UPSTREAM_MAX_SIZE` bytes.
 """
 
 from __future__ import annotations
@@ -37,6 +46,9 @@ log = logging.getLogger(__name__)
 __all__ = ["VIEWER_PREFIX", "client_html", "router", "viewer_path"]
 
 VIEWER_PREFIX = "/viewer"
+UPSTREAM_MAX_SIZE = 16 * 2**20
+"""Bytes of one frame from the internal viser server (the largest scene, the PUMA 560's
+first frame, is well under a megabyte)."""
 _SESSION_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 router = APIRouter(prefix=VIEWER_PREFIX, include_in_schema=False)
@@ -83,13 +95,27 @@ def viewer_redirect(session_id: str) -> RedirectResponse:
     return RedirectResponse(viewer_path(session_id))
 
 
-async def _pump_browser_to_viser(ws: WebSocket, upstream) -> None:
+async def _pump_browser_to_viser(ws: WebSocket, upstream, max_size: int) -> None:
+    from .scenes.hub import client_message_ok
+
     while True:
         msg = await ws.receive()
         if msg["type"] == "websocket.disconnect":
             return
         data = msg.get("bytes")
-        await upstream.send(data if data is not None else msg.get("text", ""))
+        if data is not None and len(data) > max_size:
+            await ws.close(code=1009, reason="message too big")
+            return
+        if data is None or not client_message_ok(data):  # viser's client sends msgpack
+            size = len(data) if data is not None else len(msg.get("text") or "")
+            log.warning(
+                "viewer proxy: closed a socket from %s after a frame viser cannot read (%d bytes)",
+                ws.client.host if ws.client else "?",
+                size,
+            )
+            await ws.close(code=1003, reason="not a viser message")
+            return
+        await upstream.send(data)
 
 
 async def _pump_viser_to_browser(ws: WebSocket, upstream, link) -> None:
@@ -113,8 +139,13 @@ async def _pump_poses_to_browser(ws: WebSocket, link) -> None:
 
 
 async def _proxy(ws: WebSocket, upstream_path: str) -> None:
+    from .api.guards import origin_allowed
     from .scenes.hub import LINK_PARAM
 
+    settings = ws.app.state.settings
+    if not origin_allowed(ws.scope, settings.public_origins):
+        await ws.close(code=4403, reason="another site's page may not open this viewer")
+        return
     hub = getattr(ws.app.state, "viewer", None)
     if hub is None or not hub.running:
         await ws.close(code=1013, reason="the 3D viewer is not running")
@@ -123,12 +154,12 @@ async def _proxy(ws: WebSocket, upstream_path: str) -> None:
     link = hub.open_link(asyncio.get_running_loop())
     url = f"ws://127.0.0.1:{hub.port}{upstream_path}?{LINK_PARAM}={link.id}"
     try:
-        await _relay(ws, url, offered, link)
+        await _relay(ws, url, offered, link, settings.ws_max_size)
     finally:
         hub.close_link(link)
 
 
-async def _relay(ws: WebSocket, url: str, offered: list[str], link) -> None:
+async def _relay(ws: WebSocket, url: str, offered: list[str], link, max_size: int) -> None:
     import websockets
     from websockets.asyncio.client import connect
 
@@ -136,7 +167,7 @@ async def _relay(ws: WebSocket, url: str, offered: list[str], link) -> None:
         upstream = await connect(
             url,
             subprotocols=offered or None,  # type: ignore[arg-type]
-            max_size=None,
+            max_size=UPSTREAM_MAX_SIZE,
             compression=None,
             open_timeout=5,
             ping_interval=None,  # viser does not ping; the browser side keeps it alive
@@ -148,7 +179,7 @@ async def _relay(ws: WebSocket, url: str, offered: list[str], link) -> None:
     try:
         await ws.accept(subprotocol=upstream.subprotocol)
         tasks = [
-            asyncio.create_task(_pump_browser_to_viser(ws, upstream)),
+            asyncio.create_task(_pump_browser_to_viser(ws, upstream, max_size)),
             asyncio.create_task(_pump_viser_to_browser(ws, upstream, link)),
             asyncio.create_task(_pump_poses_to_browser(ws, link)),
         ]

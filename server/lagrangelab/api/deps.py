@@ -1,9 +1,17 @@
-"""Dependencies of the routes: the system named in the path and the shared derivation store.
+"""Dependencies of the routes: the system named in the path, the shared derivation store,
+who the client is and the gate of the heavy computations.
 
 ``SystemDep`` turns ``{system_id}`` into a :class:`~lagrangelab.mechanics.spec.SystemSpec`
 (or a 404 that lists the known ids); ``DerivationsDep`` is the app's
 :class:`DerivationStore`, which derives each system once per process — concurrent requests
 for the same system wait for that one derivation instead of starting their own.
+
+A client is ``(address, browser id)`` (:func:`client_of`): the address as the trusted
+proxy in front reports it (``X-Forwarded-For`` is read only from
+``Settings.forwarded_allow_ips``, by the app's proxy-headers middleware; anyone else's
+header is ignored) and the id of the browser's cookie (:mod:`.guards`). :func:`heavy_work`
+runs a heavy computation (``/simulate``, ``/action``, ``/identify``, the PUMA sweeps)
+under the app's :class:`HeavyGate` and the heavy rate limit.
 """
 
 from __future__ import annotations
@@ -11,24 +19,31 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from typing import Annotated, Any
 
 from fastapi import Depends, HTTPException, Request
+from starlette.requests import HTTPConnection
 
 from ..content.system_yaml import ContentError
 from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
 from ..systems import SYSTEM_IDS, UnknownSystem, content_systems, load_system
+from .guards import browser_id
+from .ratelimit import RateLimiter, retry_after
 
 log = logging.getLogger(__name__)
 
 __all__ = [
     "DerivationStore",
     "DerivationsDep",
+    "HeavyGate",
     "SystemDep",
+    "client_of",
     "get_derivations",
     "get_system",
+    "heavy_work",
     "load_available",
 ]
 
@@ -145,3 +160,96 @@ def get_derivations(request: Request) -> DerivationStore:
 
 SystemDep = Annotated[SystemSpec, Depends(get_system)]
 DerivationsDep = Annotated[DerivationStore, Depends(get_derivations)]
+
+
+# --- clients and the heavy computations ---------------------------------------------------------
+def client_of(conn: HTTPConnection) -> tuple[str, str]:
+    """``(address, browser id)`` of a request or websocket (see the module doc); the id is
+    ``""`` for a client that sends no cookie (a script: it shares its address's limits)."""
+    address = conn.client.host if conn.client is not None else "unknown"
+    return address, browser_id(conn.scope)
+
+
+class HeavyGate:
+    """At most ``workers`` heavy computations at once, and ``queue`` more waiting (each at
+    most ``wait`` seconds); past that, 503 "busy, retry" at once.
+
+    The routes are synchronous and run in the server's threadpool (40 threads): without a
+    gate, ~40 PUMA simulations of 38 s of CPU each held every thread and the lesson pages
+    stalled. With it, the heavy ones use ``workers`` threads and the rest answer.
+
+    >>> gate = HeavyGate(1, 0)
+    >>> with gate.slot():
+    ...     try:
+    ...         with gate.slot():
+    ...             pass
+    ...     except HTTPException as exc:
+    ...         print(exc.status_code)
+    503
+    """
+
+    def __init__(self, workers: int, queue: int, *, wait: float = 10.0):
+        if workers < 1 or queue < 0:
+            raise ValueError(f"a heavy gate needs workers ≥ 1 and queue ≥ 0, not {workers}/{queue}")
+        self.workers, self.queue, self.wait = workers, queue, float(wait)
+        self._running = threading.BoundedSemaphore(workers)
+        self._lock = threading.Lock()
+        self._waiting = 0
+
+    def _busy(self) -> HTTPException:
+        return HTTPException(
+            status_code=503,
+            detail=f"The server is busy with {self.workers} heavy computations; "
+            "try again in a few seconds.",
+            headers={"Retry-After": "5"},
+        )
+
+    @contextmanager
+    def slot(self) -> Iterator[None]:
+        """Hold one of the ``workers`` places while the block runs (blocks the thread)."""
+        if not self._running.acquire(blocking=False):
+            with self._lock:
+                if self._waiting >= self.queue:
+                    raise self._busy()
+                self._waiting += 1
+            try:
+                got = self._running.acquire(timeout=self.wait)
+            finally:
+                with self._lock:
+                    self._waiting -= 1
+            if not got:
+                raise self._busy()
+        try:
+            yield
+        finally:
+            self._running.release()
+
+
+@contextmanager
+def heavy_work(request: Request) -> Iterator[None]:
+    """Rate-limit a heavy request by its client (429 with ``Retry-After``), then run the
+    block under the app's :class:`HeavyGate` (503 when it is full)."""
+    limiter: RateLimiter = request.app.state.heavy_limiter
+    address, bid = client_of(request)
+    wait = limiter.hit(address, bid, "heavy")
+    if wait is not None:
+        raise HTTPException(
+            status_code=429,
+            detail=f"Too many heavy computations (simulate, action, identify): at most "
+            f"{limiter.limit} every {limiter.window:g} s. Try again in {retry_after(wait)} s.",
+            headers={"Retry-After": retry_after(wait)},
+        )
+    gate: HeavyGate = request.app.state.heavy_gate
+    with gate.slot():
+        yield
+
+
+def heavy_slot(request: Request) -> Iterator[None]:
+    """The dependency form of :func:`heavy_work`: ``dependencies=[Depends(heavy_slot)]``
+    on a heavy route holds a place of the gate while the route runs."""
+    with heavy_work(request):
+        yield
+
+
+HeavyDep = Depends(heavy_slot)
+"""Put in a heavy route's ``dependencies``."""

@@ -11,6 +11,15 @@ cache must not delete a course's attempts. Any SQLAlchemy URL works
 (``postgresql+psycopg://…`` with its driver installed). Every method blocks: call it from a
 worker thread (the routes use the threadpool). Tables are created on first use.
 
+The file holds students' names and answers: its folder is made (or narrowed to) 0700 and
+the file 0600 before SQLite opens it. SQLite creates the ``-wal`` and ``-shm`` files beside
+it with the database file's own permissions, so they are 0600 too (and existing ones are
+narrowed on open).
+
+Names are typed by the students and not checked by anyone (until the LMS brings real
+identity): the CSV shows a typed name as ``alice (unverified)``; an anonymous per-browser
+id (``anon-…``) is shown as it is.
+
 >>> store = AttemptStore("sqlite://")
 >>> store.record("elbow-d11", "ada", "m1 lc1^2", {"status": "incorrect", "score": 0.0,
 ...     "feedback": "Not right yet.", "diagnosis": "wrong"})
@@ -27,6 +36,8 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
+import stat
 import threading
 from collections.abc import Iterator, Mapping
 from datetime import UTC, datetime
@@ -96,7 +107,7 @@ def _engine(url: str) -> sa.Engine:
         return sa.create_engine(
             url, poolclass=StaticPool, connect_args={"check_same_thread": False}
         )
-    Path(parsed.database).expanduser().parent.mkdir(parents=True, exist_ok=True)
+    _private_file(Path(parsed.database).expanduser())
     engine = sa.create_engine(url, connect_args={"timeout": 10})
 
     @sa.event.listens_for(engine, "connect")
@@ -106,6 +117,35 @@ def _engine(url: str) -> sa.Engine:
         cur.close()
 
     return engine
+
+
+def _private_file(path: Path) -> None:
+    """Make ``path``'s folder 0700 and the file (and SQLite's ``-wal``/``-shm``, if any)
+    0600, creating the folder and an empty file when missing."""
+    folder = path.parent
+    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
+    if stat.S_IMODE(folder.stat().st_mode) & 0o077:
+        folder.chmod(0o700)
+    fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o600)  # SQLite takes an empty file as new
+    os.close(fd)
+    for p in (path, path.with_name(path.name + "-wal"), path.with_name(path.name + "-shm")):
+        if p.exists() and stat.S_IMODE(p.stat().st_mode) & 0o077:
+            p.chmod(0o600)
+
+
+ANONYMOUS = re.compile(r"^anon-[0-9a-f]{16}$")
+"""The per-browser id the lesson page sends when the student typed no name."""
+
+
+def shown_name(student: str) -> str:
+    """A student as the instructor view shows it: a typed name is marked unverified.
+
+    >>> shown_name("alice"), shown_name("anon-0123456789abcdef"), shown_name("")
+    ('alice (unverified)', 'anon-0123456789abcdef', '')
+    """
+    if not student or ANONYMOUS.match(student):
+        return student
+    return f"{student} (unverified)"
 
 
 def _csv_cell(value: Any) -> Any:
@@ -257,5 +297,6 @@ class AttemptStore:
                     when = row[0]
                     if when.tzinfo is None:
                         when = when.replace(tzinfo=UTC)
-                    writer.writerow([when.isoformat(), *(_csv_cell(v) for v in row[1:])])
+                    cells = [row[1], shown_name(row[2]), *row[3:]]
+                    writer.writerow([when.isoformat(), *(_csv_cell(v) for v in cells)])
                 yield flush()

@@ -55,7 +55,7 @@ from .wire import PoseEncoder, scene_owner
 
 log = logging.getLogger(__name__)
 
-__all__ = ["LINK_PARAM", "SESSION_PATH", "ViewerHub", "ViewerLink"]
+__all__ = ["LINK_PARAM", "SESSION_PATH", "ViewerHub", "ViewerLink", "client_message_ok"]
 
 SESSION_PATH = "/session/"
 """Upstream path prefix the proxy uses: ``/session/{session_id}``."""
@@ -69,6 +69,24 @@ RECLAIM_AFTER = 200
 :meth:`ViewerHub._reclaim`)."""
 STATUS_EVERY = 30
 """Refresh the numbers twice a second (a markdown update costs as much as many frames)."""
+
+
+def client_message_ok(data: bytes) -> bool:
+    """Whether a browser's frame is a message viser can read (the proxy drops the socket
+    otherwise: passed on, a junk frame made viser log a full traceback each time). The
+    frames a browser sends are small and rare (camera moves, GUI input, drags): reading
+    them twice costs nothing that shows.
+
+    >>> client_message_ok(b"junk")
+    False
+    """
+    from viser import _messages
+
+    try:
+        _messages.Message.deserialize(data)
+    except Exception:  # whatever viser would have raised on it
+        return False
+    return True
 
 
 def _rotation(wxyz: np.ndarray) -> np.ndarray:

@@ -17,9 +17,17 @@ A tick that ends after its deadline counts as *late* (:attr:`SessionManager.stat
 ticker then skips ahead instead of trying to catch up, so a slow moment shows as one
 longer frame, not as a burst.
 
-Sessions expire when no viewer and no stream has been attached, and the API has not
-touched them, for ``expiry`` seconds; :meth:`SessionManager.stop` ends the thread and
-drops every session (no thread, task or memory left behind).
+Sessions expire when no viewer and no stream has been attached, and no request has
+*changed* them, for ``expiry`` seconds: a 3D view, a state stream or a ``PATCH`` keeps a
+session alive, reading it (``GET``) does not — else one client could hold every session
+forever by re-reading them. :meth:`SessionManager.stop` ends the thread and drops every
+session (no thread, task or memory left behind).
+
+Each session belongs to the client that created it (``owner``: its address and browser
+id); one browser id may hold ``per_client`` live sessions, one address ``per_address``
+(a class behind one NAT address shares that), and all of them together ``max_sessions``.
+Before these quotas one client created the 500 sessions in ~15 s and everyone else got
+429.
 """
 
 from __future__ import annotations
@@ -118,11 +126,16 @@ class SessionManager:
         expiry: float = 60.0,
         rate: float = 60.0,
         max_sessions: int = 500,
+        per_client: int | None = None,
+        per_address: int | None = None,
         physics_dt: float = 1e-3,
     ):
         self.expiry = float(expiry)
         self.period = 1.0 / float(rate)
         self.max_sessions = int(max_sessions)
+        self.per_client = per_client
+        self.per_address = per_address
+        self._owners: dict[str, tuple[str, str]] = {}  # session id → (address, browser id)
         self.physics_dt = float(physics_dt)
         self._sessions: dict[str, Session] = {}
         self._models: set[int] = set()
@@ -169,19 +182,52 @@ class SessionManager:
         self._removed_listeners.append(fn)
 
     # --- sessions ---------------------------------------------------------------------------
-    def create(self, model: CompiledModel, **settings) -> Session:
-        """A new session of ``model`` (settings as for :class:`Session`); starts the
-        ticker if it is not running. Raises :class:`SessionLimit` when full."""
+    def owned(self, owner: tuple[str, str]) -> tuple[int, int]:
+        """Live sessions of ``owner``'s browser id and of its address."""
         with self._lock:
-            if len(self._sessions) >= self.max_sessions:
-                raise SessionLimit(
-                    f"{len(self._sessions)} live sessions: the limit is {self.max_sessions}; "
-                    "delete some (DELETE /api/sessions/{id}) or wait for idle ones to expire"
-                )
+            return self._owned(owner)
+
+    def _owned(self, owner: tuple[str, str]) -> tuple[int, int]:
+        same_address = [o for o in self._owners.values() if o[0] == owner[0]]
+        return sum(o == owner for o in same_address), len(same_address)
+
+    def _check_quota(self, owner: tuple[str, str] | None) -> None:
+        """Raise :class:`SessionLimit` if a new session would break a quota (under the
+        lock)."""
+        if len(self._sessions) >= self.max_sessions:
+            raise SessionLimit(
+                f"{len(self._sessions)} live sessions: the limit is {self.max_sessions}; "
+                "delete some (DELETE /api/sessions/{id}) or wait for idle ones to expire"
+            )
+        if owner is None:
+            return
+        mine, address = self._owned(owner)
+        if self.per_client is not None and mine >= self.per_client:
+            raise SessionLimit(
+                f"this browser has {mine} live sessions, the most one may hold; close a tab "
+                "with a live view (or DELETE /api/sessions/{id}) and try again"
+            )
+        if self.per_address is not None and address >= self.per_address:
+            raise SessionLimit(
+                f"your address has {address} live sessions, the most one may hold; "
+                "wait for idle ones to expire and try again"
+            )
+
+    def create(
+        self, model: CompiledModel, *, owner: tuple[str, str] | None = None, **settings
+    ) -> Session:
+        """A new session of ``model`` for ``owner`` (settings as for :class:`Session`);
+        starts the ticker if it is not running. Raises :class:`SessionLimit` when full or
+        when the owner holds its quota (see the module doc)."""
+        with self._lock:
+            self._check_quota(owner)
             sid = secrets.token_urlsafe(12)
         session = Session(sid, model, physics_dt=self.physics_dt, **settings)
         with self._lock:
+            self._check_quota(owner)  # another request may have taken the last place
             self._sessions[sid] = session
+            if owner is not None:
+                self._owners[sid] = owner
             first = id(model) not in self._models
             self._models.add(id(model))
         if first:
@@ -213,6 +259,7 @@ class SessionManager:
         """Remove a session; True if it existed."""
         with self._lock:
             session = self._sessions.pop(session_id, None)
+            self._owners.pop(session_id, None)
         if session is None:
             return False
         with session.lock:

@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ...mechanics.action import action_terms, perturbation_symbols, second_variation_integrand
 from ...numeric.action import action_scan, discrete_action_check
-from ..deps import SystemDep
+from ..deps import HeavyDep, SystemDep
 from ..schemas import ErrorOut
 from .dynamics import MODELS, Finite, Vector, check_params, check_vector
 
@@ -231,6 +231,7 @@ def _path_error(msg: str) -> HTTPException:
         404: {"model": ErrorOut, "description": "unknown system id"},
         422: {"description": "a field is missing, has the wrong size or is out of range"},
     },
+    dependencies=[HeavyDep],
     summary="The action S[q + εδ] around the true motion",
 )
 def action(spec: SystemDep, body: ActionIn) -> dict[str, Any]:

@@ -14,14 +14,14 @@ import threading
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter, HTTPException, Request
 from pydantic import BaseModel, ConfigDict, Field
 
 from ...mechanics import SystemSpec, derive
 from ...numeric.inputs import InputError, make_input
 from ...numeric.model import CompiledModel, SingularMassMatrix, compile_model
 from ...numeric.simulate import simulate
-from ..deps import SystemDep
+from ..deps import HeavyDep, SystemDep
 from ..schemas import ErrorOut
 
 router = APIRouter(prefix="/systems", tags=["dynamics"])
@@ -206,9 +206,10 @@ def dynamics(spec: SystemDep, body: DynamicsIn) -> dict[str, Any]:
     "/{system_id}/simulate",
     response_model=SimulateOut,
     responses=ERRORS,
+    dependencies=[HeavyDep],
     summary="Simulate from an initial state",
 )
-def simulate_route(spec: SystemDep, body: SimulateIn) -> dict[str, Any]:
+def simulate_route(spec: SystemDep, body: SimulateIn, request: Request) -> dict[str, Any]:
     """Integrate the equations of motion from (q0, q̇0); returns at most ``samples`` samples
     of t, q, q̇, T, V, the input power and its work. A blow-up stops the run early and
     says so in ``warning``."""
@@ -227,6 +228,16 @@ def simulate_route(spec: SystemDep, body: SimulateIn) -> dict[str, Any]:
             ["dt"],
             f"duration / dt = {steps} steps is above the cap of {MAX_STEPS}; "
             "use a larger dt or a shorter duration",
+        )
+    max_work = request.app.state.settings.max_work
+    if steps * model.n > max_work:  # the work of a step grows with the coordinates
+        most = max_work // model.n * body.dt
+        raise _error(
+            ["duration"],
+            f"duration / dt × {model.n} degrees of freedom = {steps * model.n} is above the "
+            f"cap of {max_work} (steps × degrees of freedom): for {spec.id} at dt = "
+            f"{body.dt:g} s, duration may be at most {most:g} s; use a larger dt or a "
+            "shorter duration",
         )
     try:
         make_input(model, body.input, params)

@@ -8,11 +8,18 @@
   texts are untrusted and parsed by the safe parser; ``symbols`` maps every allowed name
   to its sampling range ``[low, high]``. Not recorded.
 * ``GET /api/instructor/summary`` and ``GET /api/instructor/attempts.csv`` — with the
-  instructor token (``Authorization: Bearer …``; the CSV also takes ``?token=…``).
+  instructor token as ``Authorization: Bearer …`` only (a ``?token=…`` is refused: a URL
+  lands in the browser's history and the access logs). After
+  ``Settings.token_failures`` wrong tokens from one address in ``token_window`` seconds,
+  every try from it answers 429 until the window has passed.
 
 Every check runs in the app's :class:`~lagrangelab.exercises.sandbox.SandboxPool` (never in
-the server process: the answer is untrusted) and is rate-limited per client (429 with
-``Retry-After``). The exercise comes from the app's
+the server process: the answer is untrusted) under the client's name (address and browser
+id, or the ``student`` field for a client without the cookie): one check in flight per
+client (a second → 429), fair queueing among clients, and a rate limit that charges the
+worker time a check used (``Settings.check_cost`` seconds a token; 429 with
+``Retry-After``). A client may store ``Settings.attempts_per_day`` attempts per exercise in
+24 h (then 429). The exercise comes from the app's
 :class:`~lagrangelab.content.lessons.Course` (``app.state.course``, as for
 ``/api/lessons``): an unknown id is 404, a lesson file with a mistake 422 with its
 ``file:line``.
@@ -22,7 +29,6 @@ from __future__ import annotations
 
 import html
 import logging
-import math
 import secrets
 from typing import Annotated, Any, Literal
 
@@ -32,7 +38,6 @@ from fastapi import (
     Depends,
     Header,
     HTTPException,
-    Query,
     Request,
     Response,
 )
@@ -45,7 +50,8 @@ from ...content.system_yaml import ContentError
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
 from ...exercises.sandbox import SandboxPool
-from ..ratelimit import RateLimiter
+from ..deps import client_of
+from ..ratelimit import RateLimiter, retry_after
 from ..schemas import ErrorOut
 from .lessons import CourseDep
 
@@ -166,20 +172,62 @@ SandboxDep = Annotated[SandboxPool, Depends(get_sandbox)]
 AttemptsDep = Annotated[AttemptStore, Depends(get_attempts)]
 
 
-def _rate_limit(request: Request, client: str | None, kind: str) -> None:
+def _who(request: Request, student: str | None) -> tuple[str, str]:
+    """The client of a check: its address and browser id, or the ``student`` it names
+    when it sends no cookie (a script, an API client)."""
+    address, bid = client_of(request)
+    return address, bid or (student or "")
+
+
+def _rate_limit(request: Request, who: tuple[str, str], kind: str) -> None:
     limiter: RateLimiter = request.app.state.check_limiter
-    ip = request.client.host if request.client is not None else "unknown"
-    wait = limiter.hit(ip, client or "", kind)
+    wait = limiter.hit(*who, kind)
     if wait is not None:
-        seconds = max(1, math.ceil(wait))
+        seconds = retry_after(wait)
         what = "checks" if kind == "check" else "previews"
         per = limiter.limit * limiter.factors.get(kind, 1)
         raise HTTPException(
             status_code=429,
-            detail=f"Too many {what}: at most {per} every {limiter.window:g} s. "
-            f"Try again in {seconds} s.",
-            headers={"Retry-After": str(seconds)},
+            detail=f"Too many {what}: at most {per} every {limiter.window:g} s "
+            f"(a slow check counts as several). Try again in {seconds} s.",
+            headers={"Retry-After": seconds},
         )
+
+
+def _charge(request: Request, who: tuple[str, str], kind: str, seconds: float) -> None:
+    """Charge the worker time beyond the first token: ``seconds / check_cost`` tokens."""
+    cost = request.app.state.settings.check_cost
+    limiter: RateLimiter = request.app.state.check_limiter
+    limiter.charge(*who, kind, tokens=seconds / cost - 1.0)
+
+
+def _one_at_a_time(reply: dict[str, Any]) -> None:
+    """429 for a client whose previous check is still queued or running."""
+    if reply.get("diagnosis") == "concurrent":
+        raise HTTPException(
+            status_code=429,
+            detail="Your previous answer is still being checked: one check at a time. "
+            "Wait for its result, then try again.",
+            headers={"Retry-After": "1"},
+        )
+
+
+def _attempt_quota(request: Request, who: tuple[str, str], exercise_id: str) -> None:
+    limiter: RateLimiter = request.app.state.attempt_limiter
+    wait = limiter.hit(*who, f"attempt:{exercise_id}")
+    if wait is not None:
+        raise HTTPException(
+            status_code=429,
+            detail=f"You have sent {limiter.limit} answers to this exercise in the last "
+            f"24 hours, the most that are kept. Try again in {retry_after(wait)} s.",
+            headers={"Retry-After": retry_after(wait)},
+        )
+
+
+def _sandbox_key(who: tuple[str, str], kind: str) -> str:
+    # the preview runs while the student types: its own place in line, so it never
+    # makes the student's "Check" wait
+    return f"{who[0]}|{who[1]}|{kind}"
 
 
 def _exercise_job(course: Course, exercise_id: str, answer: str, fmt: str):
@@ -244,9 +292,13 @@ async def check_answer(
     declared ranges, with specific feedback (sign, factor, a missing term, the wrong
     symbols …). Runs in a sandboxed worker; an answer that takes too long is stopped
     (`status: invalid`, `diagnosis: timeout`). The attempt is recorded."""
-    _rate_limit(request, body.student, "check")
+    who = _who(request, body.student)
+    _rate_limit(request, who, "check")
     job = await _job(course, exercise_id, body.answer, body.format)
-    reply = await sandbox.run(job)
+    _attempt_quota(request, who, exercise_id)
+    reply, seconds = await sandbox.run_timed(job, client=_sandbox_key(who, "check"))
+    _one_at_a_time(reply)
+    _charge(request, who, "check", seconds)
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
         background.add_task(_record, attempts, exercise_id, body, reply)
     return _with_html(reply)
@@ -263,9 +315,12 @@ async def interpret_answer(
 ) -> dict[str, Any]:
     """Parse the answer only, for the "we read your answer as …" line: its LaTeX, or the
     problem and its column. Not recorded."""
-    _rate_limit(request, body.student, "interpret")
+    who = _who(request, body.student)
+    _rate_limit(request, who, "interpret")
     job = await _job(course, exercise_id, body.answer, body.format)
-    return await sandbox.interpret(job)
+    reply = await sandbox.interpret(job, client=_sandbox_key(who, "interpret"))
+    _one_at_a_time(reply)
+    return reply
 
 
 @router.post(
@@ -292,11 +347,14 @@ async def check_authoring(
                     }
                 ],
             )
-    _rate_limit(request, None, "check")
+    who = _who(request, None)
+    _rate_limit(request, who, "check")
     ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in body.symbols.items()}
-    return _with_html(
-        await sandbox.run(AuthoringJob(body.expected, body.answer, ranges, body.format))
-    )
+    job = AuthoringJob(body.expected, body.answer, ranges, body.format)
+    reply, seconds = await sandbox.run_timed(job, client=_sandbox_key(who, "check"))
+    _one_at_a_time(reply)
+    _charge(request, who, "check", seconds)
+    return _with_html(reply)
 
 
 # --- the instructor's view ---------------------------------------------------------------------
@@ -310,6 +368,22 @@ def _bearer(authorization: str | None) -> str | None:
 def _authorize(request: Request, given: str | None) -> None:
     expected = request.app.state.settings.instructor_token
     challenge = {"WWW-Authenticate": "Bearer"}
+    if "token" in request.query_params:
+        raise HTTPException(
+            status_code=400,
+            detail="The instructor token is not accepted in the URL (it would land in the "
+            "browser's history and the server's logs): send it as Authorization: Bearer ….",
+        )
+    limiter: RateLimiter = request.app.state.token_limiter
+    address, _ = client_of(request)
+    wait = limiter.peek(address, "", "token")
+    if wait is not None:  # throttled: not even a right token is compared now
+        raise HTTPException(
+            status_code=429,
+            detail=f"Too many wrong instructor tokens from your address. Try again in "
+            f"{retry_after(wait)} s.",
+            headers={"Retry-After": retry_after(wait)},
+        )
     if not expected:
         raise HTTPException(
             status_code=401,
@@ -318,6 +392,7 @@ def _authorize(request: Request, given: str | None) -> None:
             headers=challenge,
         )
     if not given or not secrets.compare_digest(given.encode(), expected.encode()):
+        limiter.hit(address, "", "token")  # a failure costs a token
         raise HTTPException(
             status_code=401, detail="A valid instructor token is needed.", headers=challenge
         )
@@ -328,16 +403,11 @@ def instructor(request: Request, authorization: Annotated[str | None, Header()] 
     _authorize(request, _bearer(authorization))
 
 
-def instructor_or_link(
-    request: Request,
-    authorization: Annotated[str | None, Header()] = None,
-    token: Annotated[str | None, Query(description="the instructor token, for a link")] = None,
-) -> None:
-    """The token as a bearer header or as ``?token=…`` (a download link)."""
-    _authorize(request, _bearer(authorization) or token)
-
-
-UNAUTHORIZED = {401: {"model": ErrorOut, "description": "no or a wrong instructor token"}}
+UNAUTHORIZED = {
+    400: {"model": ErrorOut, "description": "the token was sent in the URL (refused)"},
+    401: {"model": ErrorOut, "description": "no or a wrong instructor token"},
+    429: {"model": ErrorOut, "description": "too many wrong tokens from this address"},
+}
 NO_STORE = {"Cache-Control": "no-store"}
 
 
@@ -359,7 +429,7 @@ async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[
 @router.get(
     "/instructor/attempts.csv",
     responses={**UNAUTHORIZED, 200: {"content": {"text/csv": {}}, "description": "CSV"}},
-    dependencies=[Depends(instructor_or_link)],
+    dependencies=[Depends(instructor)],
     response_class=StreamingResponse,
     summary="Every attempt as CSV (instructor)",
 )

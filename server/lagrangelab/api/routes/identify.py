@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ...numeric.identify import Experiment, excite, forms_of, identify
 from ...numeric.model import CompiledModel
-from ..deps import SystemDep
+from ..deps import HeavyDep, SystemDep
 from ..schemas import ErrorOut
 from .dynamics import MODELS, Finite, Vector, check_params, check_vector
 
@@ -212,6 +212,7 @@ def _experiment(model, key, **kwargs) -> Experiment:
         404: {"model": ErrorOut, "description": "unknown system id"},
         422: {"description": "a field is out of range, or the system cannot be identified"},
     },
+    dependencies=[HeavyDep],
     summary="Identify θ by least squares from a simulated, noisy experiment",
 )
 def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:

@@ -38,7 +38,7 @@ from ...mechanics.puma_constants import (
 )
 from ...numeric.puma_gravity import abbreviated_gravity, gravity_sweep
 from ...systems.puma560 import data as puma_data
-from ..deps import SystemDep
+from ..deps import HeavyDep, SystemDep
 from ..schemas import ErrorOut
 from .dynamics import MODELS, Finite, check_params
 
@@ -249,6 +249,7 @@ def _error(loc: list, msg: str) -> HTTPException:
         404: {"model": ErrorOut, "description": "not the PUMA 560"},
         422: {"description": "q, joint, points or a parameter out of range"},
     },
+    dependencies=[HeavyDep],
     summary="Gravity torques at a pose: engine and abbreviated form",
 )
 def post_gravity(spec: SystemDep, body: GravityIn) -> dict[str, Any]:

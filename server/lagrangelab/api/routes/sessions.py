@@ -13,6 +13,13 @@
 
 Validation as in the dynamics API: 422 ``{detail: [{loc, msg}]}`` naming the field and
 the allowed range; an unknown session id is a 404 (an unknown system too).
+
+One client (address and browser id, :func:`~lagrangelab.api.deps.client_of`) may create
+``Settings.session_limit`` sessions per ``session_window`` seconds and hold
+``sessions_per_client`` live ones (429 past either). A session stays alive while a 3D view
+or a stream is attached or a ``PATCH`` changes it; a ``GET`` does not renew it. The stream
+accepts only a page of this app (``Origin``, :func:`~lagrangelab.api.guards.origin_allowed`;
+else close code 4403) and messages of at most ``Settings.ws_max_size`` bytes (else 1009).
 """
 
 from __future__ import annotations
@@ -32,7 +39,9 @@ from ...numeric.inputs import InputError
 from ...simulation.manager import SessionLimit, SessionManager
 from ...simulation.session import MAX_SPEED, MIN_SPEED, Session, SessionError
 from ...viewer import viewer_url
-from ..deps import get_system
+from ..deps import client_of, get_system
+from ..guards import origin_allowed
+from ..ratelimit import RateLimiter, retry_after
 from .dynamics import MODELS, Finite, Vector, _error, check_params, check_vector
 
 log = logging.getLogger(__name__)
@@ -149,6 +158,16 @@ def _input_error(exc: Exception) -> HTTPException:
 )
 def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> dict[str, Any]:
     """Start a live simulation of a built-in system; open ``viewer_url`` to see it."""
+    owner = client_of(request)
+    limiter: RateLimiter = request.app.state.session_limiter
+    wait = limiter.hit(*owner, "session")
+    if wait is not None:
+        raise HTTPException(
+            429,
+            f"Too many new sessions: at most {limiter.limit} every {limiter.window:g} s. "
+            f"Try again in {retry_after(wait)} s.",
+            headers={"Retry-After": retry_after(wait)},
+        )
     spec = get_system(body.system)
     model = MODELS.get(spec)
     params = check_params(spec, body.params)
@@ -157,6 +176,7 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     try:
         s = manager.create(
             model,
+            owner=owner,
             params=params,
             q0=q0,
             qd0=qd0,
@@ -212,10 +232,9 @@ def ticker_stats(manager: ManagerDep) -> dict[str, Any]:
 
 @router.get("/{session_id}", response_model=SessionState, responses=ERRORS, summary="State")
 def read_session(session_id: str, manager: ManagerDep) -> dict[str, Any]:
-    """The current state and settings."""
-    s = _session(manager, session_id)
-    s.touch()
-    return s.details()
+    """The current state and settings. Reading does not keep the session alive (a view,
+    a stream or a ``PATCH`` does)."""
+    return _session(manager, session_id).details()
 
 
 @router.patch("/{session_id}", response_model=SessionState, responses=ERRORS, summary="Change")
@@ -258,6 +277,10 @@ def delete_session(session_id: str, manager: ManagerDep) -> Response:
 async def stream_session(ws: WebSocket, session_id: str) -> None:
     """Push the state (JSON, as ``GET`` without the settings) after every display frame
     that changed it. An unknown id closes the socket with code 4404."""
+    settings = ws.app.state.settings
+    if not origin_allowed(ws.scope, settings.public_origins):
+        await ws.close(code=4403, reason="another site's page may not open this stream")
+        return
     manager: SessionManager = ws.app.state.sessions
     s = manager.find(session_id)
     if s is None:
@@ -284,6 +307,10 @@ async def stream_session(ws: WebSocket, session_id: str) -> None:
         while True:
             msg = await ws.receive()
             if msg["type"] == "websocket.disconnect":
+                return
+            data = msg.get("bytes") or msg.get("text") or ""
+            if len(data) > settings.ws_max_size:  # the server's own cap is the backstop
+                await ws.close(code=1009, reason="message too big")
                 return
 
     reader = asyncio.create_task(drain())
