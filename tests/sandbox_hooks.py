@@ -55,3 +55,11 @@ def timed_grade(job):
     start = time.process_time()
     reply = grade(job)
     return reply, time.process_time() - start
+
+
+def nap(arg):
+    """Sleep ``seconds`` and give ``label`` back: a job of a known length (the fairness
+    tests see which client a free worker went to from the order the labels come back)."""
+    seconds, label = arg
+    time.sleep(seconds)
+    return label
