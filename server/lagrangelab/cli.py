@@ -207,19 +207,36 @@ def header_timeout_protocol(seconds: float) -> type:
 
     uvicorn times out an idle connection only *after* a response (``timeout_keep_alive``):
     a client that connects and sends half a request line, or nothing, is never closed —
-    1,500 such connections stayed open for 30 s and more. This protocol arms the same timer
-    when the connection opens; h11's complete request headers cancel it (uvicorn cancels
-    its keep-alive timer on every request), so only a client that has not sent its headers
-    within ``seconds`` is closed.
+    1,500 such connections stayed open for 30 s and more. This protocol arms its own timer
+    when the connection opens and cancels it once h11 has read the first request's complete
+    headers (uvicorn's ``cycle`` exists then); a client that has not sent them within
+    ``seconds`` is closed, whatever it trickles in meanwhile.
     """
     from uvicorn.protocols.http.h11_impl import H11Protocol
 
     class HeaderTimeoutH11(H11Protocol):
         def connection_made(self, transport) -> None:  # type: ignore[override]
             super().connection_made(transport)
-            self.timeout_keep_alive_task = self.loop.call_later(
-                seconds, self.timeout_keep_alive_handler
-            )
+            self._header_timer = self.loop.call_later(seconds, self.timeout_keep_alive_handler)
+
+        def handle_events(self) -> None:
+            super().handle_events()
+            if self.cycle is not None and self._header_timer is not None:
+                self._header_timer.cancel()  # the headers are in: keep-alive rules now
+                self._header_timer = None
+
+        def handle_websocket_upgrade(self, event) -> None:
+            # the connection becomes a websocket's: the timer must never close it
+            if self._header_timer is not None:
+                self._header_timer.cancel()
+                self._header_timer = None
+            super().handle_websocket_upgrade(event)
+
+        def connection_lost(self, exc) -> None:
+            if self._header_timer is not None:
+                self._header_timer.cancel()
+                self._header_timer = None
+            super().connection_lost(exc)
 
     return HeaderTimeoutH11
 
