@@ -14,7 +14,6 @@ import threading
 import pytest
 from fastapi.testclient import TestClient
 
-from lagrangelab.api.guards import CSP_PAGES, CSP_VIEWER
 from lagrangelab.app import Settings, create_app
 from lagrangelab.exercises.attempts import AttemptStore
 from test_exercise_api import TOKEN, FakeCourse
@@ -117,16 +116,19 @@ def test_a_body_over_64_kb_is_413_and_under_it_is_read(client):
 )
 def test_every_page_has_the_security_headers(client, path):
     r = client.get(path)
-    assert r.headers["content-security-policy"] == CSP_PAGES, path
-    assert "frame-ancestors 'self'" in CSP_PAGES
+    csp = r.headers["content-security-policy"]
+    directives = dict(d.strip().split(" ", 1) for d in csp.split(";"))
+    assert directives["frame-ancestors"] == "'self'", csp
+    script = directives["script-src"].split()
+    assert script[0] == "'self'" and all(s.startswith("'sha256-") for s in script[1:]), csp
     assert r.headers["x-content-type-options"] == "nosniff"
     assert r.headers["referrer-policy"] == "same-origin"
 
 
 def test_the_viewer_has_its_own_policy_still_framed_only_by_the_app(client):
     r = client.get("/viewer/abc/")
-    assert r.headers["content-security-policy"] == CSP_VIEWER
-    assert "frame-ancestors 'self'" in CSP_VIEWER
+    csp = r.headers["content-security-policy"]
+    assert "frame-ancestors 'self'" in csp and "'wasm-unsafe-eval'" in csp, csp
 
 
 # --- the instructor token ----------------------------------------------------------------------

@@ -83,12 +83,12 @@ def test_a_patch_keeps_a_session_alive():
 # --- websockets --------------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def client():
-    app = create_app(Settings(warm=False, session_limit=1000, sessions_per_client=1000))
-    with TestClient(app) as c:
+    with TestClient(create_app(Settings(warm=False))) as c:
         yield c
 
 
 def test_another_sites_page_cannot_open_the_stream(client):
+    client.cookies.clear()  # a browser of its own: one of its sessions
     sid = _create(client).json()["id"]
     with pytest.raises(WebSocketDisconnect) as exc:
         with client.websocket_connect(
@@ -103,6 +103,7 @@ def test_another_sites_page_cannot_open_the_stream(client):
 
 
 def test_another_sites_page_cannot_open_the_viewer(client):
+    client.cookies.clear()
     sid = _create(client).json()["id"]
     with pytest.raises(WebSocketDisconnect) as exc:
         with client.websocket_connect(
@@ -137,6 +138,7 @@ def test_a_stream_message_over_the_size_limit_closes_the_socket():
 
 
 def _viewer_closes_on(client, frame, caplog) -> int:
+    client.cookies.clear()
     sid = _create(client).json()["id"]
     import viser
 

@@ -104,7 +104,7 @@ from . import __version__
 from .api import api_router
 from .api.deps import DerivationStore, HeavyGate, load_available
 from .api.errors import install_error_handlers
-from .api.guards import BodyLimit, PageGuard
+from .api.guards import BodyLimit, PageGuard, inline_script_hashes
 from .api.ratelimit import RateLimiter
 from .api.routes.lessons import get_course
 from .exercises.attempts import AttemptStore, default_attempts_url
@@ -471,7 +471,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # The PUMA 560's derivation is ~6 MB of JSON, mostly repetitive sympy text: gzip ~10×.
     app.add_middleware(GZipMiddleware, minimum_size=2048, compresslevel=6)
     app.add_middleware(BodyLimit, default=settings.max_body, routes=BODY_LIMITS)
-    app.add_middleware(PageGuard)
+    # the pages' import maps are their only inline scripts: allowed by their hashes
+    app.add_middleware(
+        PageGuard, script_hashes=inline_script_hashes(sorted(settings.web_dir.glob("*.html")))
+    )
     app.add_middleware(ProxyHeadersMiddleware, trusted_hosts=settings.forwarded_allow_ips)
     install_error_handlers(app)
     app.include_router(api_router)

@@ -32,10 +32,13 @@
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import json
 import re
 import secrets
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 from urllib.parse import urlsplit
 
 from starlette.exceptions import HTTPException
@@ -64,9 +67,10 @@ CSP_PAGES = (
     "object-src 'none'; base-uri 'self'; form-action 'self'"
 )
 """The lesson, system, home and instructor pages: every script is an ES module of
-``/static`` or ``/vendor`` (no inline script, no eval). Inline *styles* stay allowed:
-KaTeX positions its glyphs with ``style`` attributes, uPlot and MathLive set element
-styles, and the instructor page has a ``<style>`` block."""
+``/static`` or ``/vendor`` (no eval), and the only inline scripts, the pages' import maps,
+are allowed by their hashes (:func:`inline_script_hashes`, added to ``script-src``).
+Inline *styles* stay allowed: KaTeX positions its glyphs with ``style`` attributes, uPlot
+and MathLive set element styles, and the instructor page has a ``<style>`` block."""
 CSP_VIEWER = (
     "default-src 'self'; script-src 'self' 'unsafe-inline' 'unsafe-eval' "
     "'wasm-unsafe-eval' blob:; worker-src 'self' blob:; style-src 'self' 'unsafe-inline'; "
@@ -81,6 +85,31 @@ CSP_DOCS = "frame-ancestors 'self'; object-src 'none'; base-uri 'self'"
 """``/docs`` and ``/redoc``: FastAPI's pages load Swagger UI / ReDoc from a CDN with an
 inline script; only framing is restricted."""
 _DOCS = ("/docs", "/redoc")
+
+
+_INLINE_SCRIPT = re.compile(r"<script(?![^>]*\bsrc=)[^>]*>(.*?)</script>", re.S)
+
+
+def inline_script_hashes(pages: Iterable[Path]) -> tuple[str, ...]:
+    """``'sha256-…'`` sources of the inline scripts of ``pages`` (the import maps that
+    name the vendored modules), for ``script-src``.
+
+    >>> import tempfile
+    >>> page = Path(tempfile.mkdtemp()) / "p.html"
+    >>> _ = page.write_text('<script type="importmap">{}</script><script src="/a.js"></script>')
+    >>> inline_script_hashes([page])
+    ("'sha256-RBNvo1WzZ4oRRq0W9+hknpT7T8If536DEMBg9hyq/4o='",)
+    """
+    found = []
+    for page in pages:
+        try:
+            text = page.read_text(encoding="utf-8")
+        except OSError:
+            continue
+        for body in _INLINE_SCRIPT.findall(text):
+            digest = base64.b64encode(hashlib.sha256(body.encode()).digest()).decode()
+            found.append(f"'sha256-{digest}'")
+    return tuple(dict.fromkeys(found))
 
 
 def _header(scope: Scope, name: bytes) -> bytes | None:
@@ -112,16 +141,20 @@ def _cookie_bid(scope: Scope) -> str | None:
 class PageGuard:
     """Security headers on every HTTP response and a browser-id cookie (module doc)."""
 
-    def __init__(self, app: ASGIApp, *, viewer_prefix: str = "/viewer"):
+    def __init__(
+        self, app: ASGIApp, *, viewer_prefix: str = "/viewer", script_hashes: Sequence[str] = ()
+    ):
         self.app = app
         self.viewer_prefix = viewer_prefix
+        extra = "".join(f" {h}" for h in script_hashes)
+        self.pages = CSP_PAGES.replace("script-src 'self';", f"script-src 'self'{extra};")
 
     def policy(self, path: str) -> str:
         if path == self.viewer_prefix or path.startswith(self.viewer_prefix + "/"):
             return CSP_VIEWER
         if path.startswith(_DOCS):
             return CSP_DOCS
-        return CSP_PAGES
+        return self.pages
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] not in ("http", "websocket"):
