@@ -6,6 +6,8 @@
     lagrangelab derive planar_elbow [--format text|latex|json] [--no-cache]
     lagrangelab cache clear
 
+``serve`` runs uvicorn with the limits of :func:`server_config` (header and keep-alive
+timeouts, a connection cap, websocket message size; ``docs/security.md``).
 ``derive`` writes the result on stdout and nothing else there; progress (for derivations
 longer than a second) and errors go to stderr. Exit codes: 0 success, 2 bad usage or an
 unknown system.

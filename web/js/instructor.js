@@ -2,8 +2,8 @@
 // and shows the attempts per exercise with a CSV download.
 //
 // The CSV is fetched with the token in the Authorization header and saved from a blob: a
-// `?token=` link (which the server also accepts) would put the token in the browser history
-// and in the server's access log.
+// `?token=` link would put the token in the browser history and in the server's access log,
+// so the server refuses it (400; docs/security.md).
 
 import { el } from "./dom.js";
 
