@@ -201,27 +201,32 @@ def sessions() -> dict:
 
     from lagrangelab.app import Settings, create_app
 
+    body = {"system": "inverted_pendulum", "running": False}
+    app = create_app(Settings(warm=False, viewer=False, session_expiry=600.0))
+    with TestClient(app) as c:
+        c.get("/api/systems")  # one browser (its cookie, where there is one)
+        refusal = None
+        for _ in range(600):
+            r = c.post("/api/sessions", json=body)
+            if r.status_code != 201:
+                refusal = r.text[:100]
+                break
+        held = len(app.state.sessions)
+        c.cookies.clear()
+        other = c.post("/api/sessions", json=body).status_code  # another student, after
     app = create_app(Settings(warm=False, viewer=False, session_expiry=2.0))
     with TestClient(app) as c:
-        c.get("/api/systems")
-        held, first = 0, None
-        for _ in range(600):
-            r = c.post("/api/sessions", json={"system": "inverted_pendulum", "running": False})
-            if r.status_code != 201:
-                first = r.text[:120]
-                break
-            held += 1
-        sid = c.post("/api/sessions", json={"system": "inverted_pendulum"}).json().get("id")
-        for sid_ in [s.id for s in app.state.sessions.sessions()]:
-            if sid_ != sid:
-                app.state.sessions.delete(sid_)
-        c.cookies.clear()
-        sid = c.post("/api/sessions", json={"system": "inverted_pendulum"}).json()["id"]
-        for _ in range(40):  # 8 s of re-reading, 4 expiries
+        sid = c.post("/api/sessions", json=body).json()["id"]
+        for _ in range(40):  # 8 s of re-reading: 4 expiries
             c.get(f"/api/sessions/{sid}")
             time.sleep(0.2)
         alive = c.get(f"/api/sessions/{sid}").status_code == 200
-    return {"sessions_one_client_held": held, "refusal": first, "re_reading_kept_it_alive": alive}
+    return {
+        "sessions_one_client_held": held,
+        "refusal": refusal,
+        "another_client_then_got": other,
+        "re_reading_kept_it_alive": alive,
+    }
 
 
 def main() -> int:
