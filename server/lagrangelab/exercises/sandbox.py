@@ -29,7 +29,8 @@ used the *least* recent worker time — not to the oldest — and a client that 
 than its share (:data:`SHARE_SECONDS`) may not take the last ``reserve`` free workers,
 which stay for clients that have not used theirs. One client sending slow answers (each a
 3 s timeout) thus holds at most one worker, and another student's check still starts at
-once on a reserved one (``bench/check_flood.py`` measures it).
+once on a reserved one (``bench/abuse.py checks`` measures it: another client's p95 went
+from 13 s, with ``busy`` replies, to under 0.6 s).
 
 >>> import asyncio
 >>> import sympy as sp
