@@ -76,7 +76,21 @@ def base_url(tmp_path_factory) -> Iterator[str]:
 
     from lagrangelab.app import Settings, create_app
 
-    app = create_app(Settings(warm=False, session_expiry=30.0))
+    # One server for every browser test of the run, all from 127.0.0.1 (and scripts without
+    # the browser-id cookie): the per-client limits are the security tests' to exercise, so
+    # here they are out of the way (one check in flight per client still holds).
+    app = create_app(
+        Settings(
+            warm=False,
+            session_expiry=30.0,
+            check_limit=10_000,
+            sessions_per_client=1_000,
+            sessions_per_address=10_000,
+            session_limit=10_000,
+            heavy_limit=10_000,
+            heavy_queue=100,
+        )
+    )
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]
