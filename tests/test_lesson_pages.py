@@ -8,8 +8,9 @@ error); each lesson page renders its math with KaTeX, mounts its exercises and t
 column, with no console errors; in the exercise widget, an answer typed in plain text is
 read back ("we read your answer as …") and checked — a wrong answer gets the server's
 specific feedback, the right one "correct" and the solution —, hints and the solution
-open on request, and the progress survives a reload and shows on the index. MathLive is
-fetched only when an answer box is focused, and only from this server.
+open on request, and the progress survives a reload and shows on the index. Plain text is
+the default input; MathLive is fetched only when a student turns the math editor on, and
+only from this server.
 
 The answers typed come from the lessons' own test answers (``tests:`` in each exercise),
 so these tests follow the course as it is written. Screenshots go to
@@ -30,6 +31,7 @@ from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
 from lagrangelab.app import Settings, create_app
 from lagrangelab.content.lessons import Course
 from lagrangelab.exercises.grading import grade
+from lagrangelab.systems import list_systems, load_system
 
 COURSE = Course()  # the app's own course: $LAGRANGELAB_LESSONS or the repository's lessons/
 LESSONS = [s for s in COURSE.summaries() if s["broken"] is None]
@@ -75,6 +77,20 @@ def test_unknown_lesson_page_is_a_404_page(client: TestClient) -> None:
     assert "no-such-lesson" in r.text
     for slug in SLUGS:
         assert f'href="/lessons/{slug}"' in r.text
+
+
+def test_lesson_text_shows_no_code_names_of_systems_or_regressor_forms() -> None:
+    # a student reads "the lecture's six parameters", never the engine's id `lecture6`
+    # (ids are for lesson files and the API; the pages show titles)
+    ids = {s.id for s in list_systems()}
+    names = ids | {f.name for i in ids for f in load_system(i).regressor_forms}
+    shown = [
+        f"{slug}: <code>{code}</code>"
+        for slug in SLUGS
+        for code in re.findall(r"<code>([^<]*)</code>", COURSE.lesson(slug).body)
+        if code in names
+    ]
+    assert not shown, shown
 
 
 @needs_npm
@@ -288,7 +304,7 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
         page = p.page
         box = p.exercise(exercise.id)
         assert box.locator(".ex-status").inner_text() == "Not tried yet"
-        box.locator(".ex-plain").check()  # plain text: no MathLive
+        assert not box.locator(".ex-math-toggle").is_checked()  # plain text is the default
         answer = box.locator("input.ex-text")
 
         # a wrong answer: read back, then the server's specific feedback
@@ -314,12 +330,13 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
             assert "$" not in feedback.inner_text()
         assert box.locator(".ex-status").get_attribute("data-status") == "incorrect"
 
-        # a malformed answer: the parse error and where it is
+        # a malformed answer: the parse error, at the place in what was typed
         answer.fill(right + " +")
         page.wait_for_function(
             "el => el.dataset.state === 'error'", arg=preview.element_handle(), timeout=10_000
         )
-        assert "column" in preview.inner_text()
+        assert "column" not in preview.inner_text()
+        assert "at the end, after ‘" in preview.inner_text()
 
         # hints one at a time, then the solution on request
         hints = box.locator(".ex-hints li")
@@ -355,7 +372,7 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
         assert box.locator("input.ex-text").input_value() == right
         assert box.locator(".ex-feedback").get_attribute("data-status") == "correct"
         assert box.locator(".ex-hints li").count() == len(exercise.hints)
-        assert box.locator(".ex-plain").is_checked()  # the chosen input mode too
+        assert not box.locator(".ex-math-toggle").is_checked()  # the input mode too
         n = len(lesson.exercises)
         assert page.locator("#lesson-progress").inner_text().startswith(f"1 of {n}")
 
@@ -390,7 +407,6 @@ def test_student_name_is_sent_with_the_check(base_url: str, browser) -> None:
     try:
         page = p.page
         box = p.exercise(exercise.id)
-        box.locator(".ex-plain").check()
         box.locator("input.ex-text").fill(right)
         with page.expect_response("**/check"):
             box.locator(".ex-check").click()
@@ -423,7 +439,9 @@ def test_math_field_loads_on_focus_from_this_server_and_checks_latex(
         page = p.page
         box = p.exercise(exercise.id)
         assert not [u for u in p.requests if "/vendor/mathlive/" in u]
-        box.locator("input.ex-text").focus()
+        box.locator("input.ex-text").focus()  # plain text by default: no MathLive on focus
+        assert not [u for u in p.requests if "/vendor/mathlive/" in u]
+        box.locator(".ex-math-toggle").check()  # the student opts in to the math editor
         field = box.locator("math-field")
         field.wait_for(timeout=15_000)
         # the focus moves on into the math field: the student just goes on typing
@@ -453,7 +471,7 @@ def test_math_field_loads_on_focus_from_this_server_and_checks_latex(
         )
         box.screenshot(path=str(artifact("exercise-math-field.png")))
         # switching to plain text keeps the answer, as text the parser reads
-        box.locator(".ex-plain").check()
+        box.locator(".ex-math-toggle").uncheck()
         text = box.locator("input.ex-text").input_value()
         assert text
         page.wait_for_function(
@@ -476,11 +494,11 @@ def test_a_failed_math_field_leaves_plain_text(base_url: str, browser) -> None:
     )
     try:
         box = p.exercise(exercise.id)
-        box.locator("input.ex-text").focus()
+        box.locator(".ex-math-toggle").check()
         note = box.locator(".ex-mode-note")
         note.wait_for(timeout=10_000)
         assert "could not load" in note.inner_text()
-        assert box.locator(".ex-plain").is_checked()
+        assert not box.locator(".ex-math-toggle").is_checked()
         assert box.locator("math-field").count() == 0
     finally:
         p.close()
@@ -520,7 +538,6 @@ def test_broken_lesson_and_rate_limit_are_said_in_the_page(base_url: str, browse
     )
     try:
         box = p.exercise(exercise.id)
-        box.locator(".ex-plain").check()
         box.locator("input.ex-text").fill(right)
         box.locator(".ex-check").click()
         feedback = box.locator(".ex-feedback[data-status=error]")

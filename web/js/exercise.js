@@ -1,11 +1,19 @@
-// The inline exercise widget: the prompt, an answer box (a MathLive math field, or plain
-// text), the "we read your answer as …" line while typing (POST …/interpret), "Check"
-// (POST …/check) with the feedback and score, hints one at a time, the solution, and
-// the last answer and outcome kept in this browser (progress.js).
+// The inline exercise widget: the prompt, an answer box, the "we read your answer as …"
+// line while typing (POST …/interpret, rendered with KaTeX), "Check" (POST …/check) with
+// the feedback and score, hints one at a time, the solution, and the last answer and
+// outcome kept in this browser (progress.js).
 //
-// MathLive is ~850 kB: it is imported only when a student first focuses an answer box
-// in math mode (or switches to it); until then the box is a plain input. If it cannot
-// load, the widget stays in plain-text mode and says so.
+// The answer box is plain text by default, as STACK's is: what the prompts suggest
+// (`r_dot^2`, `m2 g lc2 cos(q1 + q2)`) is read exactly as typed, and the preview under
+// it shows how. A math editor (MathLive) turns that same typing into other LaTeX — a
+// space leaves a parenthesis, `_` takes the rest of a name into a subscript —, so it is
+// an opt-in ("math editor"), remembered in this browser. A parse error is pointed at in
+// the text the student typed (quoted, marked, selected on Check), never at a column of
+// LaTeX they never saw.
+//
+// MathLive is ~850 kB: it is imported only when a student turns the math editor on (and
+// then on the first focus of a later page); if it cannot load, the box stays plain text
+// and says so.
 
 import { ApiError, checkAnswer, interpretAnswer } from "./api.js";
 import { el } from "./dom.js";
@@ -32,7 +40,8 @@ const PREVIEW_MS = 300;
  *   solution: string,
  * }} Exercise
  * @typedef {{status: "correct" | "incorrect" | "invalid", score: number, feedback: string,
- *   feedback_html?: string, interpreted_latex: string | null, diagnosis?: string | null}} CheckReply
+ *   feedback_html?: string, interpreted_latex: string | null, diagnosis?: string | null,
+ *   column?: number | null}} CheckReply
  */
 
 const TEXT_EXAMPLES = {
@@ -88,15 +97,25 @@ export function mountExercise(box, exercise, { number, onProgress }) {
   const inputId = `${base}-answer`;
 
   const status = el("span", { class: "ex-status", id: `${base}-status` });
-  const showStatus = (/** @type {string} */ kind, score = 1) => {
-    status.dataset.status = kind;
+  /** The badge: the last try's outcome, and that it was solved before if a later try
+   * is wrong ("✓ Solved" beside "Not quite." would say two things at once). */
+  const showStatus = (/** @type {string} */ kind, score = 1, earlier = false) => {
+    const shown = earlier && kind !== "correct" ? "solved-earlier" : kind;
+    status.dataset.status = shown;
     status.textContent =
-      kind === "incorrect" && score > 0
-        ? `Partly right (${Math.round(score * 100)} %)`
-        : STATUS_TEXT[kind] || STATUS_TEXT.none;
-    box.dataset.status = kind;
+      shown === "solved-earlier"
+        ? "Solved earlier"
+        : kind === "incorrect" && score > 0
+          ? `Partly right (${Math.round(score * 100)} %)`
+          : STATUS_TEXT[kind] || STATUS_TEXT.none;
+    box.dataset.status = kind === "correct" || earlier ? "correct" : kind;
   };
-  showStatus(saved.status || "none", saved.score);
+  // the last try (saved beside the sticky "solved"), or the outcome itself for old records
+  const lastTry = {
+    status: saved.last_status || saved.status,
+    score: saved.last_score ?? saved.score,
+  };
+  showStatus(lastTry.status || "none", lastTry.score, saved.status === "correct");
 
   const prompt = setLessonHtml(el("div", { class: "ex-prompt" }), exercise.prompt);
 
@@ -138,9 +157,13 @@ export function mountExercise(box, exercise, { number, onProgress }) {
   // (a LaTeX answer shown as text still reads: the parser knows the LaTeX subset)
   if (saved.answer && !pendingLatex) textBox.value = saved.answer;
 
-  const fieldSlot = el("div", { class: "ex-field" }, textBox);
-  const plain = /** @type {HTMLInputElement} */ (
-    el("input", { type: "checkbox", id: `${base}-plain`, class: "ex-plain" })
+  // An <input> cannot style part of its text: a copy of the text behind it, transparent
+  // but for a parse error's span, draws the wavy underline in place (scrolled with it).
+  const underlay = el("div", { class: "ex-underlay", "aria-hidden": "true" });
+  const fieldSlot = el("div", { class: "ex-field" }, underlay, textBox);
+  // checked: the math editor (MathLive) instead of the plain-text box
+  const mathToggle = /** @type {HTMLInputElement} */ (
+    el("input", { type: "checkbox", id: `${base}-math`, class: "ex-math-toggle" })
   );
   const modeNote = el("span", { class: "ex-mode-note muted", role: "status" });
   const label = el("label", { for: inputId, class: "ex-label", text: "Your answer" });
@@ -160,8 +183,8 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       module = await loadMathLive();
     } catch {
       mode = "text";
-      plain.checked = true;
-      plain.disabled = true;
+      mathToggle.checked = false;
+      mathToggle.disabled = true;
       showPlaceholder();
       modeNote.textContent = "The math editor could not load: type your answer as text.";
       return;
@@ -207,7 +230,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       // the field's LaTeX as it is: the parser reads its LaTeX subset in either mode
       // (MathLive's ASCII-math, l_(c2) and all, it would not)
       if (mathField.value) textBox.value = mathField.value;
-      fieldSlot.replaceChildren(textBox);
+      fieldSlot.replaceChildren(underlay, textBox);
     }
     box.dataset.mode = "text";
   }
@@ -220,11 +243,12 @@ export function mountExercise(box, exercise, { number, onProgress }) {
         : TEXT_EXAMPLES[exercise.answer_type] || TEXT_EXAMPLES.expression;
   };
   showPlaceholder();
-  plain.checked = mode === "text";
+  mathToggle.checked = mode === "math";
   box.dataset.mode = "text"; // until MathLive is up, the box is plain text either way
-  plain.addEventListener("change", () => {
-    mode = plain.checked ? "text" : "math";
+  mathToggle.addEventListener("change", () => {
+    mode = mathToggle.checked ? "math" : "text";
     setInputMode(mode);
+    clearMark();
     showPlaceholder();
     if (mode === "text") {
       useTextBox();
@@ -243,7 +267,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
         if (mode !== "math" || textBox.value.trim()) {
           if (mode === "math") {
             mode = "text";
-            plain.checked = true;
+            mathToggle.checked = false;
             showPlaceholder();
           }
           return;
@@ -252,7 +276,10 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       })
       .catch(() => useMathField());
   });
-  textBox.addEventListener("input", () => schedulePreview());
+  textBox.addEventListener("input", () => {
+    clearMark();
+    schedulePreview();
+  });
   textBox.addEventListener("keydown", (event) => {
     if (event.key === "Enter") {
       event.preventDefault();
@@ -270,6 +297,17 @@ export function mountExercise(box, exercise, { number, onProgress }) {
   function schedulePreview() {
     clearTimeout(previewTimer);
     previewTimer = window.setTimeout(runPreview, PREVIEW_MS);
+  }
+
+  /** "We read your answer as …": the server's reading, typeset as a textbook would (a
+   * fraction full size, not squeezed into the line). */
+  function showReading(latex, lead = "We read your answer as ") {
+    clearMark();
+    preview.dataset.state = "ok";
+    preview.replaceChildren(
+      el("span", { class: "muted", text: lead }),
+      tex(`\\displaystyle ${latex}`),
+    );
   }
 
   async function runPreview() {
@@ -300,16 +338,71 @@ export function mountExercise(box, exercise, { number, onProgress }) {
     if (seq !== previewSeq) return;
     if (reply.ok) {
       lastLatex = reply.latex;
-      preview.dataset.state = "ok";
-      preview.replaceChildren(
-        el("span", { class: "muted", text: "We read your answer as " }),
-        tex(reply.latex),
-      );
+      showReading(reply.latex);
     } else {
-      preview.dataset.state = "error";
-      preview.replaceChildren(el("span", { class: "ex-parse-error", text: reply.error }));
-      if (format === "text" && reply.column) preview.append(pointAt(answer, reply.column));
+      showParseError(reply.error || "", reply.column ?? null, answer, format);
     }
+  }
+
+  /**
+   * A parse error, said at the place in what the student typed: the server's sentence
+   * with its "at column N" as "at ‘…’" (the typed text there), the answer below with the
+   * place marked, and the field's mark. In the math editor the column counts characters
+   * of LaTeX the student never saw: the place is left out.
+   * @param {string} message
+   * @param {number | null} column
+   * @param {string} answer
+   * @param {"text" | "latex"} format
+   * @returns {string} the sentence
+   */
+  function showParseError(message, column, answer, format) {
+    const place = format === "text" ? errorPlace(message, column, answer) : null;
+    const sentence = sayWhere(message, place, answer);
+    preview.dataset.state = "error";
+    preview.replaceChildren(el("span", { class: "ex-parse-error", text: sentence }));
+    if (place) {
+      preview.append(pointAt(answer, place));
+      markField(place);
+    }
+    return sentence;
+  }
+
+  // --- the mark in the plain-text field (the underlay) -----------------------------------
+  /** @type {{start: number, end: number} | null} */
+  let marked = null;
+
+  /** @param {{start: number, end: number}} place */
+  function markField(place) {
+    marked = place;
+    const chars = Array.from(textBox.value);
+    underlay.replaceChildren(
+      chars.slice(0, place.start).join(""),
+      el("mark", { text: chars.slice(place.start, place.end).join("") || " " }),
+      chars.slice(place.end).join(""),
+    );
+    syncUnderlay();
+    fieldSlot.classList.add("has-mark");
+  }
+
+  function clearMark() {
+    marked = null;
+    underlay.replaceChildren();
+    fieldSlot.classList.remove("has-mark");
+  }
+
+  function syncUnderlay() {
+    underlay.style.transform = `translateX(${-textBox.scrollLeft}px)`;
+  }
+  textBox.addEventListener("scroll", syncUnderlay);
+  textBox.addEventListener("keyup", syncUnderlay);
+
+  /** Select the marked span in the field (after Check: typing replaces just that part). */
+  function selectMark() {
+    if (!marked || mode !== "text" || !fieldSlot.contains(textBox)) return;
+    const { start, end } = utf16Range(textBox.value, marked);
+    textBox.focus();
+    textBox.setSelectionRange(start, Math.max(end, start));
+    syncUnderlay();
   }
 
   // --- check and feedback --------------------------------------------------------------
@@ -370,26 +463,34 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       const reply = /** @type {CheckReply} */ (
         await checkAnswer(exercise.id, { answer, format, student: studentId() })
       );
-      showFeedback(reply);
-      if (reply.interpreted_latex) {
-        preview.dataset.state = "ok";
-        preview.replaceChildren(
-          el("span", { class: "muted", text: "We read your answer as " }),
-          tex(reply.interpreted_latex),
-        );
+      if (reply.status === "invalid" && reply.diagnosis === "parse") {
+        // the parse error at the place in what they typed, in the feedback and the field
+        const column = typeof reply.column === "number" ? reply.column : null;
+        const sentence = showParseError(reply.feedback, column, answer, format);
+        reply.feedback = sentence;
+        reply.feedback_html = "";
+        showFeedback(reply);
+        selectMark();
+      } else {
+        showFeedback(reply);
       }
+      if (reply.interpreted_latex) showReading(reply.interpreted_latex);
       const before = exerciseProgress(exercise.id)?.status;
-      // a correct answer stays solved in the progress even if a later try is wrong
-      const status = before === "correct" && reply.status !== "correct" ? "correct" : reply.status;
+      // a correct answer stays solved in the progress even if a later try is wrong; the
+      // last try's own outcome is kept beside it, for the badge and the restored feedback
+      const earlier = before === "correct";
+      const status = earlier && reply.status !== "correct" ? "correct" : reply.status;
       saveExerciseProgress(exercise.id, {
         status,
         score: status === "correct" ? 1 : reply.score,
+        last_status: reply.status,
+        last_score: reply.score,
         feedback: reply.feedback,
         feedback_html: reply.feedback_html,
         answer,
         format,
       });
-      showStatus(status, reply.score);
+      showStatus(reply.status, reply.score, earlier);
       if (reply.status === "correct") showSolution(true);
       onProgress?.();
     } catch (err) {
@@ -487,8 +588,8 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       el(
         "span",
         { class: "ex-mode" },
-        plain,
-        el("label", { for: `${base}-plain`, text: "plain text" }),
+        mathToggle,
+        el("label", { for: `${base}-math`, text: "math editor" }),
       ),
     ),
     modeNote,
@@ -506,7 +607,11 @@ export function mountExercise(box, exercise, { number, onProgress }) {
   ];
   box.replaceChildren(...parts.filter((part) => part !== null));
 
-  if (saved.status) showFeedback(/** @type {any} */ (saved), { restored: true });
+  if (saved.status) {
+    // the last try's verdict with its own sentence (not the sticky "solved" of an earlier one)
+    const last = { ...saved, status: lastTry.status, score: lastTry.score };
+    showFeedback(/** @type {any} */ (last), { restored: true });
+  }
   if (saved.answer) {
     // restore "we read your answer as …" for the restored answer
     const { answer, format } = { answer: saved.answer, format: saved.format || "text" };
@@ -514,11 +619,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       .then((reply) => {
         if (reply.ok && preview.dataset.state !== "ok") {
           lastLatex = reply.latex;
-          preview.dataset.state = "ok";
-          preview.replaceChildren(
-            el("span", { class: "muted", text: "Your last answer, read as " }),
-            tex(reply.latex),
-          );
+          showReading(reply.latex, "Your last answer, read as ");
         }
       })
       .catch(() => null);
@@ -531,18 +632,79 @@ function fmtScore(score) {
   return String(Math.round(score * 100) / 100);
 }
 
+// the parser's "at column N" (1-based, in characters of the text it read)
+const AT_COLUMN = / at column (\d+)/;
+// what a token of the parser is, from its first character (exercises/parser.py, _TOKEN)
+const TOKEN =
+  /^(?:[A-Za-z\u0370-\u03ff][\u0307\u0308]*(?:[A-Za-z0-9\u0307\u0308]|_(?=[A-Za-z0-9]))*'*|\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+|\\[A-Za-z]+|\*\*)/u;
+
 /**
- * The answer with a mark under the character at `column` (1-based).
+ * Where in `answer` a parse error is: `{start, end}` in characters (code points), from the
+ * reply's column or else the message's "at column N"; the span covers the token there.
+ * @param {string} message
+ * @param {number | null} column
  * @param {string} answer
- * @param {number} column
+ * @returns {{start: number, end: number} | null}
  */
-function pointAt(answer, column) {
-  const i = Math.max(0, Math.min(answer.length, column - 1));
+export function errorPlace(message, column, answer) {
+  const col = column ?? Number(AT_COLUMN.exec(message)?.[1] ?? NaN);
+  if (!Number.isFinite(col) || col < 1) return null;
+  const chars = Array.from(answer);
+  const start = Math.min(chars.length, col - 1);
+  if (start >= chars.length) return { start: chars.length, end: chars.length };
+  const token = TOKEN.exec(chars.slice(start).join(""));
+  return { start, end: start + (token ? Array.from(token[0]).length : 1) };
+}
+
+/**
+ * The server's sentence with its column said as the typed text there: "at ‘r0)^^2’", or
+ * "at the end, after ‘…’". Without a place the column is only dropped.
+ * @param {string} message
+ * @param {{start: number, end: number} | null} place
+ * @param {string} answer
+ */
+export function sayWhere(message, place, answer) {
+  if (!AT_COLUMN.test(message) && !place) return message;
+  const chars = Array.from(answer);
+  let where = "";
+  if (place && place.start >= chars.length) {
+    const tail = chars.slice(-12).join("").trim();
+    where = tail ? ` at the end, after ‘${chars.length > 12 ? "…" : ""}${tail}’` : "";
+  } else if (place) {
+    // the token and a little on each side, so that the place can be found by eye
+    const from = Math.max(0, place.start - 6);
+    const to = Math.min(chars.length, place.end + 6);
+    const snippet = chars.slice(from, to).join("");
+    where = ` at ‘${from > 0 ? "…" : ""}${snippet}${to < chars.length ? "…" : ""}’`;
+  }
+  return AT_COLUMN.test(message)
+    ? message.replace(AT_COLUMN, where)
+    : message.replace(/(;|$)/, `${where}$1`);
+}
+
+/**
+ * `place` (code points) as a range of UTF-16 units, for setSelectionRange.
+ * @param {string} text
+ * @param {{start: number, end: number}} place
+ */
+function utf16Range(text, { start, end }) {
+  const chars = Array.from(text);
+  const units = (/** @type {number} */ n) => chars.slice(0, n).join("").length;
+  return { start: units(start), end: units(end) };
+}
+
+/**
+ * The answer with the span of `place` marked.
+ * @param {string} answer
+ * @param {{start: number, end: number}} place
+ */
+function pointAt(answer, { start, end }) {
+  const chars = Array.from(answer);
   return el(
     "code",
     { class: "ex-point", "aria-hidden": "true" },
-    answer.slice(0, i),
-    el("mark", { text: answer.slice(i, i + 1) || " " }),
-    answer.slice(i + 1),
+    chars.slice(0, start).join(""),
+    el("mark", { text: chars.slice(start, end).join("") || " " }),
+    chars.slice(end).join(""),
   );
 }

@@ -1,6 +1,7 @@
 // What a student did, kept in this browser only (localStorage): the last answer and
 // outcome of each exercise, which exercises each lesson has, the optional name sent with
-// answers (or else a random anonymous id), and the preferred input mode. Storage can be
+// answers (or else a random anonymous id), and the preferred input mode. An exercise's
+// `status` stays "correct" once solved; `last_status` is the outcome of the last try. Storage can be
 // full or switched off (private windows): then nothing is remembered, nothing breaks.
 
 const KEYS = {
@@ -15,6 +16,8 @@ const KEYS = {
  * @typedef {{
  *   status?: "correct" | "incorrect" | "invalid",
  *   score?: number,
+ *   last_status?: "correct" | "incorrect" | "invalid",
+ *   last_score?: number,
  *   feedback?: string,
  *   feedback_html?: string,
  *   answer?: string,
@@ -121,9 +124,10 @@ export function studentId() {
   return id;
 }
 
-/** "math" (MathLive field) or "text" (plain input), as the student last chose. */
+/** "text" (plain input, the default) or "math" (the MathLive editor, an opt-in), as the
+ * student last chose. */
 export function inputMode() {
-  return read(KEYS.mode) === "text" ? "text" : "math";
+  return read(KEYS.mode) === "math" ? "math" : "text";
 }
 
 /** @param {"math" | "text"} mode */
