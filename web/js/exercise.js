@@ -646,7 +646,7 @@ const TOKEN =
  * @param {string} answer
  * @returns {{start: number, end: number} | null}
  */
-export function errorPlace(message, column, answer) {
+function errorPlace(message, column, answer) {
   const col = column ?? Number(AT_COLUMN.exec(message)?.[1] ?? NaN);
   if (!Number.isFinite(col) || col < 1) return null;
   const chars = Array.from(answer);
@@ -663,13 +663,15 @@ export function errorPlace(message, column, answer) {
  * @param {{start: number, end: number} | null} place
  * @param {string} answer
  */
-export function sayWhere(message, place, answer) {
+function sayWhere(message, place, answer) {
   if (!AT_COLUMN.test(message) && !place) return message;
   const chars = Array.from(answer);
   let where = "";
   if (place && place.start >= chars.length) {
     const tail = chars.slice(-12).join("").trim();
-    where = tail ? ` at the end, after ‘${chars.length > 12 ? "…" : ""}${tail}’` : "";
+    const quoted = `‘${chars.length > 12 ? "…" : ""}${tail}’`;
+    // "… but found the end" already says where: only what it comes after
+    if (tail) where = `${/the end\b/.test(message) ? "," : " at the end,"} after ${quoted}`;
   } else if (place) {
     // the token and a little on each side, so that the place can be found by eye
     const from = Math.max(0, place.start - 6);
