@@ -329,6 +329,12 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       );
     } catch (err) {
       if (err.name === "AbortError" || seq !== previewSeq) return;
+      if (err.status === 429) {
+        // the server reads one preview per browser at a time and the one we aborted may
+        // still be running there: ask again shortly, still for the newest text
+        previewTimer = window.setTimeout(runPreview, PREVIEW_MS);
+        return;
+      }
       preview.dataset.state = "unavailable";
       preview.replaceChildren(
         el("span", { class: "muted", text: `(no preview: ${err.detail || err.message})` }),
