@@ -102,7 +102,7 @@ FRONT_KEYS = {
     "steps",
 }
 EXERCISE_KEYS = {"id", "prompt", "type", "answer", "symbols", "hints", "solution", "feedback"}
-EXERCISE_KEYS |= {"tests"}
+EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs"}
 # ``quote``: the source's own text of the formula, verbatim (OCR and all), or a list of
 # such excerpts — what ``printed`` transcribes; tests/test_seed_quotes.py finds each in
 # the transcripts and reads it back to check the transcription
@@ -186,6 +186,9 @@ class Exercise:
     tests: tuple[TestAnswer, ...] = ()
     path: str = ""
     line: int = 0
+    tolerance: float | None = None  # relative, for numeric answers (``tolerance:``)
+    atol: float | None = None  # absolute, for numeric answers (``atol:``)
+    sigfigs: int | None = None  # significant figures a numeric answer agrees to
 
     def job(self, answer: str, fmt: str = "text") -> GradeJob:
         """The :class:`GradeJob` that checks ``answer`` (run it in a sandboxed worker)."""
@@ -199,6 +202,9 @@ class Exercise:
             seed=0,
             state=self.state,
             quantities=self.quantities,
+            tolerance=self.tolerance,
+            atol=self.atol,
+            sigfigs=self.sigfigs,
         )
 
     def run_tests(self) -> list[str]:
@@ -711,7 +717,9 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
                 float(score),
             )
         )
+    rules[:0] = _accepted(x, data, ranges, kind)  # further right answers come first
     rules.extend(_convention_rules(x, str(data["answer"]), ranges))
+    rounding = _rounding(path, data, expected)
     tests = []
     for t in data.get("tests", []) or []:
         if not isinstance(t, dict) or "answer" not in t or t.get("outcome") not in OUTCOMES:
@@ -749,7 +757,85 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
         tests=tuple(tests),
         path=str(path),
         line=first,
+        **rounding,
     )
+
+
+def _accepted(x: _Expressions, data: dict, ranges, kind: str) -> list[FeedbackRule]:
+    """The ``accept:`` entries: further answers that count as correct (score 1), each an
+    expression or reference, or ``{answer: …, feedback: …}`` with its own message."""
+    raw = data.get("accept")
+    if raw is None:
+        return []
+    path, line = x.path, _line(data, "accept")
+    entries = raw if isinstance(raw, list) else [raw]
+    out = []
+    for entry in entries:
+        where = _line(entry, "answer", line) if isinstance(entry, dict) else line
+        if isinstance(entry, dict):
+            extra = [k for k in entry if not k.startswith("__") and k not in ("answer", "feedback")]
+            if "answer" not in entry or extra:
+                raise ContentError(
+                    path, where, "an accept: entry is an answer or {answer: …, feedback: …}"
+                )
+            text, message = entry["answer"], str(entry.get("feedback") or "Correct.").strip()
+        else:
+            text, message = entry, "Correct."
+        value = x.parse(text, where, names=ranges)
+        if _kind_of(value) != _kind_of(
+            x.parse(data["answer"], _line(data, "answer"), names=ranges)
+        ):
+            raise ContentError(
+                path,
+                where,
+                f"accept: {text!r} is {_kind_of(value)}, the answer is {kind}",
+            )
+        free = sorted({s.name for s in value.free_symbols} - set(ranges))
+        if free:
+            raise ContentError(
+                path, where, f"accept: {text!r} uses {', '.join(free)}, not in 'symbols'"
+            )
+        out.append(FeedbackRule(value, message, 1.0, "accepted"))
+    return out
+
+
+def _rounding(path: Path, data: dict, expected: Any) -> dict[str, Any]:
+    """``tolerance:`` (relative, in (0, 0.5)), ``atol:`` (absolute, > 0) and ``sigfigs:``
+    (a whole number 1…15) of an exercise whose answer is a number."""
+    out: dict[str, Any] = {}
+    for key, low, high in (("tolerance", 0.0, 0.5), ("atol", 0.0, None)):
+        if key not in data:
+            continue
+        v = data[key]
+        if isinstance(v, bool) or not isinstance(v, int | float) or not v > low:
+            raise ContentError(path, _line(data, key), f"'{key}' is a number > 0, got {v!r}")
+        if high is not None and v >= high:
+            raise ContentError(
+                path, _line(data, key), f"'{key}' is relative (0.001 = 0.1 %): below {high}"
+            )
+        out[key] = float(v)
+    if "sigfigs" in data:
+        v = data["sigfigs"]
+        if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 15:
+            raise ContentError(
+                path, _line(data, "sigfigs"), f"'sigfigs' is a whole number 1…15, got {v!r}"
+            )
+        out["sigfigs"] = v
+    if out and not _numeric(expected):
+        keys = ", ".join(sorted(out))
+        raise ContentError(
+            path,
+            _line(data, next(iter(out))),
+            f"{keys}: only for an answer that is a number (this one has symbols; it is "
+            "compared exactly at sampling points)",
+        )
+    return out
+
+
+def _numeric(value: Any) -> bool:
+    if isinstance(value, sp.MatrixBase):
+        return all(not e.free_symbols for e in value)
+    return isinstance(value, sp.Expr) and not value.free_symbols
 
 
 def _convention_rules(x: _Expressions, answer: str, ranges) -> list[FeedbackRule]:

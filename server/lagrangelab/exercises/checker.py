@@ -31,6 +31,7 @@ True
 
 from __future__ import annotations
 
+import math
 import random
 import re
 from collections.abc import Iterator, Mapping, Sequence
@@ -40,7 +41,7 @@ import sympy as sp
 
 from .parser import ParseError, Parser
 
-__all__ = ["Checker", "FeedbackRule", "Verdict"]
+__all__ = ["Checker", "FeedbackRule", "Verdict", "significant_figures"]
 
 SAMPLES = 12
 RTOL = 1e-9
@@ -60,6 +61,9 @@ class FeedbackRule:
     answer: sp.Basic
     message: str
     score: float = 0.0
+    diagnosis: str = "rule"
+    """``rule`` for an anticipated mistake, ``accepted`` for an ``accept:`` entry. A rule
+    whose score is 1 is a right answer: its verdict is correct (the exercise is solved)."""
 
 
 @dataclass(frozen=True)
@@ -94,6 +98,8 @@ class Checker:
         latex_names: Mapping[str, str] | None = None,
         quantities: Sequence[str] = (),
         tolerance: float | None = None,
+        atol: float | None = None,
+        sigfigs: int | None = None,
     ):
         self.symbols = {name: sp.Symbol(name) for name in ranges}
         # symbol name → its LaTeX, for the names in the feedback
@@ -102,9 +108,15 @@ class Checker:
         # what the exercise asks for, by name: ``F = …`` is an answer ``…`` (see compare)
         self.quantities = {sp.Symbol(n) for n in quantities}
         self.parser = Parser(self.symbols, quantities={q.name: q for q in self.quantities})
-        # the relative tolerance of a numeric comparison: 1e-9 (exact up to rounding of
-        # the evaluation), or the exercise's own when it accepts rounded values
-        self.rtol = max(RTOL, float(tolerance or 0.0))
+        # a numeric answer (no symbols on either side) may be rounded when the exercise
+        # says how much: a relative ``tolerance``, an absolute ``atol``, or agreement to
+        # ``sigfigs`` significant figures (any of them accepts). Answers with symbols are
+        # compared at the sampling points with RTOL always: there a "tolerance" would
+        # let a wrong coefficient through.
+        self.rtol = RTOL
+        self.num_rtol = float(tolerance) if tolerance else None
+        self.num_atol = float(atol) if atol else None
+        self.sigfigs = int(sigfigs) if sigfigs else None
         rng = random.Random(seed)
         self.points = [
             {self.symbols[n]: sp.Float(rng.uniform(lo, hi), 20) for n, (lo, hi) in ranges.items()}
@@ -162,9 +174,22 @@ class Checker:
             answer = self.parser.parse(text)
         except ParseError as exc:
             return Verdict(False, 0.0, f"I could not read your answer: {exc}", "parse")
-        return self.compare(answer, expected, rules=rules)
+        return self.compare(answer, expected, rules=rules, text=text)
 
-    def compare(self, answer, expected, *, rules: Sequence[FeedbackRule] = ()) -> Verdict:
+    def compare(
+        self,
+        answer,
+        expected,
+        *,
+        rules: Sequence[FeedbackRule] = (),
+        text: str | None = None,
+    ) -> Verdict:
+        """Compare a parsed answer with ``expected``; ``text`` (the answer as typed) lets
+        a bare number be told it has too few significant figures."""
+        if text is not None:
+            few = self._too_few_figures(text, expected)
+            if few is not None:
+                return replace(few, parsed=answer)
         parsed = answer
         if _kind(expected) == "expression" and isinstance(answer, sp.Eq):
             # "Which force F …?" answered ``F = m (h_ddot + g)``: the value is the other side
@@ -197,7 +222,7 @@ class Checker:
             for rule in rules:  # the instructor's anticipated mistakes come first
                 if isinstance(rule.answer, sp.MatrixBase) and rule.answer.shape == A.shape:
                     if all(self._equal(A[k], rule.answer[k]) for k in range(len(A))):
-                        return Verdict(False, rule.score, rule.message, "rule", answer)
+                        return _rule_verdict(rule, answer)
             if E.rows == E.cols and all(
                 self._equal(A[r, c], E[c, r]) for r in range(E.rows) for c in range(E.cols)
             ):
@@ -291,7 +316,64 @@ class Checker:
 
     def _equal(self, a, b) -> bool:
         va, vb = self._values(a), self._values(b)
-        return va is not None and vb is not None and self._close(va, vb)
+        if va is None or vb is None:
+            return False
+        if self._close(va, vb):
+            return True
+        numeric = not getattr(a, "free_symbols", True) and not getattr(b, "free_symbols", True)
+        return numeric and self.rounding_declared and self._within(va[0], vb[0])
+
+    @property
+    def rounding_declared(self) -> bool:
+        """Whether the exercise accepts rounded numbers (tolerance, atol or sigfigs)."""
+        return bool(self.num_rtol or self.num_atol or self.sigfigs)
+
+    def _within(self, a: complex, e: complex) -> bool:
+        """A number ``a`` is close enough to the expected number ``e`` by any declared
+        criterion: ``|a − e| ≤ tolerance·|e|``, ``≤ atol``, or ``e`` rounded to
+        ``sigfigs`` significant figures is within half a unit of the last of them
+        (2.397 for 2.39737… at 4 figures; 2.398 is not)."""
+        err = abs(a - e)
+        if self.num_rtol and err <= self.num_rtol * abs(e):
+            return True
+        if self.num_atol and err <= self.num_atol:
+            return True
+        if self.sigfigs and abs(e) > 0:
+            unit = 10.0 ** (math.floor(math.log10(abs(e))) - self.sigfigs + 1)
+            return err <= 0.5 * unit * (1 + 1e-9)
+        return False
+
+    def _tolerance_text(self) -> str:
+        parts = []
+        if self.sigfigs:
+            parts.append(f"{self.sigfigs} significant figures")
+        if self.num_rtol:
+            parts.append(f"a relative error of {self.num_rtol:g}")
+        if self.num_atol:
+            parts.append(f"an absolute error of {self.num_atol:g}")
+        return " or ".join(parts)
+
+    def _too_few_figures(self, text: str, expected) -> Verdict | None:
+        """A bare number with fewer significant figures than the exercise asks for (as
+        WeBWorK and PrairieLearn say it), unless it is exactly right (``2.5`` for 5/2)."""
+        if not self.sigfigs or getattr(expected, "free_symbols", True):
+            return None
+        given = significant_figures(text)
+        if given is None or given >= self.sigfigs:
+            return None
+        try:
+            value = complex(sp.N(self.parser.parse(text), 15))
+            target = complex(sp.N(expected, 15))
+        except (ParseError, TypeError, ValueError):
+            return None
+        if abs(value - target) <= RTOL * max(abs(target), 1e-12):
+            return None
+        return Verdict(
+            False,
+            0.0,
+            f"Give your answer to {self.sigfigs} significant figures: {text.strip()} has {given}.",
+            "sigfigs",
+        )
 
     def _diagnose(self, a, e, answer, rules, *, equation: bool = False) -> Verdict:
         # an equation's residual a = lhs − rhs matches up to a factor, as a correct one does
@@ -301,7 +383,7 @@ class Checker:
             if equation and isinstance(target, sp.Eq):
                 target = target.lhs - target.rhs
             if same(a, target):
-                return Verdict(False, rule.score, rule.message, "rule", answer)
+                return _rule_verdict(rule, answer)
         finding = self._find(a, e, equation=equation)
         if finding is not None:
             return Verdict(False, finding.score, finding.sentence, finding.diagnosis, answer)
@@ -347,6 +429,14 @@ class Checker:
                     0.0,
                     "Check the sign: your answer is the negative of the expected one.",
                     "has the wrong sign",
+                )
+            if abs(c - 1) < ROUNDED and not a.free_symbols and self.rounding_declared:
+                return Finding(
+                    "rounded",
+                    0.0,
+                    f"Close, but not accurate enough: this exercise accepts "
+                    f"{self._tolerance_text()}; give more digits.",
+                    "is close, but not accurate enough",
                 )
             if abs(c - 1) < ROUNDED and not a.free_symbols:
                 return Finding(
@@ -497,6 +587,34 @@ class Checker:
         """Symbols as inline math for the feedback ("$m_{2}$, $\\dot{q}_{1}$")."""
         ordered = sorted(symbols, key=str)
         return ", ".join(f"${sp.latex(s, symbol_names=self.latex_names)}$" for s in ordered)
+
+
+def _rule_verdict(rule: FeedbackRule, answer) -> Verdict:
+    """The verdict of a matching feedback rule or ``accept:`` entry: correct when its
+    score is 1 (a right answer in another convention), partly right or wrong below."""
+    correct = rule.score >= 1.0
+    return Verdict(correct, 1.0 if correct else rule.score, rule.message, rule.diagnosis, answer)
+
+
+_NUMBER = re.compile(r"\s*[-+]?(\d*)(?:\.(\d*))?(?:[eE][-+]?\d+)?\s*")
+
+
+def significant_figures(text: str) -> int | None:
+    """The significant figures of a bare decimal number as typed, or None for anything
+    else: ``2.40`` → 3, ``0.0024`` → 2, ``2.4e3`` → 2, ``240`` → 2 (trailing zeros of an
+    integer are not significant, as WeBWorK counts them).
+
+    >>> [significant_figures(t) for t in ("2.397", "2.40", "0.0024", "240", "pi", "-3e2")]
+    [4, 3, 2, 2, None, 1]
+    """
+    m = _NUMBER.fullmatch(text)
+    if not m or not (m.group(1) or m.group(2)):
+        return None
+    mantissa = (m.group(1) or "") + (m.group(2) or "")
+    digits = mantissa.lstrip("0")
+    if m.group(2) is None:  # an integer: its trailing zeros only place the point
+        digits = digits.rstrip("0")
+    return max(len(digits), 1)
 
 
 def _siblings(symbols) -> dict[sp.Symbol, list[sp.Symbol]]:

@@ -73,6 +73,10 @@ class GradeJob:
     ``…`` (see :func:`asked_quantities`)."""
     tolerance: float | None = None
     """A relative tolerance that accepts rounded numbers, if the exercise declares one."""
+    atol: float | None = None
+    """An absolute tolerance for numeric answers (``atol:``), if declared."""
+    sigfigs: int | None = None
+    """Significant figures a numeric answer must agree to (``sigfigs:``), if declared."""
 
 
 def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
@@ -172,12 +176,14 @@ def grade(job: GradeJob) -> dict[str, Any]:
         latex_names=job.latex_names,
         quantities=job.quantities,
         tolerance=job.tolerance,
+        atol=job.atol,
+        sigfigs=job.sigfigs,
     )
     try:
         parsed = checker.parser.parse(job.answer)
     except ParseError as exc:
         return _invalid(f"I could not read your answer: {exc}", "parse", exc)
-    verdict = checker.compare(parsed, job.expected, rules=job.rules)
+    verdict = checker.compare(parsed, job.expected, rules=job.rules, text=job.answer)
     return {
         "status": "correct" if verdict.correct else "incorrect",
         "score": float(verdict.score),
