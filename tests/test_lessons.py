@@ -215,7 +215,7 @@ def test_api_lists_and_serves_lessons(tmp_path):
 def test_cli_lessons_check(tmp_path, capsys):
     write(tmp_path, "01-pendulum.md", GOOD)
     assert main(["lessons", "check", str(tmp_path)]) == 0
-    assert "1 files, 1 exercises checked: ok" in capsys.readouterr().err
+    assert "1 files, 1 exercises checked: ok" in capsys.readouterr().out
     write(
         tmp_path, "02-bad.md", GOOD.replace("pend-t", "x").replace("derivation.kinetic_energy", "q")
     )

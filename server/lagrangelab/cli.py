@@ -3,7 +3,7 @@
 ::
 
     lagrangelab serve [--host 127.0.0.1] [--port 8000] [--no-warm]
-    lagrangelab derive planar_elbow [--format text|latex|json] [--no-cache]
+    lagrangelab derive planar_elbow [--format text|latex|json] [--no-cache] [--lessons PATH]
     lagrangelab cache clear
 
 ``derive`` writes the result on stdout and nothing else there; progress (for derivations
@@ -18,14 +18,17 @@ import dataclasses
 import itertools
 import json
 import logging
+import os
 import sys
 import threading
 import time
 from collections.abc import Sequence
+from pathlib import Path
 from typing import TextIO
 
 import sympy as sp
 
+from .content.system_yaml import ContentError, lessons_root
 from .export import derivation_to_dict
 from .mechanics import Derivation, derive
 from .mechanics.simplify import is_small
@@ -177,14 +180,30 @@ def format_latex(der: Derivation) -> str:
 # --- commands --------------------------------------------------------------------------------
 def _unknown(system_id: str) -> int:
     print(f"{PROG}: {UnknownSystem(system_id)}", file=sys.stderr)
+    print(
+        f"{PROG}: a course's own YAML systems are found under its folder: "
+        f"{PROG} derive --lessons PATH {system_id} (or set LAGRANGELAB_LESSONS=PATH; "
+        f"now {lessons_root()})",
+        file=sys.stderr,
+    )
     return 2
 
 
 def _cmd_derive(args: argparse.Namespace) -> int:
+    if args.lessons is not None:
+        folder = Path(args.lessons)
+        if not folder.is_dir():
+            print(f"{PROG}: --lessons {folder}: no such folder", file=sys.stderr)
+            return 2
+        # the systems registry reads the course folder from the environment
+        os.environ["LAGRANGELAB_LESSONS"] = str(folder.resolve())
     try:
         spec = load_system(args.system)
     except UnknownSystem:
         return _unknown(args.system)
+    except ContentError as exc:
+        print(f"{PROG}: {exc.relative_to(lessons_root())}", file=sys.stderr)
+        return 2
     except ModuleNotFoundError as exc:
         if exc.name != f"lagrangelab.systems.{args.system}":
             raise
@@ -249,17 +268,28 @@ def _cmd_lessons(args: argparse.Namespace) -> int:
         return 2
     total = len(course.files())
     seen = []
+    # one stream, flushed line by line: each file's errors right under its progress line
+    # (stdout and stderr interleave arbitrarily through a pipe or in CI logs)
+    out = sys.stdout
+
+    def say(line: str) -> None:
+        out.write(line + "\n")
+        out.flush()
 
     def progress(slug: str) -> None:  # lessons derive their systems: that can take a while
+        kind, _, what = slug.partition(": ")
+        if kind in ("system", "math") and what:  # a system file, or the KaTeX batch
+            say(f"[{kind}] {what}")
+            return
         seen.append(slug)
-        print(f"[{len(seen)}/{total}] {slug}", file=sys.stderr, flush=True)
+        say(f"[{len(seen)}/{total}] {slug}")
 
-    count, errors = course.check(progress)
-    for e in errors:
-        print(e)
+    count, errors = course.check(
+        progress, warn=lambda w: say(f"warning: {w}"), on_error=lambda e: say(f"  {e}")
+    )
     exercises = sum(len(s.exercise_ids) for s in course._sources_ok())
     status = "ok" if not errors else f"{len(errors)} error{'s' if len(errors) != 1 else ''}"
-    print(f"{count} files, {exercises} exercises checked: {status}", file=sys.stderr)
+    say(f"{count} files, {exercises} exercises checked: {status}")
     return 1 if errors else 0
 
 
@@ -286,10 +316,16 @@ def build_parser() -> argparse.ArgumentParser:
 
     der = sub.add_parser(
         "derive",
-        help="derive the equations of motion of a built-in system",
+        help="derive the equations of motion of a built-in or a course's YAML system",
         epilog="systems: " + ", ".join(SYSTEM_IDS),
     )
     der.add_argument("system", metavar="SYSTEM", help="a system id, e.g. planar_elbow")
+    der.add_argument(
+        "--lessons",
+        default=None,
+        metavar="PATH",
+        help="a course folder whose YAML systems to find too (default $LAGRANGELAB_LESSONS)",
+    )
     der.add_argument(
         "--format",
         choices=("text", "latex", "json"),

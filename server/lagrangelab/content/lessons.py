@@ -61,7 +61,16 @@ from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answ
 from ..exercises.parser import ParseError, Parser
 from ..mechanics.lagrange import Derivation
 from ..mechanics.spec import SystemSpec
-from .system_yaml import LESSONS, ContentError, _LineLoader, lessons_root, load_system_yaml
+from . import mathcheck
+from .system_yaml import (
+    LESSONS,
+    ContentError,
+    _LineLoader,
+    lessons_root,
+    load_system_yaml,
+    relative,
+    yaml_problem,
+)
 
 __all__ = [
     "LESSONS",
@@ -207,8 +216,10 @@ class Exercise:
             sigfigs=self.sigfigs,
         )
 
-    def run_tests(self) -> list[str]:
-        """Run the declared test answers; the list of failures as ``file:line: message``."""
+    def run_tests(self, root: Path | str | None = None) -> list[str]:
+        """Run the declared test answers; the list of failures as ``file:line: message``
+        (the file relative to the course folder ``root``, if given)."""
+        name = relative(self.path, root) if root is not None else Path(self.path).name
         failures = []
         for t in self.tests:
             reply = grade(self.job(t.answer))
@@ -221,7 +232,7 @@ class Exercise:
                 problems.append(f"is diagnosed {reply['diagnosis']!r}, not {t.diagnosis!r}")
             if problems:
                 failures.append(
-                    f"{Path(self.path).name}:{t.line}: exercise {self.id!r}: test answer "
+                    f"{name}:{t.line}: exercise {self.id!r}: test answer "
                     f"{t.answer!r} (declared {t.outcome}) " + "; ".join(problems)
                 )
         return failures
@@ -317,8 +328,7 @@ def _yaml(path: Path, text: str, offset: int) -> Any:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = offset + mark.line if mark else offset
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise ContentError(path, line, f"not valid YAML: {problem}") from None
+        raise ContentError(path, line, f"not valid YAML: {yaml_problem(exc)}") from None
 
 
 def _shift(data: Any, offset: int) -> Any:
@@ -390,6 +400,14 @@ def read_source(path: Path) -> _Source:
                 ):
                     raise ContentError(
                         path, first, "an exercise needs an 'id' (letters, digits, - _ .)"
+                    )
+                twice = next((ln for e, ln in source.exercise_ids if e == data["id"]), None)
+                if twice is not None:  # the page would find only one of them
+                    raise ContentError(
+                        path,
+                        first,
+                        f"exercise id {data['id']!r} is used twice in this file "
+                        f"(first at line {twice})",
                     )
                 source.exercise_ids.append((data["id"], first))
         elif name == "derived":
@@ -1019,6 +1037,23 @@ def yaml_systems(folder: Path) -> list[Path]:
 
 
 # --- the course ---------------------------------------------------------------------------
+class _Reported(list):
+    """A list of errors that tells ``on_error`` about each one as it is added."""
+
+    def __init__(self, on_error: Callable[[str], None] | None):
+        super().__init__()
+        self.on_error = on_error
+
+    def append(self, item: str) -> None:
+        super().append(item)
+        if self.on_error is not None:
+            self.on_error(item)
+
+    def extend(self, items) -> None:
+        for item in items:
+            self.append(item)
+
+
 def _default_spec_of(system_id: str) -> SystemSpec:
     from ..systems import UnknownSystem, load_system
 
@@ -1055,6 +1090,8 @@ class Course:
         self._lock = threading.RLock()
         self._sources: dict[Path, tuple[float, _Source | ContentError]] = {}
         self._built: dict[Path, tuple[float, Lesson | ContentError]] = {}
+        # the course's own YAML systems: path → ((mtime_ns, size), spec or its error)
+        self._systems: dict[Path, tuple[tuple[int, int], SystemSpec | ContentError]] = {}
 
     def files(self) -> list[Path]:
         """The lesson files: ``root`` itself if it is a file, else every ``*.md`` under it
@@ -1077,8 +1114,27 @@ class Course:
         except KeyError:
             for f in self.system_files():
                 if _yaml_id(f) == system_id:
-                    return load_system_yaml(f)
+                    return self._system(f)
             raise
+
+    def _system(self, path: Path) -> SystemSpec:
+        """A YAML system file of this course, validated and derived (a system the engine
+        cannot derive is a ContentError at its line), read again when it changes."""
+        st = path.stat()
+        stamp = (st.st_mtime_ns, st.st_size)
+        with self._lock:
+            hit = self._systems.get(path)
+        if hit is None or hit[0] != stamp:
+            try:
+                spec: SystemSpec | ContentError = load_system_yaml(path, derivable=True)
+            except ContentError as exc:
+                spec = exc
+            hit = (stamp, spec)
+            with self._lock:
+                self._systems[path] = hit
+        if isinstance(hit[1], ContentError):
+            raise hit[1]
+        return hit[1]
 
     def _source(self, path: Path) -> _Source | ContentError:
         mtime = path.stat().st_mtime
@@ -1108,7 +1164,10 @@ class Course:
                         check_front_matter(path, src.meta, self.spec_of)
                         if slug in seen_slugs:
                             raise ContentError(
-                                path, 1, f"slug {slug!r} is also used by {seen_slugs[slug].name}"
+                                path,
+                                1,
+                                f"slug {slug!r} is also used by "
+                                f"{relative(seen_slugs[slug], self.root)}",
                             )
                         for eid, line in src.exercise_ids:
                             if eid in seen_ids:
@@ -1116,7 +1175,8 @@ class Course:
                                 raise ContentError(
                                     path,
                                     line,
-                                    f"exercise id {eid!r} is also used in {other.name}:{oline}",
+                                    f"exercise id {eid!r} is also used in "
+                                    f"{relative(other, self.root)}:{oline}",
                                 )
                         seen_slugs[slug] = path
                         seen_ids.update({eid: (path, line) for eid, line in src.exercise_ids})
@@ -1135,6 +1195,8 @@ class Course:
         rows = []
         for path, src, slug in self._index():
             meta = src.meta if isinstance(src, _Source) else {}
+            if isinstance(src, _Source) and self._cheap(src):
+                self._build(path, src)  # a broken body is listed broken, before anyone opens it
             built = self._built.get(path)
             broken = src if isinstance(src, ContentError) else None
             if broken is None and built is not None and isinstance(built[1], ContentError):
@@ -1170,22 +1232,39 @@ class Course:
                 continue
             if isinstance(src, ContentError):
                 raise src
-            with self._lock:
-                mtime = self._sources[path][0]
-                hit = self._built.get(path)
-                if hit is None or hit[0] != mtime:
-                    try:
-                        built: Lesson | ContentError = build_lesson(
-                            src, self.spec_of, self.derive_fn
-                        )
-                    except ContentError as exc:
-                        built = exc
-                    hit = (mtime, built)
-                    self._built[path] = hit
-            if isinstance(hit[1], ContentError):
-                raise hit[1]
-            return hit[1]
+            built = self._build(path, src)
+            if isinstance(built, ContentError):
+                raise built
+            return built
         raise UnknownLesson(slug)
+
+    def _build(self, path: Path, src: _Source) -> Lesson | ContentError:
+        """The built lesson of ``path`` (or its error), built again when the file changed."""
+        with self._lock:
+            mtime = self._sources[path][0]
+            hit = self._built.get(path)
+            if hit is None or hit[0] != mtime:
+                try:
+                    built: Lesson | ContentError = build_lesson(src, self.spec_of, self.derive_fn)
+                except ContentError as exc:
+                    built = exc
+                hit = (mtime, built)
+                self._built[path] = hit
+        return hit[1]
+
+    def _cheap(self, src: _Source) -> bool:
+        """Whether building this lesson needs no long derivation: its system's is on
+        disk already (a course's own YAML systems are derived when they are read; the
+        built-in ones by the server's warm-up), or the course derives by its own
+        function (tests). Such lessons are built when the course is listed."""
+        if self.derive_fn is not _default_derive:
+            return True
+        from ..mechanics.cache import cache_path
+
+        try:
+            return cache_path(self.spec_of(str(src.meta.get("system")))).exists()
+        except (ContentError, KeyError, ValueError, OSError):
+            return False  # the front matter check names this mistake
 
     def exercise(self, exercise_id: str) -> Exercise:
         """The exercise ``exercise_id`` of whichever lesson declares it."""
@@ -1210,33 +1289,84 @@ class Course:
             pick(rows[k + 1]) if k + 1 < len(rows) else None,
         )
 
-    def check(self, progress: Callable[[str], None] | None = None) -> tuple[int, list[str]]:
-        """Validate every YAML system, build every lesson and run every exercise's test
-        answers: ``(number of files, errors as file:line: message)``."""
-        errors: list[str] = []
+    def check(
+        self,
+        progress: Callable[[str], None] | None = None,
+        *,
+        warn: Callable[[str], None] | None = None,
+        on_error: Callable[[str], None] | None = None,
+        math: bool = True,
+    ) -> tuple[int, list[str]]:
+        """Validate and derive every YAML system, build every lesson, run every
+        exercise's test answers and render every math span with KaTeX (``math``):
+        ``(number of files, errors as file:line: message)``, files relative to the
+        course folder. ``warn`` hears what could not be checked (no node for KaTeX);
+        ``on_error`` hears each error as it is found (after the ``progress`` of its file)."""
+        errors = _Reported(on_error)
         count = 0
+        root = self.root
+        spans: list[mathcheck.MathSpan] = []
         for f in self.system_files():
             count += 1
+            if progress is not None:
+                progress(f"system: {relative(f, root)}")
             try:
-                load_system_yaml(f)
+                self._system(f)
             except ContentError as exc:
-                errors.append(str(exc))
-        for _path, src, slug in self._index():
+                errors.append(exc.relative_to(root))
+        for path, src, slug in self._index():
             count += 1
             if progress is not None:
                 progress(slug)
             if isinstance(src, ContentError):
-                errors.append(str(src))
+                errors.append(src.relative_to(root))
                 continue
             try:
                 lesson = self.lesson(slug)
             except ContentError as exc:
-                errors.append(str(exc))
+                errors.append(exc.relative_to(root))
                 continue
             for ex in lesson.exercises:
-                errors.extend(ex.run_tests())
+                errors.extend(ex.run_tests(root))
             errors.extend(self._check_state(lesson))
-        return count, errors
+            spans.extend(self._math_of(path, lesson))
+        if math:
+            if progress is not None:
+                progress(f"math: {len(spans)} formulas rendered with KaTeX")
+            found, warning = mathcheck.render_errors(spans)
+            errors.extend(found)
+            if warning is not None and warn is not None:
+                warn(warning)
+        return count, list(errors)
+
+    def _math_of(self, path: Path, lesson: Lesson) -> list[mathcheck.MathSpan]:
+        """Every formula a student sees in this lesson, with the line it is written on
+        (the first line of the file holding its source, else the file)."""
+        name = relative(path, self.root)
+        try:
+            lines = path.read_text(encoding="utf-8").split("\n")
+        except (OSError, UnicodeDecodeError):
+            lines = []
+
+        def where(tex: str) -> str:
+            probe = tex.strip().split("\n")[0][:60]
+            k = next((k for k, ln in enumerate(lines) if probe and probe in ln), None)
+            return f"{name}:{k + 1}" if k is not None else name
+
+        texts = [lesson.body, *(_inline(o) for o in lesson.meta.get("objectives", []))]
+        for ex in lesson.exercises:
+            texts += [ex.prompt, *ex.hints, ex.solution]
+        spans = [sp_ for t in texts for sp_ in mathcheck.math_spans(t, "")]
+        for ex in lesson.exercises:
+            for rule in ex.rules:
+                spans += mathcheck.dollar_spans(rule.message, "")
+        seen: set[tuple[str, bool]] = set()
+        out = []
+        for span in spans:
+            if (span.tex, span.display) not in seen:
+                seen.add((span.tex, span.display))
+                out.append(mathcheck.MathSpan(span.tex, span.display, where(span.tex)))
+        return out
 
     def _check_state(self, lesson: Lesson) -> list[str]:
         """The initial state and input against the compiled model (the session's rules)."""
@@ -1244,6 +1374,7 @@ class Course:
         from ..numeric.model import compile_model
 
         meta, path = lesson.meta, Path(lesson.path)
+        name = relative(path, self.root)
         src = self._sources[path][1]
         raw = src.meta if isinstance(src, _Source) else {}
         spec = self.spec_of(meta["system"])
@@ -1252,13 +1383,12 @@ class Course:
         qd0 = meta.get("qd0")
         if qd0 is not None and len(qd0) != model.n:
             errors.append(
-                f"{path.name}:{_line(raw, 'qd0')}: 'qd0' has {len(qd0)} entries; "
-                f"{spec.id} has {model.n}"
+                f"{name}:{_line(raw, 'qd0')}: 'qd0' has {len(qd0)} entries; {spec.id} has {model.n}"
             )
         if meta.get("input"):
             params = {**spec.defaults(), **(meta.get("params") or {})}
             try:
                 make_input(model, meta["input"], params)
             except InputError as exc:
-                errors.append(f"{path.name}:{_line(raw, 'input')}: input.{exc.field}: {exc}")
+                errors.append(f"{name}:{_line(raw, 'input')}: input.{exc.field}: {exc}")
         return errors

@@ -25,6 +25,7 @@ import sympy as sp
 import yaml
 
 from ..exercises.parser import ParseError, Parser
+from ..mechanics.lagrange import derive
 from ..mechanics.spec import (
     INPUT_LIMIT,
     Body,
@@ -51,8 +52,40 @@ class ContentError(ValueError):
     """A mistake in a content file: ``file:line: message``."""
 
     def __init__(self, path: Path | str, line: int | None, message: str):
-        self.path, self.line = str(path), line
+        self.path, self.line, self.message = str(path), line, message
         super().__init__(f"{Path(path).name}:{line if line is not None else '?'}: {message}")
+
+    def relative_to(self, root: Path | str) -> str:
+        """The message with the file's path relative to the course folder ``root``
+        (``4-robot-arms/02-elbow.md:14: …``): two chapters may both have ``01-intro.md``."""
+        return f"{relative(self.path, root)}:{self.line if self.line is not None else '?'}: " + (
+            self.message
+        )
+
+
+def relative(path: Path | str, root: Path | str) -> str:
+    """``path`` relative to the course folder ``root`` (or its name, outside it)."""
+    root = Path(root)
+    base = root.parent if root.is_file() else root
+    try:
+        return Path(path).resolve().relative_to(base.resolve()).as_posix()
+    except ValueError:
+        return Path(path).name
+
+
+YAML_ADVICE = (
+    "check the indentation: keys of one mapping start in the same column, list items "
+    "('- ') under their key, spaces only (no tabs); quote text containing ': ' or '#'"
+)
+"""The one line of advice added to a YAML syntax error (nearly always indentation)."""
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML error as one sentence, with :data:`YAML_ADVICE` where it is about structure."""
+    problem = getattr(exc, "problem", None) or str(exc)
+    if isinstance(exc, yaml.scanner.ScannerError | yaml.parser.ParserError):
+        return f"{problem} ({YAML_ADVICE})"
+    return problem
 
 
 class _LineLoader(yaml.SafeLoader):
@@ -75,21 +108,39 @@ def _line(d: dict, key: str | None = None) -> int | None:
     return d.get("__line__")
 
 
-def load_system_yaml(path: str | Path) -> SystemSpec:
-    """Read, validate and build the :class:`SystemSpec` of a YAML system file."""
+def load_system_yaml(path: str | Path, *, derivable: bool = False) -> SystemSpec:
+    """Read, validate and build the :class:`SystemSpec` of a YAML system file.
+
+    With ``derivable`` the engine derives it too (disk-cached), so that a system it
+    cannot derive is a :class:`ContentError` at the line of its energies — what the
+    server answers with 422 and ``lessons check`` reports — never a crash later.
+    """
     path = Path(path)
     try:
         data = yaml.load(path.read_text(encoding="utf-8"), Loader=_LineLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise ContentError(
-            path, mark.line + 1 if mark else None, f"not valid YAML: {exc}"
+            path, mark.line + 1 if mark else None, f"not valid YAML: {yaml_problem(exc)}"
         ) from None
     except OSError as exc:
         raise ContentError(path, None, f"cannot read: {exc}") from None
     if not isinstance(data, dict):
         raise ContentError(path, 1, "a system file is a mapping (id:, title:, coordinates: …)")
-    return _build(path, data)
+    spec = _build(path, data)
+    if derivable:
+        _derive_or_explain(path, data, spec)
+    return spec
+
+
+def _derive_or_explain(path: Path, data: dict, spec: SystemSpec) -> None:
+    """Derive ``spec``; a failure becomes a ContentError at the key it comes from."""
+    try:
+        derive(spec)
+    except (SpecError, ValueError, TypeError, ArithmeticError, NotImplementedError) as exc:
+        key = next((k for k in ("kinetic", "bodies", "potential") if k in data), None)
+        line = _line(data, key) if key else _line(data)
+        raise ContentError(path, line, f"the engine cannot derive this system: {exc}") from None
 
 
 def _req(path, d: dict, key: str, kind: type | tuple = str):

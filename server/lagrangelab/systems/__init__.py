@@ -1,7 +1,10 @@
 """The built-in textbook systems (DESIGN.md, "The built-in systems"), one module each.
 
 Every module defines ``spec() -> SystemSpec``. ``load_system(id)`` builds one (cached in
-memory: specs are immutable).
+memory: specs are immutable). A YAML system of the lessons folder is read again when its
+file changes (its modification time or size), and a new file is found on the next call:
+an instructor edits a system while the server runs, and the derivation, whose disk cache
+keys on the spec's fingerprint, follows.
 
 >>> [s.id for s in list_systems()][:3]
 ['falling_mass', 'inverted_pendulum', 'cartpole']
@@ -10,7 +13,10 @@ memory: specs are immutable).
 from __future__ import annotations
 
 import importlib
+import os
+import threading
 from functools import cache
+from pathlib import Path
 
 from ..mechanics.spec import SystemSpec
 
@@ -41,41 +47,75 @@ class UnknownSystem(KeyError):
         return f"unknown system {self.system_id!r}; known systems: {known}"
 
 
-@cache
+_lock = threading.Lock()
+# the folder's YAML files with (mtime, size) → {id: path}, and path → (stamp, spec)
+_listing: tuple[tuple, dict[str, str]] | None = None
+_loaded: dict[str, tuple[tuple[int, int], SystemSpec]] = {}
+
+
+def _stamp(path: Path | str) -> tuple[int, int]:
+    """What says a file changed: its modification time (ns) and size."""
+    st = os.stat(path)
+    return st.st_mtime_ns, st.st_size
+
+
 def content_systems() -> dict[str, str]:
     """Systems defined in YAML anywhere under the lessons folder: ``{id: path}``.
 
-    A file whose id cannot be read is skipped here (``lagrangelab lessons check`` reports
-    it); the built-in ids always win.
+    Found again when a YAML file appears, disappears or changes (the listing is kept only
+    while every file's mtime and size are the same). A file whose id cannot be read is
+    skipped here (``lagrangelab lessons check`` reports it); the built-in ids always win.
     """
     from ..content.lessons import _yaml_id, yaml_systems
     from ..content.system_yaml import lessons_root
 
+    global _listing
     root = lessons_root()
+    files = sorted(root.rglob("*.yaml")) if root.is_dir() else []
+    key = (str(root), *((str(f), *_stamp(f)) for f in files))
+    with _lock:
+        if _listing is not None and _listing[0] == key:
+            return dict(_listing[1])
     out: dict[str, str] = {}
     for f in yaml_systems(root) if root.is_dir() else ():
         sid = _yaml_id(f)
         if sid and sid not in SYSTEM_IDS:
             out.setdefault(sid, str(f))
-    return out
+    with _lock:
+        _listing = (key, out)
+    return dict(out)
 
 
 @cache
+def _builtin(system_id: str) -> SystemSpec:
+    module = importlib.import_module(f"{__name__}.{system_id}")
+    return module.spec()
+
+
 def load_system(system_id: str) -> SystemSpec:
     """The spec of a built-in or YAML-defined system by its id (``UnknownSystem`` if none).
 
-    A YAML system with a mistake raises :class:`~lagrangelab.content.system_yaml.
-    ContentError` naming its file and line.
+    The same object is returned while the file is unchanged (routes compare specs by
+    identity). A YAML system with a mistake — including one the engine cannot derive,
+    such as a kinetic energy that is not a quadratic form in the rates — raises
+    :class:`~lagrangelab.content.system_yaml.ContentError` naming its file and line.
     """
     if system_id in SYSTEM_IDS:
-        module = importlib.import_module(f"{__name__}.{system_id}")
-        return module.spec()
+        return _builtin(system_id)
     path = content_systems().get(system_id)
     if path is None:
         raise UnknownSystem(system_id)
     from ..content.system_yaml import load_system_yaml
 
-    return load_system_yaml(path)
+    stamp = _stamp(path)
+    with _lock:
+        hit = _loaded.get(path)
+    if hit is not None and hit[0] == stamp:
+        return hit[1]
+    spec = load_system_yaml(path, derivable=True)
+    with _lock:
+        _loaded[path] = (stamp, spec)
+    return spec
 
 
 def list_systems() -> list[SystemSpec]:
