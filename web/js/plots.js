@@ -48,7 +48,9 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
   const energyNow = el("output", { class: "energy-now", id: id("energy-total"), text: "—" });
   const balance = el("output", { class: "balance", id: id("energy-balance"), text: "—" });
   const workNow = el("output", { class: "work-now", id: id("work-total"), text: "—" });
-  container.replaceChildren(
+  // without inputs the power chart and the work row are absent: filtered out, since
+  // replaceChildren would insert a null as the text "null"
+  const parts = [
     qBox,
     eBox,
     pBox,
@@ -74,7 +76,8 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
           el("span", { text: " J" }),
         )
       : null,
-  );
+  ];
+  container.replaceChildren(...parts.filter((part) => part !== null));
 
   const width = () => Math.max(260, Math.floor(container.clientWidth || 400));
   const empty = (k) => Array.from({ length: k }, () => /** @type {number[]} */ ([]));
