@@ -73,6 +73,7 @@ from .api import api_router
 from .api.deps import DerivationStore, load_available
 from .api.errors import install_error_handlers
 from .api.ratelimit import RateLimiter
+from .api.routes import devreload
 from .api.routes.lessons import get_course
 from .exercises.attempts import AttemptStore, default_attempts_url
 from .exercises.sandbox import SandboxPool
@@ -182,6 +183,9 @@ class Settings:
     """SQLAlchemy URL of the attempts database (None: :func:`default_attempts_url`)."""
     instructor_token: str | None = field(default=None, repr=False)
     """Token of the instructor view (None: the view answers 401)."""
+    reload_content: bool = False
+    """Development mode (``serve --reload-content``): ``GET /api/dev/content-events``
+    streams the course's file changes, and open pages reload when theirs is saved."""
 
     @classmethod
     def from_env(
@@ -218,6 +222,7 @@ class Settings:
             node_modules=Path(node).expanduser().resolve() if node else DEFAULT_NODE_MODULES,
             session_expiry=expiry,
             viewer=_env_bool(env, "LAGRANGELAB_VIEWER", True),
+            reload_content=_env_bool(env, "LAGRANGELAB_RELOAD_CONTENT", False),
             **_check_settings(env),
         )
 
@@ -314,6 +319,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(GZipMiddleware, minimum_size=2048, compresslevel=6)
     install_error_handlers(app)
     app.include_router(api_router)
+    app.include_router(devreload.router, prefix="/api")  # its stream: --reload-content only
     app.include_router(viewer_router)
 
     web = settings.web_dir

@@ -2,7 +2,7 @@
 
 ::
 
-    lagrangelab serve [--host 127.0.0.1] [--port 8000] [--no-warm]
+    lagrangelab serve [--host 127.0.0.1] [--port 8000] [--no-warm] [--reload-content]
     lagrangelab derive planar_elbow [--format text|latex|json] [--no-cache] [--lessons PATH]
     lagrangelab cache clear
 
@@ -233,6 +233,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         host=args.host or base.host,
         port=args.port if args.port is not None else base.port,
         warm=False if args.no_warm else base.warm,
+        reload_content=args.reload_content or base.reload_content,
     )
     logging.basicConfig(level=logging.INFO, format="%(levelname)s:     %(name)s: %(message)s")
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port)
@@ -311,6 +312,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-warm",
         action="store_true",
         help="do not derive the built-in systems in the background at startup",
+    )
+    serve.add_argument(
+        "--reload-content",
+        action="store_true",
+        help="development mode: open pages reload when their lesson or system file is saved",
     )
     serve.set_defaults(run=_cmd_serve)
 

@@ -1089,7 +1089,8 @@ class Course:
         self._spec_of = spec_of
         self._lock = threading.RLock()
         self._sources: dict[Path, tuple[float, _Source | ContentError]] = {}
-        self._built: dict[Path, tuple[float, Lesson | ContentError]] = {}
+        # path → ((mtime, the system's spec it was built with), lesson or its error)
+        self._built: dict[Path, tuple[tuple[float, Any], Lesson | ContentError]] = {}
         # the course's own YAML systems: path → ((mtime_ns, size), spec or its error)
         self._systems: dict[Path, tuple[tuple[int, int], SystemSpec | ContentError]] = {}
 
@@ -1239,16 +1240,21 @@ class Course:
         raise UnknownLesson(slug)
 
     def _build(self, path: Path, src: _Source) -> Lesson | ContentError:
-        """The built lesson of ``path`` (or its error), built again when the file changed."""
+        """The built lesson of ``path`` (or its error), built again when the file changed
+        or its system did (a YAML system's spec is a new object after an edit)."""
+        try:
+            spec: SystemSpec | None = self.spec_of(str(src.meta.get("system")))
+        except (ContentError, KeyError):
+            spec = None  # build_lesson names the mistake
         with self._lock:
             mtime = self._sources[path][0]
             hit = self._built.get(path)
-            if hit is None or hit[0] != mtime:
+            if hit is None or hit[0][0] != mtime or hit[0][1] is not spec:
                 try:
                     built: Lesson | ContentError = build_lesson(src, self.spec_of, self.derive_fn)
                 except ContentError as exc:
                     built = exc
-                hit = (mtime, built)
+                hit = ((mtime, spec), built)
                 self._built[path] = hit
         return hit[1]
 
