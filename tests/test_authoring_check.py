@@ -165,7 +165,9 @@ def test_a_changed_system_file_is_read_again_and_a_new_one_found(course_dir):
 
 
 def test_derive_finds_a_course_system_with_lessons(tmp_path, capsys, monkeypatch):
-    monkeypatch.delenv("LAGRANGELAB_LESSONS", raising=False)
+    # recorded, so that what `derive --lessons` sets in os.environ is undone after the test
+    monkeypatch.setenv("LAGRANGELAB_LESSONS", "")
+    monkeypatch.delenv("LAGRANGELAB_LESSONS")
     write(tmp_path, "slider.yaml", SYSTEM)
     assert main(["derive", "slider"]) == 2
     assert "LAGRANGELAB_LESSONS" in capsys.readouterr().err
@@ -174,7 +176,9 @@ def test_derive_finds_a_course_system_with_lessons(tmp_path, capsys, monkeypatch
 
 
 def test_derive_names_a_system_mistake_without_a_traceback(tmp_path, capsys, monkeypatch):
-    monkeypatch.delenv("LAGRANGELAB_LESSONS", raising=False)
+    # recorded, so that what `derive --lessons` sets in os.environ is undone after the test
+    monkeypatch.setenv("LAGRANGELAB_LESSONS", "")
+    monkeypatch.delenv("LAGRANGELAB_LESSONS")
     write(tmp_path, "slider.yaml", NOT_QUADRATIC)
     assert main(["derive", "--lessons", str(tmp_path), "slider"]) == 2
     assert "slider.yaml:8: the engine cannot derive" in capsys.readouterr().err
@@ -183,3 +187,44 @@ def test_derive_names_a_system_mistake_without_a_traceback(tmp_path, capsys, mon
 def test_content_errors_know_their_relative_path(tmp_path):
     exc = ContentError(tmp_path / "ch1" / "01-a.md", 3, "oops")
     assert exc.relative_to(tmp_path) == "ch1/01-a.md:3: oops"
+
+
+CAMERA = SYSTEM + "camera: {position: [0, -3, 1], look_at: [0, 0, 0.5], fov: 40}\n"
+
+
+def test_a_declared_camera_is_carried_to_the_scene(tmp_path):
+    from lagrangelab.content.system_yaml import load_system_yaml
+    from lagrangelab.mechanics import derive
+    from lagrangelab.scenes.description import describe
+
+    spec = load_system_yaml(write(tmp_path, "slider.yaml", CAMERA))
+    assert spec.camera is not None
+    assert (spec.camera.position, spec.camera.look_at, spec.camera.fov) == (
+        (0.0, -3.0, 1.0),
+        (0.0, 0.0, 0.5),
+        40.0,
+    )
+    assert describe(derive(spec)).camera == spec.camera
+    plain = load_system_yaml(write(tmp_path, "plain.yaml", SYSTEM))
+    assert plain.camera is None and describe(derive(plain)).camera is None
+
+
+@pytest.mark.parametrize(
+    ("camera", "message"),
+    [
+        ("camera: [0, 1, 2]", "'camera' is {position"),
+        ("camera: {look_at: [0, 0, 0]}", "camera.position is required"),
+        ("camera: {position: [0, 1]}", "camera.position is a list of 3 numbers"),
+        ("camera: {position: [0, 1, 'a']}", "camera.position is a list of 3 numbers"),
+        ("camera: {position: [0, 0, 0]}", "are the same point"),
+        ("camera: {position: [0, 1, 2], fov: 200}", "camera.fov is an angle in degrees"),
+        ("camera: {position: [0, 1, 2], zoom: 2}", "unknown camera key 'zoom'"),
+    ],
+)
+def test_a_bad_camera_names_its_line(tmp_path, camera, message):
+    from lagrangelab.content.system_yaml import load_system_yaml
+
+    with pytest.raises(ContentError) as err:
+        load_system_yaml(write(tmp_path, "slider.yaml", SYSTEM + camera + "\n"))
+    assert message in str(err.value)
+    assert err.value.line == 10

@@ -29,6 +29,7 @@ from ..mechanics.lagrange import derive
 from ..mechanics.spec import (
     INPUT_LIMIT,
     Body,
+    Camera,
     Coordinate,
     Input,
     Parameter,
@@ -266,12 +267,58 @@ KEYS = {
         "up",
         "bodies",
         "visual",
+        "camera",
     },
+    "camera": {"position", "look_at", "fov"},
     "coordinate": {"name", "latex", "unit", "description", "initial"},
     "parameter": {"name", "latex", "default", "min", "max", "unit", "description", "positive"},
     "input": {"name", "latex", "unit", "description", "min", "max"},
     "body": {"name", "mass", "position", "angle", "inertia"},
 }
+
+
+def _camera(path: Path, data: dict) -> Camera:
+    """``camera: {position: [x, y, z], look_at: [x, y, z], fov: 50}`` — metres in the
+    system's coordinates (``up`` as declared), fov the vertical angle in degrees."""
+    cam = data["camera"]
+    if not isinstance(cam, dict):
+        raise ContentError(
+            path, _line(data, "camera"), "'camera' is {position: [x, y, z], look_at: …, fov: …}"
+        )
+    _known_keys(path, cam, "camera")
+
+    def point(key: str) -> tuple[float, float, float]:
+        v = cam[key]
+        if not (
+            isinstance(v, list)
+            and len(v) == 3
+            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+            and all(abs(x) <= 1000 for x in v)
+        ):
+            raise ContentError(
+                path, _line(cam, key), f"camera.{key} is a list of 3 numbers [x, y, z] (metres)"
+            )
+        return (float(v[0]), float(v[1]), float(v[2]))
+
+    if "position" not in cam:
+        raise ContentError(path, _line(cam), "camera.position is required: [x, y, z]")
+    position = point("position")
+    look_at = point("look_at") if "look_at" in cam else (0.0, 0.0, 0.0)
+    if position == look_at:
+        raise ContentError(
+            path, _line(cam, "position"), "camera.position and camera.look_at are the same point"
+        )
+    fov = None
+    if "fov" in cam:
+        fov = cam["fov"]
+        if isinstance(fov, bool) or not isinstance(fov, int | float) or not 1 <= fov <= 179:
+            raise ContentError(
+                path,
+                _line(cam, "fov"),
+                f"camera.fov is an angle in degrees in [1, 179], got {fov!r}",
+            )
+        fov = float(fov)
+    return Camera(position, look_at, fov)
 
 
 def _known_keys(path: Path, d: Any, what: str) -> None:
@@ -413,6 +460,8 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         kw["initial_q"] = tuple(float(v) for v in initial)
     if data.get("visual"):
         kw["visual"] = _visuals(path, data, bodies, expr)
+    if "camera" in data:
+        kw["camera"] = _camera(path, data)
     try:
         return SystemSpec(
             id=sid,

@@ -186,6 +186,17 @@ class Visual:
 
 
 @dataclass(frozen=True)
+class Camera:
+    """Where the 3D view's camera starts, as an instructor declares it (``camera:``):
+    ``position`` and ``look_at`` in the system's coordinates (metres), ``fov`` the
+    vertical field of view in degrees. Drawing only: never part of the derivation."""
+
+    position: tuple[float, float, float]
+    look_at: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    fov: float | None = None
+
+
+@dataclass(frozen=True)
 class LecturePart:
     """A formula the transcript prints, kept for the printed-vs-derived comparison."""
 
@@ -222,6 +233,8 @@ class SystemSpec:
     """The state a new simulation starts from (default: all zeros)."""
     visual: tuple[Visual, ...] = field(default=(), compare=False)
     """Declared shapes of the 3D view (default: a sphere per body, rods between them)."""
+    camera: Camera | None = field(default=None, compare=False)
+    """The declared start of the 3D view's camera (default: fitted to the scene)."""
 
     def __post_init__(self) -> None:
         self.validate()

@@ -42,7 +42,7 @@ from typing import Literal
 import numpy as np
 import sympy as sp
 
-from ..mechanics.spec import SystemSpec
+from ..mechanics.spec import Camera, SystemSpec
 
 log = logging.getLogger(__name__)
 
@@ -193,6 +193,8 @@ class SceneDescription:
     """Where the camera looks, in system coordinates."""
     planar: bool = False
     """Motion in the system's xy plane: the camera looks along −z of the system."""
+    camera: Camera | None = None
+    """The camera the system declares (YAML ``camera:``); the view uses it if present."""
 
     @property
     def root_wxyz(self) -> np.ndarray:
@@ -616,7 +618,16 @@ def _inputs_as_forces(spec: SystemSpec, origin: Expr3, direction: Expr3, k: int 
 
 
 def _base(spec, q, v, **kw) -> dict:
-    return dict(system_id=spec.id, q=spec.q, v=v, u=spec.u, params=spec.params, up=spec.up, **kw)
+    return dict(
+        system_id=spec.id,
+        q=spec.q,
+        v=v,
+        u=spec.u,
+        params=spec.params,
+        up=spec.up,
+        camera=spec.camera,
+        **kw,
+    )
 
 
 def _falling_mass(spec: SystemSpec, v) -> SceneDescription:

@@ -364,9 +364,15 @@ class ViewerHub:
         look = R @ np.asarray(desc.center, float)
         d = max(desc.reach, 0.8)
         offset = (0.0, -1.05 * d, 0.12 * d) if desc.planar else (0.6 * d, -0.75 * d, 0.45 * d)
+        position = look + np.asarray(offset)
+        if desc.camera is not None:  # the system declares its camera: that one
+            position = R @ np.asarray(desc.camera.position, float)
+            look = R @ np.asarray(desc.camera.look_at, float)
+            if desc.camera.fov is not None:
+                client.camera.fov = float(np.radians(desc.camera.fov))
         # position first: assigning it after look_at leaves viser 1.1's camera pointing
         # elsewhere (a blank view)
-        client.camera.position = look + np.asarray(offset)
+        client.camera.position = position
         client.camera.look_at = look
         owner = scene_owner(client.scene)
         if link is not None and owner is not None:
