@@ -1088,9 +1088,9 @@ class Course:
         self.derive_fn = derive_fn
         self._spec_of = spec_of
         self._lock = threading.RLock()
-        self._sources: dict[Path, tuple[float, _Source | ContentError]] = {}
+        self._sources: dict[Path, tuple[tuple[int, int], _Source | ContentError]] = {}
         # path → ((mtime, the system's spec it was built with), lesson or its error)
-        self._built: dict[Path, tuple[tuple[float, Any], Lesson | ContentError]] = {}
+        self._built: dict[Path, tuple[tuple[tuple[int, int], Any], Lesson | ContentError]] = {}
         # the course's own YAML systems: path → ((mtime_ns, size), spec or its error)
         self._systems: dict[Path, tuple[tuple[int, int], SystemSpec | ContentError]] = {}
 
@@ -1138,7 +1138,8 @@ class Course:
         return hit[1]
 
     def _source(self, path: Path) -> _Source | ContentError:
-        mtime = path.stat().st_mtime
+        st = path.stat()
+        mtime = (st.st_mtime_ns, st.st_size)  # a save within one clock tick changes the size
         hit = self._sources.get(path)
         if hit is None or hit[0] != mtime:
             try:
