@@ -106,6 +106,7 @@ from .api.deps import DerivationStore, HeavyGate, load_available
 from .api.errors import install_error_handlers
 from .api.guards import BodyLimit, PageGuard, inline_script_hashes
 from .api.ratelimit import RateLimiter
+from .api.routes import devreload
 from .api.routes.lessons import get_course
 from .exercises.attempts import AttemptStore, default_attempts_url
 from .exercises.sandbox import SandboxPool
@@ -325,6 +326,9 @@ class Settings:
     max_connections: int = 1000
     """``lagrangelab serve``: seconds a client has to send its headers, seconds an idle
     connection stays open, and open connections at most (then 503)."""
+    reload_content: bool = False
+    """Development mode (``serve --reload-content``): ``GET /api/dev/content-events``
+    streams the course's file changes, and open pages reload when theirs is saved."""
 
     @classmethod
     def from_env(
@@ -361,6 +365,7 @@ class Settings:
             node_modules=Path(node).expanduser().resolve() if node else DEFAULT_NODE_MODULES,
             session_expiry=expiry,
             viewer=_env_bool(env, "LAGRANGELAB_VIEWER", True),
+            reload_content=_env_bool(env, "LAGRANGELAB_RELOAD_CONTENT", False),
             **_check_settings(env),
             **_limit_settings(env),
         )
@@ -478,6 +483,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(ProxyHeadersMiddleware, trusted_hosts=settings.forwarded_allow_ips)
     install_error_handlers(app)
     app.include_router(api_router)
+    app.include_router(devreload.router, prefix="/api")  # its stream: --reload-content only
     app.include_router(viewer_router)
 
     web = settings.web_dir

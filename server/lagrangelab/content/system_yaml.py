@@ -25,9 +25,11 @@ import sympy as sp
 import yaml
 
 from ..exercises.parser import ParseError, Parser
+from ..mechanics.lagrange import derive
 from ..mechanics.spec import (
     INPUT_LIMIT,
     Body,
+    Camera,
     Coordinate,
     Input,
     Parameter,
@@ -51,8 +53,40 @@ class ContentError(ValueError):
     """A mistake in a content file: ``file:line: message``."""
 
     def __init__(self, path: Path | str, line: int | None, message: str):
-        self.path, self.line = str(path), line
+        self.path, self.line, self.message = str(path), line, message
         super().__init__(f"{Path(path).name}:{line if line is not None else '?'}: {message}")
+
+    def relative_to(self, root: Path | str) -> str:
+        """The message with the file's path relative to the course folder ``root``
+        (``4-robot-arms/02-elbow.md:14: …``): two chapters may both have ``01-intro.md``."""
+        return f"{relative(self.path, root)}:{self.line if self.line is not None else '?'}: " + (
+            self.message
+        )
+
+
+def relative(path: Path | str, root: Path | str) -> str:
+    """``path`` relative to the course folder ``root`` (or its name, outside it)."""
+    root = Path(root)
+    base = root.parent if root.is_file() else root
+    try:
+        return Path(path).resolve().relative_to(base.resolve()).as_posix()
+    except ValueError:
+        return Path(path).name
+
+
+YAML_ADVICE = (
+    "check the indentation: keys of one mapping start in the same column, list items "
+    "('- ') under their key, spaces only (no tabs); quote text containing ': ' or '#'"
+)
+"""The one line of advice added to a YAML syntax error (nearly always indentation)."""
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """A YAML error as one sentence, with :data:`YAML_ADVICE` where it is about structure."""
+    problem = getattr(exc, "problem", None) or str(exc)
+    if isinstance(exc, yaml.scanner.ScannerError | yaml.parser.ParserError):
+        return f"{problem} ({YAML_ADVICE})"
+    return problem
 
 
 class _LineLoader(yaml.SafeLoader):
@@ -75,21 +109,39 @@ def _line(d: dict, key: str | None = None) -> int | None:
     return d.get("__line__")
 
 
-def load_system_yaml(path: str | Path) -> SystemSpec:
-    """Read, validate and build the :class:`SystemSpec` of a YAML system file."""
+def load_system_yaml(path: str | Path, *, derivable: bool = False) -> SystemSpec:
+    """Read, validate and build the :class:`SystemSpec` of a YAML system file.
+
+    With ``derivable`` the engine derives it too (disk-cached), so that a system it
+    cannot derive is a :class:`ContentError` at the line of its energies — what the
+    server answers with 422 and ``lessons check`` reports — never a crash later.
+    """
     path = Path(path)
     try:
         data = yaml.load(path.read_text(encoding="utf-8"), Loader=_LineLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         raise ContentError(
-            path, mark.line + 1 if mark else None, f"not valid YAML: {exc}"
+            path, mark.line + 1 if mark else None, f"not valid YAML: {yaml_problem(exc)}"
         ) from None
     except OSError as exc:
         raise ContentError(path, None, f"cannot read: {exc}") from None
     if not isinstance(data, dict):
         raise ContentError(path, 1, "a system file is a mapping (id:, title:, coordinates: …)")
-    return _build(path, data)
+    spec = _build(path, data)
+    if derivable:
+        _derive_or_explain(path, data, spec)
+    return spec
+
+
+def _derive_or_explain(path: Path, data: dict, spec: SystemSpec) -> None:
+    """Derive ``spec``; a failure becomes a ContentError at the key it comes from."""
+    try:
+        derive(spec)
+    except (SpecError, ValueError, TypeError, ArithmeticError, NotImplementedError) as exc:
+        key = next((k for k in ("kinetic", "bodies", "potential") if k in data), None)
+        line = _line(data, key) if key else _line(data)
+        raise ContentError(path, line, f"the engine cannot derive this system: {exc}") from None
 
 
 def _req(path, d: dict, key: str, kind: type | tuple = str):
@@ -215,12 +267,58 @@ KEYS = {
         "up",
         "bodies",
         "visual",
+        "camera",
     },
+    "camera": {"position", "look_at", "fov"},
     "coordinate": {"name", "latex", "unit", "description", "initial"},
     "parameter": {"name", "latex", "default", "min", "max", "unit", "description", "positive"},
     "input": {"name", "latex", "unit", "description", "min", "max"},
     "body": {"name", "mass", "position", "angle", "inertia"},
 }
+
+
+def _camera(path: Path, data: dict) -> Camera:
+    """``camera: {position: [x, y, z], look_at: [x, y, z], fov: 50}`` — metres in the
+    system's coordinates (``up`` as declared), fov the vertical angle in degrees."""
+    cam = data["camera"]
+    if not isinstance(cam, dict):
+        raise ContentError(
+            path, _line(data, "camera"), "'camera' is {position: [x, y, z], look_at: …, fov: …}"
+        )
+    _known_keys(path, cam, "camera")
+
+    def point(key: str) -> tuple[float, float, float]:
+        v = cam[key]
+        if not (
+            isinstance(v, list)
+            and len(v) == 3
+            and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+            and all(abs(x) <= 1000 for x in v)
+        ):
+            raise ContentError(
+                path, _line(cam, key), f"camera.{key} is a list of 3 numbers [x, y, z] (metres)"
+            )
+        return (float(v[0]), float(v[1]), float(v[2]))
+
+    if "position" not in cam:
+        raise ContentError(path, _line(cam), "camera.position is required: [x, y, z]")
+    position = point("position")
+    look_at = point("look_at") if "look_at" in cam else (0.0, 0.0, 0.0)
+    if position == look_at:
+        raise ContentError(
+            path, _line(cam, "position"), "camera.position and camera.look_at are the same point"
+        )
+    fov = None
+    if "fov" in cam:
+        fov = cam["fov"]
+        if isinstance(fov, bool) or not isinstance(fov, int | float) or not 1 <= fov <= 179:
+            raise ContentError(
+                path,
+                _line(cam, "fov"),
+                f"camera.fov is an angle in degrees in [1, 179], got {fov!r}",
+            )
+        fov = float(fov)
+    return Camera(position, look_at, fov)
 
 
 def _known_keys(path: Path, d: Any, what: str) -> None:
@@ -362,6 +460,8 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         kw["initial_q"] = tuple(float(v) for v in initial)
     if data.get("visual"):
         kw["visual"] = _visuals(path, data, bodies, expr)
+    if "camera" in data:
+        kw["camera"] = _camera(path, data)
     try:
         return SystemSpec(
             id=sid,
