@@ -37,8 +37,21 @@ SYSTEMS = ["inverted_pendulum", "planar_elbow", "two_fingers", "puma560"]
 
 @pytest.fixture(scope="module")
 def client():
-    # the sessions the sweep creates expire soon: they would all keep running meanwhile
-    app = create_app(Settings(warm=False, session_expiry=1.0))
+    # the sessions the sweep creates expire soon: they would all keep running meanwhile;
+    # the sweep is one client sending hundreds of requests, so the per-client limits (the
+    # security tests' subject) are out of its way
+    app = create_app(
+        Settings(
+            warm=False,
+            session_expiry=1.0,
+            sessions_per_client=10_000,
+            sessions_per_address=10_000,
+            session_limit=10_000,
+            heavy_limit=10_000,
+            heavy_queue=100,
+            check_limit=10_000,
+        )
+    )
     with TestClient(app, raise_server_exceptions=False) as c:
         yield c
 
