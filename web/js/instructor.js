@@ -6,6 +6,7 @@
 // so the server refuses it (400; docs/security.md).
 
 import { el } from "./dom.js";
+import { tex } from "./tex.js";
 
 const SUMMARY_URL = "/api/instructor/summary";
 const CSV_URL = "/api/instructor/attempts.csv";
@@ -64,13 +65,28 @@ function percent(x) {
  *   last_attempt: string | null, common_feedback: FeedbackCount[]}} ExerciseSummary
  */
 
+/**
+ * A feedback sentence as the student saw it: its `$…$` spans typeset by KaTeX (the
+ * checker writes names and factors that way), the rest as plain text — never as HTML.
+ * @param {string} text
+ */
+function feedbackNodes(text) {
+  return text.split(/(\$[^$]+\$)/).map((part) =>
+    part.length > 2 && part.startsWith("$") && part.endsWith("$")
+      ? tex(part.slice(1, -1))
+      : document.createTextNode(part),
+  );
+}
+
 /** @param {ExerciseSummary} s */
 function row(s) {
   const feedback = s.common_feedback.length
     ? el(
         "ol",
         {},
-        ...s.common_feedback.map((f) => el("li", { text: `${f.feedback} (${f.count}×)` })),
+        ...s.common_feedback.map((f) =>
+          el("li", {}, ...feedbackNodes(f.feedback), document.createTextNode(` (${f.count}×)`)),
+        ),
       )
     : el("span", { class: "muted", text: "—" });
   const last = s.last_attempt ? new Date(s.last_attempt).toLocaleString() : "";
