@@ -209,6 +209,7 @@ def test_action_widget_in_the_lesson_page(base_url, browser):
         for _ in range(40):
             page.keyboard.press("ArrowRight")
         page.wait_for_function(
+            "() => "
             "document.querySelector('.widget[data-widget=action] .widget-verdict')"
             ".textContent.includes('saddle')",
             timeout=20_000,

@@ -189,6 +189,7 @@ def test_identify_widget_in_the_lesson_page(base_url, browser):
         # choose the lecture's nine parameters with the keyboard-reachable radio
         widget.get_by_label("the lecture's nine parameters", exact=False).check()
         page.wait_for_function(
+            "() => "
             "document.querySelectorAll('.widget[data-widget=identify] .widget-table tbody tr')"
             ".length === 9",
             timeout=20_000,

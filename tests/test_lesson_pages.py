@@ -282,7 +282,7 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
         # the stream reaches the page (a cold PUMA page is still busy typesetting its 6×6
         # matrices on a loaded 2-core machine: give it time)
         page.wait_for_function(
-            "Number(document.getElementById('live').dataset.t) > 0", timeout=120_000
+            "() => Number(document.getElementById('live').dataset.t) > 0", timeout=120_000
         )
         page.screenshot(path=str(artifact(f"lesson-{slug}.png")))
         page.screenshot(path=str(artifact(f"lesson-{slug}-full.png")), full_page=True)
@@ -445,7 +445,7 @@ def test_math_field_loads_on_focus_from_this_server_and_checks_latex(
         field = box.locator("math-field")
         field.wait_for(timeout=15_000)
         # the focus moves on into the math field: the student just goes on typing
-        page.wait_for_function("document.activeElement.tagName === 'MATH-FIELD'")
+        page.wait_for_function("() => document.activeElement.tagName === 'MATH-FIELD'")
         assert [u for u in p.requests if u.endswith("/vendor/mathlive/mathlive.min.mjs")]
         # offline: nothing from anywhere but this server
         assert all(u.startswith((base_url, "data:", "blob:")) for u in p.requests), [
@@ -494,7 +494,8 @@ def test_a_failed_math_field_leaves_plain_text(base_url: str, browser) -> None:
     )
     try:
         box = p.exercise(exercise.id)
-        box.locator(".ex-math-toggle").check()
+        # a click, not check(): the page unticks the box again when the editor cannot load
+        box.locator(".ex-math-toggle").click()
         note = box.locator(".ex-mode-note")
         note.wait_for(timeout=10_000)
         assert "could not load" in note.inner_text()
@@ -558,7 +559,7 @@ def test_without_webgl_the_lesson_says_so_and_still_plots(base_url: str, browser
         live = p.page.locator("#live")
         assert live.locator(".no-webgl").is_visible()
         assert live.locator("iframe").count() == 0
-        p.page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0.2")
+        p.page.wait_for_function("() => Number(document.getElementById('live').dataset.t) > 0.2")
         assert p.errors == [], p.errors
     finally:
         p.close()
@@ -581,7 +582,7 @@ def test_the_lessons_controller_runs_from_the_start_and_comes_back(base_url: str
         p.page.locator("#inputs input[type=range]").first.focus()
         p.page.keyboard.press("ArrowRight")
         p.page.wait_for_function(
-            "document.querySelector('.controller-note').textContent.includes('off')"
+            "() => document.querySelector('.controller-note').textContent.includes('off')"
         )
         p.page.wait_for_timeout(300)  # the PATCH is throttled
         assert state()["input"]["type"] == "constant"

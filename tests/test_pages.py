@@ -142,7 +142,7 @@ def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
         else:
             assert page.locator("#viewer .no-webgl").is_visible()
         # the stream reaches the plots
-        page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0")
+        page.wait_for_function("() => Number(document.getElementById('live').dataset.t) > 0")
         if system_id in SCREENSHOTS:
             page.wait_for_timeout(300)  # a few plotted frames
             shot = artifact(f"system-{system_id}.png")
@@ -162,7 +162,7 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
     page = p.page
     try:
         numbers = page.locator("#numbers")
-        page.wait_for_function("document.getElementById('numbers').dataset.d00 !== undefined")
+        page.wait_for_function("() => document.getElementById('numbers').dataset.d00 !== undefined")
         # pause, so that only the parameter changes what the numbers and energy show
         page.locator("#play").click()
         assert page.locator("#play").inner_text() == "Play"
@@ -177,11 +177,12 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
         m2 = float(slider.get_attribute("data-value"))
         assert m2 > 0.8
         page.wait_for_function(
-            f"Number(document.getElementById('numbers').dataset.d00) > {d00} + 1e-6",
+            f"() => Number(document.getElementById('numbers').dataset.d00) > {d00} + 1e-6",
             timeout=10_000,
         )
         # T and V both depend on m2 (V's sign of change depends on the pose): T + V moves
         page.wait_for_function(
+            "() => "
             "Math.abs(Number(document.getElementById('energy-total').textContent) - "
             f"{energy}) > 1e-3",
             timeout=10_000,
@@ -191,7 +192,7 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
         # the equations with the numbers in follow the slider: d₁₁ = 1.304 + 0.64 cos q₂ at
         # m2 = 0.8, and θ's entries l₁² m₂, lc₂² m₂, … (regressor and base set) move with it
         params_now = "JSON.parse(document.getElementById('substituted').dataset.params || '{}')"
-        page.wait_for_function(f"{params_now}.m2 === {m2}", timeout=10_000)
+        page.wait_for_function(f"() => {params_now}.m2 === {m2}", timeout=10_000)
         d_latex = page.locator("#sub-D").inner_text()
         assert f"{2 * m2 * 0.4:.4g}" in d_latex, d_latex  # 2 m₂ l₁ lc₂ cos q₂
         theta = page.locator("#theta-table .theta-value")
@@ -265,10 +266,12 @@ def test_without_webgl_the_page_says_so_and_still_plots(base_url: str, browser) 
         assert "no WebGL" in page.locator("#viewer").inner_text()
         assert page.locator("#viewer iframe").count() == 0
         # the simulation and its plots go on without the 3D view
-        page.wait_for_function("Number(document.getElementById('live').dataset.t) > 0.2")
+        page.wait_for_function("() => Number(document.getElementById('live').dataset.t) > 0.2")
         assert page.locator(".katex").count() > 10
         # in place of the animation: a computed trajectory of the same system, 10 s
-        page.wait_for_function("Number(document.getElementById('live').dataset.computed) > 9.9")
+        page.wait_for_function(
+            "() => Number(document.getElementById('live').dataset.computed) > 9.9"
+        )
         assert page.locator("#computed-plot-q .u-wrap").count() == 1
         assert "Computed trajectory" in page.locator("#computed-note").inner_text()
         page.screenshot(path=str(artifact("system-cartpole-no-webgl.png")), full_page=True)
@@ -302,7 +305,8 @@ def test_input_slider_range_power_work_and_share_link_round_trip(base_url: str, 
         page.locator("#reset").click()  # from rest: the ±10 N presses above are forgotten
         # the session gets the force: work grows, and the balance holds to the integrator
         page.wait_for_function(
-            "Number(document.getElementById('work-total').dataset.value) > 0.05", timeout=10_000
+            "() => Number(document.getElementById('work-total').dataset.value) > 0.05",
+            timeout=10_000,
         )
         balance = float(page.locator("#energy-balance").get_attribute("data-value"))
         work = float(page.locator("#work-total").get_attribute("data-value"))
@@ -354,17 +358,19 @@ def test_without_a_session_the_page_plots_a_computed_trajectory(base_url: str, b
         viewer = page.locator("#viewer")
         assert "No live simulation" in viewer.inner_text()
         assert "too many sessions" in viewer.inner_text()
-        page.wait_for_function("Number(document.getElementById('live').dataset.computed) > 9.9")
+        page.wait_for_function(
+            "() => Number(document.getElementById('live').dataset.computed) > 9.9"
+        )
         first = page.locator("#computed-energy-total").inner_text()
         # the numbers view shows the initial state; the equations with the numbers in work
-        page.wait_for_function("document.getElementById('numbers').dataset.d00 !== undefined")
+        page.wait_for_function("() => document.getElementById('numbers').dataset.d00 !== undefined")
         assert page.locator("#sub-g .katex").count() == 1
         slider = page.locator("#param-m")
         slider.focus()
         for _ in range(10):
             page.keyboard.press("ArrowRight")
         page.wait_for_function(
-            f"document.getElementById('computed-energy-total').textContent !== '{first}'",
+            f"() => document.getElementById('computed-energy-total').textContent !== '{first}'",
             timeout=10_000,
         )
         page.screenshot(path=str(artifact("system-inverted_pendulum-no-session.png")))

@@ -311,7 +311,7 @@ def test_the_math_editor_is_an_opt_in_remembered_and_never_says_a_latex_column(
         toggle.check()
         field = box.locator("math-field")
         field.wait_for(timeout=30_000)
-        page.wait_for_function("document.activeElement.tagName === 'MATH-FIELD'")
+        page.wait_for_function("() => document.activeElement.tagName === 'MATH-FIELD'")
         # the prompt's `r_dot^2` typed into the math editor is not what the student meant
         # (MathLive puts `dot^2` in a subscript): whatever comes back names no column of
         # LaTeX the student never saw
