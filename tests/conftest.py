@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, settings
 
 import lagrangelab as ll
 from browsing import CHROMIUM, browser_missing
+from limits import NO_CLIENT_LIMITS
 
 # One cache folder for every derivation and compiled kernel of the run, never the user's
 # ~/.cache/lagrangelab: the folder `make test` names (LAGRANGELAB_TEST_RUN_CACHE, kept
@@ -79,18 +80,7 @@ def base_url(tmp_path_factory) -> Iterator[str]:
     # One server for every browser test of the run, all from 127.0.0.1 (and scripts without
     # the browser-id cookie): the per-client limits are the security tests' to exercise, so
     # here they are out of the way (one check in flight per client still holds).
-    app = create_app(
-        Settings(
-            warm=False,
-            session_expiry=30.0,
-            check_limit=10_000,
-            sessions_per_client=1_000,
-            sessions_per_address=10_000,
-            session_limit=10_000,
-            heavy_limit=10_000,
-            heavy_queue=100,
-        )
-    )
+    app = create_app(Settings(warm=False, session_expiry=30.0, **NO_CLIENT_LIMITS))
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.bind(("127.0.0.1", 0))
     port = sock.getsockname()[1]

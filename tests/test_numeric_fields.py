@@ -25,6 +25,7 @@ from fastapi.testclient import TestClient
 import lagrangelab as ll
 from lagrangelab.app import Settings, create_app
 from lagrangelab.numeric.simulate import simulate
+from limits import NO_CLIENT_LIMITS
 
 BAD = ["1e300", "-1e300", "1e-320", "NaN", "Infinity", "-Infinity", "1" * 401]
 INSIDE = "1e-320"  # a subnormal: absurd, but inside most ranges
@@ -40,18 +41,7 @@ def client():
     # the sessions the sweep creates expire soon: they would all keep running meanwhile;
     # the sweep is one client sending hundreds of requests, so the per-client limits (the
     # security tests' subject) are out of its way
-    app = create_app(
-        Settings(
-            warm=False,
-            session_expiry=1.0,
-            sessions_per_client=10_000,
-            sessions_per_address=10_000,
-            session_limit=10_000,
-            heavy_limit=10_000,
-            heavy_queue=100,
-            check_limit=10_000,
-        )
-    )
+    app = create_app(Settings(warm=False, session_expiry=1.0, **NO_CLIENT_LIMITS))
     with TestClient(app, raise_server_exceptions=False) as c:
         yield c
 
