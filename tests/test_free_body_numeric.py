@@ -51,6 +51,7 @@ def test_quaternion_unit_energy_and_world_angular_momentum_conserved(model, axis
     assert np.allclose(v_world, v_world[0], atol=1e-8)
 
 
+@pytest.mark.slow
 def test_dzhanibekov_intermediate_axis_flips_the_others_do_not(model):
     flips = {}
     for axis in range(3):

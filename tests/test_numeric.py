@@ -163,6 +163,7 @@ def test_rk45_energy_error_on_the_planar_elbow_is_below_1e_7():
     assert rel_energy_error(tr) < 1e-7
 
 
+@pytest.mark.slow
 def test_midpoint_energy_error_is_bounded_and_does_not_grow():
     """Symplectic: the error oscillates (bounded), it does not drift over 100 s."""
     model = model_of("planar_elbow")

@@ -24,6 +24,8 @@ from lagrangelab.mechanics.newton_euler import (
 from lagrangelab.mechanics.properties import evaluate_many
 from lagrangelab.systems.puma560 import data
 
+pytestmark = pytest.mark.slow  # the PUMA 560: a cold derivation of tens of seconds
+
 QZ = np.zeros(6)
 QR = np.array([0.0, np.pi / 2, -np.pi / 2, 0.0, 0.0, 0.0])
 

@@ -22,6 +22,8 @@ from lagrangelab.numeric.model import compile_model
 from lagrangelab.numeric.puma_gravity import abbreviated_gravity
 from lagrangelab.systems import puma560
 
+pytestmark = pytest.mark.slow  # the PUMA 560: a cold derivation of tens of seconds
+
 RNG = np.random.default_rng(560)
 
 
