@@ -60,11 +60,21 @@ class RateLimiter:
         self._lock = threading.Lock()
         self._buckets: OrderedDict[tuple, tuple[float, float]] = OrderedDict()
 
+    def _buckets_of(self, ip: str, client: str, kind: str) -> tuple[tuple[tuple, float], ...]:
+        """The two buckets a request of ``kind`` draws on, with their capacities: the
+        client's own, and the looser one of its address."""
+        capacity = float(self.limit * self.factors.get(kind, 1))
+        return ((kind, ip, client), capacity), ((kind, ip), capacity * self.ip_factor)
+
+    def _refilled(self, key: tuple, capacity: float, now: float) -> float:
+        """The tokens in ``key``'s bucket at ``now`` (refilled at ``capacity / window``)."""
+        tokens, last = self._buckets.get(key, (capacity, now))
+        return min(capacity, tokens + (now - last) * capacity / self.window)
+
     def _take(self, key: tuple, capacity: float, now: float) -> float | None:
         """Take a token from ``key``'s bucket; None, or the seconds until one is there."""
         rate = capacity / self.window
-        tokens, last = self._buckets.get(key, (capacity, now))
-        tokens = min(capacity, tokens + (now - last) * rate)
+        tokens = self._refilled(key, capacity, now)
         if tokens < 1.0:
             self._buckets[key] = (tokens, now)
             self._buckets.move_to_end(key)
@@ -78,14 +88,13 @@ class RateLimiter:
     def hit(self, ip: str, client: str = "", kind: str = "check") -> float | None:
         """Count one request of ``kind`` by ``client`` at ``ip``: None if allowed, else the
         seconds to wait (for the ``Retry-After`` header)."""
-        capacity = float(self.limit * self.factors.get(kind, 1))
-        own, shared = (kind, ip, client), (kind, ip)
+        (own, capacity), (shared, shared_capacity) = self._buckets_of(ip, client, kind)
         with self._lock:
             now = self._clock()
             wait = self._take(own, capacity, now)
             if wait is not None:
                 return wait
-            wait = self._take(shared, capacity * self.ip_factor, now)
+            wait = self._take(shared, shared_capacity, now)
             if wait is not None:  # give the client's token back: it was not used
                 tokens, last = self._buckets[own]
                 self._buckets[own] = (tokens + 1.0, last)
@@ -94,18 +103,12 @@ class RateLimiter:
     def peek(self, ip: str, client: str = "", kind: str = "check") -> float | None:
         """Like :meth:`hit` without taking a token: None if a request would be allowed,
         else the seconds to wait."""
-        capacity = float(self.limit * self.factors.get(kind, 1))
         with self._lock:
             now = self._clock()
-            for key, cap in (
-                ((kind, ip, client), capacity),
-                ((kind, ip), capacity * self.ip_factor),
-            ):
-                rate = cap / self.window
-                have, last = self._buckets.get(key, (cap, now))
-                have = min(cap, have + (now - last) * rate)
+            for key, cap in self._buckets_of(ip, client, kind):
+                have = self._refilled(key, cap, now)
                 if have < 1.0:
-                    return (1.0 - have) / rate
+                    return (1.0 - have) / (cap / self.window)
         return None
 
     def charge(self, ip: str, client: str = "", kind: str = "check", tokens: float = 0.0) -> None:
@@ -120,16 +123,10 @@ class RateLimiter:
         """
         if not tokens > 0:
             return
-        capacity = float(self.limit * self.factors.get(kind, 1))
         with self._lock:
             now = self._clock()
-            for key, cap in (
-                ((kind, ip, client), capacity),
-                ((kind, ip), capacity * self.ip_factor),
-            ):
-                rate = cap / self.window
-                have, last = self._buckets.get(key, (cap, now))
-                have = min(cap, have + (now - last) * rate)
+            for key, cap in self._buckets_of(ip, client, kind):
+                have = self._refilled(key, cap, now)
                 self._buckets[key] = (max(-cap, have - tokens), now)
                 self._buckets.move_to_end(key)
 
