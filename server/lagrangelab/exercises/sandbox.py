@@ -112,11 +112,13 @@ FAILURES = {
 @dataclass(frozen=True)
 class Outcome:
     """How one job ended: ``kind`` is ``ok`` (``value`` is the reply) or one of
-    :data:`FAILURES`; ``seconds`` is the wall time of the exchange with the worker."""
+    :data:`FAILURES`; ``seconds`` is the wall time of the exchange with the worker;
+    ``limit`` says which limit ended a ``timeout``: ``"wall"`` or ``"cpu"``."""
 
     kind: str
     value: Any = None
     seconds: float = 0.0
+    limit: str = ""
 
 
 # --- the worker process ----------------------------------------------------------------------
@@ -585,8 +587,9 @@ class SandboxPool:
         code = slot.discard()  # SIGKILL if it still runs
         if self._closing:
             return Outcome("closed", seconds=seconds)
+        limit = "wall" if kind == "timeout" else ""
         if kind == "crash" and code == -signal.SIGXCPU:
-            kind = "timeout"  # RLIMIT_CPU: the CPU time ran out before the wall limit
+            kind, limit = "timeout", "cpu"  # RLIMIT_CPU: the CPU time ran out first
         log.warning(
             "sandbox: check worker %s stopped after %.2f s (%s, exit code %s); replacing it",
             pid,
@@ -595,7 +598,7 @@ class SandboxPool:
             code,
         )
         self._replace(slot, kind)
-        return Outcome(kind, seconds=seconds)
+        return Outcome(kind, seconds=seconds, limit=limit)
 
     def _replace(self, slot: _Slot, why: str) -> None:
         """Start the slot's next worker now, so it is warm for the next job."""
