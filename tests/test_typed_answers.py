@@ -5,9 +5,10 @@ as the prompt suggests (``r_dot``, ``theta_dot``, ``m2 g lc2 cos(q1 + q2)``) and
 Enter. Whatever the default input is, what they typed must be what is graded: this test
 types every ``tests:`` answer of every exercise of the course (found by the app's own
 lesson loader, no hand list) keystroke by keystroke into the default answer box, presses
-Enter, reads the verdict the page renders (correct / incorrect / invalid and the score)
-and compares it with ``POST /api/exercises/{id}/check`` for the same text. One page per
-lesson, reused for all its exercises.
+Enter, and checks two things: the page sent exactly the typed text, as text, to
+``POST /api/exercises/{id}/check``; and the verdict it renders (correct / incorrect /
+invalid and the score) is the API's answer to that request. One page per lesson, reused
+for all its exercises.
 
 The other tests here: a parse error is pointed at in what the student typed (quoted, the
 span selected in the field), never at a column of LaTeX they never see; the math editor is
@@ -20,7 +21,6 @@ from __future__ import annotations
 import json
 import re
 import time
-from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
@@ -106,36 +106,24 @@ def _rendered_verdict(box) -> tuple[str, float | None, str]:
     return status, score, feedback.inner_text()
 
 
-def _api_check(base_url: str, exercise_id: str, answer: str, student: str) -> dict:
-    """POST the check, waiting out a 429 (the API and the page share the rate limit)."""
-    for _ in range(30):
-        r = httpx.post(
-            f"{base_url}/api/exercises/{exercise_id}/check",
-            json={"answer": answer, "format": "text", "student": student},
-            timeout=60,
-        )
-        if r.status_code != 429:
-            assert r.status_code == 200, r.text
-            return r.json()
-        time.sleep(float(r.headers.get("Retry-After", "1")))
-    raise AssertionError(f"the check API kept answering 429 for {answer!r}")
-
-
-def _page_check(page, box, answer: str) -> tuple[dict, tuple[str, float | None, str]]:
-    """Type ``answer``, press Enter; what the page sent and the verdict it rendered."""
+def _page_check(page, box, answer: str) -> tuple[dict, dict, tuple[str, float | None, str]]:
+    """Type ``answer``, press Enter: what the page sent, what the API answered to that very
+    request, and the verdict the page rendered from it."""
     for _ in range(30):
         _type_into_default(page, box, answer)
-        with page.expect_request("**/api/exercises/*/check", timeout=30_000) as sent:
+        with page.expect_response("**/api/exercises/*/check", timeout=60_000) as answered:
             page.keyboard.press("Enter")
-        body = json.loads(sent.value.post_data or "{}")
+        response = answered.value
+        body = json.loads(response.request.post_data or "{}")
         page.wait_for_function(
             "el => !['checking', undefined, ''].includes(el.dataset.status)",
             arg=box.locator(".ex-feedback").element_handle(),
             timeout=60_000,
         )
         verdict = _rendered_verdict(box)
-        if verdict[0] != "error" or "Too many" not in verdict[2]:
-            return body, verdict
+        if response.status != 429:
+            assert response.status == 200, response.text()
+            return body, response.json(), verdict
         time.sleep(1.0)  # the rate limit of this machine's address: wait, try again
     raise AssertionError(f"the page kept being refused (429) for {answer!r}")
 
@@ -148,7 +136,6 @@ def test_every_test_answer_typed_into_the_default_input_grades_as_the_api(
 ) -> None:
     lesson = COURSE.lesson(slug)
     context, page, errors = _open(browser, f"{base_url}/lessons/{slug}")
-    api = ThreadPoolExecutor(max_workers=1)  # the API's verdicts, while the page types
     rows = []
     try:
         for exercise in lesson.exercises:
@@ -162,14 +149,13 @@ def test_every_test_answer_typed_into_the_default_input_grades_as_the_api(
             box = page.locator(f".exercise[data-exercise='{exercise.id}']")
             box.scroll_into_view_if_needed()
             for t in exercise.tests:
-                student = f"api {exercise.id}"[:100]
-                expected = api.submit(_api_check, base_url, exercise.id, t.answer, student)
-                rows.append((exercise.id, t.answer, _page_check(page, box, t.answer), expected))
+                rows.append((exercise.id, t.answer, _page_check(page, box, t.answer)))
         mismatches: list[str] = []
-        for exercise_id, answer, (body, (status, score, text)), expected in rows:
-            reply = expected.result()
+        for exercise_id, answer, (body, reply, (status, score, text)) in rows:
             problems = []
-            if body.get("answer") != answer:
+            # what the API graded is the text as typed, read as text: then its reply to the
+            # page's own request is the API's verdict on what the student typed
+            if (body.get("answer"), body.get("format")) != (answer, "text"):
                 problems.append(f"the page sent {body.get('answer')!r} ({body.get('format')})")
             if status != reply["status"]:
                 problems.append(f"the page says {status} ({text!r}), the API {reply['status']}")
@@ -185,7 +171,6 @@ def test_every_test_answer_typed_into_the_default_input_grades_as_the_api(
         )
         assert errors == [], errors
     finally:
-        api.shutdown(cancel_futures=True)
         context.close()
 
 
