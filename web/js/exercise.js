@@ -391,12 +391,16 @@ export function mountExercise(box, exercise, { number, onProgress }) {
   }
 
   function clearMark() {
+    // called on every keystroke: touch the DOM only when there is a mark to clear (a
+    // needless change makes the next read of the box's scroll lay out the whole page)
+    if (!marked) return;
     marked = null;
     underlay.replaceChildren();
     fieldSlot.classList.remove("has-mark");
   }
 
   function syncUnderlay() {
+    if (!marked) return; // the underlay only draws a mark
     underlay.style.transform = `translateX(${-textBox.scrollLeft}px)`;
   }
   textBox.addEventListener("scroll", syncUnderlay);
