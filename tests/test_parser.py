@@ -13,7 +13,7 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagrangelab.exercises.parser import (
+from lagrangelab.mathtext import (
     MAX_EXPONENT,
     MAX_LENGTH,
     MAX_NUMBER_DIGITS,
@@ -214,7 +214,7 @@ def test_tiny_inputs_with_huge_numbers_are_refused_before_the_number_is_built():
     results = in_a_child(
         f"""
         import json, sympy as sp
-        from lagrangelab.exercises.parser import Parser, ParseError
+        from lagrangelab.mathtext import Parser, ParseError
         p = Parser({{"q1": sp.Symbol("q1")}})
         out = []
         for text in {[t for t, _ in TINY_BUT_HUGE]!r}:

@@ -41,7 +41,7 @@ import lagrangelab as ll
 from lagrangelab.content.lessons import _Expressions, read_source
 from lagrangelab.content.system_yaml import LESSONS
 from lagrangelab.exercises.checker import Checker
-from lagrangelab.exercises.parser import ParseError, Parser
+from lagrangelab.mathtext import ParseError, Parser
 
 ROOT = Path(__file__).resolve().parents[1]
 SEEDS = Path(os.environ.get("LAGRANGELAB_SEEDS") or ROOT.parent / "shared" / "seeds")

@@ -58,7 +58,7 @@ from mdit_py_plugins.dollarmath import dollarmath_plugin
 
 from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
-from ..exercises.parser import ParseError, Parser
+from ..mathtext import ParseError, Parser
 from ..mechanics.lagrange import Derivation
 from ..mechanics.spec import SystemSpec
 from . import mathcheck

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
-from .parser import ParseError, Parser
+from ..mathtext import ParseError, Parser
 
 __all__ = ["Checker", "FeedbackRule", "Verdict", "significant_figures"]
 

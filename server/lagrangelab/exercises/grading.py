@@ -35,8 +35,8 @@ from typing import Any
 
 import sympy as sp
 
+from ..mathtext import ParseError, Parser
 from .checker import Checker, FeedbackRule
-from .parser import ParseError, Parser
 
 __all__ = [
     "AuthoringJob",

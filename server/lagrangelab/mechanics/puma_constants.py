@@ -53,6 +53,7 @@ from typing import Any
 
 import sympy as sp
 
+from ..mathtext import ParseError, Parser
 from . import cache as disk_cache
 from .kinematics import Chain, Link, ModifiedDH, link_frames
 from .lagrange import Derivation
@@ -791,8 +792,6 @@ def _drivers(expr: sp.Expr, engine: Mapping, akb: Mapping) -> list[tuple[str, fl
 
 def _formula_check(name: str, derived_akb: float, values: Mapping[str, float]):
     """The printed formula with AKB's data, and a one-symbol change that fixes it."""
-    from ..exercises.parser import ParseError, Parser
-
     text = _FORMULAS.get(name)
     if text is None:
         return None, None, None

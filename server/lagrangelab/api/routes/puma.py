@@ -27,7 +27,7 @@ import sympy as sp
 from fastapi import APIRouter, HTTPException
 from pydantic import BaseModel, ConfigDict, Field
 
-from ...exercises.parser import ParseError, Parser
+from ...mathtext import ParseError, Parser
 from ...mechanics import derive
 from ...mechanics.puma_constants import (
     LATEX,

@@ -1,5 +1,9 @@
 """The safe math parser: student answers and lesson expressions → sympy, without ``eval``.
 
+A leaf of the package (it imports sympy and the standard library only): the exercises
+read student answers with it, the symbolic core and the YAML systems read lesson
+expressions with it, and neither has to import the other to do so.
+
 ``sympify``, ``parse_expr`` and every sympy function that accepts a string run Python code
 (``parse_expr`` with an empty ``global_dict`` still reaches ``os``), and sympy's default
 names collide with physics (``I`` is the imaginary unit, ``E``, ``S``, ``N``, ``Q``,
@@ -39,7 +43,7 @@ l1*m2*cos(q2)/2
 >>> p.parse("I")
 Traceback (most recent call last):
 ...
-lagrangelab.exercises.parser.ParseError: unknown name 'I' at column 1; allowed: l1, lc2, m2, q2, pi
+lagrangelab.mathtext.ParseError: unknown name 'I' at column 1; allowed: l1, lc2, m2, q2, pi
 """
 
 from __future__ import annotations
