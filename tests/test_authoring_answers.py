@@ -13,9 +13,9 @@ import pytest
 import sympy as sp
 
 from lagrangelab.content.lessons import Course
-from lagrangelab.content.system_yaml import ContentError
 from lagrangelab.exercises.checker import Checker, significant_figures
 from lagrangelab.exercises.grading import grade
+from lagrangelab.systems.yaml_loader import ContentError
 
 OMEGA = math.sqrt(9.81 * (2 - math.sqrt(2)))  # 2.39737…
 

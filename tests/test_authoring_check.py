@@ -18,7 +18,7 @@ from lagrangelab.app import Settings, create_app
 from lagrangelab.cli import main
 from lagrangelab.content import mathcheck
 from lagrangelab.content.lessons import Course
-from lagrangelab.content.system_yaml import ContentError
+from lagrangelab.systems.yaml_loader import ContentError
 
 LESSON = """\
 ---
@@ -193,9 +193,9 @@ CAMERA = SYSTEM + "camera: {position: [0, -3, 1], look_at: [0, 0, 0.5], fov: 40}
 
 
 def test_a_declared_camera_is_carried_to_the_scene(tmp_path):
-    from lagrangelab.content.system_yaml import load_system_yaml
     from lagrangelab.mechanics import derive
     from lagrangelab.scenes.description import describe
+    from lagrangelab.systems.yaml_loader import load_system_yaml
 
     spec = load_system_yaml(write(tmp_path, "slider.yaml", CAMERA))
     assert spec.camera is not None
@@ -222,7 +222,7 @@ def test_a_declared_camera_is_carried_to_the_scene(tmp_path):
     ],
 )
 def test_a_bad_camera_names_its_line(tmp_path, camera, message):
-    from lagrangelab.content.system_yaml import load_system_yaml
+    from lagrangelab.systems.yaml_loader import load_system_yaml
 
     with pytest.raises(ContentError) as err:
         load_system_yaml(write(tmp_path, "slider.yaml", SYSTEM + camera + "\n"))

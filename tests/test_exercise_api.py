@@ -20,8 +20,8 @@ from fastapi.testclient import TestClient
 
 from lagrangelab.app import Settings, create_app
 from lagrangelab.content.lessons import Course, UnknownExercise
-from lagrangelab.content.system_yaml import ContentError
 from lagrangelab.exercises.grading import GradeJob
+from lagrangelab.systems.yaml_loader import ContentError
 
 TOKEN = "s3cret-token"
 

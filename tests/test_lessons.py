@@ -16,9 +16,9 @@ import lagrangelab as ll
 from lagrangelab.app import Settings, create_app
 from lagrangelab.cli import main
 from lagrangelab.content.lessons import Course, UnknownExercise, UnknownLesson
-from lagrangelab.content.system_yaml import LESSONS, ContentError
 from lagrangelab.exercises.grading import grade
 from lagrangelab.numeric.simulate import simulate
+from lagrangelab.systems.yaml_loader import LESSONS, ContentError
 
 GOOD = """\
 ---

@@ -39,9 +39,9 @@ import sympy as sp
 
 import lagrangelab as ll
 from lagrangelab.content.lessons import _Expressions, read_source
-from lagrangelab.content.system_yaml import LESSONS
 from lagrangelab.exercises.checker import Checker
 from lagrangelab.mathtext import ParseError, Parser
+from lagrangelab.systems.yaml_loader import LESSONS
 
 ROOT = Path(__file__).resolve().parents[1]
 SEEDS = Path(os.environ.get("LAGRANGELAB_SEEDS") or ROOT.parent / "shared" / "seeds")
@@ -600,7 +600,7 @@ expect: agrees
 
 def test_a_quote_is_kept_with_its_comparison_and_must_be_text(tmp_path):
     from lagrangelab.content.lessons import Course
-    from lagrangelab.content.system_yaml import ContentError
+    from lagrangelab.systems.yaml_loader import ContentError
 
     f = tmp_path / "01-pendulum.md"
     f.write_text(LESSON.replace("QUOTE", "'V = mgl \\cos \\theta'"), encoding="utf-8")

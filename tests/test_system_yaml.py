@@ -7,8 +7,8 @@ import pytest
 import sympy as sp
 
 import lagrangelab as ll
-from lagrangelab.content.system_yaml import EXAMPLES, ContentError, load_system_yaml
 from lagrangelab.numeric.simulate import simulate
+from lagrangelab.systems.yaml_loader import EXAMPLES, ContentError, load_system_yaml
 
 
 def test_spring_pendulum_equations_of_motion():

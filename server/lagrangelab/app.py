@@ -376,7 +376,7 @@ def _warm_lessons(app: FastAPI, stop: threading.Event) -> None:
     does not wait and ``GET /api/lessons`` lists the lessons broken beyond their front
     matter too. A broken lesson is logged and kept with its error."""
     from .api.routes.lessons import course_of
-    from .content.system_yaml import ContentError
+    from .systems.yaml_loader import ContentError
 
     course = course_of(app)
     for row in course.summaries():

@@ -30,12 +30,12 @@ from typing import TextIO
 
 import sympy as sp
 
-from .content.system_yaml import ContentError, lessons_root
 from .export import derivation_to_dict
 from .mechanics import Derivation, derive
 from .mechanics.simplify import is_small
 from .mechanics.steps import LATEX_OPS
 from .systems import SYSTEM_IDS, UnknownSystem, load_system
+from .systems.yaml_loader import ContentError, lessons_root
 
 __all__ = ["Progress", "main"]
 

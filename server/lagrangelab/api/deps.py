@@ -26,10 +26,10 @@ from typing import Annotated, Any
 from fastapi import Depends, HTTPException, Request
 from starlette.requests import HTTPConnection
 
-from ..content.system_yaml import ContentError
 from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
 from ..systems import SYSTEM_IDS, UnknownSystem, content_systems, load_system
+from ..systems.yaml_loader import ContentError
 from .guards import browser_id
 from .ratelimit import RateLimiter, retry_after
 

@@ -31,8 +31,8 @@ LaTeX label), ``{widget}`` (an interactive widget of :data:`WIDGETS`), ``{try}``
 ``{note}`` (callouts). Every expression goes through the
 safe parser; ``derivation.<result>[i][j]`` names a result of the engine (0-based), so an
 expected answer can never drift from what the engine derives. Mistakes raise
-:class:`~.system_yaml.ContentError` with ``file:line``; :class:`Course` keeps a broken
-lesson listed with its error while the others work. See ``docs/authoring.md``.
+:class:`~lagrangelab.systems.yaml_loader.ContentError` with ``file:line``; :class:`Course`
+keeps a broken lesson listed with its error while the others work. See ``docs/authoring.md``.
 
 >>> course = Course(LESSONS)
 >>> "planar-elbow" in [s["slug"] for s in course.summaries()]
@@ -59,18 +59,23 @@ from mdit_py_plugins.dollarmath import dollarmath_plugin
 from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
 from ..mathtext import ParseError, Parser
+from ..mechanics import derive
 from ..mechanics.lagrange import Derivation
 from ..mechanics.spec import SystemSpec
-from . import mathcheck
-from .system_yaml import (
+from ..simulation.start import start_problems
+from ..systems import UnknownSystem, load_system
+from ..systems.yaml_loader import (
     LESSONS,
     ContentError,
     _LineLoader,
+    find_system_files,
     lessons_root,
     load_system_yaml,
     relative,
+    yaml_id,
     yaml_problem,
 )
+from . import mathcheck
 
 __all__ = [
     "LESSONS",
@@ -1012,30 +1017,6 @@ def build_lesson(source: _Source, spec_of: Callable[[str], SystemSpec], derive_f
     return Lesson(slug, str(path), clean, body, tuple(exercises), tuple(comparisons))
 
 
-def _yaml_id(path: Path) -> str | None:
-    """The top-level ``id:`` of a YAML file, read without parsing it."""
-    try:
-        for line in path.read_text(encoding="utf-8").splitlines():
-            if line.startswith("id:"):
-                return line.split(":", 1)[1].strip().strip("'\"") or None
-    except (OSError, UnicodeDecodeError):
-        return None
-    return None
-
-
-def yaml_systems(folder: Path) -> list[Path]:
-    """YAML files under ``folder`` that define a system (a top-level ``coordinates:``)."""
-    out = []
-    for f in sorted(folder.rglob("*.yaml")):
-        try:
-            text = f.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError):
-            continue
-        if re.search(r"^coordinates:", text, re.M):
-            out.append(f)
-    return out
-
-
 # --- the course ---------------------------------------------------------------------------
 class _Reported(list):
     """A list of errors that tells ``on_error`` about each one as it is added."""
@@ -1055,8 +1036,6 @@ class _Reported(list):
 
 
 def _default_spec_of(system_id: str) -> SystemSpec:
-    from ..systems import UnknownSystem, load_system
-
     try:
         return load_system(system_id)
     except UnknownSystem as exc:
@@ -1064,8 +1043,6 @@ def _default_spec_of(system_id: str) -> SystemSpec:
 
 
 def _default_derive(spec: SystemSpec) -> Derivation:
-    from ..mechanics import derive
-
     return derive(spec)
 
 
@@ -1106,7 +1083,7 @@ class Course:
     def system_files(self) -> list[Path]:
         """The YAML system files under the course folder (``lessons check`` validates them)."""
         folder = self.root.parent if self.root.is_file() else self.root
-        return yaml_systems(folder) if folder.is_dir() else []
+        return find_system_files(folder) if folder.is_dir() else []
 
     def spec_of(self, system_id: str) -> SystemSpec:
         """A system by id: built-in, under the default lessons folder, or in this course."""
@@ -1114,7 +1091,7 @@ class Course:
             return self._spec_of(system_id)
         except KeyError:
             for f in self.system_files():
-                if _yaml_id(f) == system_id:
+                if yaml_id(f) == system_id:
                     return self._system(f)
             raise
 
@@ -1376,26 +1353,13 @@ class Course:
         return out
 
     def _check_state(self, lesson: Lesson) -> list[str]:
-        """The initial state and input against the compiled model (the session's rules)."""
-        from ..numeric.inputs import InputError, make_input
-        from ..numeric.model import compile_model
-
+        """The initial state and input against the rules of a live session."""
         meta, path = lesson.meta, Path(lesson.path)
         name = relative(path, self.root)
         src = self._sources[path][1]
         raw = src.meta if isinstance(src, _Source) else {}
-        spec = self.spec_of(meta["system"])
-        model = compile_model(self.derive_fn(spec))
-        errors = []
-        qd0 = meta.get("qd0")
-        if qd0 is not None and len(qd0) != model.n:
-            errors.append(
-                f"{name}:{_line(raw, 'qd0')}: 'qd0' has {len(qd0)} entries; {spec.id} has {model.n}"
-            )
-        if meta.get("input"):
-            params = {**spec.defaults(), **(meta.get("params") or {})}
-            try:
-                make_input(model, meta["input"], params)
-            except InputError as exc:
-                errors.append(f"{name}:{_line(raw, 'input')}: input.{exc.field}: {exc}")
-        return errors
+        der = self.derive_fn(self.spec_of(meta["system"]))
+        problems = start_problems(
+            der, qd0=meta.get("qd0"), input=meta.get("input"), params=meta.get("params")
+        )
+        return [f"{name}:{_line(raw, key)}: {message}" for key, message in problems]

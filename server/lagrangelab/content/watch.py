@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from .system_yaml import relative
+from ..systems.yaml_loader import relative
 
 __all__ = ["ContentWatch"]
 

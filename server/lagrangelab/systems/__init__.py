@@ -19,6 +19,7 @@ from functools import cache
 from pathlib import Path
 
 from ..mechanics.spec import SystemSpec
+from .yaml_loader import find_system_files, lessons_root, load_system_yaml, yaml_id
 
 __all__ = ["SYSTEM_IDS", "UnknownSystem", "list_systems", "load_system"]
 
@@ -66,9 +67,6 @@ def content_systems() -> dict[str, str]:
     while every file's mtime and size are the same). A file whose id cannot be read is
     skipped here (``lagrangelab lessons check`` reports it); the built-in ids always win.
     """
-    from ..content.lessons import _yaml_id, yaml_systems
-    from ..content.system_yaml import lessons_root
-
     global _listing
     root = lessons_root()
     files = sorted(root.rglob("*.yaml")) if root.is_dir() else []
@@ -77,8 +75,8 @@ def content_systems() -> dict[str, str]:
         if _listing is not None and _listing[0] == key:
             return dict(_listing[1])
     out: dict[str, str] = {}
-    for f in yaml_systems(root) if root.is_dir() else ():
-        sid = _yaml_id(f)
+    for f in find_system_files(root) if root.is_dir() else ():
+        sid = yaml_id(f)
         if sid and sid not in SYSTEM_IDS:
             out.setdefault(sid, str(f))
     with _lock:
@@ -98,15 +96,13 @@ def load_system(system_id: str) -> SystemSpec:
     The same object is returned while the file is unchanged (routes compare specs by
     identity). A YAML system with a mistake — including one the engine cannot derive,
     such as a kinetic energy that is not a quadratic form in the rates — raises
-    :class:`~lagrangelab.content.system_yaml.ContentError` naming its file and line.
+    :class:`~lagrangelab.systems.yaml_loader.ContentError` naming its file and line.
     """
     if system_id in SYSTEM_IDS:
         return _builtin(system_id)
     path = content_systems().get(system_id)
     if path is None:
         raise UnknownSystem(system_id)
-    from ..content.system_yaml import load_system_yaml
-
     stamp = _stamp(path)
     with _lock:
         hit = _loaded.get(path)

@@ -24,9 +24,9 @@ from collections.abc import AsyncIterator
 from fastapi import APIRouter, HTTPException, Request
 from fastapi.responses import StreamingResponse
 
-from ...content.lessons import Course, _yaml_id
-from ...content.system_yaml import relative
+from ...content.lessons import Course
 from ...content.watch import ContentWatch
+from ...systems.yaml_loader import relative, yaml_id
 from .lessons import course_of
 
 __all__ = ["POLL", "affected", "router"]
@@ -46,7 +46,7 @@ def affected(course: Course, files: list[str]) -> dict[str, list[str]]:
         {
             sid
             for f in files
-            if f.endswith((".yaml", ".yml")) and (sid := _yaml_id(base / f)) is not None
+            if f.endswith((".yaml", ".yml")) and (sid := yaml_id(base / f)) is not None
         }
     )
     lessons = {slug for path, _src, slug in course._index() if relative(path, course.root) in files}

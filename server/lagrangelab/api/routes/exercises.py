@@ -49,10 +49,10 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 from starlette.concurrency import run_in_threadpool
 
 from ...content.lessons import Course, UnknownExercise, feedback_html
-from ...content.system_yaml import ContentError
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
 from ...exercises.sandbox import SandboxPool
+from ...systems.yaml_loader import ContentError
 from ..deps import client_of
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas import ErrorOut, real

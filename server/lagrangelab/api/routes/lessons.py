@@ -14,7 +14,7 @@ from pydantic import BaseModel, Field
 from starlette.concurrency import run_in_threadpool
 
 from ...content.lessons import Course, UnknownLesson
-from ...content.system_yaml import ContentError
+from ...systems.yaml_loader import ContentError
 from ..schemas import ErrorOut
 
 router = APIRouter(prefix="/lessons", tags=["lessons"])

@@ -38,7 +38,15 @@ from ..mechanics.spec import (
     Visual,
 )
 
-__all__ = ["EXAMPLES", "LESSONS", "ContentError", "lessons_root", "load_system_yaml"]
+__all__ = [
+    "EXAMPLES",
+    "LESSONS",
+    "ContentError",
+    "find_system_files",
+    "lessons_root",
+    "load_system_yaml",
+    "yaml_id",
+]
 
 LESSONS = Path(__file__).resolve().parents[3] / "lessons"
 EXAMPLES = LESSONS / "systems"
@@ -475,3 +483,28 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         )
     except SpecError as exc:
         raise ContentError(path, _line(data), str(exc)) from None
+
+
+# --- finding the systems of a folder ------------------------------------------------------
+def yaml_id(path: Path) -> str | None:
+    """The top-level ``id:`` of a YAML file, read without parsing it."""
+    try:
+        for line in path.read_text(encoding="utf-8").splitlines():
+            if line.startswith("id:"):
+                return line.split(":", 1)[1].strip().strip("'\"") or None
+    except (OSError, UnicodeDecodeError):
+        return None
+    return None
+
+
+def find_system_files(folder: Path) -> list[Path]:
+    """YAML files under ``folder`` that define a system (a top-level ``coordinates:``)."""
+    out = []
+    for f in sorted(folder.rglob("*.yaml")):
+        try:
+            text = f.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):
+            continue
+        if re.search(r"^coordinates:", text, re.M):
+            out.append(f)
+    return out
