@@ -120,6 +120,27 @@ def test_large_fields_load_lazily_and_equal_the_original(tmp_cache):
     assert type(plain) is type(first) and plain.mass_matrix == first.mass_matrix
 
 
+def test_a_stored_derivation_is_of_the_class_it_was_built_as(tmp_cache):
+    """No class made at run time (it was a ``LazyDerivation`` subclass that found its base
+    through ``__mro__``): the loaded object is a plain Derivation with the built one's fields,
+    and ``dataclasses.replace`` gives a new one without touching it."""
+    import dataclasses
+
+    from lagrangelab.mechanics.results import Derivation
+
+    spec = ll.load_system("mls_3link")
+    first = ll.derive(spec)
+    again = ll.derive(spec)
+    assert again.__dict__["_lazy_blobs"]  # loaded from the entry, large fields pickled
+    assert type(again) is type(first) is Derivation
+    assert type(again).__mro__ == (Derivation, object)
+    assert again.mass_matrix == first.mass_matrix and again.checks == first.checks
+    edited = dataclasses.replace(again, steps=())
+    assert edited.steps == () and again.steps == first.steps
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        again.steps = ()  # type: ignore[misc]
+
+
 def test_corrupt_lazy_field_is_detected_and_rebuilt(tmp_cache):
     spec = ll.load_system("mls_3link")
     ll.derive(spec)

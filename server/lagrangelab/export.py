@@ -43,8 +43,7 @@ import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
 from .mechanics import cache as disk_cache
-from .mechanics.lagrange import Derivation
-from .mechanics.regressor import RegressorResult
+from .mechanics.results import Derivation, RegressorResult
 from .mechanics.spec import SystemSpec
 from .mechanics.steps import count_ops_fast, latex_of
 

@@ -60,7 +60,8 @@ from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
 from ..mathtext import ParseError, Parser
 from ..mechanics import derive
-from ..mechanics.lagrange import Derivation
+from ..mechanics.cache import cache_path
+from ..mechanics.results import Derivation
 from ..mechanics.spec import SystemSpec
 from ..simulation.start import start_problems
 from ..systems import UnknownSystem, load_system
@@ -1243,8 +1244,6 @@ class Course:
         function (tests). Such lessons are built when the course is listed."""
         if self.derive_fn is not _default_derive:
             return True
-        from ..mechanics.cache import cache_path
-
         try:
             return cache_path(self.spec_of(str(src.meta.get("system")))).exists()
         except (ContentError, KeyError, ValueError, OSError):

@@ -1,6 +1,7 @@
 """Symbolic core (sympy only): specs, kinematics, the Lagrangian derivation, properties."""
 
-from .lagrange import Check, Derivation, Step, derive, derive_uncached
+from .lagrange import derive, derive_uncached
+from .results import Check, Derivation, Step
 from .spec import (
     Body,
     Coordinate,

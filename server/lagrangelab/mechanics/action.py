@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from .lagrange import Derivation
+from .results import Derivation
 
 __all__ = ["ActionTerms", "action_terms", "perturbation_symbols", "second_variation_integrand"]
 

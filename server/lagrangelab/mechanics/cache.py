@@ -57,6 +57,7 @@ from typing import TypeVar
 import numpy
 import sympy
 
+from .results import Derivation, FreeBodyDerivation
 from .spec import SystemSpec
 
 log = logging.getLogger(__name__)
@@ -464,55 +465,20 @@ def _derivation_key(spec: SystemSpec) -> tuple[str, str]:
     return (spec.id, spec.fingerprint())
 
 
-# Fields larger than this are stored as separate pickles and unpickled on first use:
-# rebuilding the PUMA 560's Christoffel symbols and C from a pickle takes ~0.5 s, and
-# most users of a cached derivation (the API's JSON, a compiled model) need a few fields.
+# Fields larger than this are stored as separate pickles and unpickled on first use
+# (Derivation.from_stored): rebuilding the PUMA 560's Christoffel symbols and C from a
+# pickle takes ~0.5 s, and most users of a cached derivation (the API's JSON, a compiled
+# model) need a few fields.
 LAZY_BYTES = 4096
 
 
-class _LazyFields:
-    """Mixin: dataclass fields missing from ``__dict__`` are unpickled on first access."""
-
-    def __getattr__(self, name: str):
-        blobs = self.__dict__.get("_lazy_blobs")
-        if blobs is None or name not in blobs:
-            raise AttributeError(name)
-        value = pickle.loads(blobs[name])  # bytes of an authenticated entry
-        object.__setattr__(self, name, value)
-        return value
-
-    def __reduce__(self):  # pickle as the plain class, every field materialized
-        base = type(self).__mro__[2]
-        values = {f.name: getattr(self, f.name) for f in dataclasses.fields(base)}
-        return (_rebuild, (base, values))
+# the classes an entry may name (an authenticated entry still never picks any other class)
+_STORED_CLASSES: dict[str, type[Derivation]] = {
+    c.__qualname__: c for c in (Derivation, FreeBodyDerivation)
+}
 
 
-def _rebuild(cls, values: dict):
-    obj = object.__new__(cls)
-    for k, v in values.items():
-        object.__setattr__(obj, k, v)
-    return obj
-
-
-_LAZY_CLASSES: dict[type, type] = {}
-
-
-def _lazy_class(cls: type) -> type:
-    lazy = _LAZY_CLASSES.get(cls)
-    if lazy is None:
-        lazy = type(f"Lazy{cls.__name__}", (_LazyFields, cls), {"__module__": __name__})
-        _LAZY_CLASSES[cls] = lazy
-    return lazy
-
-
-def _allowed_classes() -> dict[str, type]:
-    from .free_body import FreeBodyDerivation
-    from .lagrange import Derivation
-
-    return {c.__qualname__: c for c in (Derivation, FreeBodyDerivation)}
-
-
-def _dump_derivation(der) -> bytes:
+def _dump_derivation(der: Derivation) -> bytes:
     eager, lazy = {}, {}
     for f in dataclasses.fields(der):
         if f.name == "spec":
@@ -526,22 +492,14 @@ def _dump_derivation(der) -> bytes:
     return pickle.dumps(outer, protocol=pickle.HIGHEST_PROTOCOL)
 
 
-def _load_derivation(payload: bytes, spec: SystemSpec):
+def _load_derivation(payload: bytes, spec: SystemSpec) -> Derivation:
     """The derivation of ``spec`` from an authenticated entry, big fields still pickled."""
     outer = pickle.loads(payload)
-    cls = _allowed_classes()[outer["class"]]
-    names = {f.name for f in dataclasses.fields(cls)}
-    if set(outer["eager"]) | set(outer["lazy"]) | {"spec"} != names:
-        raise ValueError("the entry's fields do not match this version")
-    der = object.__new__(_lazy_class(cls))
-    object.__setattr__(der, "spec", spec)
-    for k, v in outer["eager"].items():
-        object.__setattr__(der, k, v)
-    object.__setattr__(der, "_lazy_blobs", dict(outer["lazy"]))
-    return der
+    cls = _STORED_CLASSES[outer["class"]]
+    return cls.from_stored(spec, outer["eager"], outer["lazy"])
 
 
-def load_or_derive(spec: SystemSpec, build: Callable[[], object]):
+def load_or_derive(spec: SystemSpec, build: Callable[[], Derivation]) -> Derivation:
     """Return the cached derivation of ``spec`` or build it and store it.
 
     Concurrent calls for the same spec in one process build it once.

@@ -50,15 +50,15 @@ from __future__ import annotations
 
 import random
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import replace
 
 import sympy as sp
 from sympy.polys.domains import QQ
 from sympy.polys.orderings import lex
 from sympy.polys.rings import ring
 
-from .lagrange import Check, Derivation, Step
-from .regressor import BaseParameters, RegressorResult, regressor
+from .regressor import regressor
+from .results import BaseParameters, Check, FreeBodyDerivation, RegressorResult, Step
 from .spec import SpecError, SystemSpec
 from .steps import latex_of
 
@@ -141,24 +141,6 @@ def quaternion_product(a: Sequence, b: Sequence) -> list:
         a0 * b2 + b0 * a2 + a3 * b1 - a1 * b3,
         a0 * b3 + b0 * a3 + a1 * b2 - a2 * b1,
     ]
-
-
-@dataclass(frozen=True)
-class FreeBodyDerivation(Derivation):
-    """A :class:`~.lagrange.Derivation` whose velocities are the body twist ``ξ``.
-
-    ``q`` are the 7 pose coordinates, but ``D``, ``C``, ``g`` act on ``ξ = (v_b, ω_b)``: so
-    ``q_dot`` / ``q_ddot`` are ``ξ`` / ``ξ̇`` here, and ``equations`` is ``D ξ̇ + C ξ + g``.
-    The pose rates ``q̇(q, ξ)`` are in ``body_form["pose_rate"]``.
-    """
-
-    @property
-    def q_dot(self) -> tuple[sp.Symbol, ...]:
-        return tuple(self.body_form["body_velocity"])
-
-    @property
-    def q_ddot(self) -> tuple[sp.Symbol, ...]:
-        return tuple(self.body_form["body_acceleration"])
 
 
 # --- polynomials on |𝐪| = 1 ------------------------------------------------------------
@@ -477,7 +459,7 @@ def derive_free_body(spec: SystemSpec) -> FreeBodyDerivation:
         steps=(),
         body_form=body_form,
     )
-    object.__setattr__(der, "steps", _steps(der))
+    der = replace(der, steps=_steps(der))  # the steps quote the results
     return der
 
 

@@ -31,16 +31,20 @@ True
 from __future__ import annotations
 
 import logging
-import random
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import replace
 
 import sympy as sp
 
+from .cache import load_or_derive
+from .free_body import derive_free_body
 from .kinematics import Chain, mass_matrix_body_jacobians
-from .regressor import BaseParameters, RegressorResult, base_parameters, regressor, regressor_for
-from .simplify import collect_by, is_small, tidy
+from .properties import run_checks
+from .regressor import base_parameters, regressor, regressor_for
+from .results import Check, Derivation, Step
+from .simplify import collect_by, expands_small, tidy
 from .spec import Body, SpecError, SystemSpec
+from .steps import build_steps
 
 log = logging.getLogger(__name__)
 
@@ -50,84 +54,10 @@ Progress = Callable[[str, float], None]
 """``progress(stage, fraction)`` — called as the derivation advances (0 … 1)."""
 
 
-@dataclass(frozen=True)
-class Step:
-    """One step of the derivation as the lesson shows it."""
-
-    id: str
-    title: str
-    latex: str
-    text: str
-
-
-@dataclass(frozen=True)
-class Check:
-    """The outcome of one property check, and how it was established."""
-
-    name: str
-    ok: bool
-    method: str
-    detail: str = ""
-
-
-@dataclass(frozen=True)
-class Derivation:
-    """Immutable result of :func:`derive`. Matrices are sympy ``ImmutableMatrix``.
-
-    ``christoffel[i][j][k]`` is Spong's ``c_ijk``; ``christoffel_mls[i][j][k]`` is MLS's
-    ``Γ_ijk``; both 0-based.
-    """
-
-    spec: SystemSpec
-    kinetic_energy: sp.Expr
-    potential_energy: sp.Expr
-    lagrangian: sp.Expr
-    dL_dqdot: sp.ImmutableMatrix
-    ddt_dL_dqdot: sp.ImmutableMatrix
-    dL_dq: sp.ImmutableMatrix
-    generalized_forces: sp.ImmutableMatrix
-    mass_matrix: sp.ImmutableMatrix
-    christoffel: tuple
-    christoffel_mls: tuple
-    coriolis_matrix: sp.ImmutableMatrix
-    gravity: sp.ImmutableMatrix
-    input_matrix: sp.ImmutableMatrix
-    regressor: RegressorResult | None
-    regressor_forms: tuple[RegressorResult, ...]
-    base: BaseParameters | None
-    checks: dict
-    steps: tuple[Step, ...]
-    body_form: dict = field(default_factory=dict, compare=False)
-
-    @property
-    def q(self):
-        return self.spec.q
-
-    @property
-    def q_dot(self):
-        return self.spec.q_dot
-
-    @property
-    def q_ddot(self):
-        return self.spec.q_ddot
-
-    @property
-    def equations(self) -> sp.ImmutableMatrix:
-        """Left-hand side ``D q̈ + C q̇ + g`` of ``… = τ`` (Spong 6.3.12)."""
-        qdd = sp.Matrix(self.q_ddot)
-        qd = sp.Matrix(self.q_dot)
-        return sp.ImmutableMatrix(self.mass_matrix * qdd + self.coriolis_matrix * qd + self.gravity)
-
-    @property
-    def small(self) -> bool:
-        return all(_expands_small(e) for e in self.mass_matrix)
-
-
 # ---------------------------------------------------------------------------------------
 def derive(spec: SystemSpec, *, cache: bool = True, progress: Progress | None = None) -> Derivation:
     """Derive the equations of motion of ``spec``; cached on disk by a hash of the spec."""
     if spec.kind == "free_body":
-        from .free_body import derive_free_body
 
         def build() -> Derivation:
             if progress is not None:
@@ -142,8 +72,6 @@ def derive(spec: SystemSpec, *, cache: bool = True, progress: Progress | None = 
             return derive_uncached(spec, progress=progress)
 
     if cache:
-        from .cache import load_or_derive
-
         return load_or_derive(spec, build)
     return build()
 
@@ -224,30 +152,6 @@ def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
     return D
 
 
-SMALL_TERMS = 400
-"""Most terms ``expand`` may produce in an entry of D for the small (tidied) path."""
-
-
-def _expanded_terms(e: sp.Basic) -> int:
-    """An upper bound on the number of terms of ``expand(e)``: sums add, products multiply."""
-    if e.is_Add:
-        return sum(_expanded_terms(a) for a in e.args)
-    if e.is_Mul:
-        out = 1
-        for a in e.args:
-            out *= _expanded_terms(a)
-        return out
-    if e.is_Pow and e.exp.is_Integer and e.exp > 0:
-        return _expanded_terms(e.base) ** int(e.exp)
-    return 1
-
-
-def _expands_small(e: sp.Basic) -> bool:
-    """Small to print *and* to expand: a compact D of a 6-link arm (short products of sums,
-    MLS 4.19) counts few operations but expands to thousands of terms."""
-    return _expanded_terms(e) <= SMALL_TERMS and is_small(e)
-
-
 def _energies(spec: SystemSpec):
     q, qd = spec.q, sp.Matrix(spec.q_dot)
     n = spec.n
@@ -283,7 +187,7 @@ def _energies(spec: SystemSpec):
         T = None
     if spec.extra_mass_matrix is not None:
         D += spec.extra_mass_matrix
-    small = all(_expands_small(e) for e in D)
+    small = all(expands_small(e) for e in D)
     masses = [p.symbol for p in spec.parameters if p.unit == "kg"]
     if small:  # tidy the upper triangle, mirror it (D is symmetric)
         for r in range(n):
@@ -376,8 +280,6 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         g = g.applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
 
     say("checks", 0.5)
-    from .properties import run_checks
-
     checks = run_checks(spec, D, C, g, dD, ddt_dL - dL_dq, small)
 
     say("regressor", 0.7)
@@ -388,8 +290,6 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         base = base_parameters(spec, reg)
         forms = tuple(regressor_for(spec, lhs, f, reg) for f in spec.regressor_forms)
     say("steps", 0.9)
-    from .steps import build_steps
-
     der = Derivation(
         spec=spec,
         kinetic_energy=T,
@@ -411,23 +311,6 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         checks=checks,
         steps=(),
     )
-    steps = build_steps(der)
-    object.__setattr__(der, "steps", tuple(steps))
+    der = replace(der, steps=tuple(build_steps(der)))  # the steps quote the results
     say("done", 1.0)
     return der
-
-
-def random_point(spec: SystemSpec, rng: random.Random, *, with_params: bool = True):
-    """A random state (q, q̇, q̈, u) and, optionally, random parameters inside their ranges."""
-    pt = {}
-    for s in (*spec.q, *spec.q_dot, *spec.q_ddot, *spec.u):
-        pt[s] = sp.Float(rng.uniform(-1.5, 1.5), 30)
-    for p in spec.parameters:
-        if with_params:
-            lo, hi = p.min, p.max
-            if p.positive:
-                lo = max(lo, 1e-3 * max(hi, 1e-3))
-            pt[p.symbol] = sp.Float(rng.uniform(lo, hi) if hi > lo else p.default, 30)
-        else:
-            pt[p.symbol] = sp.Float(p.default, 30)
-    return pt

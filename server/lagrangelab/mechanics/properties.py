@@ -28,6 +28,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 import sympy as sp
 
+from .results import Check
 from .simplify import tidy
 from .spec import SystemSpec
 
@@ -110,9 +111,23 @@ def evaluate_many(
     return np.array(rows).reshape(len(rows), n)
 
 
-def _sample(spec: SystemSpec, rng: random.Random, k: int) -> dict[sp.Symbol, np.ndarray]:
-    from .lagrange import random_point
+def random_point(spec: SystemSpec, rng: random.Random, *, with_params: bool = True):
+    """A random state (q, q̇, q̈, u) and, optionally, random parameters inside their ranges."""
+    pt = {}
+    for s in (*spec.q, *spec.q_dot, *spec.q_ddot, *spec.u):
+        pt[s] = sp.Float(rng.uniform(-1.5, 1.5), 30)
+    for p in spec.parameters:
+        if with_params:
+            lo, hi = p.min, p.max
+            if p.positive:
+                lo = max(lo, 1e-3 * max(hi, 1e-3))
+            pt[p.symbol] = sp.Float(rng.uniform(lo, hi) if hi > lo else p.default, 30)
+        else:
+            pt[p.symbol] = sp.Float(p.default, 30)
+    return pt
 
+
+def _sample(spec: SystemSpec, rng: random.Random, k: int) -> dict[sp.Symbol, np.ndarray]:
     pts = [random_point(spec, rng) for _ in range(k)]
     return {s: np.array([float(p[s]) for p in pts]) for s in pts[0]}
 
@@ -151,8 +166,6 @@ def _zero(
 
 
 def _positive_definite(D: sp.Matrix, spec: SystemSpec, rng: random.Random) -> tuple[bool, str]:
-    from .lagrange import random_point
-
     pts = []
     for _ in range(N_PD):
         pt = random_point(spec, rng, with_params=False)
@@ -175,8 +188,6 @@ def _positive_definite(D: sp.Matrix, spec: SystemSpec, rng: random.Random) -> tu
 
 def run_checks(spec: SystemSpec, D, C, g, dD, el_lhs, small: bool) -> dict:
     """Euler–Lagrange residual, D symmetric positive definite, Ḋ − 2C skew."""
-    from .lagrange import Check
-
     rng = random.Random(hash(spec.id) & 0xFFFF)
     n = spec.n
     qd = spec.q_dot

@@ -56,7 +56,7 @@ import sympy as sp
 from ..mathtext import ParseError, Parser
 from . import cache as disk_cache
 from .kinematics import Chain, Link, ModifiedDH, link_frames
-from .lagrange import Derivation
+from .results import Derivation
 
 log = logging.getLogger(__name__)
 

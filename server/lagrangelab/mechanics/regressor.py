@@ -24,43 +24,16 @@ Three parametrizations:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
 import sympy as sp
 
+from .properties import evaluate_many
+from .results import BaseParameters, RegressorResult
 from .spec import RegressorForm, SystemSpec
 
 __all__ = ["BaseParameters", "RegressorResult", "base_parameters", "regressor", "regressor_for"]
-
-
-@dataclass(frozen=True)
-class RegressorResult:
-    """``Y θ = τ``: ``Y`` is n×p, ``theta`` a p-tuple of parameter expressions."""
-
-    name: str
-    title: str
-    theta: tuple
-    Y: sp.ImmutableMatrix
-    ok: bool = True
-    message: str = ""
-    source: str = ""
-
-
-@dataclass(frozen=True)
-class BaseParameters:
-    """A minimal set of identifiable parameter combinations.
-
-    ``theta[k] = Σ_j K[k, j] θ_full[j]`` and ``Y_base K = Y_full``; ``relations`` are
-    plain sentences naming the merged parameters.
-    """
-
-    theta: tuple
-    Y: sp.ImmutableMatrix
-    kept: tuple[int, ...]
-    K: sp.ImmutableMatrix
-    relations: tuple[str, ...]
 
 
 def _split(term: sp.Expr, state: set, params: set):
@@ -170,8 +143,6 @@ def base_parameters(
     """
     if not full.ok or not full.theta:
         return None
-    from .properties import evaluate_many
-
     state = (*spec.q, *spec.q_dot, *spec.q_ddot)
     rng = np.random.default_rng(seed)
     values = {s: rng.uniform(-2, 2, samples) for s in state}

@@ -22,14 +22,42 @@ import sympy as sp
 # `sympy.simplify.fu` the attribute is the function `fu`; the module holds the TR rules.
 _fu = importlib.import_module("sympy.simplify.fu")
 
-__all__ = ["collect_by", "is_small", "tidy"]
+__all__ = ["collect_by", "expands_small", "is_small", "tidy"]
 
 SMALL_OPS = 2500
+
+SMALL_TERMS = 400
+"""Most terms ``expand`` may produce in an entry of D for the small (tidied) path."""
 
 
 def is_small(expr: sp.Basic, limit: int = SMALL_OPS) -> bool:
     """Whether an expression is small enough to tidy and print in full."""
     return sp.count_ops(expr, visual=False) <= limit
+
+
+def expanded_terms(e: sp.Basic) -> int:
+    """An upper bound on the number of terms of ``expand(e)``: sums add, products multiply.
+
+    >>> a, b, c = sp.symbols("a b c")
+    >>> expanded_terms((a + b) ** 2 * (a + c)), len(sp.expand((a + b) ** 2 * (a + c)).args)
+    (8, 6)
+    """
+    if e.is_Add:
+        return sum(expanded_terms(a) for a in e.args)
+    if e.is_Mul:
+        out = 1
+        for a in e.args:
+            out *= expanded_terms(a)
+        return out
+    if e.is_Pow and e.exp.is_Integer and e.exp > 0:
+        return expanded_terms(e.base) ** int(e.exp)
+    return 1
+
+
+def expands_small(e: sp.Basic) -> bool:
+    """Small to print *and* to expand: a compact D of a 6-link arm (short products of sums,
+    MLS 4.19) counts few operations but expands to thousands of terms."""
+    return expanded_terms(e) <= SMALL_TERMS and is_small(e)
 
 
 def tidy(expr: sp.Expr) -> sp.Expr:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import sympy as sp
 
+from .results import Step
+
 __all__ = ["build_steps", "latex_of", "velocity_terms"]
 
 LATEX_OPS = 600
@@ -91,9 +93,7 @@ def _vec(entries, names, label):
 
 
 def build_steps(der) -> list:
-    """The list of :class:`~.lagrange.Step` for a derivation."""
-    from .lagrange import Step
-
+    """The list of :class:`~.results.Step` for a derivation."""
     spec = der.spec
     names = spec.latex_names()
     q, qd, n = spec.q, spec.q_dot, spec.n

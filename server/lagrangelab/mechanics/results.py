@@ -1,0 +1,197 @@
+"""What the derivation produces: its steps, checks, regressors and the Derivation itself.
+
+Plain frozen records and nothing that computes them, so every stage can name them without
+importing another: :mod:`.lagrange` and :mod:`.free_body` build a :class:`Derivation`,
+:mod:`.properties` a :class:`Check`, :mod:`.regressor` a :class:`RegressorResult`,
+:mod:`.steps` the :class:`Step` list, and :mod:`.cache` stores and loads them.
+
+A derivation loaded from the disk cache may keep its large fields pickled until they are
+first read (:meth:`Derivation.from_stored`): the PUMA 560's Christoffel symbols take half a
+second to unpickle and most readers need a few other fields. The object is the same class
+as one built in memory, equal to it, and pickles as it; only the first read of such a field
+costs the unpickling.
+
+>>> import sympy as sp
+>>> Check("D(q) symmetric", True, "symbolic")
+Check(name='D(q) symmetric', ok=True, method='symbolic', detail='')
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import pickle
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import sympy as sp
+
+from .simplify import expands_small
+from .spec import SystemSpec
+
+__all__ = [
+    "BaseParameters",
+    "Check",
+    "Derivation",
+    "FreeBodyDerivation",
+    "RegressorResult",
+    "Step",
+]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step of the derivation as the lesson shows it."""
+
+    id: str
+    title: str
+    latex: str
+    text: str
+
+
+@dataclass(frozen=True)
+class Check:
+    """The outcome of one property check, and how it was established."""
+
+    name: str
+    ok: bool
+    method: str
+    detail: str = ""
+
+
+@dataclass(frozen=True)
+class RegressorResult:
+    """``Y θ = τ``: ``Y`` is n×p, ``theta`` a p-tuple of parameter expressions."""
+
+    name: str
+    title: str
+    theta: tuple
+    Y: sp.ImmutableMatrix
+    ok: bool = True
+    message: str = ""
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    """A minimal set of identifiable parameter combinations.
+
+    ``theta[k] = Σ_j K[k, j] θ_full[j]`` and ``Y_base K = Y_full``; ``relations`` are
+    plain sentences naming the merged parameters.
+    """
+
+    theta: tuple
+    Y: sp.ImmutableMatrix
+    kept: tuple[int, ...]
+    K: sp.ImmutableMatrix
+    relations: tuple[str, ...]
+
+
+_PICKLED = "_lazy_blobs"
+"""The instance attribute holding the still-pickled fields of a stored derivation."""
+
+
+@dataclass(frozen=True)
+class Derivation:
+    """Immutable result of :func:`~.lagrange.derive`. Matrices are sympy ``ImmutableMatrix``.
+
+    ``christoffel[i][j][k]`` is Spong's ``c_ijk``; ``christoffel_mls[i][j][k]`` is MLS's
+    ``Γ_ijk``; both 0-based.
+    """
+
+    spec: SystemSpec
+    kinetic_energy: sp.Expr
+    potential_energy: sp.Expr
+    lagrangian: sp.Expr
+    dL_dqdot: sp.ImmutableMatrix
+    ddt_dL_dqdot: sp.ImmutableMatrix
+    dL_dq: sp.ImmutableMatrix
+    generalized_forces: sp.ImmutableMatrix
+    mass_matrix: sp.ImmutableMatrix
+    christoffel: tuple
+    christoffel_mls: tuple
+    coriolis_matrix: sp.ImmutableMatrix
+    gravity: sp.ImmutableMatrix
+    input_matrix: sp.ImmutableMatrix
+    regressor: RegressorResult | None
+    regressor_forms: tuple[RegressorResult, ...]
+    base: BaseParameters | None
+    checks: dict[str, Check]
+    steps: tuple[Step, ...]
+    body_form: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    @property
+    def q(self) -> tuple[sp.Symbol, ...]:
+        return self.spec.q
+
+    @property
+    def q_dot(self) -> tuple[sp.Symbol, ...]:
+        return self.spec.q_dot
+
+    @property
+    def q_ddot(self) -> tuple[sp.Symbol, ...]:
+        return self.spec.q_ddot
+
+    @property
+    def equations(self) -> sp.ImmutableMatrix:
+        """Left-hand side ``D q̈ + C q̇ + g`` of ``… = τ`` (Spong 6.3.12)."""
+        qdd = sp.Matrix(self.q_ddot)
+        qd = sp.Matrix(self.q_dot)
+        return sp.ImmutableMatrix(self.mass_matrix * qdd + self.coriolis_matrix * qd + self.gravity)
+
+    @property
+    def small(self) -> bool:
+        return all(expands_small(e) for e in self.mass_matrix)
+
+    # --- stored with some fields still pickled ---------------------------------------------
+    @classmethod
+    def from_stored(
+        cls, spec: SystemSpec, values: Mapping[str, Any], pickled: Mapping[str, bytes]
+    ) -> Derivation:
+        """The derivation of ``spec`` from its stored fields: ``values`` as they are,
+        ``pickled`` as pickles (of an authenticated cache entry) unpickled on first read.
+
+        Every field but ``spec`` must be in exactly one of the two (``ValueError``
+        otherwise: an entry of another version of this class).
+        """
+        names = {f.name for f in dataclasses.fields(cls)}
+        given = [*values, *pickled, "spec"]
+        if len(given) != len(set(given)) or set(given) != names:
+            raise ValueError("the stored fields do not match this version of the class")
+        der = object.__new__(cls)
+        # the instance's own dictionary, as dataclasses' frozen __init__ fills it
+        der.__dict__.update(values, spec=spec)
+        der.__dict__[_PICKLED] = dict(pickled)
+        return der
+
+    def __getattr__(self, name: str) -> Any:
+        """A field still pickled (called only for names the instance does not hold)."""
+        pickled = self.__dict__.get(_PICKLED)
+        if pickled is None or name not in pickled:
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        value = pickle.loads(pickled[name])
+        # memoized as functools.cached_property does: the field reads the same before and after
+        self.__dict__[name] = value
+        return value
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickle every field as a value (a stored derivation pickles as a built one)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+@dataclass(frozen=True)
+class FreeBodyDerivation(Derivation):
+    """A :class:`Derivation` whose velocities are the body twist ``ξ``.
+
+    ``q`` are the 7 pose coordinates, but ``D``, ``C``, ``g`` act on ``ξ = (v_b, ω_b)``: so
+    ``q_dot`` / ``q_ddot`` are ``ξ`` / ``ξ̇`` here, and ``equations`` is ``D ξ̇ + C ξ + g``.
+    The pose rates ``q̇(q, ξ)`` are in ``body_form["pose_rate"]``.
+    """
+
+    @property
+    def q_dot(self) -> tuple[sp.Symbol, ...]:
+        return tuple(self.body_form["body_velocity"])
+
+    @property
+    def q_ddot(self) -> tuple[sp.Symbol, ...]:
+        return tuple(self.body_form["body_acceleration"])
