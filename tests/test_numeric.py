@@ -227,6 +227,18 @@ def test_controllers_saturate_to_the_input_range_and_lqr_wraps_angles():
     assert np.allclose(once, free(0.0, np.array([0.0, 0.01]), np.zeros(2)))
 
 
+def test_an_lqr_design_sets_no_attribute_on_the_model():
+    """The model owns ∂g/∂q (a declared field, filled on first use): building a controller
+    adds nothing to the compiled model from outside (it once set ``model._dg_dq``)."""
+    model = ll.compile(ll.derive(ll.load_system("cartpole")), cache=False)
+    before = set(vars(model))
+    make_input(model, {"type": "lqr"})
+    assert set(vars(model)) == before
+    q = np.array([0.0, 0.3])
+    m, l, g = 0.1, 0.5, 9.81  # the defaults: V = m g l cos θ, so ∂g/∂θ = −m g l cos θ
+    assert np.allclose(model.gravity_jacobian(q), [[0.0, 0.0], [0.0, -m * g * l * np.cos(0.3)]])
+
+
 def test_gravity_compensation_holds_the_planar_elbow_still():
     model = model_of("planar_elbow")
     target = [0.4, 0.7]

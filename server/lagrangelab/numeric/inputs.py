@@ -233,15 +233,8 @@ class _LQR(_Controller):
 
 def linearize(model, q_eq: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
     """A, B of ẋ = A x + B u about (q*, 0) from the symbolic ∂g/∂q (C q̇ is 2nd order)."""
-    der = model.der
-    spec = der.spec
-    key = "_dg_dq"
-    fn = getattr(model, key, None)
-    if fn is None:
-        fn = sp.lambdify((spec.q, spec.params), der.gravity.jacobian(spec.q), "numpy")
-        setattr(model, key, fn)
     p = model.params_array(params)
-    dg = np.asarray(fn(list(q_eq), list(p)), float)
+    dg = model.gravity_jacobian(q_eq, p)
     D = model.mass_matrix(q_eq, p)
     Bq = model.input_matrix(q_eq, p)
     n = model.n

@@ -27,8 +27,9 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import sympy as sp
@@ -61,6 +62,8 @@ class CompiledModel:
     """Read and write generated kernels in the disk cache (:mod:`..mechanics.cache`)."""
     _kernels: dict = field(default_factory=dict, repr=False)
     _sources: dict = field(default_factory=dict, repr=False)
+    _dg_dq: Callable[..., Any] | None = field(default=None, repr=False)
+    """∂g/∂q lambdified on first use (:meth:`gravity_jacobian`)."""
 
     @property
     def n(self) -> int:
@@ -213,6 +216,21 @@ class CompiledModel:
     def constant_input_matrix(self) -> bool:
         """B does not depend on q (joint torques, the cart-pole's [1, 0]ᵀ)."""
         return not (self.der.input_matrix.free_symbols & set(self.der.q))
+
+    def gravity_jacobian(self, q, params=None) -> np.ndarray:
+        """∂g/∂q at one configuration, shape (n, nq): the stiffness of gravity about an
+        equilibrium, for linearizing ẋ = A x + B u there (:func:`..numeric.inputs.linearize`).
+
+        Rarely needed (one LQR design), so taken from the symbolic jacobian by ``lambdify``
+        on first use rather than generated as a kernel.
+        """
+        if self._dg_dq is None:
+            spec = self.der.spec
+            self._dg_dq = sp.lambdify(
+                (spec.q, spec.params), self.der.gravity.jacobian(spec.q), "numpy"
+            )
+        p = self.params_array(params)
+        return np.asarray(self._dg_dq(list(q), list(p)), float)
 
     def input_matrix(self, q, params=None) -> np.ndarray:
         """B(q) with τ = B u, shape (..., n, m)."""
