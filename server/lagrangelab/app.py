@@ -101,10 +101,10 @@ from starlette.middleware.gzip import GZipMiddleware
 from uvicorn.middleware.proxy_headers import ProxyHeadersMiddleware
 
 from . import __version__
-from .api import api_router
 from .api.deps import DerivationStore, HeavyGate, load_available
 from .api.errors import install_error_handlers
 from .api.guards import BodyLimit, PageGuard, inline_script_hashes
+from .api.main import api_router
 from .api.ratelimit import RateLimiter
 from .api.routes import devreload
 from .api.routes.lessons import get_course

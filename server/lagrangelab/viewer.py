@@ -41,6 +41,8 @@ from fastapi import APIRouter, HTTPException, Request, WebSocket
 from fastapi.responses import HTMLResponse, RedirectResponse
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 
+from .api.guards import origin_allowed
+
 log = logging.getLogger(__name__)
 
 __all__ = ["VIEWER_PREFIX", "client_html", "router", "viewer_path"]
@@ -139,7 +141,6 @@ async def _pump_poses_to_browser(ws: WebSocket, link) -> None:
 
 
 async def _proxy(ws: WebSocket, upstream_path: str) -> None:
-    from .api.guards import origin_allowed
     from .scenes.hub import LINK_PARAM
 
     settings = ws.app.state.settings
