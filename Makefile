@@ -31,9 +31,12 @@ $(NPM_STAMP): package.json package-lock.json
 serve: $(STAMP) $(NPM_STAMP)
 	$(BIN)/lagrangelab serve --host $(HOST) --port $(PORT)
 
+# ruff, the import contracts of pyproject.toml ([tool.importlinter]: the pipeline's layers,
+# function-level imports included)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
+	$(BIN)/lint-imports
 
 # the ES modules of web/ type-checked against KaTeX's and uPlot's own .d.ts (jsconfig.json)
 jscheck: $(NPM_STAMP)
