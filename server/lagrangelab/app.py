@@ -17,65 +17,9 @@ Routes:
 * ``/instructor`` — ``web/instructor.html``, attempts per exercise and the CSV export (asks
   for the instructor token).
 
-Settings come from the environment (:meth:`Settings.from_env`):
-
-======================  ======================  ==============================================
-variable                default                 meaning
-======================  ======================  ==============================================
-``LAGRANGELAB_HOST``    ``127.0.0.1``           interface ``lagrangelab serve`` binds to
-``LAGRANGELAB_PORT``    ``8000``                its port
-``LAGRANGELAB_WARM``    off (``serve``: on)     derive every built-in system at startup
-``LAGRANGELAB_WEB``     the repository's web/   folder of the static pages
-``LAGRANGELAB_NODE``    the repository's        ``node_modules`` folder of the pages' npm
-                        node_modules/           dependencies (KaTeX, uPlot, MathLive)
-``LAGRANGELAB_CACHE``   ~/.cache/lagrangelab    derivation cache (read by ``mechanics.cache``)
-``LAGRANGELAB_EXPIRY``  ``60``                  seconds a live session lasts unwatched
-``LAGRANGELAB_VIEWER``  on                      run the 3D viewer (viser, 127.0.0.1 only)
-======================  ======================  ==============================================
-
-Answer checks and attempts (:mod:`lagrangelab.api.routes.exercises`):
-
-================================  ==============================  ============================
-variable                          default                         meaning
-================================  ==============================  ============================
-``LAGRANGELAB_CHECK_WORKERS``     ``2``                           sandboxed checker processes
-``LAGRANGELAB_CHECK_TIMEOUT``     ``3``                           seconds a check may take
-``LAGRANGELAB_CHECK_RATE``        ``10/10``                       checks per client / seconds
-``LAGRANGELAB_ATTEMPTS_URL``      SQLite file in                  where attempts are recorded
-                                  ~/.local/share/lagrangelab/     (any SQLAlchemy URL)
-``LAGRANGELAB_INSTRUCTOR_TOKEN``  unset: the view is off          token of ``/instructor``
-``LAGRANGELAB_CHECK_COST``        ``0.25``                        worker seconds one check's
-                                                                  token pays for (a 3 s
-                                                                  timeout costs 12 checks)
-``LAGRANGELAB_ATTEMPTS_PER_DAY``  ``200``                         stored attempts per client
-                                                                  and exercise in 24 h
-``LAGRANGELAB_TOKEN_FAILURES``    ``10/60``                       wrong instructor tokens per
-                                                                  address / seconds, then 429
-================================  ==============================  ============================
-
-Limits against one client taking the class down (``docs/security.md`` says which client
-each one counts: the address, the browser id, or both):
-
-=====================================  =============  =========================================
-variable                               default        meaning
-=====================================  =============  =========================================
-``LAGRANGELAB_MAX_BODY``               ``65536``      bytes of a request body (413 above)
-``LAGRANGELAB_WS_MAX_SIZE``            ``262144``     bytes of one websocket message
-``LAGRANGELAB_PUBLIC_ORIGINS``         none           extra origins allowed to open the
-                                                      websockets (comma-separated)
-``LAGRANGELAB_FORWARDED_ALLOW_IPS``    ``127.0.0.1``  proxies whose ``X-Forwarded-For`` is read
-``LAGRANGELAB_SESSIONS_PER_CLIENT``    ``4``          live sessions per browser
-``LAGRANGELAB_SESSIONS_PER_ADDRESS``   ``100``        live sessions per address
-``LAGRANGELAB_SESSION_RATE``           ``10/60``      sessions created per client / seconds
-``LAGRANGELAB_HEAVY_WORKERS``          ``2``          heavy computations at once
-``LAGRANGELAB_HEAVY_QUEUE``            ``4``          more that may wait (then 503)
-``LAGRANGELAB_HEAVY_RATE``             ``20/60``      heavy requests per client / seconds
-``LAGRANGELAB_MAX_WORK``               ``360000``     steps × degrees of freedom of one
-                                                      ``/simulate``
-``LAGRANGELAB_HEADER_TIMEOUT``         ``10``         seconds to send a request's headers
-``LAGRANGELAB_KEEP_ALIVE``             ``5``          seconds an idle connection stays open
-``LAGRANGELAB_MAX_CONNECTIONS``        ``1000``       open connections (then 503)
-=====================================  =============  =========================================
+Settings come from the environment (:meth:`Settings.from_env`, :mod:`lagrangelab.settings`):
+every ``LAGRANGELAB_*`` variable, its default and its range are listed in the README
+("Settings"), a table written from the class itself.
 
 >>> from fastapi.testclient import TestClient
 >>> client = TestClient(create_app(Settings(warm=False)))
@@ -86,13 +30,10 @@ variable                               default        meaning
 from __future__ import annotations
 
 import logging
-import os
 import threading
-from collections.abc import AsyncIterator, Mapping
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from dataclasses import dataclass, field
 from html import escape
-from pathlib import Path
 
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.responses import FileResponse, HTMLResponse
@@ -111,6 +52,7 @@ from .api.routes.lessons import get_course
 from .exercises.attempts import AttemptStore, default_attempts_url
 from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
+from .settings import DEFAULT_NODE_MODULES, DEFAULT_WEB_DIR, Settings
 from .simulation import SessionManager
 from .systems import SYSTEM_IDS, content_systems
 from .viewer import router as viewer_router
@@ -125,250 +67,9 @@ BODY_LIMITS: tuple[tuple[str, int], ...] = ()
 check (two answers of at most 4,000 characters and 30 symbols). A route that takes a
 file would be listed here."""
 
-DEFAULT_WEB_DIR = Path(__file__).resolve().parents[2] / "web"
-"""``web/`` at the top of the repository (``server/lagrangelab/app.py`` → ``../../web``)."""
-
-DEFAULT_NODE_MODULES = Path(__file__).resolve().parents[2] / "node_modules"
-"""``node_modules/`` next to ``package.json`` at the top of the repository."""
-
 VENDOR_DIRS = {"katex": "katex/dist", "uplot": "uplot/dist", "mathlive": "mathlive"}
 """``/vendor/<name>`` → the folder of ``node_modules`` it serves (only built files, except
 MathLive's: it has no ``dist/``, its build, fonts and sounds sit at the top of the package)."""
-
-_TRUE = {"1", "true", "yes", "on"}
-_FALSE = {"0", "false", "no", "off", ""}
-
-
-def _env_bool(env: Mapping[str, str], name: str, default: bool) -> bool:
-    """``1/true/yes/on`` or ``0/false/no/off`` (any case); ``default`` when unset.
-
-    >>> _env_bool({"X": "Off"}, "X", True), _env_bool({}, "X", True)
-    (False, True)
-    """
-    raw = env.get(name)
-    if raw is None:
-        return default
-    value = raw.strip().lower()
-    if value in _TRUE:
-        return True
-    if value in _FALSE:
-        return False
-    raise ValueError(f"{name}={raw!r}: expected one of 1, true, yes, on, 0, false, no, off")
-
-
-def _check_settings(env: Mapping[str, str]) -> dict:
-    """The answer-check fields of :class:`Settings` from ``LAGRANGELAB_CHECK_*`` and co.
-
-    >>> _check_settings({"LAGRANGELAB_CHECK_RATE": "5/60"})["check_window"]
-    60.0
-    """
-    out: dict = {}
-    raw = env.get("LAGRANGELAB_CHECK_WORKERS", "2")
-    if not raw.strip().isdigit() or not 1 <= int(raw) <= 64:
-        raise ValueError(f"LAGRANGELAB_CHECK_WORKERS={raw!r}: expected a whole number 1 … 64")
-    out["check_workers"] = int(raw)
-    raw = env.get("LAGRANGELAB_CHECK_TIMEOUT", "3")
-    try:
-        out["check_timeout"] = float(raw)
-    except ValueError:
-        raise ValueError(f"LAGRANGELAB_CHECK_TIMEOUT={raw!r} is not a number") from None
-    if not 0 < out["check_timeout"] <= 600:
-        raise ValueError(f"LAGRANGELAB_CHECK_TIMEOUT={raw} must be in (0, 600] seconds")
-    raw = env.get("LAGRANGELAB_CHECK_RATE", "10/10")
-    count, _, seconds = raw.partition("/")
-    try:
-        out["check_limit"], out["check_window"] = int(count), float(seconds or "10")
-    except ValueError:
-        raise ValueError(f"LAGRANGELAB_CHECK_RATE={raw!r}: expected checks/seconds") from None
-    if out["check_limit"] < 1 or not out["check_window"] > 0:
-        raise ValueError(f"LAGRANGELAB_CHECK_RATE={raw!r}: both numbers must be > 0")
-    out["attempts_url"] = env.get("LAGRANGELAB_ATTEMPTS_URL") or None
-    out["instructor_token"] = env.get("LAGRANGELAB_INSTRUCTOR_TOKEN") or None
-    out["check_cost"] = _number(env, "LAGRANGELAB_CHECK_COST", 0.25, 0.001, 60.0)
-    out["attempts_per_day"] = int(_number(env, "LAGRANGELAB_ATTEMPTS_PER_DAY", 200, 1, 10**6))
-    out["token_failures"], out["token_window"] = _rate(env, "LAGRANGELAB_TOKEN_FAILURES", "10/60")
-    return out
-
-
-def _number(env: Mapping[str, str], name: str, default: float, low: float, high: float) -> float:
-    """A number from ``env[name]`` in ``[low, high]`` (``default`` when unset).
-
-    >>> _number({"N": "4"}, "N", 1, 1, 10), _number({}, "N", 1, 1, 10)
-    (4.0, 1.0)
-    """
-    raw = env.get(name)
-    if raw is None or not raw.strip():
-        return float(default)
-    try:
-        value = float(raw)
-    except ValueError:
-        raise ValueError(f"{name}={raw!r} is not a number") from None
-    if not low <= value <= high:
-        raise ValueError(f"{name}={raw} must be in [{low:g}, {high:g}]")
-    return value
-
-
-def _rate(env: Mapping[str, str], name: str, default: str) -> tuple[int, float]:
-    """``count/seconds`` from ``env[name]``.
-
-    >>> _rate({"R": "5/60"}, "R", "1/1")
-    (5, 60.0)
-    """
-    raw = env.get(name) or default
-    count, _, seconds = raw.partition("/")
-    try:
-        out = int(count), float(seconds)
-    except ValueError:
-        raise ValueError(f"{name}={raw!r}: expected count/seconds, like {default}") from None
-    if out[0] < 1 or not out[1] > 0:
-        raise ValueError(f"{name}={raw!r}: both numbers must be > 0")
-    return out
-
-
-def _limit_settings(env: Mapping[str, str]) -> dict:
-    """The fields of :class:`Settings` that keep one client from taking the class down.
-
-    >>> _limit_settings({"LAGRANGELAB_PUBLIC_ORIGINS": "https://a.edu, https://b.edu"})[
-    ...     "public_origins"]
-    ('https://a.edu', 'https://b.edu')
-    """
-    out: dict = {}
-    for field_name, var, default, low, high in (
-        ("max_body", "MAX_BODY", 65536, 1024, 2**30),
-        ("ws_max_size", "WS_MAX_SIZE", 262144, 1024, 2**30),
-        ("sessions_per_client", "SESSIONS_PER_CLIENT", 4, 1, 10_000),
-        ("sessions_per_address", "SESSIONS_PER_ADDRESS", 100, 1, 100_000),
-        ("heavy_workers", "HEAVY_WORKERS", 2, 1, 64),
-        ("heavy_queue", "HEAVY_QUEUE", 4, 0, 1000),
-        ("max_work", "MAX_WORK", 360_000, 1, 10**9),
-        ("max_connections", "MAX_CONNECTIONS", 1000, 1, 10**6),
-    ):
-        out[field_name] = int(_number(env, f"LAGRANGELAB_{var}", default, low, high))
-    out["header_timeout"] = _number(env, "LAGRANGELAB_HEADER_TIMEOUT", 10.0, 0.1, 3600)
-    out["keep_alive"] = _number(env, "LAGRANGELAB_KEEP_ALIVE", 5.0, 0.1, 3600)
-    out["session_limit"], out["session_window"] = _rate(env, "LAGRANGELAB_SESSION_RATE", "10/60")
-    out["heavy_limit"], out["heavy_window"] = _rate(env, "LAGRANGELAB_HEAVY_RATE", "20/60")
-    origins = env.get("LAGRANGELAB_PUBLIC_ORIGINS", "")
-    out["public_origins"] = tuple(o.strip() for o in origins.split(",") if o.strip())
-    out["forwarded_allow_ips"] = env.get("LAGRANGELAB_FORWARDED_ALLOW_IPS") or "127.0.0.1"
-    return out
-
-
-@dataclass(frozen=True)
-class Settings:
-    """How the app runs. Immutable; build one with :meth:`from_env` or directly.
-
-    ``warm`` derives every built-in system in a background thread at startup, so the first
-    student to open the PUMA 560 does not wait; ``cache`` uses the disk cache of
-    derivations (off only for benchmarks and tests of the engine itself).
-    """
-
-    host: str = "127.0.0.1"
-    port: int = 8000
-    warm: bool = False
-    web_dir: Path = field(default=DEFAULT_WEB_DIR)
-    node_modules: Path = field(default=DEFAULT_NODE_MODULES)
-    """Where ``npm ci`` put KaTeX and uPlot (served at ``/vendor/...``)."""
-    cache: bool = True
-    session_expiry: float = 60.0
-    """Seconds a live session survives with no viewer, no stream and no API call."""
-    viewer: bool = True
-    """Run the viser server of the 3D views (on 127.0.0.1, an internal port)."""
-    viewer_port: int = 0
-    """Its port (0: any free port; only the app's proxy talks to it)."""
-    check_workers: int = 2
-    """Worker processes that check answers (:class:`~.exercises.sandbox.SandboxPool`)."""
-    check_timeout: float = 3.0
-    """Seconds of wall time one check may take; then its worker is killed and replaced."""
-    check_memory_mb: int = 512
-    """Address space of a checker process (``RLIMIT_AS``)."""
-    check_limit: int = 10
-    check_window: float = 10.0
-    """At most ``check_limit`` checks per client in ``check_window`` seconds (then 429)."""
-    attempts_url: str | None = None
-    """SQLAlchemy URL of the attempts database (None: :func:`default_attempts_url`)."""
-    instructor_token: str | None = field(default=None, repr=False)
-    """Token of the instructor view (None: the view answers 401)."""
-    check_cost: float = 0.25
-    """Worker seconds one token of the check rate limit pays for: a check is charged
-    ``seconds / check_cost`` tokens (at least one), so a 3 s timeout costs 12 checks."""
-    attempts_per_day: int = 200
-    """Attempts one client may store per exercise in 24 h (then 429)."""
-    token_failures: int = 10
-    token_window: float = 60.0
-    """Wrong instructor tokens per address in ``token_window`` seconds (then 429)."""
-    max_body: int = 65536
-    """Bytes of a request body (413 above; :data:`BODY_LIMITS` lists the larger ones)."""
-    ws_max_size: int = 262144
-    """Bytes of one websocket message from a browser (the socket closes with 1009)."""
-    public_origins: tuple[str, ...] = ()
-    """Origins (``https://lab.example.edu``) allowed to open the websockets besides the
-    ``Host`` the request came to."""
-    forwarded_allow_ips: str = "127.0.0.1"
-    """Proxies whose ``X-Forwarded-For`` names the client (comma-separated addresses or
-    networks, or ``*``); anyone else's header is ignored."""
-    sessions_per_client: int = 4
-    sessions_per_address: int = 100
-    """Live sessions one browser id / one address may hold (then 429)."""
-    session_limit: int = 10
-    session_window: float = 60.0
-    """Sessions one client may create per ``session_window`` seconds."""
-    heavy_workers: int = 2
-    heavy_queue: int = 4
-    """Heavy computations at once, and how many more may wait (then 503)."""
-    heavy_limit: int = 20
-    heavy_window: float = 60.0
-    """Heavy requests one client may send per ``heavy_window`` seconds."""
-    max_work: int = 360_000
-    """Steps × degrees of freedom of one ``/simulate`` (a PUMA 560's 60 s at 1 ms)."""
-    header_timeout: float = 10.0
-    keep_alive: float = 5.0
-    max_connections: int = 1000
-    """``lagrangelab serve``: seconds a client has to send its headers, seconds an idle
-    connection stays open, and open connections at most (then 503)."""
-    reload_content: bool = False
-    """Development mode (``serve --reload-content``): ``GET /api/dev/content-events``
-    streams the course's file changes, and open pages reload when theirs is saved."""
-
-    @classmethod
-    def from_env(
-        cls, env: Mapping[str, str] | None = None, *, warm_default: bool = False
-    ) -> Settings:
-        """Settings from ``LAGRANGELAB_*`` variables (see the module doc).
-
-        >>> s = Settings.from_env({"LAGRANGELAB_PORT": "9000", "LAGRANGELAB_WARM": "1"})
-        >>> s.host, s.port, s.warm
-        ('127.0.0.1', 9000, True)
-        """
-        env = os.environ if env is None else env
-        port_raw = env.get("LAGRANGELAB_PORT", "8000")
-        try:
-            port = int(port_raw)
-        except ValueError:
-            raise ValueError(f"LAGRANGELAB_PORT={port_raw!r} is not a port number") from None
-        if not 0 <= port <= 65535:
-            raise ValueError(f"LAGRANGELAB_PORT={port} is outside 0 … 65535")
-        web = env.get("LAGRANGELAB_WEB")
-        node = env.get("LAGRANGELAB_NODE")
-        expiry_raw = env.get("LAGRANGELAB_EXPIRY", "60")
-        try:
-            expiry = float(expiry_raw)
-        except ValueError:
-            raise ValueError(f"LAGRANGELAB_EXPIRY={expiry_raw!r} is not a number") from None
-        if not expiry > 0:
-            raise ValueError(f"LAGRANGELAB_EXPIRY={expiry} must be > 0 seconds")
-        return cls(
-            host=env.get("LAGRANGELAB_HOST", "127.0.0.1"),
-            port=port,
-            warm=_env_bool(env, "LAGRANGELAB_WARM", warm_default),
-            web_dir=Path(web).expanduser().resolve() if web else DEFAULT_WEB_DIR,
-            node_modules=Path(node).expanduser().resolve() if node else DEFAULT_NODE_MODULES,
-            session_expiry=expiry,
-            viewer=_env_bool(env, "LAGRANGELAB_VIEWER", True),
-            reload_content=_env_bool(env, "LAGRANGELAB_RELOAD_CONTENT", False),
-            **_check_settings(env),
-            **_limit_settings(env),
-        )
 
 
 def _warm_lessons(app: FastAPI, stop: threading.Event) -> None:

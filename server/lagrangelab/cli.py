@@ -16,7 +16,6 @@ unknown system.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import json
 import logging
@@ -300,12 +299,13 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
     base = Settings.from_env(warm_default=True)
     # every setting from the environment; the flags override host, port and warm-up
-    settings = dataclasses.replace(
-        base,
-        host=args.host or base.host,
-        port=args.port if args.port is not None else base.port,
-        warm=False if args.no_warm else base.warm,
-        reload_content=args.reload_content or base.reload_content,
+    settings = base.model_copy(
+        update={
+            "host": args.host or base.host,
+            "port": args.port if args.port is not None else base.port,
+            "warm": False if args.no_warm else base.warm,
+            "reload_content": args.reload_content or base.reload_content,
+        }
     )
     logging.basicConfig(level=logging.INFO, format="%(levelname)s:     %(name)s: %(message)s")
     uvicorn.Server(server_config(create_app(settings), settings)).run()
