@@ -30,6 +30,7 @@ from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
 from ..systems import SYSTEM_IDS, UnknownSystem, content_systems, load_system
 from ..systems.yaml_loader import ContentError
+from .errors import ContentMistake
 from .guards import browser_id
 from .ratelimit import RateLimiter, retry_after
 
@@ -55,9 +56,7 @@ def get_system(system_id: str) -> SystemSpec:
     except UnknownSystem as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from exc
     except ContentError as exc:  # an instructor's YAML system with a mistake: say where
-        raise HTTPException(
-            status_code=422, detail=f"the system file has a mistake: {exc}"
-        ) from exc
+        raise ContentMistake("the system file", exc) from exc
     except ModuleNotFoundError as exc:
         if exc.name != f"lagrangelab.systems.{system_id}":
             raise

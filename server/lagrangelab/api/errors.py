@@ -1,17 +1,71 @@
-"""Error responses: 422 ``{detail: [{loc, msg, type}]}`` that is always valid JSON.
+"""Error responses, in one place: what a route refuses and the JSON that says so.
 
-FastAPI's default validation answer echoes the offending input; a ``NaN`` or ``Infinity``
-in the request body (Python's JSON parser accepts them) would then make the *error
-response* unserializable and turn a 422 into a 500. The handler drops the echo.
+* :class:`ApiError` is the one hierarchy a route raises for a request it refuses
+  (:class:`InvalidInput`: 422 ``{detail: [{loc, msg, type}]}`` naming the field and the
+  allowed range, as DESIGN.md's contract asks); :func:`install_error_handlers` maps every
+  subclass to its status code. A route writes ``raise invalid_body(["q", 2], "…")``.
+* FastAPI's own validation answer echoes the offending input; a ``NaN`` or ``Infinity``
+  in the request body (Python's JSON parser accepts them) would then make the *error
+  response* unserializable and turn a 422 into a 500. Its handler here drops the echo.
+
+>>> err = invalid_body(["q", 1], "q[1] must be in [−2π, 2π] rad")
+>>> err.status_code, err.detail
+(422, [{'loc': ['body', 'q', 1], 'msg': 'q[1] must be in [−2π, 2π] rad', 'type': 'value_error'}])
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-__all__ = ["install_error_handlers"]
+__all__ = ["ApiError", "ContentMistake", "InvalidInput", "install_error_handlers", "invalid_body"]
+
+
+class ApiError(Exception):
+    """A request the API refuses: ``status_code`` and the ``detail`` of its JSON answer."""
+
+    status_code = 400
+
+    def __init__(self, detail: Any):
+        super().__init__(detail)
+        self.detail = detail
+
+
+class InvalidInput(ApiError):
+    """422: one field (``loc``, as FastAPI names it: ``["body", "q", 2]``) and why."""
+
+    status_code = 422
+
+    def __init__(self, loc: Sequence[str | int], msg: str):
+        super().__init__([{"loc": [*loc], "msg": msg, "type": "value_error"}])
+        self.loc, self.msg = list(loc), msg
+
+    def __str__(self) -> str:
+        return f"{'.'.join(map(str, self.loc))}: {self.msg}"
+
+
+class ContentMistake(ApiError):
+    """422: the lesson or system file a request needs has a mistake; ``detail`` is the
+    sentence that names the file and line (an author fixes the file, not the request)."""
+
+    status_code = 422
+
+    def __init__(self, what: str, exc: Exception):
+        super().__init__(f"{what} has a mistake: {exc}")
+
+
+def invalid_body(loc: Sequence[str | int], msg: str) -> InvalidInput:
+    """:class:`InvalidInput` of a field of the request body (``loc`` without ``"body"``)."""
+    return InvalidInput(["body", *loc], msg)
+
+
+async def _api_error(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, ApiError)
+    return JSONResponse(status_code=exc.status_code, content={"detail": exc.detail})
 
 
 async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -28,3 +82,4 @@ async def _validation_error(request: Request, exc: RequestValidationError) -> JS
 
 def install_error_handlers(app: FastAPI) -> None:
     app.add_exception_handler(RequestValidationError, _validation_error)
+    app.add_exception_handler(ApiError, _api_error)

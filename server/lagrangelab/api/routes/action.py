@@ -20,12 +20,13 @@ from typing import Any
 
 import numpy as np
 import sympy as sp
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
 from ...mechanics.action import action_terms, perturbation_symbols, second_variation_integrand
 from ...numeric.action import action_scan, discrete_action_check
 from ..deps import HeavyDep, SystemDep
+from ..errors import InvalidInput, invalid_body
 from ..schemas import ErrorOut, integer, real
 from .dynamics import MODELS, Coordinates, Params, Velocities, check_params, check_vector
 
@@ -115,12 +116,6 @@ class ActionOut(BaseModel):
     discrete: list[DiscreteOut]
     latex: ActionLatex
     warning: str | None = None
-
-
-def _error(loc: list, msg: str) -> HTTPException:
-    return HTTPException(
-        status_code=422, detail=[{"loc": ["body", *loc], "msg": msg, "type": "value_error"}]
-    )
 
 
 def _names(spec) -> tuple[dict, tuple, tuple]:
@@ -219,11 +214,8 @@ def _perturbation(spec, amplitudes: np.ndarray) -> str:
     return r",\quad ".join(rows)
 
 
-def _path_error(msg: str) -> HTTPException:
-    return HTTPException(
-        status_code=422,
-        detail=[{"loc": ["path", "system_id"], "msg": msg, "type": "value_error"}],
-    )
+def _path_error(msg: str) -> InvalidInput:
+    return InvalidInput(["path", "system_id"], msg)
 
 
 @router.post(
@@ -258,19 +250,19 @@ def action(spec: SystemDep, body: ActionIn) -> dict[str, Any]:
     qd0 = check_vector("qd0", body.qd0, model.n, ", ".join(model.velocity_names))
     rows = body.amplitudes
     if len(rows) != model.n:
-        raise _error(
+        raise invalid_body(
             ["amplitudes"], f"amplitudes needs {model.n} rows (one per coordinate: {names})"
         )
     widths = {len(r) for r in rows}
     if len(widths) != 1 or not 1 <= widths.pop() <= MAX_MODES:
-        raise _error(
+        raise invalid_body(
             ["amplitudes"], f"every row of amplitudes has the same number of modes, 1 … {MAX_MODES}"
         )
     if body.intervals % 2:
-        raise _error(["intervals"], "intervals must be even (Simpson's rule), 20 … 2000")
+        raise invalid_body(["intervals"], "intervals must be even (Simpson's rule), 20 … 2000")
     if body.discrete_steps and body.duration / body.discrete_steps > MAX_DISCRETE_DT:
         need = int(np.ceil(body.duration / MAX_DISCRETE_DT))
-        raise _error(
+        raise invalid_body(
             ["discrete_steps"],
             f"discrete_steps must be ≥ {need} for t_f = {body.duration:g} s "
             f"(steps of at most {MAX_DISCRETE_DT} s), and ≤ 500",
@@ -294,7 +286,7 @@ def action(spec: SystemDep, body: ActionIn) -> dict[str, Any]:
             else []
         )
     except FloatingPointError as exc:
-        raise _error(["duration"], f"the motion cannot be followed this long: {exc}") from exc
+        raise invalid_body(["duration"], f"the motion cannot be followed this long: {exc}") from exc
     return {
         "system": spec.id,
         "coordinates": list(model.coordinate_names),

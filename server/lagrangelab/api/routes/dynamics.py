@@ -16,7 +16,7 @@ import threading
 from typing import Any, Literal
 
 import numpy as np
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, Request
 from pydantic import BaseModel, ConfigDict, Field
 
 from ...mechanics import SystemSpec, derive
@@ -24,6 +24,7 @@ from ...numeric.inputs import InputError, make_input
 from ...numeric.model import CompiledModel, SingularMassMatrix, compile_model
 from ...numeric.simulate import simulate
 from ..deps import HeavyDep, SystemDep
+from ..errors import invalid_body
 from ..schemas import (
     AccelerationValue,
     CoordinateValue,
@@ -114,10 +115,9 @@ class SimulateOut(BaseModel):
     warning: str | None = None
 
 
-def _error(loc: list, msg: str) -> HTTPException:
-    return HTTPException(
-        status_code=422, detail=[{"loc": ["body", *loc], "msg": msg, "type": "value_error"}]
-    )
+_error = invalid_body
+"""Kept under its old name for the routes that import it from here (sessions.py); write
+``errors.invalid_body`` in new code."""
 
 
 def check_params(spec: SystemSpec, params: dict[str, float] | None) -> dict[str, float]:
@@ -128,10 +128,12 @@ def check_params(spec: SystemSpec, params: dict[str, float] | None) -> dict[str,
             p = spec.parameter(name)
         except KeyError:
             known = ", ".join(x.name for x in spec.parameters)
-            raise _error(["params", name], f"unknown parameter {name!r}; known: {known}") from None
+            raise invalid_body(
+                ["params", name], f"unknown parameter {name!r}; known: {known}"
+            ) from None
         if not p.min <= value <= p.max or (p.positive and value <= 0):
             unit = f" {p.unit}" if p.unit else ""
-            raise _error(
+            raise invalid_body(
                 ["params", name],
                 f"{name} must be in [{p.min:g}, {p.max:g}]{unit}"
                 + (" and > 0" if p.positive else "")
@@ -145,7 +147,7 @@ def check_vector(name: str, value: list[float] | None, size: int, what: str) -> 
     if value is None:
         return None
     if len(value) != size:
-        raise _error([name], f"{name} must have {size} entries ({what}); got {len(value)}")
+        raise invalid_body([name], f"{name} must have {size} entries ({what}); got {len(value)}")
     return np.asarray(value, float)
 
 
@@ -206,11 +208,11 @@ def dynamics(spec: SystemDep, body: DynamicsIn) -> dict[str, Any]:
         with np.errstate(over="raise", invalid="raise"):
             out = _evaluate(model, q, qd, qdd, tau, p)
     except SingularMassMatrix as exc:
-        raise _error(["params"], str(exc)) from exc
+        raise invalid_body(["params"], str(exc)) from exc
     except (ArithmeticError, ValueError):  # numpy's and math's overflow and domain errors
         out = None
     if out is None:
-        raise _error(
+        raise invalid_body(
             ["q" if np.abs(q).max(initial=0) > np.abs(qd).max(initial=0) else "qd"],
             "the state is too large: its dynamics overflow a double (the fields' ranges "
             "allow |q|, |qd| ≤ 1e6 and |qdd|, |tau| ≤ 1e9; so large a state and parameters "
@@ -256,13 +258,13 @@ def simulate_route(spec: SystemDep, body: SimulateIn, request: Request) -> dict[
     q0 = check_vector("q0", body.q0, model.nq, _names(model))
     qd0 = check_vector("qd0", body.qd0, model.n, _names(model, True))
     if model.has_pose_map and np.linalg.norm(q0[3:7]) < 1e-9:
-        raise _error(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
+        raise invalid_body(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
     q0 = model.normalize(q0)
     if model.has_pose_map and body.integrator == "midpoint":
-        raise _error(["integrator"], "the free body is integrated on SO(3): use rk4 or rk45")
+        raise invalid_body(["integrator"], "the free body is integrated on SO(3): use rk4 or rk45")
     steps = math.ceil(body.duration / body.dt - 1e-9)
     if steps > MAX_STEPS:
-        raise _error(
+        raise invalid_body(
             ["dt"],
             f"duration / dt = {steps} steps is above the cap of {MAX_STEPS}; "
             "use a larger dt or a shorter duration",
@@ -270,7 +272,7 @@ def simulate_route(spec: SystemDep, body: SimulateIn, request: Request) -> dict[
     max_work = request.app.state.settings.max_work
     if steps * model.n > max_work:  # the work of a step grows with the coordinates
         most = max_work // model.n * body.dt
-        raise _error(
+        raise invalid_body(
             ["duration"],
             f"duration / dt × {model.n} degrees of freedom = {steps * model.n} is above the "
             f"cap of {max_work} (steps × degrees of freedom): for {spec.id} at dt = "
@@ -280,9 +282,9 @@ def simulate_route(spec: SystemDep, body: SimulateIn, request: Request) -> dict[
     try:
         make_input(model, body.input, params)
     except InputError as exc:
-        raise _error(["input", exc.field], str(exc)) from exc
+        raise invalid_body(["input", exc.field], str(exc)) from exc
     except (TypeError, ValueError) as exc:
-        raise _error(["input"], f"malformed input: {exc}") from exc
+        raise invalid_body(["input"], f"malformed input: {exc}") from exc
     try:
         tr = simulate(
             model,
@@ -296,7 +298,7 @@ def simulate_route(spec: SystemDep, body: SimulateIn, request: Request) -> dict[
             max_samples=body.samples,
         )
     except ValueError as exc:  # an initial state whose energy overflows a double
-        raise _error(["qd0"], str(exc)) from exc
+        raise invalid_body(["qd0"], str(exc)) from exc
     return {
         "t": _lists(tr.t),
         "q": _lists(tr.q),

@@ -54,6 +54,7 @@ from ...exercises.grading import AuthoringJob
 from ...exercises.sandbox import SandboxPool
 from ...systems.yaml_loader import ContentError
 from ..deps import client_of
+from ..errors import ContentMistake, invalid_body
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas import ErrorOut, real
 from .lessons import CourseDep
@@ -262,9 +263,7 @@ async def _job(course: Course, exercise_id: str, answer: str, fmt: str):
     except UnknownExercise as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from exc
     except ContentError as exc:
-        raise HTTPException(
-            status_code=422, detail=f"the lesson of this exercise has a mistake: {exc}"
-        ) from exc
+        raise ContentMistake("the lesson of this exercise", exc) from exc
 
 
 def _with_html(reply: dict[str, Any]) -> dict[str, Any]:
@@ -357,16 +356,8 @@ async def check_authoring(
     An `expected` that does not parse gives `diagnosis: expected`."""
     for name, (low, high) in body.symbols.items():
         if not low < high:
-            raise HTTPException(
-                status_code=422,
-                detail=[
-                    {
-                        "loc": ["body", "symbols", name],
-                        "msg": f"the range of {name} must have low < high; got [{low:g}, {high:g}]",
-                        "type": "value_error",
-                    }
-                ],
-            )
+            msg = f"the range of {name} must have low < high; got [{low:g}, {high:g}]"
+            raise invalid_body(["symbols", name], msg)
     who = _who(request, None)
     _rate_limit(request, who, "check")
     ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in body.symbols.items()}

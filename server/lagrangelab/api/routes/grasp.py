@@ -29,6 +29,7 @@ from ...mechanics.grasp import GraspError, grasp_model
 from ...mechanics.spec import SystemSpec
 from ...numeric.grasp import CompiledGrasp, analyse, balancing_forces, compile_grasp
 from ..deps import SystemDep
+from ..errors import invalid_body
 from ..schemas import CoordinateValue, ErrorOut, ForceValue, real
 from .dynamics import Params, check_params
 
@@ -126,12 +127,6 @@ STORE = _Store()
 NOT_A_GRASP = {404: {"model": ErrorOut, "description": "unknown id, or no fingertips"}}
 
 
-def _error(loc: list, msg: str) -> HTTPException:
-    return HTTPException(
-        status_code=422, detail=[{"loc": ["body", *loc], "msg": msg, "type": "value_error"}]
-    )
-
-
 @router.get(
     "/{system_id}/grasp",
     response_model=GraspModelOut,
@@ -160,13 +155,17 @@ def post_grasp(spec: SystemDep, body: GraspIn) -> dict[str, Any]:
     names = ", ".join(c.name for c in spec.coordinates)
     for field, values in (("q", body.q), ("tau", body.tau)):
         if len(values) != n:
-            raise _error([field], f"{field} must have {n} entries ({names}); got {len(values)}")
+            raise invalid_body(
+                [field], f"{field} must have {n} entries ({names}); got {len(values)}"
+            )
     for k, v in enumerate(body.q):
         if abs(v) > 2 * math.pi:
-            raise _error(["q", k], f"q[{k}] must be in [−2π, 2π] rad; got {v:g}")
+            raise invalid_body(["q", k], f"q[{k}] must be in [−2π, 2π] rad; got {v:g}")
     for k, v in enumerate(body.tau):
         if abs(v) > MAX_TORQUE:
-            raise _error(["tau", k], f"tau[{k}] must be in [−{MAX_TORQUE:g}, {MAX_TORQUE:g}] N m")
+            raise invalid_body(
+                ["tau", k], f"tau[{k}] must be in [−{MAX_TORQUE:g}, {MAX_TORQUE:g}] N m"
+            )
     params = check_params(spec, body.params)
     out = analyse(grasp, body.q, body.tau, params, box_mass=body.box_mass, mu=body.mu)
     out["drawing"] = grasp.drawing(body.q, params)

@@ -20,12 +20,13 @@ from typing import Any, Literal
 
 import numpy as np
 import sympy as sp
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from pydantic import BaseModel, ConfigDict, Field
 
 from ...numeric.identify import Experiment, excite, forms_of, identify
 from ...numeric.model import CompiledModel
 from ..deps import HeavyDep, SystemDep
+from ..errors import InvalidInput
 from ..schemas import ErrorOut, integer, real
 from .dynamics import MODELS, Coordinates, Params, check_params, check_vector
 
@@ -113,12 +114,6 @@ class IdentifyOut(BaseModel):
     latex: dict[str, str]
 
 
-def _error(loc: list, msg: str) -> HTTPException:
-    return HTTPException(
-        status_code=422, detail=[{"loc": [*loc], "msg": msg, "type": "value_error"}]
-    )
-
-
 def _titles(model: CompiledModel) -> dict[str, str]:
     der = model.der
     out = {"base": "the minimal base set", "monomials": "every product of parameters"}
@@ -137,16 +132,16 @@ def _size(model: CompiledModel, form: str) -> int:
 
 def _model(spec) -> CompiledModel:
     if spec.kind != "lagrangian":
-        raise _error(["path", "system_id"], f"{spec.id} has no regressor in coordinates")
+        raise InvalidInput(["path", "system_id"], f"{spec.id} has no regressor in coordinates")
     model = MODELS.get(spec)
     B = sp.Matrix(model.der.input_matrix)
     if B.shape != (model.n, model.n) or B != sp.eye(model.n):
-        raise _error(
+        raise InvalidInput(
             ["path", "system_id"],
             f"{spec.id}: identification needs one torque or force per joint (B = I)",
         )
     if not forms_of(model):
-        raise _error(["path", "system_id"], f"{spec.id} has no symbolic regressor")
+        raise InvalidInput(["path", "system_id"], f"{spec.id} has no symbolic regressor")
     return model
 
 
@@ -231,10 +226,10 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
     params = check_params(spec, body.params)
     forms = forms_of(model)
     if body.form not in forms:
-        raise _error(["body", "form"], f"form must be one of: {', '.join(forms)}")
+        raise InvalidInput(["body", "form"], f"form must be one of: {', '.join(forms)}")
     samples = round(body.duration * body.rate)
     if samples > MAX_SAMPLES:
-        raise _error(
+        raise InvalidInput(
             ["body", "rate"],
             f"duration × rate = {samples} samples is above the cap of {MAX_SAMPLES}",
         )
@@ -262,7 +257,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
             amplitude=body.amplitude,
         )
     except FloatingPointError as exc:
-        raise _error(["body", "amplitude"], f"the experiment failed: {exc}") from exc
+        raise InvalidInput(["body", "amplitude"], f"the experiment failed: {exc}") from exc
     fit = identify(model, data, body.form, noise=body.noise, channel=body.channel, seed=body.seed)
     latex_names = spec.latex_names()
     s = fit.singular_values

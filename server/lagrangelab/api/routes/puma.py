@@ -43,6 +43,7 @@ from ...numeric.puma_coriolis import coriolis_comparison
 from ...numeric.puma_gravity import abbreviated_gravity, gravity_sweep
 from ...systems.puma560 import data as puma_data
 from ..deps import HeavyDep, SystemDep
+from ..errors import invalid_body
 from ..schemas import CoordinateValue, ErrorOut, integer
 from .dynamics import MODELS, Params, check_params
 
@@ -302,12 +303,6 @@ def get_constants(spec: SystemDep) -> dict[str, Any]:
     return STORE.get()["payload"]
 
 
-def _error(loc: list, msg: str) -> HTTPException:
-    return HTTPException(
-        status_code=422, detail=[{"loc": ["body", *loc], "msg": msg, "type": "value_error"}]
-    )
-
-
 @router.post(
     "/{system_id}/puma-gravity",
     response_model=GravityOut,
@@ -323,10 +318,10 @@ def post_gravity(spec: SystemDep, body: GravityIn) -> dict[str, Any]:
     along a sweep of joint 2 or 3 over [−π, π] with the other joints at ``q``."""
     _only_puma(spec)
     if len(body.q) != 6:
-        raise _error(["q"], f"q must have 6 entries (q1 … q6); got {len(body.q)}")
+        raise invalid_body(["q"], f"q must have 6 entries (q1 … q6); got {len(body.q)}")
     for k, v in enumerate(body.q):
         if abs(v) > 2 * math.pi:
-            raise _error(["q", k], f"q{k + 1} must be in [−2π, 2π] rad; got {v:g}")
+            raise invalid_body(["q", k], f"q{k + 1} must be in [−2π, 2π] rad; got {v:g}")
     done = STORE.get()
     params = check_params(spec, body.params)
     model = MODELS.get(spec)

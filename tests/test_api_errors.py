@@ -1,0 +1,77 @@
+"""One error hierarchy for the API: routes raise ``ApiError``s, one handler answers them."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+from fastapi import FastAPI
+from fastapi.testclient import TestClient
+
+from lagrangelab.api.errors import ApiError, InvalidInput, install_error_handlers, invalid_body
+from lagrangelab.app import Settings, create_app
+
+API = Path(__file__).resolve().parents[1] / "server" / "lagrangelab" / "api"
+
+
+def test_no_route_writes_its_own_422():
+    """The 422 body is built in api/errors.py only (it was copied into five routes)."""
+    found = []
+    for path in sorted(API.rglob("*.py")):
+        if path.name == "errors.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.FunctionDef) and node.name == "_error":
+                found.append(f"{path.name}:{node.lineno}: def _error")
+            if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "HTTPException":
+                codes = [k.value for k in node.keywords if k.arg == "status_code"]
+                if any(isinstance(c, ast.Constant) and c.value == 422 for c in codes):
+                    found.append(f"{path.name}:{node.lineno}: HTTPException(status_code=422)")
+    assert not found, found
+
+
+def test_every_api_error_is_answered_with_its_status_and_detail():
+    class Conflict(ApiError):
+        status_code = 409
+
+    app = FastAPI()
+    install_error_handlers(app)
+
+    @app.get("/bad")
+    def bad():
+        raise invalid_body(["q", 2], "q[2] must be in [−2π, 2π] rad")
+
+    @app.get("/conflict")
+    def conflict():
+        raise Conflict("taken")
+
+    with TestClient(app) as c:
+        r = c.get("/bad")
+        assert r.status_code == 422
+        assert r.json() == {
+            "detail": [
+                {
+                    "loc": ["body", "q", 2],
+                    "msg": "q[2] must be in [−2π, 2π] rad",
+                    "type": "value_error",
+                }
+            ]
+        }
+        assert c.get("/conflict").status_code == 409
+        assert c.get("/conflict").json() == {"detail": "taken"}
+    assert (
+        str(InvalidInput(["path", "system_id"], "no regressor")) == "path.system_id: no regressor"
+    )
+
+
+def test_a_route_of_the_app_answers_through_the_hierarchy():
+    with TestClient(create_app(Settings(warm=False, viewer=False))) as c:
+        r = c.post("/api/systems/cartpole/dynamics", json={"q": [0.0], "qd": [0.0, 0.0]})
+        assert r.status_code == 422
+        (err,) = r.json()["detail"]
+        assert err["loc"] == ["body", "q"] and "2 entries" in err["msg"]
+        r = c.post(
+            "/api/systems/cartpole/dynamics",
+            json={"q": [0.0, 0.0], "qd": [0.0, 0.0], "params": {"M": -5}},
+        )
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "params", "M"]
