@@ -32,11 +32,13 @@ serve: $(STAMP) $(NPM_STAMP)
 	$(BIN)/lagrangelab serve --host $(HOST) --port $(PORT)
 
 # ruff, the import contracts of pyproject.toml ([tool.importlinter]: the pipeline's layers,
-# function-level imports included)
+# function-level imports included) and mypy on the engine ([tool.mypy]: mechanics/,
+# numeric/, mathtext.py)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/lint-imports
+	$(BIN)/mypy
 
 # the ES modules of web/ type-checked against KaTeX's and uPlot's own .d.ts (jsconfig.json)
 jscheck: $(NPM_STAMP)

@@ -279,7 +279,7 @@ def tokenize(text: str) -> list[Token]:
         m = _TOKEN.match(text, pos)
         if m is None or m.end() == pos:
             raise ParseError(f"unexpected character {text[pos]!r}", pos + 1)
-        kind = m.lastgroup
+        kind = m.lastgroup or ""  # every alternative of _TOKEN is a named group
         tok = m.group()
         if kind == "num" and len(tok) > MAX_DIGITS:
             raise ParseError(
@@ -313,7 +313,10 @@ def number(tok: Token) -> sp.Rational:
     ...     print(exc.start, exc.end, exc.message)
     0 11 the number 1e999999999 is out of range: powers of ten are limited to ±300
     """
-    whole, frac, exp = _NUMBER.fullmatch(tok.text).groups()
+    match = _NUMBER.fullmatch(tok.text)
+    if match is None:  # the tokenizer only makes "num" tokens this pattern matches
+        raise ParseError(f"{tok.text!r} is not a number", tok.col, end=tok.stop)
+    whole, frac, exp = match.groups()
     frac = frac or ""
     power = int(exp or 0)  # at most MAX_DIGITS digits: cheap
     if abs(power) > MAX_POWER_OF_TEN:
@@ -819,9 +822,10 @@ class Parser:
             return None
         out, i = [], 0
         while i < n:
-            k = first[i]
-            out.append(self._alias[k])
-            i += len(k)
+            name = first[i]
+            assert name is not None  # ways[i] == 1 on the one way through: a name starts here
+            out.append(self._alias[name])
+            i += len(name)
         return out
 
     def _latex(self, tok: Token):

@@ -51,6 +51,7 @@ from __future__ import annotations
 import random
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 import sympy as sp
 from sympy.polys.domains import QQ
@@ -157,7 +158,7 @@ class _Ring:
         w, x, y, z = (self.gen[s] for s in quat)
         self.unit = w**2 + x**2 + y**2 + z**2 - 1
 
-    def __call__(self, expr) -> object:
+    def __call__(self, expr) -> Any:  # an element of the ring (sympy's PolyElement)
         return self.ring.from_expr(sp.sympify(expr))
 
     def reduce(self, p):

@@ -142,7 +142,7 @@ def grasp_model(spec: SystemSpec) -> GraspModel:
     for v in spec.visual:
         if v.at is not None:
             points[v.name] = sp.ImmutableMatrix([sp.sympify(v.at[0]), sp.sympify(v.at[1])])
-        elif getattr(v, "start", None) is not None and getattr(v, "end", None) is not None:
+        elif v.start is not None and v.end is not None:
             rods.append(
                 (
                     v.name,

@@ -210,7 +210,8 @@ def _imm(M) -> sp.ImmutableMatrix:
 
 
 def _vec(v) -> Vec3:
-    return tuple(sp.sympify(c) for c in v)  # type: ignore[return-value]
+    x, y, z = (sp.sympify(c) for c in v)
+    return (x, y, z)
 
 
 @dataclass(frozen=True)
@@ -450,18 +451,18 @@ def _axes_in_link(chain: Chain, i: int) -> tuple[tuple[sp.Matrix, sp.Matrix], ..
     So column j involves q_{j+1} … q_i only and no ``sin² + cos²`` ever needs folding.
     """
     links = chain.links
-    conv = chain.convention
     H = sp.eye(4)
-    if conv == "poe":
-        H = _inverse(sp.Matrix(links[i].joint.home))
+    last = links[i].joint
+    if isinstance(last, Screw):  # the convention is one for the whole chain
+        H = _inverse(sp.Matrix(last.home))
     out = []
     for j in range(i, -1, -1):
         lj = links[j].joint
-        if conv == "poe":
+        if isinstance(lj, Screw):
             w, p, Hj = sp.Matrix(lj.axis), sp.Matrix(lj.point), H
         else:
             w, p = sp.Matrix([0, 0, 1]), sp.zeros(3, 1)
-            Hj = _mul(H, lj.axis_frame_inverse(links[j].kind)) if conv == "dh" else H
+            Hj = _mul(H, lj.axis_frame_inverse(links[j].kind)) if isinstance(lj, DH) else H
         R, t = Hj[:3, :3], Hj[:3, 3]
         out.append(
             (

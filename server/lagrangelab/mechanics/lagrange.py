@@ -241,9 +241,9 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
     for qi in q:
         M = sp.zeros(n, n)
         d = sp.diff if small else diff_tree(qi)  # one memo per q_i: D's entries share terms
-        for r in range(n):
-            for c in range(r, n):
-                M[r, c] = M[c, r] = d(D[r, c], qi)
+        for row in range(n):
+            for col in range(row, n):
+                M[row, col] = M[col, row] = d(D[row, col], qi)
         dD.append(M)
     # ∂L/∂q̇ = D q̇ (6.3.3), d/dt(D q̇) = D q̈ + Ḋ q̇ with Ḋ = Σ ∂D/∂q_i q̇_i (the chain rule,
     # 6.3.4), ∂L/∂q_k = ½ q̇ᵀ ∂D/∂q_k q̇ − ∂V/∂q_k (6.3.5): the same derivatives of L, taken

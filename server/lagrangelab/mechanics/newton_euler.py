@@ -93,7 +93,7 @@ def numeric_chain(chain: Chain, params: Mapping) -> NumericChain:
     def arr(M) -> np.ndarray:
         return np.array([[num(x) for x in row] for row in sp.Matrix(M).tolist()], dtype=float)
 
-    geometry = []
+    geometry: list[tuple] = []
     for lk in chain.links:
         j = lk.joint
         if isinstance(j, DH | ModifiedDH):
@@ -148,7 +148,7 @@ def _exp(axis: np.ndarray, point: np.ndarray, th: float, kind: str) -> np.ndarra
     return T
 
 
-def forward_kinematics(nc: NumericChain, q: Sequence[float]):
+def forward_kinematics(nc: NumericChain, q: Sequence[float] | np.ndarray):
     """World frames ``T_world_link_i`` (n, 4, 4) and joint axes ``z_i``, points ``o_i`` (n, 3).
 
     Standard DH: joint i turns about ``z_{i-1}`` through ``o_{i-1}``; modified DH: ``z_i``
@@ -195,9 +195,9 @@ def _default_gravity(params: Mapping | None) -> tuple[float, float, float]:
 
 def rnea(
     chain: NumericChain | Chain,
-    q: Sequence[float],
-    q_dot: Sequence[float],
-    q_ddot: Sequence[float],
+    q: Sequence[float] | np.ndarray,
+    q_dot: Sequence[float] | np.ndarray,
+    q_ddot: Sequence[float] | np.ndarray,
     params: Mapping | None = None,
     *,
     gravity: Sequence[float] | None = None,
@@ -253,7 +253,7 @@ def rnea(
 
 def gravity_torque(
     chain: NumericChain | Chain,
-    q: Sequence[float],
+    q: Sequence[float] | np.ndarray,
     params: Mapping | None = None,
     *,
     gravity: Sequence[float] | None = None,
@@ -264,7 +264,7 @@ def gravity_torque(
 
 
 def mass_matrix_rnea(
-    chain: NumericChain | Chain, q: Sequence[float], params: Mapping | None = None
+    chain: NumericChain | Chain, q: Sequence[float] | np.ndarray, params: Mapping | None = None
 ) -> np.ndarray:
     """``D(q)`` column by column: ``D e_j = RNEA(q, 0, e_j)`` without gravity (Walker–Orin)."""
     nc = chain if isinstance(chain, NumericChain) else numeric_chain(chain, params or {})
@@ -277,7 +277,7 @@ def mass_matrix_rnea(
 
 def potential_energy(
     chain: NumericChain | Chain,
-    q: Sequence[float],
+    q: Sequence[float] | np.ndarray,
     params: Mapping | None = None,
     *,
     gravity: Sequence[float] | None = None,

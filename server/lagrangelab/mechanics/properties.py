@@ -74,6 +74,7 @@ def evaluate_many(
         hit = memo.get(key)
         if hit is not None:
             return hit
+        out: np.ndarray | float  # a constant stays a float: it broadcasts
         if e.is_Symbol:
             if e not in vals:
                 raise ValueError(f"no value for the symbol {e}")

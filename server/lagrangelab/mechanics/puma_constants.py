@@ -169,7 +169,7 @@ _FORMULAS = {
     "g4": "-g (m4 + m5 + m6) a5",
     "g5": "-g m6 rz6",
 }
-PRINTED = {
+PRINTED: dict[str, dict[str, Any]] = {
     n: {"value": v, "uncertainty": u, "formula": _FORMULAS.get(n)} for n, (v, u) in _TABLE.items()
 }
 """Table A3 of the lecture (value, ±) and its Part I/II formula where it prints one."""

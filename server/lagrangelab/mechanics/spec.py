@@ -353,7 +353,7 @@ class SystemSpec:
                 )
         allowed = set(self.q) | set(self.q_dot) | set(self.params) | set(self.u)
         for label, expr in self._expressions():
-            free = getattr(expr, "free_symbols", set())
+            free: set[sp.Symbol] = getattr(expr, "free_symbols", set())
             extra = {s for s in free if s not in allowed}
             if extra:
                 raise SpecError(

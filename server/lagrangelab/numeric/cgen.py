@@ -70,7 +70,7 @@ def _c_statements(
     ``arrays`` says where each symbol is read from: ``("q", q)`` reads ``q[j]`` into a
     local constant for the j-th symbol of q.
     """
-    rename = {}
+    rename: dict[sp.Symbol, sp.Symbol] = {}
     lines = []
     for arr, syms in arrays:
         for j, s in enumerate(syms):
@@ -265,7 +265,7 @@ class CDynamics:
         """q̈ for one state or a batch; ``None`` when D is not positive definite."""
         return self._call(self.lib.fd, self.lib.fd_batch, q, v, tau, p)
 
-    def inverse_dynamics(self, q, v, qdd, p) -> np.ndarray:
+    def inverse_dynamics(self, q, v, qdd, p) -> np.ndarray | None:
         """τ = D q̈ + C q̇ + g for one state or a batch."""
         return self._call(self.lib.id, self.lib.id_batch, q, v, qdd, p)
 
@@ -414,8 +414,8 @@ def build_c_dynamics(der, q, v, p, *, cache: bool = True) -> CDynamics | None:
         return None
     try:
         with disk_cache.private_copy(lib, ".so") as path:
-            lib, held = ctypes.CDLL(str(path)), ctypes.PyDLL(str(path))
-            return CDynamics(lib, len(v), len(q), der.input_matrix.cols, held=held)
+            dll, held = ctypes.CDLL(str(path)), ctypes.PyDLL(str(path))
+            return CDynamics(dll, len(v), len(q), der.input_matrix.cols, held=held)
     except OSError as exc:
         log.warning("cannot load the C backend of %s (%s); using numpy", der.spec.id, exc)
         return None

@@ -21,8 +21,9 @@ array([[0.689547, 2.876553]])
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy
 import sympy as sp
@@ -42,8 +43,10 @@ class Kernel:
     arg_names: tuple[str, ...]
     shapes: dict
     source: str
-    batched: object
-    scalar: object
+    batched: Callable[..., Any]
+    """numpy code: every argument an array with leading batch dimensions."""
+    scalar: Callable[..., Any]
+    """``math`` code for one state (1-D arguments): no numpy overhead per call."""
     ops: int
 
     def __call__(self, *args):
@@ -74,7 +77,7 @@ def build_kernel(name: str, outputs: dict[str, sp.MatrixBase | sp.Expr], args: A
     )
     # Rename argument symbols to safe identifiers (parameter names like `lambda` or `I`
     # must never reach the generated source as names).
-    rename = {}
+    rename: dict[sp.Symbol, sp.Symbol] = {}
     unpack_b, unpack_s = [], []
     for a_name, syms in args:
         for j, s in enumerate(syms):

@@ -132,7 +132,7 @@ def _cross(r: np.ndarray, f: np.ndarray) -> float:
 
 def fingertip_forces(J: np.ndarray, tau: Sequence[float], joints) -> tuple[np.ndarray, list]:
     """``F_i = J_i^{-T} τ_i`` for both fingers; a singular finger gets NaN and a note."""
-    tau = np.asarray(tau, float)
+    torques = np.asarray(tau, float)
     F = np.full((2, 2), np.nan)
     notes = []
     for i in range(2):
@@ -141,7 +141,7 @@ def fingertip_forces(J: np.ndarray, tau: Sequence[float], joints) -> tuple[np.nd
         if abs(np.linalg.det(Ji)) / scale < SINGULAR:
             notes.append(f"finger {i + 1} is at a singular pose (det J = 0): J^T is not invertible")
             continue
-        F[i] = np.linalg.solve(Ji.T, tau[list(joints[i])])
+        F[i] = np.linalg.solve(Ji.T, torques[list(joints[i])])
     return F, notes
 
 

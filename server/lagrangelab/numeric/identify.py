@@ -243,7 +243,7 @@ def identify(
         rank=rank,
         singular_values=s,
         residual_rms=float(np.sqrt(np.mean(r**2))),
-        relative_residual=float(np.linalg.norm(r) / max(np.linalg.norm(b), 1e-300)),
+        relative_residual=float(np.linalg.norm(r) / max(float(np.linalg.norm(b)), 1e-300)),
         tau_measured=noisy["tau"],
         tau_fit=(W @ estimate).reshape(M, n),
         relations=relations,

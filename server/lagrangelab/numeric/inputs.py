@@ -70,7 +70,8 @@ def _vector(cfg: Mapping, key: str, size: int, default: float | None = None) -> 
         return np.full(size, float(default))
     raw = cfg[key]
     try:
-        arr = np.full(size, float(raw)) if np.isscalar(raw) else np.asarray(raw, float)
+        scalar = np.isscalar(raw)  # a number, or text such as "2.5"
+        arr = np.full(size, float(raw)) if scalar else np.asarray(raw, float)
     except OverflowError:  # an integer too large for a float
         raise _out_of_range(key, f"a number or a list of {size} numbers") from None
     except (TypeError, ValueError):

@@ -92,7 +92,7 @@ def dopri45(
     if span <= 0:
         return x, h or 0.0
     h = min(h or span / 100, span, h_max)
-    k = [f(t, x)] + [None] * 6
+    k: list[np.ndarray] = [f(t, x)] * 7  # stages 1 … 6 are written before they are read
     for _ in range(max_steps):
         h = min(h, t1 - t)
         for s in range(1, 7):

@@ -35,6 +35,7 @@ import numpy as np
 import sympy as sp
 
 from ..mechanics import cache as disk_cache
+from ..mechanics.results import Derivation
 from .codegen import Kernel, build_kernel, kernel_from_source
 
 log = logging.getLogger(__name__)
@@ -50,7 +51,7 @@ class SingularMassMatrix(np.linalg.LinAlgError):
 class CompiledModel:
     """Numeric functions of one derivation. Build with :func:`compile_model`."""
 
-    der: object
+    der: Derivation
     coordinate_names: tuple[str, ...]
     velocity_names: tuple[str, ...]
     parameter_names: tuple[str, ...]
@@ -134,6 +135,7 @@ class CompiledModel:
         )
         vv = sp.Matrix(v)
         outputs: dict
+        args: tuple[tuple[str, Any], ...]  # (argument name, its symbols) in call order
         if name == "dynamics":
             bias = der.coriolis_matrix * vv + der.gravity
             outputs, args = {"D": der.mass_matrix, "h": bias}, QV

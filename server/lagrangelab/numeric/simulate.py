@@ -170,16 +170,17 @@ def simulate(
     # evaluates τ = B(q) u at every stage, as f does: B moves with q (the inverted
     # pendulum's τ = −f l cos θ), so τ is not constant even where u is.
     c = model.c if integrator == "rk4" and not model.has_pose_map else None
-    const_u = c is not None and (no_input or input.get("type") == "constant")
-    if const_u:
+    const_u = no_input or (input is not None and input.get("type") == "constant")
+    if c is not None and const_u:
+        lib = c  # (named again so that the closure below sees it is not None)
         u_c = np.asarray(ctrl(0.0, q, v), float)
         h_last = duration - (steps - 1) * dt  # ≤ dt, as the Python loop's last step
 
         def run(q, v, count: int, last: bool):
             """``count`` steps of dt, the last of them h_last if ``last``."""
-            res = c.rk4(q, v, p, dt, count - 1 if last else count, u=u_c)
+            res = lib.rk4(q, v, p, dt, count - 1 if last else count, u=u_c)
             if res is not None and last:
-                res = c.rk4(res[0], res[1], p, h_last, 1, u=u_c)
+                res = lib.rk4(res[0], res[1], p, h_last, 1, u=u_c)
             return res
 
         k = 0
