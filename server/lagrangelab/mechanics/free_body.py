@@ -50,15 +50,16 @@ from __future__ import annotations
 
 import random
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import replace
+from typing import Any
 
 import sympy as sp
 from sympy.polys.domains import QQ
 from sympy.polys.orderings import lex
 from sympy.polys.rings import ring
 
-from .lagrange import Check, Derivation, Step
-from .regressor import BaseParameters, RegressorResult, regressor
+from .regressor import regressor
+from .results import BaseParameters, Check, FreeBodyDerivation, RegressorResult, Step
 from .spec import SpecError, SystemSpec
 from .steps import latex_of
 
@@ -143,24 +144,6 @@ def quaternion_product(a: Sequence, b: Sequence) -> list:
     ]
 
 
-@dataclass(frozen=True)
-class FreeBodyDerivation(Derivation):
-    """A :class:`~.lagrange.Derivation` whose velocities are the body twist ``ξ``.
-
-    ``q`` are the 7 pose coordinates, but ``D``, ``C``, ``g`` act on ``ξ = (v_b, ω_b)``: so
-    ``q_dot`` / ``q_ddot`` are ``ξ`` / ``ξ̇`` here, and ``equations`` is ``D ξ̇ + C ξ + g``.
-    The pose rates ``q̇(q, ξ)`` are in ``body_form["pose_rate"]``.
-    """
-
-    @property
-    def q_dot(self) -> tuple[sp.Symbol, ...]:
-        return tuple(self.body_form["body_velocity"])
-
-    @property
-    def q_ddot(self) -> tuple[sp.Symbol, ...]:
-        return tuple(self.body_form["body_acceleration"])
-
-
 # --- polynomials on |𝐪| = 1 ------------------------------------------------------------
 class _Ring:
     """Polynomials in the pose, velocities and parameters (sympy's sparse ring, lex with qw
@@ -175,7 +158,7 @@ class _Ring:
         w, x, y, z = (self.gen[s] for s in quat)
         self.unit = w**2 + x**2 + y**2 + z**2 - 1
 
-    def __call__(self, expr) -> object:
+    def __call__(self, expr) -> Any:  # an element of the ring (sympy's PolyElement)
         return self.ring.from_expr(sp.sympify(expr))
 
     def reduce(self, p):
@@ -477,7 +460,7 @@ def derive_free_body(spec: SystemSpec) -> FreeBodyDerivation:
         steps=(),
         body_form=body_form,
     )
-    object.__setattr__(der, "steps", _steps(der))
+    der = replace(der, steps=_steps(der))  # the steps quote the results
     return der
 
 

@@ -1,5 +1,9 @@
 """The safe math parser: student answers and lesson expressions → sympy, without ``eval``.
 
+A leaf of the package (it imports sympy and the standard library only): the exercises
+read student answers with it, the symbolic core and the YAML systems read lesson
+expressions with it, and neither has to import the other to do so.
+
 ``sympify``, ``parse_expr`` and every sympy function that accepts a string run Python code
 (``parse_expr`` with an empty ``global_dict`` still reaches ``os``), and sympy's default
 names collide with physics (``I`` is the imaginary unit, ``E``, ``S``, ``N``, ``Q``,
@@ -39,7 +43,7 @@ l1*m2*cos(q2)/2
 >>> p.parse("I")
 Traceback (most recent call last):
 ...
-lagrangelab.exercises.parser.ParseError: unknown name 'I' at column 1; allowed: l1, lc2, m2, q2, pi
+lagrangelab.mathtext.ParseError: unknown name 'I' at column 1; allowed: l1, lc2, m2, q2, pi
 """
 
 from __future__ import annotations
@@ -275,7 +279,7 @@ def tokenize(text: str) -> list[Token]:
         m = _TOKEN.match(text, pos)
         if m is None or m.end() == pos:
             raise ParseError(f"unexpected character {text[pos]!r}", pos + 1)
-        kind = m.lastgroup
+        kind = m.lastgroup or ""  # every alternative of _TOKEN is a named group
         tok = m.group()
         if kind == "num" and len(tok) > MAX_DIGITS:
             raise ParseError(
@@ -309,7 +313,10 @@ def number(tok: Token) -> sp.Rational:
     ...     print(exc.start, exc.end, exc.message)
     0 11 the number 1e999999999 is out of range: powers of ten are limited to ±300
     """
-    whole, frac, exp = _NUMBER.fullmatch(tok.text).groups()
+    match = _NUMBER.fullmatch(tok.text)
+    if match is None:  # the tokenizer only makes "num" tokens this pattern matches
+        raise ParseError(f"{tok.text!r} is not a number", tok.col, end=tok.stop)
+    whole, frac, exp = match.groups()
     frac = frac or ""
     power = int(exp or 0)  # at most MAX_DIGITS digits: cheap
     if abs(power) > MAX_POWER_OF_TEN:
@@ -815,9 +822,10 @@ class Parser:
             return None
         out, i = [], 0
         while i < n:
-            k = first[i]
-            out.append(self._alias[k])
-            i += len(k)
+            name = first[i]
+            assert name is not None  # ways[i] == 1 on the one way through: a name starts here
+            out.append(self._alias[name])
+            i += len(name)
         return out
 
     def _latex(self, tok: Token):
