@@ -108,8 +108,9 @@ def with_package_inits(edges: dict[str, set[str]]) -> dict[str, set[str]]:
     first runs ``a/b/__init__.py`` (and ``a/__init__.py``), so the importer depends on them
     too. A package's own modules do not re-run it (it is already being imported).
 
-    >>> with_package_inits({"p.x": {"p.q.y"}, "p.q.y": set(), "p.q": set(), "p": set()})["p.x"]
-    {'p.q', 'p.q.y'}
+    >>> edges = {"p.x": {"p.q.y"}, "p.q.y": set(), "p.q": set(), "p": set()}
+    >>> sorted(with_package_inits(edges)["p.x"])
+    ['p.q', 'p.q.y']
     """
     out: dict[str, set[str]] = {}
     for m, targets in edges.items():
