@@ -4,7 +4,18 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from .routes import action, dynamics, exercises, grasp, identify, lessons, puma, sessions, systems
+from .routes import (
+    action,
+    dynamics,
+    exercises,
+    grasp,
+    identify,
+    lessons,
+    motion,
+    puma,
+    sessions,
+    systems,
+)
 
 api_router = APIRouter(prefix="/api")
 api_router.include_router(systems.router)
@@ -12,6 +23,7 @@ api_router.include_router(dynamics.router)
 api_router.include_router(sessions.router)
 api_router.include_router(lessons.router)
 api_router.include_router(exercises.router)
+api_router.include_router(motion.router)
 api_router.include_router(action.router)
 api_router.include_router(identify.router)
 api_router.include_router(puma.router)

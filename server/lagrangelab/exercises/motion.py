@@ -91,7 +91,13 @@ are the same model."""
 
 
 class NoModel(ValueError):
-    """The answer cannot make a model of motion; ``str()`` is one sentence saying why."""
+    """The answer cannot make a model of motion; ``str()`` is one sentence saying why and
+    ``field`` what it is about: ``answer``, ``exercise_id`` (the exercise has no motion),
+    ``duration``, ``q0``."""
+
+    def __init__(self, message: str, field: str = "answer"):
+        super().__init__(message)
+        self.field = field
 
 
 # --- what the exercise asks for ---------------------------------------------------------------
@@ -534,7 +540,9 @@ def _find_piece(job: MotionJob, system: _System, params: np.ndarray) -> Piece:
     piece = piece_of(job.expected_text)
     if piece is not None:
         if any(i >= system.n for i in piece.index):
-            raise NoModel("this exercise's answer is not a piece of this system's model")
+            raise NoModel(
+                "this exercise's answer is not a piece of this system's model", "exercise_id"
+            )
         return piece
     expected = job.expected
     if isinstance(expected, sp.Expr) and not isinstance(expected, sp.Eq):
@@ -546,7 +554,7 @@ def _find_piece(job: MotionJob, system: _System, params: np.ndarray) -> Piece:
             i = _matching_acceleration(system, value, params)
             if i is not None:
                 return Piece("qdd", (i,))
-    raise NoModel("this exercise's answer is not a piece of a model of motion")
+    raise NoModel("this exercise's answer is not a piece of a model of motion", "exercise_id")
 
 
 def _matching_acceleration(system: _System, value: sp.Expr, params: np.ndarray) -> int | None:
@@ -640,8 +648,13 @@ def _fmt(x: float) -> str:
 
 
 def _pose(system: _System, q: np.ndarray, latex, only: Sequence[int] | None = None) -> str:
+    """``θ = 3.14, x = 0.2`` (angles in (−π, π], so the hanging pose reads as π)."""
     idx = range(system.n) if only is None else only
-    return ", ".join(f"{_tex(system.q[i].name, latex)} = {_fmt(q[i])}" for i in idx)
+    shown = [
+        math.pi if c.unit == "rad" and abs(x + math.pi) < 1e-9 else x
+        for x, c in zip(q, system.spec.coordinates, strict=True)
+    ]
+    return ", ".join(f"{_tex(system.q[i].name, latex)} = {_fmt(shown[i])}" for i in idx)
 
 
 def _wrap(dq: np.ndarray, system: _System) -> np.ndarray:
@@ -775,7 +788,9 @@ def _diagnose(
     rest_mine = _rest_accel(answer.accel, system, u, p)
     equilibria = _equilibria(system, u, p, job.q0)
     flipped = False
-    for qe in equilibria:
+    # the pose nearest the start first: the one whose story the motion tells
+    near = sorted(equilibria, key=lambda r: float(np.max(np.abs(_wrap(r - job.q0, system)))))
+    for qe in near:
         try:
             if np.max(np.abs(rest_mine(qe))) > 1e-6 * (1 + np.max(np.abs(rest(qe + 0.1)))):
                 continue
@@ -988,23 +1003,23 @@ def run(job: MotionJob) -> dict[str, Any]:
 
     ``{ok: true, t, expected: {q, energy}, answer: {q, energy}, diagnoses: [{kind,
     message}], diverges_at}`` — ``answer.q`` rows after the answer's motion stopped are
-    ``None`` — or ``{ok: false, reason}`` when the answer makes no model (one sentence).
+    ``None`` — or ``{ok: false, reason, field}`` when the answer makes no model (one sentence).
     """
     try:
         return _run(job)
     except NoModel as exc:
-        return {"ok": False, "reason": str(exc)}
+        return {"ok": False, "reason": str(exc), "field": exc.field}
 
 
 def _run(job: MotionJob) -> dict[str, Any]:
     if not 0 < job.duration <= MAX_DURATION:
-        raise NoModel(f"the duration must be in (0, {MAX_DURATION:g}] s")
+        raise NoModel(f"the duration must be in (0, {MAX_DURATION:g}] s", "duration")
     system = _system(job.spec)
     if system.model.has_pose_map:
-        raise NoModel("the motion of a free body's answers is not shown")
+        raise NoModel("the motion of a free body's answers is not shown", "exercise_id")
     n = system.n
     if len(job.q0) != n or len(job.qd0) != n:
-        raise NoModel(f"the start state needs {n} values for q0 and for qd0")
+        raise NoModel(f"the start state needs {n} values for q0 and for qd0", "q0")
     p = system.model.params_array(dict(job.params))
     piece = _find_piece(job, system, p)
     value = _parse(job, system)

@@ -90,7 +90,11 @@ checks are not)."""
 MAX_CLIENTS = 20_000
 """Clients whose worker time is remembered; the least recently charged go first."""
 
-_PRELOAD = ["lagrangelab.exercises.grading", "lagrangelab.exercises.sandbox"]
+_PRELOAD = [
+    "lagrangelab.exercises.grading",
+    "lagrangelab.exercises.sandbox",
+    "lagrangelab.exercises.motion",  # numpy and the engine, for POST …/motion
+]
 
 FAILURES = {
     "timeout": "Checking your answer took too long, so it was stopped. Try to write it in a "

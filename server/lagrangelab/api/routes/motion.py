@@ -1,0 +1,184 @@
+"""A student's answer in motion, beside the true model (issue 20).
+
+``POST /api/exercises/{id}/motion {answer, duration?, q0?, qd0?, format?, student?}`` →
+``{t, expected: {q, energy}, answer: {q, energy, stopped_at}, diagnoses: [{kind, message,
+message_html}], diverges_at, coordinates, q0, qd0, input}``. The answer's model is built from
+its parsed tree and simulated by :func:`lagrangelab.exercises.motion.run` in the app's
+sandbox pool — the worker, time and memory limits, fair queue and per-client rate limit of
+``/check`` (a motion is charged as a check). 422 names the field: the answer when it
+makes no model (``{loc: ["body", "answer"], msg: <one sentence why>}``), the exercise when
+its answer is not a piece of a model (or its lesson says ``motion: false``), the duration
+or the start state when out of range.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Request
+from pydantic import BaseModel, ConfigDict, Field
+from starlette.concurrency import run_in_threadpool
+
+from ...content.lessons import Course, UnknownExercise, feedback_html
+from ...content.system_yaml import ContentError
+from ...exercises import motion
+from ...exercises.sandbox import FAILURES
+from ..schemas import ErrorOut, real
+from .exercises import (
+    Answer,
+    Format,
+    SandboxDep,
+    Student,
+    _charge,
+    _rate_limit,
+    _sandbox_key,
+    _who,
+)
+from .lessons import CourseDep
+
+log = logging.getLogger(__name__)
+
+router = APIRouter(tags=["exercises"])
+
+START_LIMIT = 100.0
+"""|q0| and |q̇0| a motion may start from (rad or m, rad/s or m/s)."""
+
+Duration = real(0.0, motion.MAX_DURATION, "s", lo_open=True)
+StartValue = real(-START_LIMIT, START_LIMIT, "rad or m")
+StartRate = real(-START_LIMIT, START_LIMIT, "rad/s or m/s")
+
+
+class MotionIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    answer: Answer
+    format: Format = "text"
+    duration: Duration | None = Field(
+        None, description=f"seconds of motion, in (0, {motion.MAX_DURATION:g}]; default 2 s"
+    )
+    q0: list[StartValue] | None = Field(
+        None, max_length=50, description="start pose (default: the exercise's or lesson's)"
+    )
+    qd0: list[StartRate] | None = Field(
+        None, max_length=50, description="start velocities (default: the exercise's or lesson's)"
+    )
+    student: Student | None = None
+
+
+class MotionOfModel(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    q: list[list[float] | None] = Field(
+        description="q at each sample, in the order of `coordinates` (null after the answer's "
+        "motion stopped)"
+    )
+    energy: list[float | None] = Field(
+        description="the true system's T + V minus the inputs' work along this motion (J)"
+    )
+
+
+class Diagnosis(BaseModel):
+    kind: str = Field(
+        description="`same`, `parameters`, `restoring`, `equilibrium`, `mass-matrix`, "
+        "`energy`, `stopped`, `divergence`, `input`, `velocity` or `hidden`"
+    )
+    message: str = Field(description="one plain sentence, with `$…$` math")
+    message_html: str = Field("", description="the message with its math marked for KaTeX")
+
+
+class MotionOut(BaseModel):
+    model_config = ConfigDict(extra="allow")
+    t: list[float] = Field(description="sample times (s)")
+    coordinates: list[str]
+    q0: list[float]
+    qd0: list[float]
+    input: list[float] = Field(description="the constant input both models moved with")
+    expected: MotionOfModel
+    answer: MotionOfModel
+    diagnoses: list[Diagnosis]
+    diverges_at: float | None = Field(
+        description="first time |q_answer − q_true| exceeds 0.1 rad (or 10 % of the true "
+        "motion's range of a length), or null"
+    )
+
+
+MOTION_ERRORS = {
+    404: {"model": ErrorOut, "description": "unknown exercise id"},
+    422: {"description": "the answer makes no model (the reason), or a field is out of range"},
+    429: {"model": ErrorOut, "description": "too many checks from this client"},
+    503: {"model": ErrorOut, "description": "the checker is busy or restarting"},
+}
+
+
+def _unprocessable(field: str, message: str) -> HTTPException:
+    loc = ["path", "exercise_id"] if field == "exercise_id" else ["body", field]
+    return HTTPException(
+        status_code=422, detail=[{"loc": loc, "msg": message, "type": "value_error"}]
+    )
+
+
+def _motion_job(course: Course, exercise_id: str, body: MotionIn) -> motion.MotionJob:
+    exercise = course.exercise(exercise_id)
+    lesson = course.lesson(exercise.lesson)
+    if getattr(exercise, "motion", None) is False:
+        raise _unprocessable("exercise_id", "this exercise shows no motion (motion: false)")
+    spec = course.spec_of(lesson.meta["system"])
+    for field, value in (("q0", body.q0), ("qd0", body.qd0)):
+        if value is not None and len(value) != spec.n:
+            raise _unprocessable(
+                field, f"{field} has {len(value)} entries; {spec.id} has {spec.n} coordinates"
+            )
+    return motion.MotionJob.for_exercise(
+        exercise,
+        spec,
+        body.answer,
+        lesson_meta=lesson.meta,
+        q0=body.q0,
+        qd0=body.qd0,
+        duration=body.duration,
+    )
+
+
+@router.post(
+    "/exercises/{exercise_id}/motion",
+    response_model=MotionOut,
+    responses=MOTION_ERRORS,
+    summary="Simulate the model an answer implies, beside the true one",
+)
+async def answer_motion(
+    exercise_id: str, body: MotionIn, request: Request, course: CourseDep, sandbox: SandboxDep
+) -> dict[str, Any]:
+    """Build the model the answer implies (its piece in place of the true one), simulate
+    both from the same state, and read the difference: energy drift, a flipped restoring
+    term, a moved rest pose, a D that is not positive definite, when the motions part.
+    Runs in a sandboxed worker under the check's limits. Not recorded."""
+    who = _who(request, body.student)
+    _rate_limit(request, who, "check")
+    try:
+        job = await run_in_threadpool(_motion_job, course, exercise_id, body)
+    except UnknownExercise as exc:
+        raise HTTPException(status_code=404, detail=str(exc)) from exc
+    except ContentError as exc:
+        raise HTTPException(
+            status_code=422, detail=f"the lesson of this exercise has a mistake: {exc}"
+        ) from exc
+    outcome = await sandbox.call(motion.run, job, client=_sandbox_key(who, "check"))
+    if outcome.kind == "concurrent":
+        raise HTTPException(
+            status_code=429,
+            detail="Your previous answer is still being checked: one check at a time. "
+            "Wait for its result, then try again.",
+            headers={"Retry-After": "1"},
+        )
+    _charge(request, who, "check", outcome.seconds)
+    if outcome.kind in ("busy", "closed"):
+        raise HTTPException(status_code=503, detail=FAILURES[outcome.kind])
+    if outcome.kind != "ok":  # timeout, memory, crash, error: the answer's trouble
+        raise _unprocessable("answer", FAILURES[outcome.kind])
+    reply = outcome.value
+    if not reply["ok"]:
+        raise _unprocessable(reply["field"], reply["reason"])
+    reply = {k: v for k, v in reply.items() if k != "ok"}
+    reply["diagnoses"] = [
+        {**d, "message_html": feedback_html(d["message"])} for d in reply["diagnoses"]
+    ]
+    return reply
