@@ -64,6 +64,7 @@ __all__ = [
     "MotionJob",
     "NoModel",
     "Piece",
+    "offers_motion",
     "piece_of",
     "run",
 ]
@@ -962,6 +963,8 @@ def _parameters_that_tell(
         *(row.free_symbols | rest.free_symbols for row, rest in surgery.rows.values()),
         *(e.free_symbols for e in surgery.qdd.values()),
     )
+    if surgery.rows or surgery.qdd:  # the answer replaces what the true model's params shape
+        used |= set(system.p)
     candidates = [i for i, s in enumerate(system.p) if s in used]
     if not candidates:
         return []
@@ -995,6 +998,32 @@ def _same_model(system: _System, answer: _AnswerModel, u, p, q0) -> bool:
         if np.max(np.abs(a_t - a_s)) > SAME_TOLERANCE * (1 + np.max(np.abs(a_t))):
             return False
     return True
+
+
+_OFFERS: dict[tuple, bool] = {}
+
+
+def offers_motion(
+    exercise: Any, spec: SystemSpec, params: Mapping[str, float] | None = None
+) -> bool:
+    """Whether the page should offer "See your answer move" for a lesson's exercise: its
+    answer is a piece of a model (a reference, or a typed q̈ recognised by value) and its
+    lesson does not turn the motion off (``motion: false``). Trusted content only;
+    remembered per exercise, system and parameters."""
+    if getattr(exercise, "motion", None) is False:
+        return False
+    key = (spec.id, spec.fingerprint(), exercise.id, exercise.expected_text, repr(params))
+    if key not in _OFFERS:
+        job = MotionJob.for_exercise(exercise, spec, "", lesson_meta={"params": params or {}})
+        try:
+            system = _system(spec)
+            if system.model.has_pose_map:
+                raise NoModel("a free body", "exercise_id")
+            _find_piece(job, system, system.model.params_array(dict(job.params)))
+            _OFFERS[key] = True
+        except NoModel:
+            _OFFERS[key] = False
+    return _OFFERS[key]
 
 
 # --- the worker's entry point -----------------------------------------------------------------
