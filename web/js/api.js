@@ -165,3 +165,10 @@ export function interpretAnswer(id, body, options) {
 export function checkAnswer(id, body, options) {
   return getJson(`${exerciseUrl(id)}/check`, { ...options, method: "POST", body });
 }
+
+/** The model an answer implies, simulated beside the true one: `{t, expected: {q, energy},
+ * answer: {q, energy}, diagnoses: [{kind, message, message_html}], diverges_at, …}`
+ * (422: the answer makes no model, and why). */
+export function postMotion(id, body, options) {
+  return getJson(`${exerciseUrl(id)}/motion`, { ...options, method: "POST", body });
+}

@@ -18,6 +18,7 @@
 import { ApiError, checkAnswer, interpretAnswer } from "./api.js";
 import { el } from "./dom.js";
 import { setLessonHtml } from "./markdown.js";
+import { mountMotion } from "./motion.js";
 import {
   exerciseProgress,
   inputMode,
@@ -38,6 +39,7 @@ const PREVIEW_MS = 300;
  *   symbols: {name: string, latex: string}[],
  *   hints: string[],
  *   solution: string,
+ *   motion?: boolean,
  * }} Exercise
  * @typedef {{status: "correct" | "incorrect" | "invalid", score: number, feedback: string,
  *   feedback_html?: string, interpreted_latex: string | null, diagnosis?: string | null,
@@ -424,6 +426,8 @@ export function mountExercise(box, exercise, { number, onProgress }) {
     "aria-live": "polite",
   });
   let checking = false;
+  // "See your answer move", offered after a check on a model-piece exercise (motion.js)
+  const motion = mountMotion(exercise, { base });
 
   /** @param {CheckReply | {status: string, score?: number, feedback?: string, feedback_html?: string}} reply */
   function showFeedback(reply, { restored = false } = {}) {
@@ -485,6 +489,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
         showFeedback(reply);
       }
       if (reply.interpreted_latex) showReading(reply.interpreted_latex);
+      if (reply.status !== "invalid") motion.offer(answer, format);
       const before = exerciseProgress(exercise.id)?.status;
       // a correct answer stays solved in the progress even if a later try is wrong; the
       // last try's own outcome is kept beside it, for the badge and the restored feedback
@@ -612,6 +617,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
       exercise.solution ? solutionButton : null,
     ),
     feedback,
+    motion.root,
     hintList,
     solution,
   ];

@@ -892,12 +892,15 @@ def _diagnose(
     rel = (mine.energy - mine.energy[0]) / scale
     if true_drift < 1e-4 and len(rel) > 1 and np.max(np.abs(rel)) > ENERGY_TOLERANCE:
         j = int(np.argmax(np.abs(rel)))
-        verb = "grows" if rel[j] > 0 else "falls"
+        if abs(rel[-1]) < 0.5 * abs(rel[j]):  # it comes back: an exchange, not a drift
+            change = f"swings by up to {abs(rel[j]) * 100:.0f} % (at {_fmt(mine.t[j])} s)"
+        else:
+            verb = "grows" if rel[-1] > 0 else "falls"
+            change = f"{verb} by {abs(rel[-1]) * 100:.0f} % in {_fmt(mine.t[-1])} s"
         say(
             "energy",
-            f"Your answer does not conserve energy: the total T + V {verb} by "
-            f"{abs(rel[j]):.0%} in {_fmt(mine.t[j])} s, where the true model keeps it "
-            "constant.",
+            f"Your answer does not conserve energy: the total T + V {change}, where the "
+            "true model keeps it constant.",
         )
 
     if mine.stopped:

@@ -15,6 +15,7 @@ from starlette.concurrency import run_in_threadpool
 
 from ...content.lessons import Course, UnknownLesson
 from ...systems.yaml_loader import ContentError
+from ...exercises.motion import offers_motion
 from ..schemas import ErrorOut
 
 router = APIRouter(prefix="/lessons", tags=["lessons"])
@@ -60,6 +61,9 @@ class ExerciseOut(BaseModel):
     symbols: list[ExerciseSymbolOut]
     hints: list[str]
     solution: str
+    motion: bool = Field(
+        False, description="the answer is a piece of a model: POST …/motion can show it move"
+    )
 
 
 class NeighbourOut(BaseModel):
@@ -100,6 +104,9 @@ def list_lessons(course: CourseDep) -> list[dict[str, Any]]:
 def _lesson(course: Course, slug: str) -> dict[str, Any]:
     lesson = course.lesson(slug)
     out = lesson.public()
+    spec = course.spec_of(lesson.meta["system"])
+    for shown, exercise in zip(out["exercises"], lesson.exercises, strict=True):
+        shown["motion"] = offers_motion(exercise, spec, lesson.meta.get("params"))
     chapter_titles = {r["chapter"]: r["chapter_title"] for r in course.summaries()}
     out["chapter_title"] = chapter_titles.get(out["chapter"], out.get("chapter_title") or "")
     out["prev"], out["next"] = course.neighbours(slug)
