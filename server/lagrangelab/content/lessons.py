@@ -56,6 +56,7 @@ from markdown_it import MarkdownIt
 from markdown_it.token import Token
 from mdit_py_plugins.dollarmath import dollarmath_plugin
 
+from ..exercises import motion
 from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
 from ..mathtext import ParseError, Parser
@@ -117,7 +118,8 @@ FRONT_KEYS = {
     "steps",
 }
 EXERCISE_KEYS = {"id", "prompt", "type", "answer", "symbols", "hints", "solution", "feedback"}
-EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs"}
+EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs", "motion"}
+MOTION_KEYS = {"q0", "qd0", "duration"}  # ``motion:`` of an exercise (exercises/motion.py)
 # ``quote``: the source's own text of the formula, verbatim (OCR and all), or a list of
 # such excerpts — what ``printed`` transcribes; tests/test_seed_quotes.py finds each in
 # the transcripts and reads it back to check the transcription
@@ -204,6 +206,7 @@ class Exercise:
     tolerance: float | None = None  # relative, for numeric answers (``tolerance:``)
     atol: float | None = None  # absolute, for numeric answers (``atol:``)
     sigfigs: int | None = None  # significant figures a numeric answer agrees to
+    motion: Any = None  # False: no "see your answer move"; or {q0, qd0, duration} of it
 
     def job(self, answer: str, fmt: str = "text") -> GradeJob:
         """The :class:`GradeJob` that checks ``answer`` (run it in a sandboxed worker)."""
@@ -744,6 +747,7 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
     rules[:0] = _accepted(x, data, ranges, kind)  # further right answers come first
     rules.extend(_convention_rules(x, str(data["answer"]), ranges))
     rounding = _rounding(path, data, expected)
+    motion_settings = _motion_settings(path, data, len(x.der.q))
     tests = []
     for t in data.get("tests", []) or []:
         if not isinstance(t, dict) or "answer" not in t or t.get("outcome") not in OUTCOMES:
@@ -781,6 +785,7 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
         tests=tuple(tests),
         path=str(path),
         line=first,
+        motion=motion_settings,
         **rounding,
     )
 
@@ -853,6 +858,43 @@ def _rounding(path: Path, data: dict, expected: Any) -> dict[str, Any]:
             f"{keys}: only for an answer that is a number (this one has symbols; it is "
             "compared exactly at sampling points)",
         )
+    return out
+
+
+def _motion_settings(path: Path, data: dict, n: int) -> Any:
+    """``motion:`` of an exercise: ``false`` (the page offers no motion of the answer), or
+    ``{q0: [...], qd0: [...], duration: s}`` — where the answer's motion starts (default:
+    the lesson's ``q0``/``qd0``) and how long it runs (default 2 s, at most 10)."""
+    if "motion" not in data:
+        return None
+    raw, line = data["motion"], _line(data, "motion")
+    if raw is False or raw is True:
+        return None if raw else False
+    if not isinstance(raw, dict):
+        raise ContentError(path, line, "'motion' is false or a mapping {q0, qd0, duration}")
+    out: dict[str, Any] = {}
+    for key, value in _clean(raw).items():
+        where = _line(raw, key, line)
+        if key not in MOTION_KEYS:
+            known = ", ".join(sorted(MOTION_KEYS))
+            raise ContentError(path, where, f"unknown key motion.{key}; known: {known}")
+        if key == "duration":
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value <= 10:
+                raise ContentError(
+                    path, where, f"motion.duration is seconds in (0, 10], got {value!r}"
+                )
+            out[key] = float(value)
+            continue
+        if not (
+            isinstance(value, list)
+            and len(value) == n
+            and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and abs(v) <= 100
+                for v in value
+            )
+        ):
+            raise ContentError(path, where, f"motion.{key} is a list of {n} numbers in [-100, 100]")
+        out[key] = [float(v) for v in value]
     return out
 
 
@@ -1311,6 +1353,7 @@ class Course:
                 continue
             for ex in lesson.exercises:
                 errors.extend(ex.run_tests(root))
+            errors.extend(self._check_motion(lesson))
             errors.extend(self._check_state(lesson))
             spans.extend(self._math_of(path, lesson))
         if math:
@@ -1350,6 +1393,42 @@ class Course:
                 seen.add((span.tex, span.display))
                 out.append(mathcheck.MathSpan(span.tex, span.display, where(span.tex)))
         return out
+
+    def _check_motion(self, lesson: Lesson) -> list[str]:
+        """Every exercise whose answer is a piece of a model: its correct test answers
+        must build a model that moves as the true one (a short run); an exercise with
+        ``motion: {…}`` settings must be such a piece."""
+        name = relative(Path(lesson.path), self.root)
+        spec = self.spec_of(lesson.meta["system"])
+        errors = []
+        for ex in lesson.exercises:
+            if ex.motion is False:
+                continue
+            if not motion.offers_motion(ex, spec, lesson.meta.get("params")):
+                if isinstance(ex.motion, dict):
+                    errors.append(
+                        f"{name}:{ex.line}: exercise {ex.id!r}: 'motion' is set, but its "
+                        "answer is not a piece of a model of motion"
+                    )
+                continue
+            for t in ex.tests:
+                if t.outcome != "correct":
+                    continue
+                job = motion.MotionJob.for_exercise(
+                    ex, spec, t.answer, lesson_meta=lesson.meta, duration=0.5
+                )
+                reply = motion.run(job)
+                if not reply["ok"]:
+                    problem = reply["reason"]
+                elif [d["kind"] for d in reply["diagnoses"]] != ["same"]:
+                    problem = reply["diagnoses"][0]["message"]
+                else:
+                    continue
+                errors.append(
+                    f"{name}:{t.line}: exercise {ex.id!r}: test answer {t.answer!r} (declared "
+                    f"correct) does not move as the true model: {problem}"
+                )
+        return errors
 
     def _check_state(self, lesson: Lesson) -> list[str]:
         """The initial state and input against the rules of a live session."""

@@ -204,8 +204,14 @@ class MotionJob:
         meta = dict(lesson_meta or {})
         own = getattr(exercise, "motion", None) or {}
         n = spec.n
-        start = q0 if q0 is not None else own.get("q0", meta.get("q0") or [0.0] * n)
-        rate = qd0 if qd0 is not None else own.get("qd0", meta.get("qd0") or [0.0] * n)
+
+        def lesson_state(key: str) -> list[float]:
+            # a lesson's state of the wrong length is its own error (``lessons check``)
+            value = meta.get(key) or []
+            return list(value) if len(value) == n else [0.0] * n
+
+        start = q0 if q0 is not None else own.get("q0", lesson_state("q0"))
+        rate = qd0 if qd0 is not None else own.get("qd0", lesson_state("qd0"))
         return cls(
             answer=answer,
             expected_text=exercise.expected_text,
