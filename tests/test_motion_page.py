@@ -1,7 +1,8 @@
 """The "See your answer move" overlay in the lesson page (web/js/motion.js), in Chromium:
 on the inverted pendulum lesson, a sign-flipped equation of motion — after its check —
 opens by keyboard to q(t) and energy of both models overlaid and the "falls up" diagnosis,
-on a desktop and on a phone-sized screen. Screenshots: ``docs/screenshots/``."""
+on a desktop and on a phone-sized screen; two more lessons' overlays (a D that is not
+positive definite, a T missing its ½). Screenshots: ``docs/screenshots/``."""
 
 from __future__ import annotations
 
@@ -17,19 +18,30 @@ SHOTS = Path(__file__).resolve().parents[1] / "docs" / "screenshots"
 FLIPPED = "m l^2 theta_ddot + m g l sin(theta) = -f l cos(theta)"
 
 
-def _overlay(browser, base_url: str, viewport: dict, shot: str) -> None:
+def _overlay(
+    browser,
+    base_url: str,
+    viewport: dict,
+    shot: str,
+    *,
+    slug: str = "inverted-pendulum",
+    exercise_id: str = "pendulum-eom",
+    answer: str = FLIPPED,
+    kind: str = "restoring",
+    words: str = "falls up",
+) -> None:
     page = browser.new_page(viewport=viewport)
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.add_init_script(NO_WEBGL)
     try:
-        page.goto(f"{base_url}/lessons/inverted-pendulum", wait_until="domcontentloaded")
+        page.goto(f"{base_url}/lessons/{slug}", wait_until="domcontentloaded")
         page.wait_for_selector("body[data-equations][data-exercises]", timeout=30_000)
-        box = page.locator(".exercise[data-exercise='pendulum-eom']")
+        box = page.locator(f".exercise[data-exercise='{exercise_id}']")
         motion = box.locator(".ex-motion")
         assert motion.is_hidden()  # offered only after a check
-        box.locator("input.ex-text").fill(FLIPPED)
+        box.locator("input.ex-text").fill(answer)
         box.locator(".ex-check").click()
         page.wait_for_function(
             "el => el.dataset.status === 'incorrect'",
@@ -47,14 +59,13 @@ def _overlay(browser, base_url: str, viewport: dict, shot: str) -> None:
         )
         assert motion.get_attribute("data-state") == "shown", motion.inner_text()
         assert button.get_attribute("aria-expanded") == "true"
-        first = box.locator(".ex-motion-diagnoses li").first
-        assert first.get_attribute("data-kind") == "restoring"
-        assert "falls up" in first.inner_text()
-        assert first.locator(".katex").count() >= 1 and "$" not in first.inner_text()
+        said = box.locator(f".ex-motion-diagnoses li[data-kind='{kind}']")
+        assert said.count() == 1 and words in said.inner_text()
+        assert "$" not in box.locator(".ex-motion-diagnoses").inner_text()  # math typeset
         # q(t) and the energy, each with the true model and the answer overlaid
         assert box.locator(".ex-motion-panel .uplot").count() == 2
         labels = box.locator(".ex-motion-q .u-legend").inner_text()
-        assert "theta (true)" in labels and "theta (yours)" in labels
+        assert "(true)" in labels and "(yours)" in labels
         # the charts fit the column (a phone's too): no wider than the panel
         panel = box.locator(".ex-motion-panel").bounding_box()
         for chart in box.locator(".ex-motion-panel .uplot").all():
@@ -69,6 +80,35 @@ def _overlay(browser, base_url: str, viewport: dict, shot: str) -> None:
 
 def test_a_sign_flipped_pendulum_falls_up_beside_the_true_one(base_url: str, browser) -> None:
     _overlay(browser, base_url, {"width": 1400, "height": 1000}, "motion-inverted-pendulum.png")
+
+
+def test_a_wrong_entry_of_D_is_not_positive_definite(base_url: str, browser) -> None:
+    # the elbow arm's d12 written with d11's 2 l1 lc2 cos q2: D(q) is indefinite
+    _overlay(
+        browser,
+        base_url,
+        {"width": 1400, "height": 1000},
+        "motion-general-form-d12.png",
+        slug="general-form",
+        exercise_id="arm-d12",
+        answer="m2 (lc2^2 + 2 l1 lc2 cos(q2)) + I2",
+        kind="mass-matrix",
+        words="not positive definite",
+    )
+
+
+def test_a_kinetic_energy_missing_its_half_does_not_conserve_energy(base_url: str, browser):
+    _overlay(
+        browser,
+        base_url,
+        {"width": 1400, "height": 1000},
+        "motion-spring-pendulum-T.png",
+        slug="lagranges-equations",
+        exercise_id="lagrange-spring-t",
+        answer="m (r_dot^2 + r^2 theta_dot^2)",
+        kind="energy",
+        words="does not conserve energy",
+    )
 
 
 def test_the_overlay_reads_on_a_phone(base_url: str, browser) -> None:

@@ -74,8 +74,8 @@ MAX_DURATION = 10.0
 STEPS_PER_SECOND = 200
 """RK4 steps per simulated second (5 ms: the course's systems swing at a few rad/s)."""
 MIN_STEPS_PER_SECOND = 20
-OPERATION_BUDGET = 4e6
-"""Operations of the generated dynamics code one motion may cost (~0.3 s of Python): a
+OPERATION_BUDGET = 2e6
+"""Operations of the generated dynamics code one motion may cost (~0.2 s of Python): a
 system whose D and C q̇ + g take thousands (the PUMA 560) is stepped more coarsely, down to
 :data:`MIN_STEPS_PER_SECOND`, so a motion fits in the sandbox's time limit."""
 MAX_SAMPLES = 401
