@@ -188,7 +188,14 @@ def test_a_runaway_answer_stops_and_says_when(course):
         ("cart-hold", "(m1 + m2) g + f1", "cannot depend on"),
         ("pendulum-fd", "theta_ddot", "I could not read your answer"),
         ("pendulum-eom", "m l^2 theta_ddot = zeta", "I could not read your answer"),
-        ("cart-D", "m1 + m2", "matrix of size 2×2"),
+        ("cart-D", "m1 + m2", "a matrix of size 2×2"),
+        ("pendulum-eom", "theta_ddot = theta_ddot", "holds for any motion"),
+        ("pendulum-eom", "log(-1) theta_ddot = 0", "complex number"),
+        (
+            "pendulum-eom",
+            "theta_ddot = sqrt(theta - 10)",
+            r"not a finite real number at the start state ($\theta$ = 0.3)",
+        ),
         ("arm-d12", "[m2, 0]", "one expression"),
     ],
 )

@@ -113,3 +113,25 @@ def test_a_kinetic_energy_missing_its_half_does_not_conserve_energy(base_url: st
 
 def test_the_overlay_reads_on_a_phone(base_url: str, browser) -> None:
     _overlay(browser, base_url, {"width": 390, "height": 844}, "motion-inverted-pendulum-phone.png")
+
+
+def test_an_answer_that_makes_no_model_says_why_in_the_page(base_url: str, browser) -> None:
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.add_init_script(NO_WEBGL)
+    try:
+        page.goto(f"{base_url}/lessons/inverted-pendulum", wait_until="domcontentloaded")
+        page.wait_for_selector("body[data-equations][data-exercises]", timeout=30_000)
+        box = page.locator(".exercise[data-exercise='pendulum-eom']")
+        box.locator("input.ex-text").fill("m g l sin(theta) = -f l cos(theta)")
+        box.locator(".ex-check").click()
+        motion = box.locator(".ex-motion")
+        motion.wait_for(state="visible", timeout=30_000)
+        box.locator(".ex-motion-show").click()
+        page.wait_for_function(
+            "el => el.dataset.state === 'error'", arg=motion.element_handle(), timeout=60_000
+        )
+        status = box.locator(".ex-motion-status").inner_text()
+        assert status.startswith("No motion to show: your equation has no acceleration"), status
+        assert box.locator(".ex-motion-panel .uplot").count() == 0
+    finally:
+        page.close()

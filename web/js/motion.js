@@ -136,8 +136,9 @@ export function mountMotion(exercise, { base }) {
     } catch (err) {
       root.dataset.state = "error";
       const detail = err instanceof ApiError ? err.detail : err.message;
-      status.textContent =
-        err.status === 422 ? `No motion to show: ${detail}` : `Could not simulate: ${detail}`;
+      const lead = err.status === 422 ? "No motion to show" : "Could not simulate";
+      const said = `${lead}: ${detail}`;
+      setLessonHtml(status, mathText(said)); // the reason's $…$ math, typeset
     } finally {
       running = false;
       button.removeAttribute("aria-busy");
@@ -175,6 +176,14 @@ function describeStart(reply) {
 
 function round(x) {
   return String(Number(x.toPrecision(3)));
+}
+
+/** Plain text with `$…$` math → HTML whose math KaTeX renders (the rest escaped). */
+function mathText(text) {
+  return text
+    .split(/\$([^$]+)\$/)
+    .map((part, i) => (i % 2 ? `<span class="math inline">${escape(part)}</span>` : escape(part)))
+    .join("");
 }
 
 const ENTITIES = { "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" };

@@ -259,6 +259,13 @@ def _check_tree(value: sp.Basic, known: set[sp.Symbol]) -> None:
     """Refuse any node the code generation should not see: only arithmetic, the parser's
     functions, numbers and the system's own symbols (the parser builds nothing else; this
     is the second lock on the door). An equation or a matrix is checked part by part."""
+    if value is sp.true:  # sympy decides "θ̈ = θ̈" on the spot
+        raise NoModel(
+            "your equation holds for any motion (its two sides are the same), so it does not "
+            "say how the system moves"
+        )
+    if value is sp.false:
+        raise NoModel("your equation can never hold (its two sides always differ)")
     if isinstance(value, sp.Eq):
         parts: list[Any] = [value.lhs, value.rhs]
     elif isinstance(value, sp.MatrixBase):
@@ -272,6 +279,11 @@ def _check_tree(value: sp.Basic, known: set[sp.Symbol]) -> None:
         elif isinstance(node, sp.Number):
             if not node.is_finite:
                 raise NoModel("your answer contains an infinite or undefined number")
+        elif isinstance(node, sp.core.numbers.ImaginaryUnit):
+            raise NoModel(
+                "your answer is a complex number (a logarithm or root of a negative number?), "
+                "which no model of motion can use"
+            )
         elif not isinstance(node, _ALLOWED_NODES + _ALLOWED_ATOMS):
             raise NoModel(f"your answer contains {type(node).__name__}, which a model cannot use")
 
@@ -444,8 +456,8 @@ def _surgery(system: _System, piece: Piece, value: Any, latex: Mapping[str, str]
     if piece.whole:
         shape = (n, n) if k == "D" else (n, 1)
         if not is_matrix or value.shape != shape:
-            want = "an n×n matrix" if k == "D" else "a vector"
-            raise NoModel(f"this exercise asks for {want} of size {shape[0]}×{shape[1]}")
+            want = "matrix" if k == "D" else "vector"
+            raise NoModel(f"this exercise asks for a {want} of size {shape[0]}×{shape[1]}")
     elif is_matrix:
         raise NoModel("this exercise asks for one expression, and your answer is a matrix")
     if k == "lhs":
@@ -1065,17 +1077,24 @@ def _run(job: MotionJob) -> dict[str, Any]:
     answer = _AnswerModel(system, surgery)
     q0, v0 = np.array(job.q0, float), np.array(job.qd0, float)
     u = np.zeros(system.m)
+    start = _pose(system, q0, job.latex_names)
     try:
-        M0 = answer.mass(q0, v0, u, p)
         with np.errstate(all="raise"):
-            answer.accel(q0, v0, u, p)
-    except (np.linalg.LinAlgError, FloatingPointError, ArithmeticError, ValueError):
+            M0 = answer.mass(q0, v0, u, p)
+            a0 = answer.accel(q0, v0, u, p)
+        finite = bool(np.all(np.isfinite(M0)) and np.all(np.isfinite(a0)))
+    except np.linalg.LinAlgError:
         raise NoModel(
-            "your answer gives no acceleration at the start state: its equations are "
-            "singular there (for an inertia matrix: D(q) cannot be inverted)"
+            f"your answer gives no acceleration at the start state ({start}): its equations "
+            "are singular there (for an inertia matrix: D(q) cannot be inverted)"
         ) from None
-    if not np.all(np.isfinite(M0)):
-        raise NoModel("your answer is not finite at the start state")
+    except (FloatingPointError, ArithmeticError, ValueError):
+        finite = False
+    if not finite:
+        raise NoModel(
+            f"your answer is not a finite real number at the start state ({start}): a root "
+            "or logarithm of a negative number, or a division by zero"
+        )
     ops = 8 * (system.model._kernel("dynamics").ops + 50)  # RK4: 4 stages, 2 models
     steps = max(
         math.ceil(job.duration * MIN_STEPS_PER_SECOND),
