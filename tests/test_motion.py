@@ -54,6 +54,8 @@ def max_dq(reply: dict) -> float:
         ("lagrange-spring-v", "k r^2/2 - k r r_0 + k r_0^2/2 - g m r cos(θ)"),
         ("cart-D", "[m2 + m1, 0; 0, m2]"),
         ("pendulum-fd", "(m g sin(theta) - f cos(theta))/(m l)"),
+        ("arm-c12-mls", "-m2*l1*lc2*q1_dot*sin(q2) - m2*l1*lc2*q2_dot*sin(q2)"),
+        ("remote-c221", "-m2 l1 lc2 (sin(p2) cos(p1) - cos(p2) sin(p1))"),
     ],
 )
 def test_a_correct_answer_in_another_form_moves_exactly_as_the_true_model(
@@ -107,6 +109,24 @@ def test_missing_centrifugal_term_does_not_conserve_energy(course):
     )
     reply = move(course, "arm-eom2", answer, qd0=[2.0, 0.0])
     assert "energy" in kinds(reply) and "divergence" in kinds(reply)
+
+
+def test_a_christoffel_symbol_with_the_wrong_sign_does_not_conserve_energy(course):
+    # Γ_122 of the elbow (MLS: multiplies q̇_2² in equation 1) with its sign flipped
+    reply = move(course, "arm-gamma122", "m2 l1 lc2 sin(q2)")
+    assert "energy" in kinds(reply) and reply["diverges_at"] is not None
+
+
+def test_a_term_on_a_joint_at_rest_is_shown_from_a_moving_start(course):
+    # the MLS arm's Γ_311 multiplies θ̇_1², and θ_1 starts at rest: nothing shows until
+    # every joint starts moving
+    answer = (
+        "(Iy3 - Iz3) cos(theta2 + theta3) sin(theta2 + theta3) "
+        "- m3 r2 sin(theta2 + theta3) (l1 cos(theta2) + r2 cos(theta2 + theta3))"
+    )
+    reply = move(course, "mls-gamma311", answer, duration=1.0)
+    assert kinds(reply)[0] == "velocity"
+    assert reply["qd0"] == [1.0, 1.0, 1.0]
 
 
 def test_a_centrifugal_term_missing_from_rest_is_shown_from_a_moving_start(course):
@@ -219,6 +239,8 @@ def test_the_pieces_of_the_course_are_read_from_the_references():
     assert piece_of("derivation.gravity[1]") == Piece("g", (1,))
     assert piece_of(" derivation.euler_lagrange[0] ") == Piece("equation", (0,))
     assert piece_of("derivation.T") == Piece("T")
+    assert piece_of("derivation.christoffel_mls[0][1][1]") == Piece("christoffel_mls", (0, 1, 1))
+    assert piece_of("derivation.coriolis_matrix[0][1]") == Piece("C", (0, 1))
     assert piece_of("derivation.mass_matrix[0]") is None  # a row is no piece
     assert piece_of("derivation.gravity[1] - derivation.gravity[2]") is None
 

@@ -77,4 +77,5 @@ def test_the_course_has_motion_for_every_kind_of_piece():
         except motion.NoModel:
             continue
         kinds.add(piece.kind)
-    assert {"equation", "lhs", "qdd", "D", "g", "tau", "dL_dq", "T", "V"} <= kinds, kinds
+    want = {"equation", "lhs", "qdd", "D", "g", "tau", "dL_dq", "T", "V"}
+    assert want | {"christoffel", "christoffel_mls", "C"} <= kinds, kinds

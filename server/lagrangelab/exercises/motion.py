@@ -18,6 +18,9 @@ student's model is the true one plus a correction, in the form of Spong 6.3.12
 * an entry d_ij of D: ΔL = ½ q̇ᵀ ΔD q̇ with ΔD at (i, j) and (j, i) — so the Christoffel
   terms of the student's D come along, as they would in their own derivation;
 * g_i, ∂L/∂q_i or τ_i: that entry of r changes by the difference;
+* a Christoffel symbol (Spong's c_ijk, in equation k times q̇_i q̇_j, or MLS's Γ_ijk, in
+  equation i times q̇_j q̇_k — each with its symmetric twin) or an entry C_ij (times q̇_j):
+  the velocity terms of that equation change by the difference;
 * equation i (``lhs = rhs``, or ``τ_i = expr``): row i of ``M q̈ + r = 0`` is replaced by
   the student's equation, which must be linear in q̈ (any scaling of it moves alike);
 * q̈_i: the forward dynamics of coordinate i is the student's expression.
@@ -29,6 +32,9 @@ renamed to a generated identifier. No text of the answer is ever evaluated.
 
 **Motion.** Both models are integrated with the same fixed-step RK4 from the same state,
 so a correct answer (the same model in another form) gives motion equal to rounding.
+When a wrong answer moves exactly as the true model from the lesson's start — its terms
+act on velocities the start does not have, or only on an input — both are run again from
+a moving start, or with a constant input held, and a note says so.
 The energy shown for both is the *true* system's T + V (minus the work of the inputs) along
 each motion: conserved by the true model, and a witness of every wrong one.
 
@@ -109,7 +115,8 @@ class Piece:
     Kinds: ``equation`` (Euler–Lagrange equation i as ``lhs = rhs``), ``lhs`` (its left
     side ``(D q̈ + C q̇ + g)_i``, answering ``τ_i = …``), ``qdd`` (q̈_i), ``D`` (entry
     (i, j), or the whole matrix with no index), ``g`` and ``tau`` (entry i or the whole
-    vector), ``dL_dq`` (entry i), ``T``, ``V``, ``L``.
+    vector), ``dL_dq`` (entry i), ``T``, ``V``, ``L``, ``christoffel`` (Spong's c_ijk),
+    ``christoffel_mls`` (MLS's Γ_ijk) and ``C`` (entry (i, j) of C(q, q̇)).
     """
 
     kind: str
@@ -136,8 +143,13 @@ _RESULT_KIND = {
     "V": "V",
     "lagrangian": "L",
     "L": "L",
+    "christoffel": "christoffel",
+    "christoffel_mls": "christoffel_mls",
+    "coriolis_matrix": "C",
+    "C": "C",
 }
 _INDICES = {"equation": 1, "lhs": 1, "D": 2, "g": 1, "tau": 1, "dL_dq": 1, "T": 0, "V": 0, "L": 0}
+_INDICES |= {"christoffel": 3, "christoffel_mls": 3, "C": 2}
 _REFERENCE = re.compile(r"\s*derivation\.([A-Za-z_]+)((?:\[\s*\d+\s*\])*)\s*")
 
 
@@ -148,8 +160,8 @@ def piece_of(expected_text: str) -> Piece | None:
 
     >>> piece_of("derivation.euler_lagrange[1]"), piece_of("derivation.mass_matrix")
     (Piece(kind='equation', index=(1,)), Piece(kind='D', index=()))
-    >>> piece_of("derivation.christoffel[0][1][0]") is None, piece_of("m g l") is None
-    (True, True)
+    >>> piece_of("derivation.christoffel[0][1][0]"), piece_of("m g l") is None
+    (Piece(kind='christoffel', index=(0, 1, 0)), True)
     """
     m = _REFERENCE.fullmatch(str(expected_text))
     if not m or m.group(1) not in _RESULT_KIND:
@@ -316,6 +328,12 @@ class _System:
             return der.generalized_forces[i[0]] if i else sp.Matrix(der.generalized_forces)
         if k == "dL_dq":
             return der.dL_dq[i[0]]
+        if k == "christoffel":
+            return der.christoffel[i[0]][i[1]][i[2]]
+        if k == "christoffel_mls":
+            return der.christoffel_mls[i[0]][i[1]][i[2]]
+        if k == "C":
+            return der.coriolis_matrix[i[0], i[1]]
         return {"T": der.kinetic_energy, "V": der.potential_energy, "L": der.lagrangian}[k]
 
     def dynamics(self, q, v, p) -> tuple[np.ndarray, np.ndarray]:
@@ -506,6 +524,22 @@ def _surgery(system: _System, piece: Piece, value: Any, latex: Mapping[str, str]
     if k == "dL_dq":
         refuse((*system.a, *system.u), "∂L/∂q")
         return _Surgery(zM, -_unit(n, piece.index[0]) * delta)
+    v = system.v
+    if k in ("christoffel", "christoffel_mls"):
+        # Spong's c_ijk multiplies q̇_i q̇_j in equation k, the MLS Γ_ijk multiplies
+        # q̇_j q̇_k in equation i; both are symmetric in the pair, which appears twice
+        refuse((*system.v, *system.a, *system.u), "a Christoffel symbol")
+        i, j, row = (
+            (piece.index[0], piece.index[1], piece.index[2])
+            if k == "christoffel"
+            else (piece.index[1], piece.index[2], piece.index[0])
+        )
+        twice = 1 if i == j else 2
+        return _Surgery(zM, _unit(n, row) * (twice * delta * v[i] * v[j]))
+    if k == "C":
+        refuse((*system.a, *system.u), "an entry of C(q, q̇)")
+        i, j = piece.index
+        return _Surgery(zM, _unit(n, i) * (delta * v[j]))
     raise NoModel(f"no motion is defined for a piece of kind {k!r}")
 
 
@@ -1004,14 +1038,15 @@ def _parameters_that_tell(
     return out
 
 
-def _same_model(system: _System, answer: _AnswerModel, u, p, q0) -> bool:
+def _same_model(system: _System, answer: _AnswerModel, u, p, q0, *, free: bool = False) -> bool:
     """Whether the two models give the same accelerations at random states (then the
-    answer is the true model in another form)."""
+    answer is the true model in another form); ``free``: with the inputs ``u`` only (the
+    free motion's model), else with random inputs too."""
     rng = np.random.default_rng(11)
     for k in range(8):
         q = np.asarray(q0, float) + rng.uniform(-1.0, 1.0, system.n)
         v = rng.uniform(-2.0, 2.0, system.n)
-        uu = u if k % 2 == 0 else rng.uniform(-2.0, 2.0, system.m)
+        uu = u if free or k % 2 == 0 else rng.uniform(-2.0, 2.0, system.m)
         try:
             a_t, a_s = system.accel(q, v, uu, p), answer.accel(q, v, uu, p)
         except (np.linalg.LinAlgError, ArithmeticError, ValueError):
@@ -1112,39 +1147,57 @@ def _run(job: MotionJob) -> dict[str, Any]:
     told_by = [] if not same else _parameters_that_tell(system, answer, surgery, u, p, q0)
     notes: list[dict[str, str]] = []
     true, mine = both(u, v0)
-    if not same and system.m and _coincide(system, true, mine):
-        # the difference is in the input terms: with no input it cannot show, so hold one
-        u = np.full(system.m, PROBE_INPUT)
-        true, mine = both(u, v0)
-        held = ", ".join(
-            f"{_tex(s.name, job.latex_names)} = {_fmt(x)}" for s, x in zip(system.u, u, strict=True)
-        )
-        notes.append(
-            {
-                "kind": "input",
-                "message": "Your answer differs from the true one in how the input acts, "
-                f"which no free motion shows: both move with {held} held.",
-            }
-        )
     if not same and _coincide(system, true, mine):
-        # the difference acts on velocities only (a centrifugal term from rest): start moving
-        v0 = v0 + 1.0
-        true, mine = both(u, v0)
-        if not _coincide(system, true, mine):
-            start = ", ".join(
+        if system.m and _same_model(system, answer, u, p, q0, free=True):
+            # only the input terms differ: no free motion shows it, so hold an input
+            u = np.full(system.m, PROBE_INPUT)
+            true, mine = both(u, v0)
+            held = ", ".join(
                 f"{_tex(s.name, job.latex_names)} = {_fmt(x)}"
-                for s, x in zip(system.v, v0, strict=True)
+                for s, x in zip(system.u, u, strict=True)
             )
             notes.append(
                 {
-                    "kind": "velocity",
-                    "message": "From rest your model moves as the true one: the terms you "
-                    f"changed act only on a moving system, so both start with {start}.",
+                    "kind": "input",
+                    "message": "Your answer differs from the true one in how the input "
+                    f"acts, which no free motion shows: both move with {held} held.",
                 }
             )
         else:
-            v0 = v0 - 1.0
-            true, mine = both(u, v0)
+            # the terms changed act on velocities this start does not have yet (a
+            # centrifugal term from rest, a joint at rest): start every coordinate moving
+            moving = v0 + 1.0
+            true_m, mine_m = both(u, moving)
+            if not _coincide(system, true_m, mine_m):
+                true, mine, v0 = true_m, mine_m, moving
+                start = ", ".join(
+                    f"{_tex(s.name, job.latex_names)} = {_fmt(x)}"
+                    for s, x in zip(system.v, v0, strict=True)
+                )
+                notes.append(
+                    {
+                        "kind": "velocity",
+                        "message": "From the lesson's start your model moves as the true one: "
+                        "the terms you changed act on velocities it does not have yet, so "
+                        f"both start with {start}.",
+                    }
+                )
+            elif system.m:
+                # still alike (an inertia no force accelerates): push with a held input
+                u = np.full(system.m, PROBE_INPUT)
+                true, mine = both(u, v0)
+                held = ", ".join(
+                    f"{_tex(s.name, job.latex_names)} = {_fmt(x)}"
+                    for s, x in zip(system.u, u, strict=True)
+                )
+                notes.append(
+                    {
+                        "kind": "input",
+                        "message": "Left alone your model moves as the true one: the terms you "
+                        f"changed act only when something accelerates it, so both move with "
+                        f"{held} held.",
+                    }
+                )
     diagnoses, diverges_at = _diagnose(job, system, answer, surgery, true, mine, u, p, same)
     if same and told_by:
         names = ", ".join(_tex(system.p[i].name, job.latex_names) for i in told_by)
