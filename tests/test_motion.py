@@ -1,4 +1,4 @@
-"""A student's answer in motion (exercises/motion.py): each diagnosis with the typical
+"""A student's answer in motion (simulation/answer_motion.py): each diagnosis with the typical
 mistake it is for, the answers that make no model, and the whitelist of the tree.
 
 The exercises are the course's own (lessons/), so a test reads as "on this exercise, this
@@ -12,8 +12,8 @@ import pytest
 import sympy as sp
 
 from lagrangelab.content.lessons import Course
-from lagrangelab.exercises import motion
-from lagrangelab.exercises.motion import MotionJob, NoModel, Piece, piece_of
+from lagrangelab.simulation import answer_motion as motion
+from lagrangelab.simulation.answer_motion import MotionJob, NoModel, Piece, piece_of
 
 
 @pytest.fixture(scope="module")

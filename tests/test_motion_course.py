@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from lagrangelab.content.lessons import Course
-from lagrangelab.exercises import motion
-from lagrangelab.exercises.motion import MotionJob, piece_of
+from lagrangelab.simulation import answer_motion as motion
+from lagrangelab.simulation.answer_motion import MotionJob, piece_of
 
 # a minute of CPU (the PUMA 560's motions most of it): make test-fast leaves it out
 pytestmark = pytest.mark.slow

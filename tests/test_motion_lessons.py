@@ -10,7 +10,7 @@ from fastapi.testclient import TestClient
 
 from lagrangelab.app import Settings, create_app
 from lagrangelab.content.lessons import Course
-from lagrangelab.exercises import motion
+from lagrangelab.simulation import answer_motion as motion
 
 LESSON = """\
 ---

@@ -56,7 +56,6 @@ from markdown_it import MarkdownIt
 from markdown_it.token import Token
 from mdit_py_plugins.dollarmath import dollarmath_plugin
 
-from ..exercises import motion
 from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
 from ..mathtext import ParseError, Parser
@@ -64,6 +63,7 @@ from ..mechanics import derive
 from ..mechanics.cache import cache_path
 from ..mechanics.results import Derivation
 from ..mechanics.spec import SystemSpec
+from ..simulation import answer_motion as motion
 from ..simulation.start import start_problems
 from ..systems import UnknownSystem, load_system
 from ..systems.yaml_loader import (
@@ -119,7 +119,8 @@ FRONT_KEYS = {
 }
 EXERCISE_KEYS = {"id", "prompt", "type", "answer", "symbols", "hints", "solution", "feedback"}
 EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs", "motion"}
-MOTION_KEYS = {"q0", "qd0", "duration"}  # ``motion:`` of an exercise (exercises/motion.py)
+# ``motion:`` of an exercise: where its answer moves (simulation/answer_motion.py)
+MOTION_KEYS = {"q0", "qd0", "duration"}
 # ``quote``: the source's own text of the formula, verbatim (OCR and all), or a list of
 # such excerpts — what ``printed`` transcribes; tests/test_seed_quotes.py finds each in
 # the transcripts and reads it back to check the transcription

@@ -93,7 +93,7 @@ MAX_CLIENTS = 20_000
 _PRELOAD = [
     "lagrangelab.exercises.grading",
     "lagrangelab.exercises.sandbox",
-    "lagrangelab.exercises.motion",  # numpy and the engine, for POST …/motion
+    "lagrangelab.simulation.answer_motion",  # numpy and the engine, for POST …/motion
 ]
 
 FAILURES = {

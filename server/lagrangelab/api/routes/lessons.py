@@ -14,8 +14,8 @@ from pydantic import BaseModel, Field
 from starlette.concurrency import run_in_threadpool
 
 from ...content.lessons import Course, UnknownLesson
+from ...simulation.answer_motion import offers_motion
 from ...systems.yaml_loader import ContentError
-from ...exercises.motion import offers_motion
 from ..schemas import ErrorOut
 
 router = APIRouter(prefix="/lessons", tags=["lessons"])

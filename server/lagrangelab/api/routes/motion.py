@@ -3,7 +3,7 @@
 ``POST /api/exercises/{id}/motion {answer, duration?, q0?, qd0?, format?, student?}`` →
 ``{t, expected: {q, energy}, answer: {q, energy, stopped_at}, diagnoses: [{kind, message,
 message_html}], diverges_at, coordinates, q0, qd0, input}``. The answer's model is built from
-its parsed tree and simulated by :func:`lagrangelab.exercises.motion.run` in the app's
+its parsed tree and simulated by :func:`lagrangelab.simulation.answer_motion.run` in the app's
 sandbox pool — the worker, time and memory limits, fair queue and per-client rate limit of
 ``/check`` (a motion is charged as a check). 422 names the field: the answer when it
 makes no model (``{loc: ["body", "answer"], msg: <one sentence why>}``), the exercise when
@@ -21,9 +21,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
 from ...content.lessons import Course, UnknownExercise, feedback_html
-from ...content.system_yaml import ContentError
-from ...exercises import motion
 from ...exercises.sandbox import FAILURES
+from ...simulation import answer_motion as motion
+from ...systems.yaml_loader import ContentError
+from ..errors import ContentMistake, InvalidInput
 from ..schemas import ErrorOut, real
 from .exercises import (
     Answer,
@@ -109,11 +110,8 @@ MOTION_ERRORS = {
 }
 
 
-def _unprocessable(field: str, message: str) -> HTTPException:
-    loc = ["path", "exercise_id"] if field == "exercise_id" else ["body", field]
-    return HTTPException(
-        status_code=422, detail=[{"loc": loc, "msg": message, "type": "value_error"}]
-    )
+def _unprocessable(field: str, message: str) -> InvalidInput:
+    return InvalidInput(["path", field] if field == "exercise_id" else ["body", field], message)
 
 
 def _motion_job(course: Course, exercise_id: str, body: MotionIn) -> motion.MotionJob:
@@ -158,9 +156,7 @@ async def answer_motion(
     except UnknownExercise as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from exc
     except ContentError as exc:
-        raise HTTPException(
-            status_code=422, detail=f"the lesson of this exercise has a mistake: {exc}"
-        ) from exc
+        raise ContentMistake("the lesson of this exercise", exc) from exc
     outcome = await sandbox.call(motion.run, job, client=_sandbox_key(who, "check"))
     if outcome.kind == "concurrent":
         raise HTTPException(

@@ -1,5 +1,10 @@
 """A student's answer in motion: the model with their piece in place of the true one.
 
+(The simulation stage: it reads the answer with the safe parser, a leaf, and compiles and
+integrates with :mod:`lagrangelab.numeric`; the sandboxed worker of
+:mod:`lagrangelab.exercises.sandbox` runs :func:`run` by reference, and the lessons ask it
+which exercises have motion.)
+
 When an exercise asks for a piece of a model — an Euler–Lagrange equation, a q̈, an entry
 of D(q), of g(q), T, V, L, ∂L/∂q or a generalized force — this module builds the model a
 student's answer implies, simulates it beside the true one from the same state, and reads
@@ -7,8 +12,9 @@ the difference in plain sentences (energy drift, a flipped restoring term, a mov
 pose, a D that is not positive definite, when the motions part).
 
 **Model surgery from the parsed tree.** The answer is read by the safe parser
-(:mod:`.parser`) into a sympy tree over the system's symbols; every node of that tree is
-checked against a whitelist (:func:`_check_tree`) before anything is built from it. The
+(:mod:`lagrangelab.mathtext`) into a sympy tree over the system's symbols; every node of
+that tree is checked against a whitelist (:func:`_check_tree`) before anything is built
+from it. The
 student's model is the true one plus a correction, in the form of Spong 6.3.12
 ``D(q) q̈ + C(q, q̇) q̇ + g(q) = τ`` written as ``M q̈ + r = 0`` with ``M = D`` and
 ``r = C q̇ + g − τ``:
@@ -26,9 +32,9 @@ student's model is the true one plus a correction, in the form of Spong 6.3.12
 * q̈_i: the forward dynamics of coordinate i is the student's expression.
 
 The true model's D, C q̇ + g, B and energies are the engine's own compiled kernels
-(:mod:`..numeric.model`); the correction is compiled by the project's code generation
-(:func:`..numeric.codegen.build_kernel`), which prints a whitelisted tree with every symbol
-renamed to a generated identifier. No text of the answer is ever evaluated.
+(:mod:`lagrangelab.numeric.model`); the correction is compiled by the project's code
+generation (:func:`lagrangelab.numeric.codegen.build_kernel`), which prints a whitelisted
+tree with every symbol renamed to a generated identifier. No text of the answer is ever evaluated.
 
 **Motion.** Both models are integrated with the same fixed-step RK4 from the same state,
 so a correct answer (the same model in another form) gives motion equal to rounding.
@@ -59,11 +65,11 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
+from ..mathtext import ParseError, Parser
 from ..mechanics import derive
 from ..mechanics.spec import SystemSpec
 from ..numeric.codegen import build_kernel
 from ..numeric.model import CompiledModel, compile_model
-from .parser import ParseError, Parser
 
 __all__ = [
     "MAX_DURATION",
