@@ -167,8 +167,14 @@ def _ask(client, method: str, url: str, body: Any, bad: str | None = None, query
     )
 
 
+# an exercise of the system whose answer is a piece of its model (POST …/motion), for
+# which the answer's example in the schema is right
+EXERCISE_OF = {"inverted_pendulum": "pendulum-eom"}
+
+
 def _url(client, path: str, system: dict) -> str:
     url = path.replace("{system_id}", system["id"])
+    url = url.replace("{exercise_id}", EXERCISE_OF.get(system["id"], "no-such-exercise"))
     if "{session_id}" in url:  # a paused session of the system, made once
         key = ("session", system["id"])
         sid = SESSIONS.get(key)

@@ -52,7 +52,9 @@ StartRate = real(-START_LIMIT, START_LIMIT, "rad/s or m/s")
 
 class MotionIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
-    answer: Answer
+    answer: Answer = Field(
+        examples=["m l^2 theta_ddot - m g l sin(theta) = -f l cos(theta)"]  # pendulum-eom
+    )
     format: Format = "text"
     duration: Duration | None = Field(
         None, description=f"seconds of motion, in (0, {motion.MAX_DURATION:g}]; default 2 s"
