@@ -352,7 +352,7 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
                 r = await c.get("/api/systems/cartpole")
                 assert r.status_code == 200, r.text
                 r = await check_async(c, "m g l cos(theta)")
-                assert r.json()["status"] == "correct", r.text
+                assert r.status_code == 200 and r.json()["status"] == "correct", r.text
                 answered += not hostile.done()
             r = await hostile
             hostile_seconds = time.monotonic() - start
