@@ -13,12 +13,14 @@ import pytest
 from fastapi.testclient import TestClient
 
 import lagrangelab as ll
+from course import COURSE  # the app's own course, shared by the test modules
 from lagrangelab.app import Settings, create_app
 from lagrangelab.cli import main
 from lagrangelab.content.lessons import Course, UnknownExercise, UnknownLesson
+from lagrangelab.exercises.checker import Checker
 from lagrangelab.exercises.grading import grade
 from lagrangelab.numeric.simulate import simulate
-from lagrangelab.systems.yaml_loader import LESSONS, ContentError
+from lagrangelab.systems.yaml_loader import ContentError
 
 GOOD = """\
 ---
@@ -225,7 +227,6 @@ def test_cli_lessons_check(tmp_path, capsys):
 
 
 # --- the course -------------------------------------------------------------------------
-COURSE = Course(LESSONS)
 
 
 @pytest.mark.parametrize("row", COURSE.summaries(), ids=lambda r: r["slug"])
@@ -267,3 +268,28 @@ def test_the_other_christoffel_convention_is_named(tmp_path):
     assert course.check()[1] == []
     reply = grade(course.exercise("c221").job("0"))
     assert "other convention" in reply["feedback"]
+
+
+def test_a_compare_verdict_is_computed_once_then_read_from_the_cache(tmp_path, monkeypatch):
+    # The comparison of a printed formula with the engine's (sampling, then the search for
+    # why they differ) is most of a lesson's build; a second build of the same lesson, in
+    # another Course, reads its verdict, and a different printed formula is compared anew.
+    monkeypatch.setenv("LAGRANGELAB_CACHE", str(tmp_path / "cache"))
+    calls: list[str] = []
+    real = Checker.compare
+
+    def counting(self, answer, expected, **kw):
+        calls.append(str(answer))
+        return real(self, answer, expected, **kw)
+
+    monkeypatch.setattr(Checker, "compare", counting)
+    (tmp_path / "a").mkdir()
+    write(tmp_path / "a", "01-pendulum.md", GOOD)
+    first = Course(tmp_path / "a").lesson("pendulum").comparisons
+    assert len(calls) == 1 and first[0]["verdict"] == "differs" and first[0]["detail"]
+    again = Course(tmp_path / "a").lesson("pendulum").comparisons
+    assert len(calls) == 1 and again == first  # read back, the same verdict and detail
+    (tmp_path / "b").mkdir()
+    write(tmp_path / "b", "01-pendulum.md", GOOD.replace("printed: m l^2", "printed: 2 m l^2"))
+    Course(tmp_path / "b").lesson("pendulum")
+    assert len(calls) == 2

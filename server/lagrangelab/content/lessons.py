@@ -59,6 +59,7 @@ from mdit_py_plugins.dollarmath import dollarmath_plugin
 from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
 from ..mathtext import ParseError, Parser
+from ..mechanics import cache as disk_cache
 from ..mechanics import derive
 from ..mechanics.cache import cache_path
 from ..mechanics.results import Derivation
@@ -962,19 +963,19 @@ def build_compare(x: _Expressions, data: dict, first: int) -> dict[str, Any]:
         raise ContentError(path, _line(data, "quote"), "'quote' is a text or a list of texts")
     printed = x.parse(data["printed"], _line(data, "printed"))
     engine = x.parse(data["engine"], _line(data, "engine"))
-    verdict = Checker(x.ranges, state=x.state, latex_names=x.latex).compare(printed, engine)
-    found = "agrees" if verdict.correct else "differs"
+    correct, message = _compare_verdict(x, printed, engine)
+    found = "agrees" if correct else "differs"
     if data["expect"] not in ("agrees", "differs"):
         raise ContentError(path, _line(data, "expect"), "'expect' is agrees or differs")
     if data["expect"] != found:
         raise ContentError(
             path,
             _line(data, "expect"),
-            f"the comparison {found} ({verdict.message}), but 'expect' says {data['expect']}",
+            f"the comparison {found} ({message}), but 'expect' says {data['expect']}",
         )
     detail = ""
-    if not verdict.correct:  # the checker speaks to a student; here it compares two texts
-        detail = verdict.message
+    if not correct:  # the checker speaks to a student; here it compares two texts
+        detail = message
         for old, new in _REPHRASE:
             detail = detail.replace(old, new)
     return {
@@ -987,6 +988,42 @@ def build_compare(x: _Expressions, data: dict, first: int) -> dict[str, Any]:
         "note": _markdown(str(data.get("note", ""))) if data.get("note") else "",
         "line": first,
     }
+
+
+def _compare_verdict(x: _Expressions, printed: sp.Basic, engine: sp.Basic) -> tuple[bool, str]:
+    """(agrees, the checker's message) for a printed formula against the engine's.
+
+    The comparison samples both at many points and, when they differ, searches for why
+    (a sign, a factor, a missing term): most of the time a lesson takes to build. Its
+    verdict depends only on the two trees, the sampling ranges and the checker's code,
+    so it is kept in the disk cache under exactly those (a changed checker re-compares).
+    """
+
+    def build() -> tuple[bool, str]:
+        verdict = Checker(x.ranges, state=x.state, latex_names=x.latex).compare(printed, engine)
+        return bool(verdict.correct), verdict.message
+
+    def load(payload: bytes) -> tuple[bool, str]:
+        correct, message = json.loads(payload)
+        if not isinstance(correct, bool) or not isinstance(message, str):
+            raise TypeError("not a compare verdict")
+        return correct, message
+
+    key = (
+        sp.srepr(printed),
+        sp.srepr(engine),
+        sorted((k, tuple(map(float, v))) for k, v in x.ranges.items()),
+        tuple(x.state),
+        sorted(x.latex.items()),
+    )
+    return disk_cache.get_or_build(
+        disk_cache.COMPARES,
+        key,
+        build,
+        serialize=lambda verdict: json.dumps(verdict).encode(),
+        deserialize=load,
+        label="compare",
+    )
 
 
 def _compare_html(c: dict) -> str:
