@@ -28,12 +28,11 @@ import pytest
 from fastapi.testclient import TestClient
 
 from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
+from course import COURSE  # the app's own course, shared by the test modules
 from lagrangelab.app import Settings, create_app
-from lagrangelab.content.lessons import Course
 from lagrangelab.exercises.grading import grade
 from lagrangelab.systems import list_systems, load_system
 
-COURSE = Course()  # the app's own course: $LAGRANGELAB_LESSONS or the repository's lessons/
 LESSONS = [s for s in COURSE.summaries() if s["broken"] is None]
 SLUGS = [s["slug"] for s in LESSONS]
 WEBGL_LESSONS = {"planar-elbow"}

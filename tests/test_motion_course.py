@@ -14,14 +14,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lagrangelab.content.lessons import Course
+from course import COURSE  # the app's own course, shared by the test modules
 from lagrangelab.simulation import answer_motion as motion
 from lagrangelab.simulation.answer_motion import MotionJob, piece_of
 
 # a minute of CPU (the PUMA 560's motions most of it): make test-fast leaves it out
 pytestmark = pytest.mark.slow
 
-COURSE = Course()
 EXERCISES = [e for row in COURSE.summaries() for e in row["exercises"]]
 
 

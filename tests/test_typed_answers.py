@@ -26,9 +26,8 @@ import httpx
 import pytest
 
 from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
-from lagrangelab.content.lessons import Course
+from course import COURSE  # the app's own course, shared by the test modules
 
-COURSE = Course()  # the app's own course, as the base_url server loads it
 LESSONS = [
     s["slug"]
     for s in COURSE.summaries()
