@@ -5,6 +5,7 @@ derived once, not once per consumer."""
 
 from __future__ import annotations
 
+import asyncio
 import os
 import socket
 import tempfile
@@ -115,18 +116,49 @@ def browser():
 # --- the browser tests: marked, and skipped loudly when the browser cannot run ------------
 
 
+class _EventLoopGuard:
+    """A test that is not a browser test runs with no event loop marked running.
+
+    Playwright's sync API keeps its own asyncio loop marked as running in this thread from
+    the session's first browser test to its end (its calls switch greenlets into that
+    loop). Tests are spread over the xdist workers, so a worker that ran a browser test
+    then runs others: their ``asyncio.run`` would fail ("cannot be called from a running
+    event loop"). The mark is taken off for them and put back after (Playwright is idle
+    between its calls); ``_get/_set_running_loop`` are asyncio's hooks for exactly this,
+    for code that runs loops of its own. Registered as a plugin (not a fixture of this
+    conftest) so that it covers the doctests of ``server/`` too.
+    """
+
+    @pytest.fixture(autouse=True)
+    def _no_event_loop_left_by_playwright(self, request):
+        loop = asyncio._get_running_loop()
+        if loop is None or "browser" in request.fixturenames:
+            yield
+            return
+        asyncio._set_running_loop(None)
+        try:
+            yield
+        finally:
+            asyncio._set_running_loop(loop)
+
+
+def pytest_configure(config) -> None:
+    config.pluginmanager.register(_EventLoopGuard(), "lagrangelab-event-loop-guard")
+
+
 def pytest_collection_modifyitems(config, items) -> None:
     """Every test that drives the browser carries the ``browser`` mark (``-m "not browser"``
-    runs the rest), runs in the one xdist group that owns the server and Chromium, and
-    skips at collection when Chromium, Playwright or the npm packages are missing (no
-    server started, no fixture errors)."""
+    runs the rest) and skips at collection when Chromium, Playwright or the npm packages
+    are missing (no server started, no fixture errors).
+
+    The browser tests are spread over the xdist workers like the rest: each worker that
+    runs one starts its own server and Chromium (session fixtures are per worker), and the
+    two keep both cores busy where one group left the other core idle half the run."""
     missing = browser_missing()
     skip = pytest.mark.skip(reason=missing) if missing else None
     for item in items:
         if "browser" in getattr(item, "fixturenames", ()):
             item.add_marker(pytest.mark.browser)
-            # one worker of a parallel run takes them all: one server and one Chromium
-            item.add_marker(pytest.mark.xdist_group("browser"))
             if skip is not None:
                 item.add_marker(skip)
 
