@@ -39,10 +39,11 @@ def test_velocity_dependent_potential_is_rejected():
 
 
 def test_kinetic_energy_not_quadratic_in_velocities_is_rejected():
-    with pytest.raises(SpecError, match=r"not quadratic"):
+    with pytest.raises(SpecError, match=r"not of degree 0, 1 or 2 in the velocities"):
         derive(make(kinetic=m * x_dot**4), cache=False)
-    with pytest.raises(SpecError, match="quadratic form"):
-        derive(make(kinetic=m * x_dot**2 / 2 + m * x_dot), cache=False)
+    # a part linear in the rate is a gyroscopic term now (zero here: a constant aᵀ q̇)
+    der = derive(make(kinetic=m * x_dot**2 / 2 + m * x_dot), cache=False)
+    assert der.kinetic_parts is not None and der.gyroscopic.is_zero_matrix
 
 
 def test_parameter_without_a_range_is_rejected():

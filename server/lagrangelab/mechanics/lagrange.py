@@ -44,7 +44,7 @@ from .regressor import base_parameters, regressor, regressor_for
 from .results import Check, Derivation, Step
 from .simplify import collect_by, expands_small, tidy
 from .spec import Body, SpecError, SystemSpec
-from .steps import build_steps
+from .steps import beyond_natural_steps, build_steps
 
 log = logging.getLogger(__name__)
 
@@ -155,8 +155,13 @@ def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
 def _energies(spec: SystemSpec):
     q, qd = spec.q, sp.Matrix(spec.q_dot)
     n = spec.n
+    parts = None
     if spec.kinetic is not None:
         T = sp.sympify(spec.kinetic)
+        T2, T1, T0 = split_by_degree(T, spec.q_dot, what=f"{spec.id}: the kinetic energy")
+        if T1 != 0 or T0 != 0:  # a moving frame: D from T₂ alone, T₁ and T₀ go elsewhere
+            parts = (T2, T1, T0)
+            T = T2
         D = sp.hessian(T, spec.q_dot)
         if D.free_symbols & set(spec.q_dot):
             raise SpecError(
@@ -200,7 +205,37 @@ def _energies(spec: SystemSpec):
             T = collect_by(sp.expand(T), masses)
     if D != D.T:
         raise SpecError(f"{spec.id}: the inertia matrix D(q) is not symmetric")
-    return T, V, D, small
+    if parts is not None:
+        T = sp.sympify(spec.kinetic)
+    return T, V, D, small, parts
+
+
+def split_by_degree(
+    expr: sp.Expr, q_dot, *, what: str = "the expression"
+) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """``(E₂, E₁, E₀)``: the parts of ``expr`` of degree 2, 1 and 0 in the velocities.
+
+    A kinetic energy in a moving frame has all three (Goldstein 2.7, Lanczos V.2); anything
+    else in q̇ — a cube, ``sin(θ̇)``, ``1/θ̇`` — is a :class:`SpecError` naming the term.
+
+    >>> import sympy as sp
+    >>> th, th_dot, w = sp.symbols("th th_dot w")
+    >>> split_by_degree(th_dot**2/2 + w*th_dot*sp.cos(th) + w**2/2, [th_dot])
+    (th_dot**2/2, th_dot*w*cos(th), w**2/2)
+    """
+    rates = set(q_dot)
+    out = [sp.Integer(0)] * 3
+    for term in sp.Add.make_args(sp.expand(expr)):
+        powers = term.as_powers_dict()
+        degree = sum(powers.get(v, 0) for v in q_dot)
+        rest = term / sp.Mul(*[v ** powers.get(v, 0) for v in q_dot])
+        if rest.free_symbols & rates or degree not in (0, 1, 2):
+            raise SpecError(
+                f"{what} has a term that is not of degree 0, 1 or 2 in the velocities: "
+                f"{term} (the engine derives T = T₂ + T₁ + T₀ only)"
+            )
+        out[int(degree)] += term
+    return out[2], out[1], out[0]
 
 
 def _input_matrix(spec: SystemSpec) -> tuple[sp.Matrix, sp.Matrix]:
@@ -225,15 +260,31 @@ def _input_matrix(spec: SystemSpec) -> tuple[sp.Matrix, sp.Matrix]:
     return tau.applyfunc(sp.factor_terms), B
 
 
+def _damping(spec: SystemSpec) -> sp.Matrix | None:
+    """``∂R/∂q̇`` of Rayleigh's dissipation function (Goldstein 1.70), or None without one.
+
+    The generalized force of the dissipation is ``Q = −∂R/∂q̇``; on the left-hand side of
+    ``… = τ`` it is ``+∂R/∂q̇``. Its power ``q̇ᵀ ∂R/∂q̇`` (= 2R for a quadratic R) leaves
+    the mechanical energy.
+    """
+    if spec.dissipation is None:
+        return None
+    R = sp.sympify(spec.dissipation)
+    if R == 0:
+        return None
+    return sp.Matrix([sp.factor_terms(sp.expand(sp.diff(R, v))) for v in spec.q_dot])
+
+
 def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> Derivation:
     """Derive without the disk cache (see :func:`derive`)."""
     say = progress or (lambda stage, frac: None)
     q, qd, qdd = spec.q, spec.q_dot, spec.q_ddot
     n = spec.n
     say("energies", 0.0)
-    T, V, D, small = _energies(spec)
+    T, V, D, small, parts = _energies(spec)
     L = T - V
     tau, B = _input_matrix(spec)
+    damping = _damping(spec)
 
     say("Euler–Lagrange", 0.1)
     # ∂D/∂q_i, once per unique entry (D symmetric): all later steps are sums of these.
@@ -256,6 +307,18 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
     dL_dqd = D * qd_v
     ddt_dL = D * sp.Matrix(qdd) + Ddot * qd_v
     dL_dq = sp.Matrix([(qd_v.T * dD[k] * qd_v)[0] / 2 - sp.diff(V, q[k]) for k in range(n)])
+    G = t0_force = None
+    if parts is not None:
+        # T₁ = aᵀ q̇ adds d/dt ∂T₁/∂q̇ − ∂T₁/∂q = (∂a/∂q − (∂a/∂q)ᵀ) q̇ = G q̇, and T₀ acts as
+        # the potential −T₀; ∂L/∂q̇, d/dt and ∂L/∂q of the whole L show the same sum.
+        _, T1, T0 = parts
+        a = sp.Matrix([sp.diff(T1, v) for v in qd])
+        Ja = a.jacobian(q)
+        G = (Ja - Ja.T).applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
+        t0_force = sp.Matrix([-sp.diff(T0, qi) for qi in q]).applyfunc(sp.factor_terms)
+        dL_dqd = sp.Matrix([sp.diff(L, v) for v in qd])
+        ddt_dL = sp.Matrix([ddt(e, q, qd, qdd) for e in dL_dqd])
+        dL_dq = sp.Matrix([sp.diff(L, qi) for qi in q])
     if small:
         dL_dqd, ddt_dL, dL_dq = (M.applyfunc(sp.expand) for M in (dL_dqd, ddt_dL, dL_dq))
 
@@ -280,10 +343,15 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         g = g.applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
 
     say("checks", 0.5)
-    checks = run_checks(spec, D, C, g, dD, ddt_dL - dL_dq, small)
+    extra = sp.zeros(n, 1)  # the terms of the EL equations beyond D q̈ + C q̇ + g
+    if G is not None:
+        extra = G * qd_v + t0_force
+    checks = run_checks(spec, D, C, g + extra, dD, ddt_dL - dL_dq, small)
 
     say("regressor", 0.7)
     lhs = D * sp.Matrix(qdd) + C * qd_v + g
+    if parts is not None or damping is not None:
+        lhs = lhs + extra + (damping if damping is not None else sp.zeros(n, 1))
     reg = forms = base = None
     if small:
         reg = regressor(spec, lhs)
@@ -310,7 +378,17 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         base=base,
         checks=checks,
         steps=(),
+        kinetic_parts=parts,
+        gyroscopic=None if G is None else sp.ImmutableMatrix(G),
+        rate_free_force=None if t0_force is None else sp.ImmutableMatrix(t0_force),
+        dissipation=None if damping is None else sp.sympify(spec.dissipation),
+        damping=None if damping is None else sp.ImmutableMatrix(damping),
     )
-    der = replace(der, steps=tuple(build_steps(der)))  # the steps quote the results
+    steps = build_steps(der)  # the steps quote the results
+    extra_steps = beyond_natural_steps(der)
+    if extra_steps:  # right after the matrix form they extend
+        at = next((i + 1 for i, st in enumerate(steps) if st.id == "matrix_form"), len(steps))
+        steps[at:at] = extra_steps
+    der = replace(der, steps=tuple(steps))
     say("done", 1.0)
     return der

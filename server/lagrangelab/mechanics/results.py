@@ -119,6 +119,17 @@ class Derivation:
     checks: dict[str, Check]
     steps: tuple[Step, ...]
     body_form: dict[str, Any] = field(default_factory=dict, compare=False)
+    # --- beyond the natural form (None where T is a quadratic form and nothing dissipates) --
+    kinetic_parts: tuple | None = None
+    """``(T₂, T₁, T₀)``, the parts of T of degree 2, 1 and 0 in q̇, where T₁ or T₀ ≠ 0."""
+    gyroscopic: sp.ImmutableMatrix | None = None
+    """``G = (∂a/∂q) − (∂a/∂q)ᵀ`` from ``T₁ = aᵀ q̇``: skew, its force G q̇ does no work."""
+    rate_free_force: sp.ImmutableMatrix | None = None
+    """``−∂T₀/∂q``: T₀ acts as the potential −T₀ (the centrifugal potential of a frame)."""
+    dissipation: sp.Expr | None = None
+    """Rayleigh's ``R(q, q̇)``, as the spec gives it."""
+    damping: sp.ImmutableMatrix | None = None
+    """``∂R/∂q̇`` (n×1): the equations carry ``+∂R/∂q̇``; its power q̇ᵀ ∂R/∂q̇ is lost."""
 
     @property
     def q(self) -> tuple[sp.Symbol, ...]:
@@ -134,10 +145,35 @@ class Derivation:
 
     @property
     def equations(self) -> sp.ImmutableMatrix:
-        """Left-hand side ``D q̈ + C q̇ + g`` of ``… = τ`` (Spong 6.3.12)."""
+        """Left-hand side ``D q̈ + C q̇ + g`` of ``… = τ`` (Spong 6.3.12), with the terms
+        beyond the natural form where there are any (see :attr:`bias`)."""
         qdd = sp.Matrix(self.q_ddot)
+        return sp.ImmutableMatrix(self.mass_matrix * qdd + self.bias)
+
+    @property
+    def bias(self) -> sp.Matrix:
+        """Everything of the equations but ``D q̈``: ``C q̇ + g`` and, where present, the
+        gyroscopic ``G q̇``, the rate-free part ``−∂T₀/∂q`` and the damping ``∂R/∂q̇``.
+        The numeric stage solves ``D q̈ = τ − bias``."""
         qd = sp.Matrix(self.q_dot)
-        return sp.ImmutableMatrix(self.mass_matrix * qdd + self.coriolis_matrix * qd + self.gravity)
+        h = self.coriolis_matrix * qd + self.gravity
+        if self.gyroscopic is not None:
+            h += self.gyroscopic * qd
+        if self.rate_free_force is not None:
+            h += self.rate_free_force
+        if self.damping is not None:
+            h += self.damping
+        return h
+
+    @property
+    def ledger_energies(self) -> tuple[sp.Expr, sp.Expr]:
+        """The kinetic and potential parts of the energy that the ledger balances against
+        the inputs' work: ``(T, V)``; where T has parts linear in or free of q̇, the
+        Jacobi integral's ``(T₂, V − T₀)`` (``h = T₂ − T₀ + V`` is conserved, T + V not)."""
+        if self.kinetic_parts is None:
+            return self.kinetic_energy, self.potential_energy
+        T2, _, T0 = self.kinetic_parts
+        return T2, self.potential_energy - T0
 
     @property
     def small(self) -> bool:

@@ -221,6 +221,9 @@ class SystemSpec:
     gravity: sp.Expr | None = None
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     power: sp.Expr | None = None
+    dissipation: sp.Expr | None = None
+    """Rayleigh's dissipation function R(q, q̇) ≥ 0: the equations gain +∂R/∂q̇ on the left
+    (a viscous damper b on θ: R = ½ b θ̇², the torque −b θ̇)."""
     extra_mass_matrix: sp.Matrix | None = None
     regressor_forms: tuple[RegressorForm, ...] = ()
     chain: object | None = None
@@ -368,6 +371,11 @@ class SystemSpec:
                 f"({', '.join(sorted(str(s) for s in self.potential.free_symbols & qd))}); "
                 "V must be a function of q only"
             )
+        if self.dissipation is not None and set(self.dissipation.free_symbols) & set(self.u):
+            raise SpecError(
+                f"{self.id}: the dissipation function R may depend on q, q̇ and parameters "
+                "only, not on the inputs"
+            )
         for b in self.bodies:
             for label, e in (("mass", b.mass), *(("position", x) for x in b.position)):
                 if set(sp.sympify(e).free_symbols) & (qd | set(self.u)):
@@ -382,6 +390,8 @@ class SystemSpec:
             yield "potential energy V", sp.sympify(self.potential)
         if self.power is not None:
             yield "input power P", sp.sympify(self.power)
+        if self.dissipation is not None:
+            yield "dissipation function R", sp.sympify(self.dissipation)
         if self.gravity is not None:
             yield "gravity", sp.sympify(self.gravity)
         for b in self.bodies:

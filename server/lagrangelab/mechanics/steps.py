@@ -288,3 +288,65 @@ def build_steps(der) -> list:
 def latex_free(expr) -> str:
     """A short plain-text rendering (for the step sentences)."""
     return str(expr) if is_small(expr, 60) else "…"
+
+
+def beyond_natural_steps(der) -> list:
+    """The steps of the terms beyond ``D q̈ + C q̇ + g = τ``, shown after the matrix form:
+    a kinetic energy with parts linear in or free of q̇ (a moving frame) and Rayleigh's
+    dissipation. Empty for a system in the natural form."""
+    spec = der.spec
+    names = spec.latex_names()
+    steps: list[Step] = []
+    if der.kinetic_parts is not None:
+        T2, T1, T0 = der.kinetic_parts
+        steps.append(
+            Step(
+                "kinetic_parts",
+                "Kinetic energy by degree in the velocities",
+                r"T = T_2 + T_1 + T_0,\quad T_2 = "
+                + latex_of(T2, names, label="T_2")
+                + r",\quad T_1 = "
+                + latex_of(T1, names, label="T_1")
+                + r",\quad T_0 = "
+                + latex_of(T0, names, label="T_0"),
+                "Here T is not a quadratic form in q̇ (the coordinates are measured in a moving "
+                "frame): T₂ is quadratic, T₁ linear and T₀ free of the velocities. D(q) is the "
+                "Hessian of T₂ alone; T₁ gives a gyroscopic force and T₀ acts as a potential −T₀.",
+            )
+        )
+        steps.append(
+            Step(
+                "gyroscopic",
+                "Gyroscopic and rate-free terms",
+                r"D\ddot q + C\dot q + G\dot q + \frac{\partial (V - T_0)}{\partial q} = \tau,"
+                r"\quad G = \frac{\partial a}{\partial q} - \frac{\partial a}{\partial q}^T = "
+                + latex_of(der.gyroscopic, names, label="G")
+                + r",\quad -\frac{\partial T_0}{\partial q} = "
+                + latex_of(der.rate_free_force, names, label="f"),
+                "With T₁ = aᵀq̇, d/dt ∂T₁/∂q̇ − ∂T₁/∂q = G q̇ with G skew-symmetric: a gyroscopic "
+                "force that does no work. T₀ enters like a potential, V − T₀ (the centrifugal "
+                "potential of a rotating frame). The frame's motion can do work, so the energy "
+                "T + V is not conserved; the Jacobi integral h = T₂ − T₀ + V is, without inputs "
+                "and dissipation, and it is the energy the ledger tracks.",
+            )
+        )
+    if der.damping is not None:
+        rows = [
+            rf"\frac{{\partial R}}{{\partial {names[v]}}} &= " + latex_of(e, names, label="r")
+            for v, e in zip(spec.q_dot, der.damping, strict=True)
+        ]
+        steps.append(
+            Step(
+                "dissipation",
+                "Rayleigh dissipation",
+                r"R = "
+                + latex_of(der.dissipation, names, label="R")
+                + r",\quad D\ddot q + C\dot q + g + \frac{\partial R}{\partial \dot q} = \tau,"
+                r"\quad \begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
+                "Friction that grows with the velocity is given by Rayleigh's dissipation "
+                "function R(q, q̇): its generalized force −∂R/∂q̇ moves to the left-hand side "
+                "as +∂R/∂q̇. It takes the power q̇ᵀ ∂R/∂q̇ (2R for a quadratic R) out of the "
+                "mechanical energy, which the energy ledger counts.",
+            )
+        )
+    return steps

@@ -86,8 +86,18 @@ def _c_statements(
     return lines
 
 
-def _c_source(D: sp.MatrixBase, h: sp.MatrixBase, B: sp.MatrixBase, q, v, p) -> str:
-    """The C source for D(q), h = C(q, q̇) q̇ + g(q) and the input map τ = B(q) u."""
+def _c_source(
+    D: sp.MatrixBase,
+    h: sp.MatrixBase,
+    B: sp.MatrixBase,
+    q,
+    v,
+    p,
+    damping: sp.MatrixBase | None = None,
+) -> str:
+    """The C source for D(q), h = C(q, q̇) q̇ + g(q) (+ the terms beyond the natural form)
+    and the input map τ = B(q) u. With ``damping`` (∂R/∂q̇, already inside h) the RK4
+    ledger's power is τᵀ q̇ − q̇ᵀ ∂R/∂q̇: the work of the inputs and of the dampers."""
     n, nq, m = len(v), len(q), B.cols
     upper = [(i, j) for i in range(n) for j in range(i, n)]
     lines = _c_statements(
@@ -108,6 +118,16 @@ def _c_source(D: sp.MatrixBase, h: sp.MatrixBase, B: sp.MatrixBase, q, v, p) -> 
         if Bu
         else ["  (void)q; (void)u; (void)p;"]
     )
+    damp_fn, damp_use = "", ""
+    if damping is not None:
+        lost = (sp.Matrix(v).T * sp.Matrix(damping))[0]
+        body_r = "\n".join(_c_statements(["*lost"], [lost], (("q", q), ("v", v), ("p", p))))
+        damp_fn = (
+            "/* q̇ᵀ ∂R/∂q̇: the power the dampers take out of the energy */\n"
+            "static void dissipated(const double* q, const double* v, const double* p, "
+            f"double* lost) {{\n{body_r}\n}}\n"
+        )
+        damp_use = "  { double lost; dissipated(q, v, p, &lost); s -= lost; }\n"
     return f"""#include <math.h>
 #define N {n}
 #define NQ {nq}
@@ -180,7 +200,7 @@ int dynamics(const double* q, const double* v, const double* p, double* D, doubl
   dyn(q, v, p, D, hv);
   return 0;
 }}
-/* The state's rate for RK4: q̈ = D⁻¹(τ − h) and the input power P = τᵀ q̇, where
+{damp_fn}/* The state's rate for RK4: q̈ = D⁻¹(τ − h) and the input power P = τᵀ q̇, where
    τ = τ₀ + B(q) u is evaluated at the stage's own q. */
 static int rate(const double* q, const double* v, const double* tau0, const double* u,
                 const double* p, double* a, double* power) {{
@@ -189,7 +209,7 @@ static int rate(const double* q, const double* v, const double* tau0, const doub
   force(q, u, p, tau);
   double s = 0.0;
   for (int i = 0; i < N; i++) s += tau[i] * v[i];
-  *power = s;
+{damp_use}  *power = s;
   return fd(q, v, tau, p, a);
 }}
 /* `steps` classical RK4 steps of (q, q̇, W), W the inputs' work ∫ τᵀ q̇ dt: with the same
@@ -398,8 +418,8 @@ def build_c_dynamics(der, q, v, p, *, cache: bool = True) -> CDynamics | None:
     cc = _compiler()
     if cc is None:
         return None
-    D, hv = der.mass_matrix, der.coriolis_matrix * sp.Matrix(v) + der.gravity
-    src = _c_source(D, hv, der.input_matrix, q, v, p)
+    D, hv = der.mass_matrix, der.bias
+    src = _c_source(D, hv, der.input_matrix, q, v, p, damping=getattr(der, "damping", None))
     digest = hashlib.sha256(src.encode()).hexdigest()
     try:
         if cache:

@@ -137,8 +137,7 @@ class CompiledModel:
         outputs: dict
         args: tuple[tuple[str, Any], ...]  # (argument name, its symbols) in call order
         if name == "dynamics":
-            bias = der.coriolis_matrix * vv + der.gravity
-            outputs, args = {"D": der.mass_matrix, "h": bias}, QV
+            outputs, args = {"D": der.mass_matrix, "h": der.bias}, QV
         elif name == "mass_matrix":
             outputs, args = {"D": der.mass_matrix}, Q
         elif name == "coriolis":
@@ -149,8 +148,12 @@ class CompiledModel:
             B = der.input_matrix
             outputs = {"B": B if B.cols else sp.zeros(B.rows, 1)}
             args = Q
-        elif name == "energies":
-            outputs, args = {"T": der.kinetic_energy, "V": der.potential_energy}, QV
+        elif name == "energies":  # the ledger's: T + V, or the Jacobi integral T₂ + (V − T₀)
+            T, V = der.ledger_energies
+            outputs, args = {"T": T, "V": V}, QV
+        elif name == "dissipation":
+            power = (vv.T * der.damping)[0] if der.damping is not None else sp.Integer(0)
+            outputs, args = {"P": sp.Matrix([power])}, QV
         elif name == "velocity_map":
             outputs, args = {"J": der.body_form["velocity_map"]}, Q
         elif name == "dL_dq":
@@ -249,6 +252,29 @@ class CompiledModel:
     def energies(self, q, qd, params=None) -> tuple[np.ndarray, np.ndarray]:
         out = self._kernel("energies")(q, qd, self.params_array(params))
         return out["T"], out["V"]
+
+    @property
+    def natural_form(self) -> bool:
+        """T = ½ q̇ᵀ D q̇ and no damper: what the midpoint rule's Hamiltonian form
+        ``p = D q̇, ṗ = ∂L/∂q + τ`` assumes."""
+        der = self.der
+        return getattr(der, "kinetic_parts", None) is None and not self.dissipates
+
+    MIDPOINT_REFUSAL = (
+        "the midpoint integrator's Hamiltonian form needs T = ½ q̇ᵀ D(q) q̇ and no "
+        "dissipation; use rk4 or rk45 for this system"
+    )
+
+    @property
+    def dissipates(self) -> bool:
+        """Whether the system has a Rayleigh dissipation function (a damper)."""
+        return getattr(self.der, "damping", None) is not None
+
+    def dissipated_power(self, q, qd, params=None) -> np.ndarray:
+        """``q̇ᵀ ∂R/∂q̇ ≥ 0``, the power the dampers take out of the energy, shape (...)."""
+        if not self.dissipates:
+            return np.zeros(np.shape(qd)[:-1])
+        return self._kernel("dissipation")(q, qd, self.params_array(params))["P"][..., 0, 0]
 
     def dL_dq(self, q, qd, params=None) -> np.ndarray:
         """∂L/∂q at (q, q̇), shape (..., n) — the force term of the Hamiltonian form."""

@@ -128,7 +128,9 @@ def simulate(
             with np.errstate(over="raise", invalid="raise"):
                 T, V = model.energies(q, v, p)
                 tau, u = tau_of(t, q, v)
-                P = float(tau @ v)
+                P = float(tau @ v)  # the inputs' power, less what the dampers dissipate
+                if model.dissipates:
+                    P -= float(model.dissipated_power(q, v, p))
         except (ArithmeticError, ValueError):  # math's overflow and domain errors too
             return False
         if not (math.isfinite(T) and math.isfinite(V) and math.isfinite(P)):
@@ -155,6 +157,8 @@ def simulate(
 
     if integrator == "midpoint" and rate is not None:
         raise ValueError("the midpoint integrator needs q̇ = v (not free_body)")
+    if integrator == "midpoint" and not model.natural_form:
+        raise ValueError(model.MIDPOINT_REFUSAL)
     warning = None
     if not record(0.0):
         raise ValueError(

@@ -136,6 +136,8 @@ class Session:
             raise SessionError(
                 "integrator", "the free body is integrated on SO(3): use rk4 or rk45"
             )
+        if integrator == "midpoint" and not model.natural_form:
+            raise SessionError("integrator", model.MIDPOINT_REFUSAL)
         self.id = session_id
         self.model = model
         self.spec = model.der.spec
@@ -326,13 +328,17 @@ class Session:
             return 0.0
 
     def _rhs_work(self, t: float, x: np.ndarray) -> np.ndarray:
-        """d/dt of (q, q̇, W): the equations of motion and the input power τᵀ q̇."""
+        """d/dt of (q, q̇, W): the equations of motion and the power τᵀ q̇ of the inputs,
+        less the power q̇ᵀ ∂R/∂q̇ that dampers dissipate."""
         m, nq = self.model, self.model.nq
         q, v = x[:nq], x[nq:-1]
         tau = self._tau(t, q, v)
         a = m.forward_dynamics(q, v, tau, self.p)
         qdot = m.position_rate(q, v, self.p) if m.has_pose_map else v
-        return np.concatenate([qdot, a, [tau @ v]])
+        power = tau @ v
+        if m.dissipates:
+            power = power - float(m.dissipated_power(q, v, self.p))
+        return np.concatenate([qdot, a, [power]])
 
     def _steps(self, steps: int) -> None:
         """Integrate ``steps`` physics steps from (t, q, v) and add the inputs' work to

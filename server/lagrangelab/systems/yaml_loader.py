@@ -271,6 +271,7 @@ KEYS = {
         "kinetic",
         "potential",
         "power",
+        "dissipation",
         "gravity",
         "up",
         "bodies",
@@ -427,6 +428,8 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         kw["potential"] = expr(data, "potential")
     if "power" in data:
         kw["power"] = expr(data, "power")
+    if "dissipation" in data:
+        kw["dissipation"] = expr(data, "dissipation")
     if "gravity" in data:
         kw["gravity"] = expr(data, "gravity")
     if "up" in data:

@@ -244,6 +244,11 @@ def action(spec: SystemDep, body: ActionIn) -> dict[str, Any]:
             f"{spec.id} has {len(spec.coordinates)}"
         )
     model = MODELS.get(spec)
+    if not model.natural_form:  # a damper breaks Hamilton's principle; T₁, T₀ its L = T − V
+        raise _path_error(
+            f"the action is computed for systems with T = ½ q̇ᵀ D(q) q̇ and no dissipation; "
+            f"{spec.id} has a kinetic energy with parts linear in or free of q̇, or a damper"
+        )
     params = check_params(spec, body.params)
     names = ", ".join(model.coordinate_names)
     q0 = check_vector("q0", body.q0, model.nq, names)

@@ -262,6 +262,8 @@ def simulate_route(spec: SystemDep, body: SimulateIn, request: Request) -> dict[
     q0 = model.normalize(q0)
     if model.has_pose_map and body.integrator == "midpoint":
         raise invalid_body(["integrator"], "the free body is integrated on SO(3): use rk4 or rk45")
+    if body.integrator == "midpoint" and not model.natural_form:
+        raise invalid_body(["integrator"], model.MIDPOINT_REFUSAL)
     steps = math.ceil(body.duration / body.dt - 1e-9)
     if steps > MAX_STEPS:
         raise invalid_body(
