@@ -308,3 +308,64 @@ def test_bead_on_hoop_through_every_route(tmp_path, monkeypatch):
         assert r.status_code == 422 and "no dissipation" in r.text, r.text
         r = client.post("/api/sessions", json={"system": "bead_on_hoop"})
         assert r.status_code in (200, 201), r.text
+
+
+# --- what the engine cannot derive: 422 everywhere, file:line in `lessons check` ----------
+CUBIC = """id: cubic
+title: A kinetic energy cubic in the rate
+coordinates:
+  - {name: x, latex: x, unit: m}
+parameters:
+  - {name: m, latex: m, default: 1.0, min: 0.01, max: 10, unit: kg, positive: true}
+kinetic: '1/2 m x_dot^2 + m x_dot^3'
+potential: '1/2 m x^2'
+"""
+
+
+def test_an_underivable_system_is_422_on_every_route_and_reported_with_its_line(
+    tmp_path, monkeypatch
+):
+    from fastapi.testclient import TestClient
+
+    from lagrangelab.app import Settings, create_app
+    from lagrangelab.content.lessons import Course
+
+    monkeypatch.setenv("LAGRANGELAB_LESSONS", str(tmp_path))
+    monkeypatch.setenv("LAGRANGELAB_CACHE", str(tmp_path / "cache"))
+    (tmp_path / "systems").mkdir()
+    _write(tmp_path / "systems", CUBIC, "cubic.yaml")
+    _count, errors = Course(tmp_path).check(math=False)
+    assert any(
+        e.startswith("systems/cubic.yaml:7: the engine cannot derive") and "m*x_dot**3" in e
+        for e in errors
+    ), errors
+    base = "/api/systems/cubic"
+    with TestClient(create_app(Settings(warm=False))) as client:
+        calls = [
+            ("get", base, None),
+            ("get", base + "/derivation", None),
+            ("post", base + "/substitute", {}),
+            ("post", base + "/dynamics", {"q": [0.1], "qd": [0.0]}),
+            ("post", base + "/simulate", {"q0": [0.1], "qd0": [0], "duration": 0.1}),
+            (
+                "post",
+                base + "/action",
+                {"q0": [0.1], "qd0": [0], "duration": 1, "amplitudes": [[0.1]]},
+            ),
+            ("post", "/api/sessions", {"system": "cubic"}),
+        ]
+        for method, url, body in calls:
+            r = client.request(method, url, json=body)
+            assert r.status_code == 422, (url, r.status_code, r.text)
+            assert "cubic.yaml:7" in r.text and "degree 0, 1 or 2" in r.text, (url, r.text)
+
+
+def test_a_dissipation_mistake_names_its_own_line(tmp_path):
+    text = (
+        (SYSTEMS / "damped_pendulum.yaml")
+        .read_text()
+        .replace("dissipation: '1/2 b th_dot^2'", "dissipation: '1/2 b th_dot^2 + tau th_dot'")
+    )
+    line = 1 + text.splitlines().index("dissipation: '1/2 b th_dot^2 + tau th_dot'")
+    with pytest.raises(ContentError, match=f"sys.yaml:{line}: .*dissipation"):
+        load_system_yaml(_write(tmp_path, text))

@@ -39,7 +39,7 @@ def test_velocity_dependent_potential_is_rejected():
 
 
 def test_kinetic_energy_not_quadratic_in_velocities_is_rejected():
-    with pytest.raises(SpecError, match=r"not of degree 0, 1 or 2 in the velocities"):
+    with pytest.raises(SpecError, match=r"not quadratic.*not of degree 0, 1 or 2"):
         derive(make(kinetic=m * x_dot**4), cache=False)
     # a part linear in the rate is a gyroscopic term now (zero here: a constant aᵀ q̇)
     der = derive(make(kinetic=m * x_dot**2 / 2 + m * x_dot), cache=False)

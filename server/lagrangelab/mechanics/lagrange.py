@@ -231,8 +231,8 @@ def split_by_degree(
         rest = term / sp.Mul(*[v ** powers.get(v, 0) for v in q_dot])
         if rest.free_symbols & rates or degree not in (0, 1, 2):
             raise SpecError(
-                f"{what} has a term that is not of degree 0, 1 or 2 in the velocities: "
-                f"{term} (the engine derives T = T₂ + T₁ + T₀ only)"
+                f"{what} is not quadratic, linear or free of the velocities: its term {term} "
+                "is not of degree 0, 1 or 2 in q̇ (the engine derives T = T₂ + T₁ + T₀ only)"
             )
         out[int(degree)] += term
     return out[2], out[1], out[0]

@@ -147,9 +147,19 @@ def _derive_or_explain(path: Path, data: dict, spec: SystemSpec) -> None:
     try:
         derive(spec)
     except (SpecError, ValueError, TypeError, ArithmeticError, NotImplementedError) as exc:
-        key = next((k for k in ("kinetic", "bodies", "potential") if k in data), None)
-        line = _line(data, key) if key else _line(data)
-        raise ContentError(path, line, f"the engine cannot derive this system: {exc}") from None
+        raise ContentError(
+            path, _line_of_mistake(data, str(exc)), f"the engine cannot derive this system: {exc}"
+        ) from None
+
+
+def _line_of_mistake(data: dict, message: str) -> int | None:
+    """The line of the key a derivation or spec error is about (by what its message
+    names: the dissipation function, the input power …), else of the energies."""
+    for key, words in (("dissipation", "dissipation"), ("power", "input power")):
+        if key in data and words in message:
+            return _line(data, key)
+    key = next((k for k in ("kinetic", "bodies", "potential") if k in data), None)
+    return _line(data, key) if key else _line(data)
 
 
 def _req(path, d: dict, key: str, kind: type | tuple = str):
@@ -485,7 +495,11 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
             **kw,
         )
     except SpecError as exc:
-        raise ContentError(path, _line(data), str(exc)) from None
+        message = str(exc)
+        named = any(w in message for w in ("dissipation", "input power"))
+        raise ContentError(
+            path, _line_of_mistake(data, message) if named else _line(data), message
+        ) from None
 
 
 # --- finding the systems of a folder ------------------------------------------------------
