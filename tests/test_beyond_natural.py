@@ -369,3 +369,37 @@ def test_a_dissipation_mistake_names_its_own_line(tmp_path):
     line = 1 + text.splitlines().index("dissipation: '1/2 b th_dot^2 + tau th_dot'")
     with pytest.raises(ContentError, match=f"sys.yaml:{line}: .*dissipation"):
         load_system_yaml(_write(tmp_path, text))
+
+
+@pytest.mark.parametrize("source", ["damped_pendulum", "bead_on_hoop", "rotating_plane"])
+def test_linearization_beyond_the_natural_form_matches_finite_differences(tmp_path, source):
+    from lagrangelab.numeric.inputs import linearize
+
+    if source == "rotating_plane":
+        spec = load_system_yaml(_write(tmp_path, ROTATING_PLANE))
+    else:
+        spec = load_system_yaml(SYSTEMS / f"{source}.yaml")
+    model = compile_model(ll.derive(spec), backend="numpy", cache=False)
+    n = model.n
+    q_eq = np.zeros(n)
+    A, _ = linearize(model, q_eq, None)
+
+    def f(x):
+        return np.concatenate([x[n:], model.forward_dynamics(x[:n], x[n:], np.zeros(n))])
+
+    eps = 1e-6
+    A_fd = np.column_stack([(f(eps * e) - f(-eps * e)) / (2 * eps) for e in np.eye(2 * n)])
+    assert np.allclose(A, A_fd, atol=1e-6), (A, A_fd)
+    assert np.any(A[n:, n:] != 0) or source == "bead_on_hoop"  # damping, or G q̇
+
+
+def test_exported_results_and_substituted_equations_carry_the_damping():
+    from lagrangelab.export import derivation_to_dict, substitute_to_dict
+
+    spec = load_system_yaml(SYSTEMS / "damped_pendulum.yaml")
+    der = ll.derive(spec, cache=False)
+    d = derivation_to_dict(der)
+    assert d["results"]["damping_force"]["expr"] == ["b*th_dot"]
+    assert "dR/dq_dot" in d["results"]["equations"]["form"]
+    sub = substitute_to_dict(der, {**spec.defaults(), "b": 0.5}, digits=4)
+    assert r"0.5 \dot{\theta}" in sub["results"]["equations"]["latex"]

@@ -129,7 +129,8 @@ def test_inverted_pendulum_pushed_sideways_for_three_seconds(models):
 @pytest.mark.parametrize("system_id", ALL_IDS)
 def test_c_rk4_step_evaluates_the_input_map_at_every_stage(models, system_id):
     """One compiled step from random states equals one Python RK4 step of
-    (q, q̇, W) with τ = τ₀ + B(q) u evaluated at each stage, W' = τᵀ q̇."""
+    (q, q̇, W) with τ = τ₀ + B(q) u evaluated at each stage, W' = τᵀ q̇ − q̇ᵀ ∂R/∂q̇
+    (the inputs' power less what a damper dissipates; the second term is 0 without one)."""
     model = models(system_id)
     c = model.c
     if c is None or model.has_pose_map:
@@ -143,7 +144,8 @@ def test_c_rk4_step_evaluates_the_input_map_at_every_stage(models, system_id):
         def f(_t, x, u=u, tau0=tau0):
             qq, vv = x[:nq], x[nq : nq + n]
             tau = tau0 + (model.input_matrix(qq, p) @ u if m else 0.0)
-            return np.concatenate([vv, model.forward_dynamics(qq, vv, tau, p), [tau @ vv]])
+            lost = model.dissipated_power(qq, vv, p)
+            return np.concatenate([vv, model.forward_dynamics(qq, vv, tau, p), [tau @ vv - lost]])
 
         h = 1e-2
         want = rk4_step(f, 0.0, np.concatenate([q, v, [0.0]]), h)

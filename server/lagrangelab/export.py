@@ -324,8 +324,20 @@ def _equations(der: Derivation, names: dict) -> dict:
         "rhs": expr_of(tau, vector=True),
         "rhs_latex": latex_of(tau, names, label=r"\tau"),
         "shape": [lhs.rows],
-        "form": "D(q) q_ddot + C(q, q_dot) q_dot + g(q) = tau",
+        "form": _form(der),
     }
+
+
+def _form(der: Derivation) -> str:
+    """The form of the equations, with the terms beyond the natural one where present."""
+    form = "D(q) q_ddot + C(q, q_dot) q_dot"
+    if der.kinetic_parts is not None:
+        form += " + G(q) q_dot + g(q) - dT0/dq"
+    else:
+        form += " + g(q)"
+    if der.damping is not None:
+        form += " + dR/dq_dot"
+    return form + " = tau"
 
 
 def _body_form(body_form: Mapping, names: dict) -> dict:
@@ -437,6 +449,13 @@ def _build(der: Derivation) -> dict[str, Any]:
     }
     if der.body_form:
         results["body_form"] = _body_form(der.body_form, names)
+    # beyond the natural form, only where present (a natural system's results are as before)
+    if der.gyroscopic is not None:
+        results["gyroscopic_matrix"] = _matrix(der.gyroscopic, names, "G")
+        results["rate_free_force"] = _matrix(der.rate_free_force, names, "f", vector=True)
+    if der.damping is not None:
+        results["dissipation"] = _scalar(der.dissipation, names, "R")
+        results["damping_force"] = _matrix(der.damping, names, "r", vector=True)
     return {  # without "system": derivation_to_dict adds it fresh
         "steps": [
             {"id": s.id, "title": s.title, "latex": s.latex, "text": s.text} for s in der.steps
@@ -584,6 +603,18 @@ def _substituted(der: Derivation, values: tuple[tuple[str, float], ...], digits:
     }
 
 
+def _beyond_natural(der: Derivation) -> sp.Matrix | None:
+    """``G q̇ − ∂T₀/∂q + ∂R/∂q̇``: the terms of the equations beyond D q̈ + C q̇ + g, or None."""
+    terms = []
+    if der.gyroscopic is not None:
+        terms += [der.gyroscopic * sp.Matrix(der.q_dot), der.rate_free_force]
+    if der.damping is not None:
+        terms.append(der.damping)
+    if not terms:
+        return None
+    return sp.Matrix([sp.Add(*[t[k] for t in terms]) for k in range(der.mass_matrix.rows)])
+
+
 def _substituted_equations(der, D, C, g, rep, printer) -> dict:
     """Row k: τ_k = Σ_j D_kj q̈_j + Σ_j C_kj q̇_j + g_k with the numbers in.
 
@@ -603,11 +634,16 @@ def _substituted_equations(der, D, C, g, rep, printer) -> dict:
         }
     tau = der.generalized_forces.xreplace(rep)
     names = printer._settings["symbol_names"]
+    extra = _beyond_natural(der)
+    if extra is not None:
+        extra = extra.xreplace(rep)
     rows = []
     for k in range(D.rows):
         parts = [_times(printer, D[k, j], names[qdd[j]]) for j in range(D.cols) if D[k, j] != 0]
         parts += [printer.doprint(C[k, j] * qd[j]) for j in range(C.cols) if C[k, j] != 0]
         parts += [printer.doprint(t) for t in sp.Add.make_args(g[k]) if t != 0]
+        if extra is not None:  # G q̇, −∂T₀/∂q and ∂R/∂q̇, after g
+            parts += [printer.doprint(t) for t in sp.Add.make_args(extra[k]) if t != 0]
         rows.append(printer.doprint(tau[k]) + " &= " + _joined(parts))
     return {
         "latex": r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",

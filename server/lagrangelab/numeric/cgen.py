@@ -123,7 +123,8 @@ def _c_source(
         lost = (sp.Matrix(v).T * sp.Matrix(damping))[0]
         body_r = "\n".join(_c_statements(["*lost"], [lost], (("q", q), ("v", v), ("p", p))))
         damp_fn = (
-            "/* q̇ᵀ ∂R/∂q̇: the power the dampers take out of the energy */\n"
+            "/* q̇ᵀ ∂R/∂q̇: the power the dampers take out of the energy (rate() subtracts it,\n"
+            "   so W below is the inputs' work less the dampers') */\n"
             "static void dissipated(const double* q, const double* v, const double* p, "
             f"double* lost) {{\n{body_r}\n}}\n"
         )

@@ -233,15 +233,24 @@ class _LQR(_Controller):
 
 
 def linearize(model, q_eq: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
-    """A, B of ẋ = A x + B u about (q*, 0) from the symbolic ∂g/∂q (C q̇ is 2nd order)."""
+    """A, B of ẋ = A x + B u about (q*, 0) from the symbolic ∂g/∂q (C q̇ is 2nd order).
+
+    Beyond the natural form the whole bias h is linearized: a damper and a gyroscopic
+    G q̇ are first order in q̇ (A's lower right block −D⁻¹ ∂h/∂q̇), and a rate-free T₀
+    adds −∂²T₀/∂q² to the stiffness.
+    """
     p = model.params_array(params)
-    dg = model.gravity_jacobian(q_eq, p)
     D = model.mass_matrix(q_eq, p)
     Bq = model.input_matrix(q_eq, p)
     n = model.n
     A = np.zeros((2 * n, 2 * n))
     A[:n, n:] = np.eye(n)
-    A[n:, :n] = -np.linalg.solve(D, dg)
+    if model.natural_form:
+        A[n:, :n] = -np.linalg.solve(D, model.gravity_jacobian(q_eq, p))
+    else:
+        dh_dq, dh_dv = model.bias_jacobians(q_eq, p)
+        A[n:, :n] = -np.linalg.solve(D, dh_dq)
+        A[n:, n:] = -np.linalg.solve(D, dh_dv)
     Bl = np.zeros((2 * n, Bq.shape[1]))
     Bl[n:] = np.linalg.solve(D, Bq)
     return A, Bl

@@ -65,6 +65,8 @@ class CompiledModel:
     _sources: dict = field(default_factory=dict, repr=False)
     _dg_dq: Callable[..., Any] | None = field(default=None, repr=False)
     """∂g/∂q lambdified on first use (:meth:`gravity_jacobian`)."""
+    _dh: Callable[..., Any] | None = field(default=None, repr=False)
+    """∂h/∂q, ∂h/∂q̇ at rest, lambdified on first use (:meth:`bias_jacobians`)."""
 
     @property
     def n(self) -> int:
@@ -236,6 +238,21 @@ class CompiledModel:
             )
         p = self.params_array(params)
         return np.asarray(self._dg_dq(list(q), list(p)), float)
+
+    def bias_jacobians(self, q, params=None) -> tuple[np.ndarray, np.ndarray]:
+        """``(∂h/∂q, ∂h/∂q̇)`` at ``(q, q̇ = 0)`` of the whole bias ``h`` (:attr:`~.Derivation.bias`:
+        ``C q̇ + g`` and the gyroscopic, rate-free and damping terms), each (n, n): the
+        linearization of a system beyond the natural form, where the damping and G q̇
+        are first order in q̇ and −∂T₀/∂q adds to the stiffness. Lambdified on first use."""
+        if self._dh is None:
+            spec, der = self.der.spec, self.der
+            at_rest = {v: 0 for v in der.q_dot}
+            h = der.bias
+            jac = (h.jacobian(spec.q).xreplace(at_rest), h.jacobian(der.q_dot).xreplace(at_rest))
+            self._dh = sp.lambdify((spec.q, spec.params), jac, "numpy")
+        p = self.params_array(params)
+        dq, dv = self._dh(list(q), list(p))
+        return np.asarray(dq, float), np.asarray(dv, float)
 
     def input_matrix(self, q, params=None) -> np.ndarray:
         """B(q) with τ = B u, shape (..., n, m)."""
