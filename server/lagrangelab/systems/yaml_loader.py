@@ -418,6 +418,8 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
     for x in (*params, *inputs):
         names[x.name] = sp.Symbol(x.name)
     parser = Parser(names)
+    # only to recognise a driven system: the engine does not derive explicit time yet
+    with_time = Parser({**names, "t": sp.Symbol("t")}) if "t" not in names else None
 
     def expr(d: dict, key: str):
         raw = d[key]
@@ -426,6 +428,14 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         try:
             value = parser.parse(str(raw))
         except ParseError as exc:
+            if with_time is not None and _parses(with_time, str(raw)):
+                raise ContentError(
+                    path,
+                    _line(d, key),
+                    f"{key}: the time t appears explicitly (a driven support such as "
+                    "A cos(W t)); the engine derives systems without explicit time only, "
+                    "not yet this one",
+                ) from None
             raise ContentError(path, _line(d, key), f"{key}: {exc}") from None
         if not isinstance(value, sp.Expr):
             raise ContentError(path, _line(d, key), f"'{key}' must be a scalar expression")
@@ -500,6 +510,14 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         raise ContentError(
             path, _line_of_mistake(data, message) if named else _line(data), message
         ) from None
+
+
+def _parses(parser: Parser, text: str) -> bool:
+    try:
+        parser.parse(text)
+    except ParseError:
+        return False
+    return True
 
 
 # --- finding the systems of a folder ------------------------------------------------------
