@@ -424,3 +424,31 @@ def test_explicit_time_is_reported_as_not_yet_derivable(tmp_path):
     # a name that is merely unknown keeps its own message
     with pytest.raises(ContentError, match="unknown name 'k2'"):
         load_system_yaml(_write(tmp_path, text.replace("'1/2 b th_dot^2'", "'1/2 k2 th_dot^2'")))
+
+
+@pytest.mark.browser
+@pytest.mark.xdist_group("browser")
+def test_the_bead_on_a_hoop_page_shows_its_steps_and_runs(base_url, browser):
+    """The system page of a system beyond the natural form: its own steps render, the
+    simulation runs, and the page raises no error."""
+    import json
+    import urllib.request
+
+    page = browser.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{base_url}/systems/bead_on_hoop")
+    page.wait_for_selector("body[data-ready='true']", timeout=30_000)
+    page.wait_for_selector("#derivation .katex", timeout=30_000)
+    text = page.inner_text("#derivation")
+    assert "Kinetic energy by degree in the velocities" in text
+    assert "Jacobi integral" in text
+    session = page.evaluate("document.body.dataset.session")
+    with urllib.request.urlopen(f"{base_url}/api/sessions/{session}") as r:
+        first = json.load(r)
+    page.wait_for_timeout(500)
+    with urllib.request.urlopen(f"{base_url}/api/sessions/{session}") as r:
+        later = json.load(r)
+    assert later["t"] > first["t"] and later["warning"] is None
+    assert errors == []
+    page.close()
