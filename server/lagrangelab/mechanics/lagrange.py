@@ -13,6 +13,13 @@
    Ḋ − 2C skew-symmetric (Theorem 6.3.1)
 7. the regressor ``Y(q, q̇, q̈) θ = τ`` (see :mod:`.regressor`).
 
+Beyond that natural form: a kinetic energy with parts linear in or free of the rates
+(a moving frame) is split ``T = T₂ + T₁ + T₀`` (:func:`split_by_degree`): D from T₂, the
+gyroscopic ``G q̇`` from T₁, T₀ as the potential −T₀; and a Rayleigh dissipation function
+R adds ``+∂R/∂q̇``. Both appear as their own steps after the matrix form, and the
+equations read ``D q̈ + C q̇ + G q̇ + ∂(V − T₀)/∂q + ∂R/∂q̇ = τ``
+(:attr:`~.results.Derivation.bias`).
+
 >>> import sympy as sp
 >>> from lagrangelab.mechanics.spec import SystemSpec, Coordinate, Parameter
 >>> h, h_dot, m, g = sp.symbols("h h_dot m g")
