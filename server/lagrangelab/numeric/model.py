@@ -65,6 +65,8 @@ class CompiledModel:
     _sources: dict = field(default_factory=dict, repr=False)
     _dg_dq: Callable[..., Any] | None = field(default=None, repr=False)
     """∂g/∂q lambdified on first use (:meth:`gravity_jacobian`)."""
+    _dh: Callable[..., Any] | None = field(default=None, repr=False)
+    """∂h/∂q, ∂h/∂q̇ at rest, lambdified on first use (:meth:`bias_jacobians`)."""
 
     @property
     def n(self) -> int:
@@ -137,8 +139,7 @@ class CompiledModel:
         outputs: dict
         args: tuple[tuple[str, Any], ...]  # (argument name, its symbols) in call order
         if name == "dynamics":
-            bias = der.coriolis_matrix * vv + der.gravity
-            outputs, args = {"D": der.mass_matrix, "h": bias}, QV
+            outputs, args = {"D": der.mass_matrix, "h": der.bias}, QV
         elif name == "mass_matrix":
             outputs, args = {"D": der.mass_matrix}, Q
         elif name == "coriolis":
@@ -149,8 +150,12 @@ class CompiledModel:
             B = der.input_matrix
             outputs = {"B": B if B.cols else sp.zeros(B.rows, 1)}
             args = Q
-        elif name == "energies":
-            outputs, args = {"T": der.kinetic_energy, "V": der.potential_energy}, QV
+        elif name == "energies":  # the ledger's: T + V, or the Jacobi integral T₂ + (V − T₀)
+            T, V = der.ledger_energies
+            outputs, args = {"T": T, "V": V}, QV
+        elif name == "dissipation":
+            power = (vv.T * der.damping)[0] if der.damping is not None else sp.Integer(0)
+            outputs, args = {"P": sp.Matrix([power])}, QV
         elif name == "velocity_map":
             outputs, args = {"J": der.body_form["velocity_map"]}, Q
         elif name == "dL_dq":
@@ -234,6 +239,21 @@ class CompiledModel:
         p = self.params_array(params)
         return np.asarray(self._dg_dq(list(q), list(p)), float)
 
+    def bias_jacobians(self, q, params=None) -> tuple[np.ndarray, np.ndarray]:
+        """``(∂h/∂q, ∂h/∂q̇)`` at ``(q, q̇ = 0)`` of the whole bias ``h`` (:attr:`~.Derivation.bias`:
+        ``C q̇ + g`` and the gyroscopic, rate-free and damping terms), each (n, n): the
+        linearization of a system beyond the natural form, where the damping and G q̇
+        are first order in q̇ and −∂T₀/∂q adds to the stiffness. Lambdified on first use."""
+        if self._dh is None:
+            spec, der = self.der.spec, self.der
+            at_rest = {v: 0 for v in der.q_dot}
+            h = der.bias
+            jac = (h.jacobian(spec.q).xreplace(at_rest), h.jacobian(der.q_dot).xreplace(at_rest))
+            self._dh = sp.lambdify((spec.q, spec.params), jac, "numpy")
+        p = self.params_array(params)
+        dq, dv = self._dh(list(q), list(p))
+        return np.asarray(dq, float), np.asarray(dv, float)
+
     def input_matrix(self, q, params=None) -> np.ndarray:
         """B(q) with τ = B u, shape (..., n, m)."""
         B = self._kernel("input_matrix")(q, self.params_array(params))["B"]
@@ -249,6 +269,29 @@ class CompiledModel:
     def energies(self, q, qd, params=None) -> tuple[np.ndarray, np.ndarray]:
         out = self._kernel("energies")(q, qd, self.params_array(params))
         return out["T"], out["V"]
+
+    @property
+    def natural_form(self) -> bool:
+        """T = ½ q̇ᵀ D q̇ and no damper: what the midpoint rule's Hamiltonian form
+        ``p = D q̇, ṗ = ∂L/∂q + τ`` assumes."""
+        der = self.der
+        return getattr(der, "kinetic_parts", None) is None and not self.dissipates
+
+    MIDPOINT_REFUSAL = (
+        "the midpoint integrator's Hamiltonian form needs T = ½ q̇ᵀ D(q) q̇ and no "
+        "dissipation; use rk4 or rk45 for this system"
+    )
+
+    @property
+    def dissipates(self) -> bool:
+        """Whether the system has a Rayleigh dissipation function (a damper)."""
+        return getattr(self.der, "damping", None) is not None
+
+    def dissipated_power(self, q, qd, params=None) -> np.ndarray:
+        """``q̇ᵀ ∂R/∂q̇ ≥ 0``, the power the dampers take out of the energy, shape (...)."""
+        if not self.dissipates:
+            return np.zeros(np.shape(qd)[:-1])
+        return self._kernel("dissipation")(q, qd, self.params_array(params))["P"][..., 0, 0]
 
     def dL_dq(self, q, qd, params=None) -> np.ndarray:
         """∂L/∂q at (q, q̇), shape (..., n) — the force term of the Hamiltonian form."""
