@@ -46,7 +46,7 @@ from .mechanics import cache as disk_cache
 from .mechanics.lagrange import Derivation
 from .mechanics.regressor import RegressorResult
 from .mechanics.spec import SystemSpec
-from .mechanics.steps import count_ops_fast, latex_of
+from .mechanics.steps import NARROW, count_ops_fast, in_layout, latex_of
 
 log = logging.getLogger(__name__)
 
@@ -214,13 +214,19 @@ def _matrix(M: sp.MatrixBase, names: dict, label: str, *, vector: bool = False) 
         }
     return {
         "latex": latex_of(M, names, label=label),
+        "narrow": in_layout(NARROW, lambda: latex_of(M, names, label=label)),
         "expr": expr_of(M, vector=vector),
         "shape": [M.rows] if vector else list(M.shape),
     }
 
 
 def _scalar(e: sp.Expr, names: dict, label: str) -> dict:
-    return {"latex": latex_of(e, names, label=label), "expr": text_of(e), "shape": []}
+    return {
+        "latex": latex_of(e, names, label=label),
+        "narrow": in_layout(NARROW, lambda: latex_of(e, names, label=label)),
+        "expr": text_of(e),
+        "shape": [],
+    }
 
 
 def _missing(note: str, **extra: Any) -> dict:
@@ -315,12 +321,16 @@ def _equations(der: Derivation, names: dict) -> dict:
         return _missing(
             f"D q̈ + C q̇ + g is not defined for this system ({exc})", rhs=expr_of(tau, vector=True)
         )
-    rows = [
-        latex_of(lhs[k], names, label="E") + " &= " + latex_of(tau[k], names, label=r"\tau")
-        for k in range(lhs.rows)
-    ]
+
+    def rows() -> str:
+        return r" \\ ".join(
+            latex_of(lhs[k], names, label="E") + " &= " + latex_of(tau[k], names, label=r"\tau")
+            for k in range(lhs.rows)
+        )
+
     return {
-        "latex": r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
+        "latex": r"\begin{aligned}" + rows() + r"\end{aligned}",
+        "narrow": r"\begin{aligned}" + in_layout(NARROW, rows) + r"\end{aligned}",
         "expr": expr_of(lhs, vector=True),
         "rhs": expr_of(tau, vector=True),
         "rhs_latex": latex_of(tau, names, label=r"\tau"),
@@ -440,7 +450,8 @@ def _build(der: Derivation) -> dict[str, Any]:
         results["body_form"] = _body_form(der.body_form, names)
     return {  # without "system": derivation_to_dict adds it fresh
         "steps": [
-            {"id": s.id, "title": s.title, "latex": s.latex, "text": s.text} for s in der.steps
+            {"id": s.id, "title": s.title, "latex": s.latex, "narrow": s.narrow, "text": s.text}
+            for s in der.steps
         ],
         "results": results,
         "checks": {

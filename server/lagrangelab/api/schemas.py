@@ -199,7 +199,12 @@ class Step(BaseModel):
 
     id: str = Field(examples=["kinetic_energy"])
     title: str = Field(examples=["Kinetic energy"])
-    latex: str
+    latex: str = Field(description="for a desktop column: long sums broken into lines")
+    narrow: str = Field(
+        "",
+        description="the same step for a narrow column: matrices entry by entry, sums in "
+        "shorter lines, one part per line (the page shows it when `latex` does not fit)",
+    )
     text: str = Field(description="one plain sentence explaining the step")
 
 
@@ -209,6 +214,9 @@ class Result(BaseModel):
     model_config = ConfigDict(extra="allow")
 
     latex: str | None = Field(description="LaTeX in the system's symbols; huge entries summarised")
+    narrow: str | None = Field(
+        None, description="the LaTeX for a narrow column: a matrix entry by entry, sums in lines"
+    )
     expr: Any = Field(description=EXPR_DOC)
     shape: list[int] | None = Field(None, description="shape of the quantity ([] for a scalar)")
     note: str | None = Field(None, description="why a quantity is empty or was not computed")

@@ -60,7 +60,7 @@ from sympy.polys.rings import ring
 from .lagrange import Check, Derivation, Step
 from .regressor import BaseParameters, RegressorResult, regressor
 from .spec import SpecError, SystemSpec
-from .steps import latex_of
+from .steps import in_both_layouts, latex_of
 
 __all__ = [
     "BODY_VELOCITY_NAMES",
@@ -477,7 +477,7 @@ def derive_free_body(spec: SystemSpec) -> FreeBodyDerivation:
         steps=(),
         body_form=body_form,
     )
-    object.__setattr__(der, "steps", _steps(der))
+    object.__setattr__(der, "steps", tuple(in_both_layouts(lambda: _steps(der))))
     return der
 
 

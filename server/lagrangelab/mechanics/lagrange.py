@@ -52,12 +52,17 @@ Progress = Callable[[str, float], None]
 
 @dataclass(frozen=True)
 class Step:
-    """One step of the derivation as the lesson shows it."""
+    """One step of the derivation as the lesson shows it.
+
+    ``latex`` fits a desktop column; ``narrow`` is the same step for a phone: matrices
+    entry by entry, sums in shorter lines, its parts one per line (see :mod:`.steps`).
+    """
 
     id: str
     title: str
     latex: str
     text: str
+    narrow: str = ""
 
 
 @dataclass(frozen=True)

@@ -6,15 +6,311 @@ matrix form → Christoffel symbols → C → g → skew-symmetry → regressor.
 
 Large expressions (the PUMA 560) are not printed in full: ``latex_of`` shows a named entry
 with its size instead, so a page never receives megabytes of LaTeX.
+
+Every step comes in two layouts (:class:`Layout`), so that equations fit the column they
+are read in. ``latex`` is for a desktop column (~34 em of display math): a sum wider than
+:data:`WIDE` is broken into aligned lines at its + and − signs. ``narrow`` is for a phone
+(~16 em) and for whatever the wide one still does not fit: sums broken at :data:`NARROW`,
+matrices listed entry by entry (d₁₁ = …, d₁₂ = …) and the parts of a step one per line.
+The breaks are made from the sympy expression tree (:class:`BrokenLatex`), so they hold
+for every system, a lesson's YAML system included; the page picks the layout that fits.
 """
 
 from __future__ import annotations
 
-import sympy as sp
+import re
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass
+from typing import TypeVar
 
-__all__ = ["build_steps", "latex_of", "velocity_terms"]
+import sympy as sp
+from sympy.printing.latex import LatexPrinter
+
+__all__ = [
+    "NARROW",
+    "WIDE",
+    "BrokenLatex",
+    "Layout",
+    "build_steps",
+    "latex_layout",
+    "latex_of",
+    "latex_width",
+    "stacked",
+    "velocity_terms",
+]
 
 LATEX_OPS = 600
+
+
+@dataclass(frozen=True)
+class Layout:
+    """How wide a line of display math may be, and how matrices are shown.
+
+    ``width`` is in em of KaTeX's display math (1 em ≈ 19 px at a 16 px page): a sum whose
+    estimated width (:func:`latex_width`) is larger is broken into lines. ``entries``: a
+    matrix is listed entry by entry instead of as one array.
+    """
+
+    width: float
+    entries: bool
+    indent: str = r"\quad"
+    """What continuation lines of a broken sum start with (before their + or −)."""
+
+
+WIDE = Layout(width=30.0, entries=False)
+"""The desktop column: 660 px of display math hold ~34 em; 30 leaves room for ``T =``."""
+NARROW = Layout(width=9.5, entries=True, indent=r"\;")
+"""A phone's column (~320 px, ~16 em), less room for what precedes a sum on its line
+(``d_{12} = d_{21} =``, ``\\frac{∂L}{∂\\dot q_1} =``)."""
+
+NESTED = 0.75
+"""The share of the line a sum inside brackets gets, per level of nesting ..."""
+NESTED_MIN = 7.0
+"""... but never less than this many em (a column of one-term lines reads worse)."""
+
+_LAYOUT: ContextVar[Layout] = ContextVar("latex_layout", default=WIDE)
+_T = TypeVar("_T")
+
+
+@contextmanager
+def latex_layout(layout: Layout) -> Iterator[Layout]:
+    """Within the block, :func:`latex_of` prints in ``layout`` (the default is :data:`WIDE`).
+
+    >>> x, y = sp.symbols("x y")
+    >>> with latex_layout(NARROW):
+    ...     print(latex_of(sp.Matrix([x, y]), {}, label="v"))
+    \\left(v_{i}\\right):\\quad \\begin{aligned}v_{1} &= x \\\\ v_{2} &= y\\end{aligned}
+    """
+    token = _LAYOUT.set(layout)
+    try:
+        yield layout
+    finally:
+        _LAYOUT.reset(token)
+
+
+def in_layout(layout: Layout, build: Callable[[], _T]) -> _T:
+    """``build()`` with :func:`latex_of` printing in ``layout``."""
+    with latex_layout(layout):
+        return build()
+
+
+# --- how wide a piece of LaTeX is -------------------------------------------------------------
+_TOKEN = re.compile(r"\\[A-Za-z]+|\\.|[{}^_&]|\s+|.")
+# Widths in em (KaTeX's Computer Modern at display size), roughly: a letter ~0.55, a binary
+# operator with its spaces ~1.3. The estimate decides where a sum is broken, so it only
+# has to be right to ~10 %; over-estimating breaks a line a little early, which is harmless.
+_EM = {
+    r"\,": 0.17,
+    r"\:": 0.22,
+    r"\;": 0.28,
+    r"\ ": 0.33,
+    r"\!": -0.17,
+    r"\quad": 1.0,
+    r"\qquad": 2.0,
+    r"\cdot": 0.8,
+    r"\times": 1.3,
+    r"\otimes": 1.3,
+    r"\partial": 0.6,
+    r"\sum": 1.5,
+    r"\checkmark": 0.9,
+    r"\\": 0.0,
+}
+_FUNCTIONS = {r"\sin", r"\cos", r"\tan", r"\log", r"\exp", r"\operatorname", r"\ln"}
+# Commands that take no width themselves: accents on the next item, font switches.
+_TRANSPARENT = {
+    r"\dot",
+    r"\ddot",
+    r"\hat",
+    r"\bar",
+    r"\tilde",
+    r"\vec",
+    r"\mathrm",
+    r"\mathbf",
+    r"\mathit",
+    r"\mathfrak",
+    r"\boldsymbol",
+    r"\text",
+    r"\displaystyle",
+    r"\underbrace",
+    r"\big",
+    r"\Big",
+}
+_BINARY = set("+-=<>")
+
+
+def latex_width(tex: str) -> float:
+    """An estimate of how wide ``tex`` is as display math, in em.
+
+    Fractions count their wider part, sub- and superscripts 70 %, an ``aligned`` or matrix
+    block its widest line (the sum of its widest cells).
+
+    >>> latex_width("a + b") < latex_width("a + b + c")
+    True
+    >>> abs(latex_width(r"\\begin{aligned}&a + b\\\\&+ c\\end{aligned}") - latex_width("a + b"))
+    0.0
+    """
+    tokens = [t for t in _TOKEN.findall(tex) if not t.isspace()]
+    pos = 0
+
+    def item() -> float:
+        nonlocal pos
+        if pos >= len(tokens):
+            return 0.0
+        t = tokens[pos]
+        pos += 1
+        if t == "{":
+            return run("}")
+        if t in ("^", "_"):
+            return 0.7 * item()
+        if t in (r"\frac", r"\dfrac", r"\tfrac"):
+            scale = 0.7 if t == r"\tfrac" else 1.0
+            return scale * max(item(), item()) + 0.2
+        if t in (r"\left", r"\right", r"\bigl", r"\bigr"):
+            delimiter = tokens[pos] if pos < len(tokens) else "."
+            pos += 1
+            return 0.0 if delimiter == "." else 0.45
+        if t == r"\begin":
+            return block(name())
+        if t in _TRANSPARENT:
+            return item()
+        if t in _FUNCTIONS:
+            return 0.5 * (len(t) - 1) + 0.2
+        if t in _EM:
+            return _EM[t]
+        if t.startswith("\\"):
+            return 0.6  # a Greek letter, \ell, …
+        if t in _BINARY:
+            return 1.3
+        if t in ",;:":
+            return 0.45
+        if t in "()[]|":
+            return 0.4
+        return 0.55
+
+    def run(stop: str) -> float:
+        nonlocal pos
+        width = 0.0
+        while pos < len(tokens) and tokens[pos] != stop:
+            width += item()
+        pos += 1
+        return width
+
+    def name() -> str:
+        """The {name} of an environment."""
+        nonlocal pos
+        end = tokens.index("}", pos) if "}" in tokens[pos:] else len(tokens)
+        text = "".join(tokens[pos + 1 : end])
+        pos = end + 1
+        return text
+
+    def block(env: str) -> float:
+        """An environment up to its \\end: rows split at \\\\, cells at &."""
+        nonlocal pos
+        columns: list[float] = []
+        cell, column = 0.0, 0
+        while pos < len(tokens) and tokens[pos] != r"\end":
+            t = tokens[pos]
+            if t in ("&", r"\\"):
+                pos += 1
+                columns += [0.0] * (column + 1 - len(columns))
+                columns[column] = max(columns[column], cell)
+                cell, column = 0.0, (column + 1 if t == "&" else 0)
+                continue
+            cell += item()
+        columns += [0.0] * (column + 1 - len(columns))
+        columns[column] = max(columns[column], cell)
+        pos += 1  # \end
+        name()
+        if not env.endswith("matrix"):  # aligned, gathered: no gaps, no delimiters
+            return sum(columns)
+        return sum(columns) + 1.0 * (len(columns) - 1) + 0.9
+
+    width = 0.0
+    while pos < len(tokens):
+        width += item()
+    return width
+
+
+class BrokenLatex(LatexPrinter):
+    """sympy's LaTeX, with every sum wider than ``width`` em broken into aligned lines.
+
+    The lines break between terms, before a + or −, and the continuation lines are indented:
+    ``\\begin{aligned}&a + b\\\\&\\quad {}+ c\\end{aligned}`` (the ``{}`` keeps the sign a
+    binary operator). A sum inside brackets breaks inside them when it alone is too wide.
+
+    >>> a, b, c, d, e, f = sp.symbols("a:f")
+    >>> print(BrokenLatex({}, width=7).doprint(a + b + c + d + e + f))
+    \\begin{aligned}&a + b + c + d\\\\&\\quad {}+ e + f\\end{aligned}
+    >>> BrokenLatex({}, width=40).doprint(a + b + c) == sp.latex(a + b + c)
+    True
+    """
+
+    def __init__(self, names: dict, width: float, *, indent: str = r"\quad"):
+        super().__init__({"symbol_names": names})
+        self.width = width
+        self.indent = indent
+        self._depth = 0
+
+    def _print_Add(self, expr, order=None):
+        # a sum inside a term of a sum shares its line with the factors and the sign
+        # before it: it gets a smaller budget, so the outer line fits too
+        width = max(self.width * NESTED**self._depth, NESTED_MIN)
+        pieces = []
+        self._depth += 1
+        try:
+            for i, term in enumerate(self._as_ordered_terms(expr, order=order)):
+                sign = ""
+                if i and term.could_extract_minus_sign():
+                    sign, term = "- ", -term
+                elif i:
+                    sign = "+ "
+                tex = self._print(term)
+                if self._needs_add_brackets(term):
+                    tex = rf"\left({tex}\right)"
+                pieces.append(sign + tex)
+        finally:
+            self._depth -= 1
+        flat = " ".join(pieces)
+        if len(pieces) < 2 or latex_width(flat) <= width:
+            return flat
+        lines = [pieces[0]]
+        for piece in pieces[1:]:
+            if latex_width(lines[-1] + " " + piece) > width:
+                lines.append("{}" + piece)
+            else:
+                lines[-1] += " " + piece
+        return r"\begin{aligned}&" + rf"\\&{self.indent} ".join(lines) + r"\end{aligned}"
+
+
+def stacked(tex: str) -> str:
+    """The parts of a step one per line: ``A,\\quad B`` → ``A, \\\\ B`` in a ``gathered``.
+
+    Only separators outside every brace and environment split (not those inside a matrix).
+
+    >>> stacked(r"q = (x)^T,\\quad x\\ [m]")
+    '\\\\begin{gathered}q = (x)^T, \\\\\\\\ x\\\\ [m]\\\\end{gathered}'
+    >>> stacked("a = b")
+    'a = b'
+    """
+    parts, depth, start, i = [], 0, 0, 0
+    while i < len(tex):
+        if tex.startswith((r"\begin", r"\left"), i) or tex[i] == "{":
+            depth += 1
+        elif tex.startswith((r"\end", r"\right"), i) or tex[i] == "}":
+            depth -= 1
+        for sep in (r",\quad", r":\quad"):
+            if depth == 0 and tex.startswith(sep, i):
+                parts.append(tex[start:i] + sep[0])
+                start = i + len(sep)
+                i = start - 1
+                break
+        i += 1
+    if not parts:
+        return tex
+    parts.append(tex[start:])
+    return r"\begin{gathered}" + r" \\ ".join(p.strip() for p in parts) + r"\end{gathered}"
 
 
 def count_ops_fast(expr) -> int:
@@ -47,29 +343,68 @@ def is_small(expr, limit: int = LATEX_OPS) -> bool:
     return count_ops_fast(expr) <= limit
 
 
+def _entry(e, printer: BrokenLatex, name: str) -> str:
+    """One entry in full, or its name and size when it is too large to print."""
+    if is_small(e, LATEX_OPS):
+        return printer.doprint(e)
+    return rf"{name}\,[{count_ops_fast(e)}\ \text{{ops}}]"
+
+
+def _index(M: sp.MatrixBase, r: int, c: int) -> str:
+    return f"{r + 1}" if M.cols == 1 else f"{r + 1}{c + 1}"
+
+
 def latex_of(expr, names: dict, *, label: str = "") -> str:
-    """LaTeX of an expression or matrix in the system's own symbols; summaries when huge."""
+    """LaTeX of an expression or matrix in the system's own symbols; summaries when huge.
+
+    Printed in the current :class:`Layout` (:func:`latex_layout`): long sums in lines, and
+    in the narrow layout a matrix as its list of entries ``label_{ij} = …`` (a symmetric
+    one as its upper triangle, ``d_{12} = d_{21} = …``).
+    """
+    layout = _LAYOUT.get()
     if isinstance(expr, sp.MatrixBase):
         if 0 in expr.shape:
             return r"\text{(none)}"
-        if all(is_small(e, LATEX_OPS) for e in expr):
-            return sp.latex(expr, symbol_names=names, mat_delim="(")
+        name = label or "a"
+        if layout.entries and expr.shape != (1, 1):
+            return _entries(expr, names, name, layout)
+        # a cell gets its share of the line (but never so little that every sum breaks)
+        printer = BrokenLatex(names, max(layout.width / expr.cols, 12.0), indent=layout.indent)
         rows = []
         for r in range(expr.rows):
-            cells = []
-            for c in range(expr.cols):
-                e = expr[r, c]
-                if is_small(e, LATEX_OPS):
-                    cells.append(sp.latex(e, symbol_names=names))
-                else:
-                    ops = count_ops_fast(e)
-                    index = f"{r + 1}" if expr.cols == 1 else f"{r + 1}{c + 1}"
-                    cells.append(rf"{label}_{{{index}}}\,[{ops}\ \text{{ops}}]")
+            cells = [
+                _entry(expr[r, c], printer, f"{name}_{{{_index(expr, r, c)}}}")
+                for c in range(expr.cols)
+            ]
             rows.append(" & ".join(cells))
         return r"\begin{pmatrix}" + r" \\ ".join(rows) + r"\end{pmatrix}"
+    printer = BrokenLatex(names, layout.width, indent=layout.indent)
     if is_small(expr, LATEX_OPS):
-        return sp.latex(expr, symbol_names=names)
+        return printer.doprint(expr)
     return rf"{label or 'f'}\,[{count_ops_fast(expr)}\ \text{{operations}}]"
+
+
+def _entries(M: sp.MatrixBase, names: dict, label: str, layout: Layout) -> str:
+    """``(label_{ij}):`` and one aligned line per entry."""
+    printer = BrokenLatex(names, layout.width, indent=layout.indent)
+    symmetric = M.is_square and all(M[r, c] == M[c, r] for r in range(M.rows) for c in range(r))
+    rows = []
+    for r in range(M.rows):
+        for c in range(M.cols):
+            if symmetric and c < r:
+                continue
+            name = f"{label}_{{{_index(M, r, c)}}}"
+            if symmetric and c != r:
+                name += f" = {label}_{{{c + 1}{r + 1}}}"
+            rows.append(f"{name} &= {_entry(M[r, c], printer, '')}")
+    index = "i" if M.cols == 1 else "ij"
+    # ":\quad" at the top level of a step is where stacked() starts a new line: the list
+    # goes below "D(q) = (d_ij):", not beside it
+    return (
+        rf"\left({label}_{{{index}}}\right):\quad \begin{{aligned}}"
+        + r" \\ ".join(rows)
+        + (r"\end{aligned}")
+    )
 
 
 def velocity_terms(expr: sp.Expr, q_dot) -> dict[str, list[sp.Expr]]:
@@ -86,12 +421,44 @@ def velocity_terms(expr: sp.Expr, q_dot) -> dict[str, list[sp.Expr]]:
     return out
 
 
+def _row(entries, names: dict, label: str) -> str:
+    """A vector written as a transposed row, ``(a,\\ b)^T``; entry by entry when narrow."""
+    if _LAYOUT.get().entries:
+        return latex_of(sp.Matrix(entries), names, label=label)
+    return "(" + ",\\ ".join(sp.latex(t, symbol_names=names) for t in entries) + ")^T"
+
+
 def _vec(entries, names, label):
     return latex_of(sp.Matrix(entries), names, label=label)
 
 
 def build_steps(der) -> list:
-    """The list of :class:`~.lagrange.Step` for a derivation."""
+    """The list of :class:`~.lagrange.Step` for a derivation, each in both layouts.
+
+    ``step.latex`` is printed in :data:`WIDE`, ``step.narrow`` in :data:`NARROW` with the
+    step's parts stacked (:func:`stacked`).
+    """
+    return in_both_layouts(lambda: _build_steps(der))
+
+
+def in_both_layouts(build: Callable[[], list]) -> list:
+    """``build()``'s steps with ``narrow`` filled from a second run in :data:`NARROW`."""
+    from dataclasses import replace
+
+    wide = in_layout(WIDE, build)
+    narrow = in_layout(NARROW, build)
+    return [
+        replace(w, latex=_fitted(w.latex), narrow=stacked(n.latex))
+        for w, n in zip(wide, narrow, strict=True)
+    ]
+
+
+def _fitted(tex: str) -> str:
+    """``tex`` on one line when it fits :data:`WIDE`, else its parts one per line."""
+    return tex if latex_width(tex) <= WIDE.width else stacked(tex)
+
+
+def _build_steps(der) -> list:
     from .lagrange import Step
 
     spec = der.spec
@@ -180,7 +547,13 @@ def build_steps(der) -> list:
     add(
         "matrix_form",
         "Matrix form",
-        r"D(q)\ddot q + C(q,\dot q)\dot q + g(q) = B(q)u,\quad D(q) = "
+        # on a phone the form without its arguments: the (q, q̇) alone are 5 em
+        (
+            r"D\ddot q + C\dot q + g = Bu"
+            if _LAYOUT.get().entries
+            else r"D(q)\ddot q + C(q,\dot q)\dot q + g(q) = B(q)u"
+        )
+        + r",\quad D(q) = "
         + latex_of(der.mass_matrix, names, label="d"),
         "Collect the q̈ terms into the inertia matrix D(q), the Hessian of T in q̇ (6.3.12); "
         "it is symmetric and positive definite.",
@@ -220,9 +593,18 @@ def build_steps(der) -> list:
         parts = velocity_terms(Cqd[k], qd)
         cf = sp.Add(*parts["centrifugal"])
         co = sp.Add(*parts["coriolis"])
+        layout = _LAYOUT.get()
+        # two braces side by side on a wide line; one under the other on a narrow one
+        half = BrokenLatex(
+            names, layout.width if layout.entries else layout.width / 2, indent=layout.indent
+        )
+        sign = "+"
+        if co.could_extract_minus_sign():  # "a + −b" reads badly: "a − b"
+            sign, co = "-", -co
+        between = rf" \\ &\quad {{}}{sign} " if layout.entries else f" {sign} "
         labels.append(
-            rf"(C\dot q)_{{{k + 1}}} &= \underbrace{{{sp.latex(cf, symbol_names=names)}}}"
-            rf"_{{\text{{centrifugal}}}} + \underbrace{{{sp.latex(co, symbol_names=names)}}}"
+            rf"(C\dot q)_{{{k + 1}}} &= \underbrace{{{half.doprint(cf)}}}"
+            rf"_{{\text{{centrifugal}}}}{between}\underbrace{{{half.doprint(co)}}}"
             r"_{\text{Coriolis}}"
         )
     add(
@@ -254,20 +636,18 @@ def build_steps(der) -> list:
     )
     reg = der.regressor
     if reg is not None and reg.ok:
-        theta = ",\\ ".join(sp.latex(t, symbol_names=names) for t in reg.theta)
         text = (
             f"τ is linear in {len(reg.theta)} products of parameters θ_j, Y(q, q̇, q̈) "
             "holds the rest."
         )
         lat = (
-            r"Y(q,\dot q,\ddot q)\,\theta = \tau,\quad \theta = ("
-            + theta
-            + r")^T,\quad Y = "
+            r"Y(q,\dot q,\ddot q)\,\theta = \tau,\quad \theta = "
+            + _row(reg.theta, names, r"\theta")
+            + r",\quad Y = "
             + latex_of(reg.Y, names, label="y")
         )
         if der.base is not None:
-            btheta = ",\\ ".join(sp.latex(t, symbol_names=names) for t in der.base.theta)
-            lat += r",\quad \theta_{\text{base}} = (" + btheta + r")^T"
+            lat += r",\quad \theta_{\text{base}} = " + _row(der.base.theta, names, r"\theta")
             text += (
                 f" A minimal base set has {len(der.base.theta)} parameters"
                 + (": " + "; ".join(der.base.relations) if der.base.relations else "")
