@@ -2,7 +2,7 @@
 // GET /api/systems/{id}/derivation, rendered with KaTeX, and the list of checks.
 
 import { el } from "./dom.js";
-import { renderTex } from "./tex.js";
+import { fitTex } from "./fit.js";
 
 // Steps longer than this are rendered when first opened: the PUMA 560's matrix form
 // alone is tens of kB of LaTeX, and rendering all of it up front would delay the page.
@@ -13,7 +13,10 @@ const EAGER_LATEX = 4000;
  * `only` (step ids) keeps those steps, in the derivation's order, numbered 1, 2, …
  * (a lesson shows the steps its text talks about).
  * @param {HTMLElement} container
- * @param {{steps: {id: string, title: string, latex: string, text: string}[]}} derivation
+ * Each step's math is shown in the layout that fits the column (fit.js): `latex`, or
+ * `narrow` (matrices entry by entry) when `latex` is wider than the box.
+ * @param {{steps: {id: string, title: string, latex: string, narrow?: string,
+ *   text: string}[]}} derivation
  * @param {{only?: string[]}} [options]
  */
 export function renderSteps(container, derivation, { only } = {}) {
@@ -37,12 +40,12 @@ export function renderSteps(container, derivation, { only } = {}) {
     const eager = step.latex.length <= EAGER_LATEX;
     if (eager) {
       details.setAttribute("open", "");
-      renderTex(math, step.latex, { display: true });
+      fitTex(math, step.latex, step.narrow);
     } else {
       math.append(el("p", { class: "muted", text: "Long expressions: rendered when opened." }));
       details.addEventListener(
         "toggle",
-        () => renderTex(math, step.latex, { display: true }),
+        () => fitTex(math, step.latex, step.narrow),
         { once: true },
       );
     }

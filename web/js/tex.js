@@ -7,11 +7,14 @@ import katex from "katex";
  * step must not blank the whole derivation.
  * @param {HTMLElement} node
  * @param {string} latex
- * @param {{display?: boolean}} [options]
+ * `long`: the server's own long derivation LaTeX (the PUMA's D(q) entry by entry), allowed
+ * more macro expansions than KaTeX's default 1000 guard against runaway macros.
+ * @param {{display?: boolean, long?: boolean}} [options]
  */
-export function renderTex(node, latex, { display = false } = {}) {
+export function renderTex(node, latex, { display = false, long = false } = {}) {
   katex.render(latex, node, {
     displayMode: display,
+    ...(long ? { maxExpand: 100000 } : {}),
     throwOnError: false,
     // the server writes \\ inside aligned and matrices; "ignore" keeps the console clean
     strict: "ignore",

@@ -57,11 +57,13 @@ class Layout:
     entries: bool
     indent: str = r"\quad"
     """What continuation lines of a broken sum start with (before their + or −)."""
+    line: float = 34.0
+    """The whole line, in em: an entry ``d_{12} = …`` of a list gets this less its name."""
 
 
 WIDE = Layout(width=30.0, entries=False)
 """The desktop column: 660 px of display math hold ~34 em; 30 leaves room for ``T =``."""
-NARROW = Layout(width=9.5, entries=True, indent=r"\;")
+NARROW = Layout(width=9.0, entries=True, indent=r"\;", line=14.5)
 """A phone's column (~320 px, ~16 em), less room for what precedes a sum on its line
 (``d_{12} = d_{21} =``, ``\\frac{∂L}{∂\\dot q_1} =``)."""
 
@@ -386,7 +388,6 @@ def latex_of(expr, names: dict, *, label: str = "") -> str:
 
 def _entries(M: sp.MatrixBase, names: dict, label: str, layout: Layout) -> str:
     """``(label_{ij}):`` and one aligned line per entry."""
-    printer = BrokenLatex(names, layout.width, indent=layout.indent)
     symmetric = M.is_square and all(M[r, c] == M[c, r] for r in range(M.rows) for c in range(r))
     rows = []
     for r in range(M.rows):
@@ -396,6 +397,8 @@ def _entries(M: sp.MatrixBase, names: dict, label: str, layout: Layout) -> str:
             name = f"{label}_{{{_index(M, r, c)}}}"
             if symmetric and c != r:
                 name += f" = {label}_{{{c + 1}{r + 1}}}"
+            room = max(layout.line - latex_width(name + " ="), NESTED_MIN)
+            printer = BrokenLatex(names, room, indent=layout.indent)
             rows.append(f"{name} &= {_entry(M[r, c], printer, '')}")
     index = "i" if M.cols == 1 else "ij"
     # ":\quad" at the top level of a step is where stacked() starts a new line: the list
