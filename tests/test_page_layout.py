@@ -141,6 +141,65 @@ def test_planar_elbow_derivation_fits_without_scrolling(base_url, context, viewp
         _close(page, base_url)
 
 
+# A box whose width follows the layout shown in it (as when a taller layout brings the
+# page's scrollbar): 15 px narrower than the wide layout needs while the wide one is
+# shown, wide enough while the narrow one is. Swapping undoes its own reason each time;
+# fit.js must settle instead of swapping on every frame. Then, the feedback off, a real
+# widening of the box brings the wide layout back.
+SELF_UNDOING_BOX = r"""async () => {
+  const { fitTex } = await import('/static/js/fit.js');
+  const frames = async (n) => {
+    for (let i = 0; i < n; i++) await new Promise((r) => requestAnimationFrame(r));
+  };
+  const wide = String.raw`a_{1} + a_{2} + a_{3} + a_{4} + a_{5} + a_{6} + a_{7} + a_{8}`;
+  const narrow = String.raw`\begin{aligned}&a_{1} + a_{2} + a_{3} + a_{4}\\&\quad {}+ a_{5}
+    + a_{6} + a_{7} + a_{8}\end{aligned}`;
+  const box = document.createElement('div');
+  box.style.cssText = 'width: 2000px; padding: 0';
+  const node = document.createElement('div');
+  box.append(node);
+  document.body.prepend(box);
+  fitTex(node, wide, narrow);
+  await frames(3);
+  const display = node.querySelector('.katex-display');
+  display.style.width = 'max-content';
+  const need = display.getBoundingClientRect().width;
+  display.style.width = '';
+  let feedback = true;
+  const follow = () => {
+    if (feedback) box.style.width = (node.dataset.layout === 'wide' ? need - 15 : need + 5) + 'px';
+  };
+  let swaps = 0;
+  new MutationObserver(() => { swaps += 1; follow(); })
+    .observe(node, { attributes: true, attributeFilter: ['data-layout'] });
+  follow();
+  await frames(60);
+  const settled = { swaps, layout: node.dataset.layout };
+  feedback = false;
+  box.style.width = (need + 200) + 'px';
+  await frames(5);
+  box.remove();
+  return { ...settled, widened: node.dataset.layout, need };
+}"""
+
+
+def test_a_box_that_follows_its_layout_settles(base_url, context) -> None:
+    """Measuring cannot re-trigger itself for ever: one swap to narrow, then it stays."""
+    # a page with KaTeX in its import map (the index has none)
+    page = _open(
+        context, base_url + "/systems/falling_mass", viewport=DESKTOP, ready="body[data-ready]"
+    )
+    try:
+        result = page.evaluate(SELF_UNDOING_BOX)
+        assert result["need"] > 100, result  # the wide layout was measured
+        assert result["layout"] == "narrow", result
+        assert result["swaps"] <= 2, f"the layout swapped {result['swaps']} times in 60 frames"
+        assert result["widened"] == "wide", result  # a real widening still brings it back
+        assert not page.errors, page.errors
+    finally:
+        _close(page, base_url)
+
+
 PHONE_PAGES = [
     ("/", "#chapters a"),
     ("/lessons/lagranges-equations", "body[data-ready]"),

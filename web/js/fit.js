@@ -9,7 +9,10 @@
 
 import { renderTex } from "./tex.js";
 
-/** @typedef {{wide: string, narrow: string, shown: string, wideWidth: number}} Fit */
+/**
+ * @typedef {{wide: string, narrow: string, shown: string, wideWidth: number,
+ *   width: number, narrowAt: number, switches: number}} Fit
+ */
 
 /** @type {Map<HTMLElement, Fit>} */
 const fits = new Map();
@@ -19,18 +22,51 @@ const SLACK = 1;
 // LaTeX this long is never as narrow as a column (the PUMA 560's 6×6 D(q), 70 kB, is
 // 90 000 px wide and takes seconds to lay out): its narrow layout is shown straight away.
 const NEVER_FITS = 20000;
+// Showing a layout can change the width of its own box: a taller layout brings the
+// page's scrollbar (~15 px), a grid column sized by its content follows it. Then "wide
+// fits" and "narrow needed" alternate for ever, each swap undoing the reason for the
+// last. So once narrow was chosen at some width, wide comes back only when the box has
+// grown by more than a scrollbar since ...
+const HYSTERESIS = 24;
+// ... and a box that still swaps this often stays narrow (it fits more) and is let go.
+const MAX_SWITCHES = 6;
+
+// Boxes whose size changed, handled once per animation frame: a burst of resizes (a
+// window dragged, a column of steps opening) costs one pass, and the re-rendering is
+// done outside the observer's callback, so it cannot feed the observer in the same frame.
+/** @type {Set<HTMLElement>} */
+const pending = new Set();
+let frame = 0;
 
 const resized = new ResizeObserver((entries) => {
-  for (const entry of entries) {
-    const node = /** @type {HTMLElement} */ (entry.target);
-    if (fits.has(node)) choose(node);
-    else markOverflow(node);
-  }
+  for (const entry of entries) pending.add(/** @type {HTMLElement} */ (entry.target));
+  if (!frame) frame = requestAnimationFrame(settle);
 });
+
+function settle() {
+  frame = 0;
+  const nodes = [...pending];
+  pending.clear();
+  for (const node of nodes) {
+    if (!node.isConnected) continue;
+    const fit = fits.get(node);
+    if (!fit) {
+      markOverflow(node);
+      continue;
+    }
+    // only the width decides the layout: the height changes with every swap (and with
+    // every mark), and reacting to it is how measuring would re-trigger itself
+    const width = node.clientWidth;
+    if (width === fit.width) continue;
+    fit.width = width;
+    choose(node);
+  }
+}
 
 /** Render `fit`'s layout `which` into `node`. */
 function show(node, fit, which) {
   renderTex(node, which === "narrow" ? fit.narrow : fit.wide, { display: true, long: true });
+  if (fit.shown && fit.shown !== which) fit.switches += 1;
   fit.shown = which;
   node.dataset.layout = which;
   const display = /** @type {HTMLElement | null} */ (node.querySelector(".katex-display"));
@@ -48,8 +84,21 @@ function choose(node) {
     if (fit.shown !== "wide") show(node, fit, "wide");
     fit.wideWidth = naturalWidth(node);
   }
-  const want = fit.narrow && fit.wideWidth > displayRoom(node) + SLACK ? "narrow" : "wide";
-  if (want !== fit.shown) show(node, fit, want);
+  const inside = displayRoom(node);
+  let want = fit.narrow && fit.wideWidth > inside + SLACK ? "narrow" : "wide";
+  if (want === "wide" && fit.shown === "narrow" && room < fit.narrowAt + HYSTERESIS) {
+    want = "narrow"; // grown by less than a scrollbar since narrow was chosen: stay
+  }
+  if (want !== fit.shown) {
+    if (fit.switches >= MAX_SWITCHES) {
+      // this box's width follows its content: settle on narrow and stop watching it
+      if (fit.shown !== "narrow" && fit.narrow) show(node, fit, "narrow");
+      resized.unobserve(node);
+    } else {
+      if (want === "narrow") fit.narrowAt = room;
+      show(node, fit, want);
+    }
+  }
   const display = /** @type {HTMLElement | null} */ (node.querySelector(".katex-display"));
   if (display) markOverflow(display);
 }
@@ -78,7 +127,15 @@ function displayRoom(node) {
  * @param {string} [narrow]  the same math for a narrow column ("" or absent: none)
  */
 export function fitTex(node, wide, narrow = "") {
-  const fit = { wide, narrow: narrow && narrow !== wide ? narrow : "", shown: "", wideWidth: 0 };
+  const fit = {
+    wide,
+    narrow: narrow && narrow !== wide ? narrow : "",
+    shown: "",
+    wideWidth: 0,
+    width: -1, // not yet seen by the observer
+    narrowAt: 0,
+    switches: 0,
+  };
   fits.set(node, fit);
   if (fit.narrow && wide.length > NEVER_FITS) {
     fit.wideWidth = Infinity; // not measured: known too wide
