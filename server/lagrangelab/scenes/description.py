@@ -195,6 +195,8 @@ class SceneDescription:
     """Motion in the system's xy plane: the camera looks along −z of the system."""
     camera: Camera | None = None
     """The camera the system declares (YAML ``camera:``); the view uses it if present."""
+    units: tuple[str, ...] = ()
+    """The coordinates' units ("rad", "m", "-"): the ranges :mod:`.framing` samples."""
 
     @property
     def root_wxyz(self) -> np.ndarray:
@@ -626,6 +628,7 @@ def _base(spec, q, v, **kw) -> dict:
         params=spec.params,
         up=spec.up,
         camera=spec.camera,
+        units=tuple(c.unit for c in spec.coordinates),
         **kw,
     )
 
@@ -980,6 +983,7 @@ def _free_body(spec: SystemSpec, der) -> SceneDescription:
         u=spec.u,
         params=spec.params,
         up=spec.up,
+        units=tuple(c.unit for c in spec.coordinates),
         frames=(FrameSpec("body", p, R),),
         shapes=(
             Shape("box", "body", "inertia_box", (m, *inertia), LINK_2, role="link", opacity=0.85),
