@@ -14,6 +14,14 @@ and a third task sends the pose frames the session ticker drops on it. It opens 
 once it has passed on viser's frame with the link's marker node (the end of the scene),
 so every pose arrives after the nodes it moves.
 
+The page is viser's with two things added to its head (:func:`embedded_html`): the
+app's ``/static/js/embedded-viewer.js``, which tells the page around the iframe when the
+view's websocket opens and closes and when the scene has arrived (the page shows the
+connection in its own control row and restarts a lost session), and hides viser's
+control panel and notices (the page's row has the controls and the connection state; on
+a phone the panel would cover the view). ``POST /viewer/{session_id}/frame`` points the session's
+views at the whole system again (the page's Frame button).
+
 viser checks its client's version through the websocket subprotocol ``viser-v{version}``:
 the proxy offers the browser's subprotocols upstream and accepts the browser with the one
 viser chose (a version mismatch comes back as viser's close code 1002).
@@ -38,12 +46,12 @@ from functools import cache
 from pathlib import Path
 
 from fastapi import APIRouter, HTTPException, Request, WebSocket
-from fastapi.responses import HTMLResponse, RedirectResponse
+from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 
 log = logging.getLogger(__name__)
 
-__all__ = ["VIEWER_PREFIX", "client_html", "router", "viewer_path"]
+__all__ = ["VIEWER_PREFIX", "client_html", "embedded_html", "router", "viewer_path"]
 
 VIEWER_PREFIX = "/viewer"
 UPSTREAM_MAX_SIZE = 16 * 2**20
@@ -68,9 +76,26 @@ def client_html() -> str:
     return path.read_text(encoding="utf-8")
 
 
+EMBED_HEAD = (
+    '<script src="/static/js/embedded-viewer.js"></script>'
+    # what that script marks: viser's panel and notices, beside the canvas
+    "<style>[data-ll-hidden] { display: none !important; }</style>"
+)
+
+
+@cache
+def embedded_html() -> str:
+    """viser's client with the page's hook and style in its head (see the module doc)."""
+    html = client_html()
+    head = html.find("<head>")
+    if head < 0:
+        return EMBED_HEAD + html
+    return html[: head + 6] + EMBED_HEAD + html[head + 6 :]
+
+
 def _page() -> HTMLResponse:
     try:
-        html = client_html()
+        html = embedded_html()
     except OSError as exc:
         raise HTTPException(503, f"viser's web client is not installed: {exc}") from exc
     # the page is the same for every session; the URL carries the session
@@ -87,6 +112,19 @@ def viewer_index() -> HTMLResponse:
 def viewer_page(session_id: str) -> HTMLResponse:
     """The 3D view of one session."""
     return _page()
+
+
+@router.post("/{session_id}/frame", status_code=204)
+def frame_views(session_id: str, request: Request) -> Response:
+    """Point the session's 3D views at the whole system (its reachable workspace at the
+    current parameters). 404 when there is no such session."""
+    hub = getattr(request.app.state, "viewer", None)
+    sessions = getattr(request.app.state, "sessions", None)
+    if hub is None or sessions is None or sessions.find(session_id) is None:
+        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+    if hub.running:
+        hub.frame(session_id)
+    return Response(status_code=204)
 
 
 @router.get("/{session_id}")

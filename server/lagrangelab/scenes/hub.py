@@ -13,7 +13,8 @@ proxy has a :class:`ViewerLink`: the proxy's end of its connection. Each tick, t
 encodes the session's whole pose as one viser frame (:mod:`.wire`; the browser applies a
 frame's messages together, as those of one ``client.atomic()`` block) and drops it on the
 link; the proxy sends it to the browser, between viser's own frames. viser still builds
-the scene, resizes it, shows the numbers and handles the GUI and the drags; what it is
+the scene, resizes it, sets the camera and handles the drags (the page around the view
+has the controls, the numbers and the connection state: viser's panel is empty); what it is
 given in a tick is held in its atomic state and flushed at once (:class:`_Batch`). The
 link opens for poses only once the proxy has passed on the frame with the end of the
 scene (a marker node named after the link), so a pose never reaches the browser before
@@ -25,6 +26,10 @@ Measured on the 2-core machine of ``bench/sessions.py``: viser's per-client path
 about 0.6 ms of GIL time per viewer and frame (message objects, its buffer and window
 timer, serialization, the proxy's second hop), which capped the live viewers at about 15;
 the link's frame costs ~6 µs to encode and one send.
+
+The camera frames the system's whole reachable workspace at the session's parameters
+(:mod:`.framing`) when a viewer connects, again when a length changes enough to need it,
+and on :meth:`ViewerHub.frame` (the page's Frame button).
 
 A student can grab a body (viser's scene-node drag): the session pauses, the body follows
 the pointer through damped least squares on the same kinematics
@@ -50,6 +55,8 @@ from ..numeric.model import CompiledModel
 from ..simulation.manager import SessionManager
 from ..simulation.session import Session
 from .description import CompiledScene, compile_scene, describe
+from .framing import Framing, rotation_matrix
+from .framing import frame as frame_workspace
 from .viser_scene import ROOT, VISIBLE_DECIMALS, SystemView
 from .wire import PoseEncoder, scene_owner
 
@@ -67,8 +74,6 @@ no more."""
 RECLAIM_AFTER = 200
 """Departed viewers between two collections of their cyclic garbage (see
 :meth:`ViewerHub._reclaim`)."""
-STATUS_EVERY = 30
-"""Refresh the numbers twice a second (a markdown update costs as much as many frames)."""
 
 
 def client_message_ok(data: bytes) -> bool:
@@ -87,17 +92,6 @@ def client_message_ok(data: bytes) -> bool:
     except Exception:  # whatever viser would have raised on it
         return False
     return True
-
-
-def _rotation(wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = wxyz
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def _message_buffer(client: Any) -> Any:
@@ -238,7 +232,6 @@ class _ClientView:
     client: Any
     session: Session
     view: SystemView
-    status: Any = None
     frame: int = -1
     geometry_version: int = 0
     count: int = 0
@@ -246,6 +239,8 @@ class _ClientView:
     buffer: Any = None
     link: ViewerLink | None = None
     encoder: PoseEncoder | None = None
+    framing: Framing | None = None
+    """The camera the hub last set (None before the first)."""
     extra: dict = field(default_factory=dict)
 
 
@@ -282,8 +277,13 @@ class ViewerHub:
             return
         server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
         self.server = server
-        server.gui.configure_theme(control_width="small", show_share_button=False)
-        server.gui.main_panel.dock_right()  # beside the scene, not over it
+        # The page around the view has the only controls (play, reset, speed, frame) and
+        # says whether the view is connected: viser's own panel would be a second set,
+        # over the scene. With no GUI element in it, it holds only viser's connection
+        # status; minimized, and without logo or share button, it is a thin rail (the
+        # viewer page's style, :mod:`lagrangelab.viewer`, hides that too).
+        server.gui.configure_theme(show_logo=False, show_share_button=False)
+        server.gui.main_panel.minimize()
         # The path of the upstream request names the session. viser does not hand it to
         # on_client_connect, so read it from the websocket connection when it opens (its
         # infra callback runs before the client's first message, hence before
@@ -374,24 +374,11 @@ class ViewerHub:
             count=client.client_id,
             buffer=_message_buffer(client),
         )
-        cv.status = client.gui.add_markdown(self._status_text(session))
-        self._add_controls(cv)
         self._add_drags(cv)
-        desc = compiled.desc
-        R = _rotation(desc.root_wxyz)
-        look = R @ np.asarray(desc.center, float)
-        d = max(desc.reach, 0.8)
-        offset = (0.0, -1.05 * d, 0.12 * d) if desc.planar else (0.6 * d, -0.75 * d, 0.45 * d)
-        position = look + np.asarray(offset)
-        if desc.camera is not None:  # the system declares its camera: that one
-            position = R @ np.asarray(desc.camera.position, float)
-            look = R @ np.asarray(desc.camera.look_at, float)
-            if desc.camera.fov is not None:
-                client.camera.fov = float(np.radians(desc.camera.fov))
-        # position first: assigning it after look_at leaves viser 1.1's camera pointing
-        # elsewhere (a blank view)
-        client.camera.position = position
-        client.camera.look_at = look
+        if compiled.desc.camera is not None:
+            self._declared_camera(cv)  # the system declares where its view starts
+        else:
+            self._frame(cv, p)
         owner = scene_owner(client.scene)
         if link is not None and owner is not None:
             # the end of the scene: once the proxy has passed this on, poses may follow
@@ -436,15 +423,57 @@ class ViewerHub:
         with self._lock:
             views = self._views.pop(session.id, [])
         for cv in views:
-            cv.view.remove()
-            try:
-                cv.status.content = "**This session has ended.** Start a new one to continue."
-            except Exception:
-                log.debug("status of a gone client", exc_info=True)
+            cv.view.remove()  # the page says why (its stream ends) and starts a new one
         with session.lock:
             session.viewers = 0
         if views:
             self._reclaim(len(views))
+
+    # --- the camera -------------------------------------------------------------------------
+    @staticmethod
+    def _declared_camera(cv: _ClientView) -> None:
+        """Start ``cv``'s camera where the system's YAML ``camera:`` says (its author chose
+        the view; the page's Frame button still frames the whole workspace)."""
+        desc = cv.view.compiled.desc
+        camera, declared = cv.client.camera, desc.camera
+        R = rotation_matrix(desc.root_wxyz)
+        if declared.fov is not None:
+            camera.fov = float(np.radians(declared.fov))
+        # position first: assigning it after look_at leaves viser 1.1's camera pointing
+        # elsewhere (a blank view)
+        camera.position = R @ np.asarray(declared.position, float)
+        camera.look_at = R @ np.asarray(declared.look_at, float)
+
+    def _frame(self, cv: _ClientView, p: np.ndarray, *, force: bool = True) -> None:
+        """Point ``cv``'s camera at the whole reachable workspace at parameters ``p``
+        (:func:`~.framing.frame`, for the client's canvas); unless ``force``, only when
+        the view would change noticeably (a longer link, not a heavier one)."""
+        try:
+            aspect = float(cv.client.camera.aspect)
+        except (AssertionError, ZeroDivisionError, AttributeError):  # no camera report yet
+            aspect = 4 / 3
+        framing = frame_workspace(cv.view.compiled, p, aspect=aspect)
+        if not force and framing.close_to(cv.framing):
+            return
+        cv.framing = framing
+        camera = cv.client.camera
+        camera.fov = framing.fov
+        # position first: assigning it after look_at leaves viser 1.1's camera pointing
+        # elsewhere (a blank view)
+        camera.position = framing.position
+        camera.look_at = framing.look_at
+
+    def frame(self, session_id: str) -> int:
+        """Re-frame every view of a session (the page's Frame button); how many."""
+        with self._lock:
+            views = list(self._views.get(session_id, ()))
+        for cv in views:
+            with cv.session.lock:
+                p = cv.session.p.copy()
+            with cv.client.atomic():
+                self._frame(cv, p)
+            cv.client.flush()
+        return len(views)
 
     def _reclaim(self, departed: int) -> None:
         """Collect the cyclic garbage of departed viewers, which gc.freeze hid (about
@@ -551,13 +580,7 @@ class ViewerHub:
     def _due(cv: _ClientView, version: int) -> bool:
         """Whether this frame of a linked ``cv`` has anything for viser (see
         :meth:`_draw`)."""
-        n = cv.count + 1
-        return (
-            version != cv.geometry_version
-            or not cv.session.running
-            or cv.frame < 0
-            or n % STATUS_EVERY == 0
-        )
+        return version != cv.geometry_version or not cv.session.running or cv.frame < 0
 
     def _draw(self, cv: _ClientView, pose, p: np.ndarray, frame: int, version: int, extras) -> bool:
         """Queue one frame of ``cv``'s scene in viser; True if it should go out at once.
@@ -569,6 +592,8 @@ class ViewerHub:
         if changed:
             cv.view.set_geometry(cv.view.compiled.geometry(p))
             cv.geometry_version = version
+            if cv.framing is not None:  # a view the hub framed (not a declared camera)
+                self._frame(cv, p, force=False)  # a longer l or a2 needs a wider view
         cv.count += 1
         # a paused session draws only when something changed (reset, drag, PATCH): then
         # the trace and the numbers must follow at once
@@ -581,42 +606,15 @@ class ViewerHub:
             for update in extras:
                 update()
             cv.view.show_trace(len(cv.session.trace) > 1)
-        if still or cv.count % STATUS_EVERY == 0:
-            cv.status.content = self._status_text(cv.session)
         cv.frame = frame
         # a student's change (a slider, a drag, while paused) goes out at once; the steady
         # motion rides viser's own 1/60 s send window
         return still or changed
 
-    @staticmethod
-    def _status_text(s: Session) -> str:
-        T, V = s.kinetic_energy, s.potential_energy
-        state = "running" if s.running else "paused"
-        text = (
-            f"**{s.spec.title}** — t = {s.t:6.2f} s, {state}  \n"
-            f"T = {T:.3f} J, V = {V:.3f} J, E = {T + V:.3f} J"
-        )
-        if s.warning:
-            text += f"  \n⚠ {s.warning}"
-        return text
-
-    # --- controls and dragging ----------------------------------------------------------------
-    def _add_controls(self, cv: _ClientView) -> None:
-        gui, s = cv.client.gui, cv.session
-        play = gui.add_button("Play / pause")
-        reset = gui.add_button("Reset")
-
-        @play.on_click
-        def _(_event) -> None:
-            s.configure(running=not s.running)
-
-        @reset.on_click
-        def _(_event) -> None:
-            s.configure(reset=True)
-
+    # --- dragging ----------------------------------------------------------------------------
     def _add_drags(self, cv: _ClientView) -> None:
         compiled = cv.view.compiled
-        R = _rotation(compiled.desc.root_wxyz)
+        R = rotation_matrix(compiled.desc.root_wxyz)
         s = cv.session
         for drag in compiled.desc.drags:
             handle = cv.view.shape_handles.get(drag.shape)
