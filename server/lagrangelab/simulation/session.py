@@ -257,6 +257,25 @@ class Session:
             self.update_energies()
             self.touch()
 
+    def resume(self, q, qd, t: float) -> None:
+        """Carry on from the state ``(q, qd)`` at time ``t`` instead of the initial state,
+        which stays the one a reset returns to: how a page rebuilds a session the server
+        lost (a restart, a worker that died), from the last state it was sent. The
+        energy reference and the work start again here; the trace starts empty."""
+        with self.lock:
+            q = self.model.normalize(np.array(q, float))
+            v = np.array(qd, float)
+            if not _finite_state(q, v) or not math.isfinite(t) or t < 0:
+                raise SessionError("resume", "the state to resume from must be finite, t ≥ 0")
+            self.q, self.v, self.t = q, v, float(t)
+            self._debt, self._E0 = 0.0, None
+            self.work = 0.0
+            self.trace.clear()
+            self.u = self._input_now()
+            self.power = self._power_now()
+            self.frame += 1
+            self.update_energies()
+
     def touch(self) -> None:
         """Mark the session as in use (it does not expire while touched)."""
         self.last_active = time.monotonic()

@@ -1,7 +1,8 @@
 """``/api/sessions``: live simulations with a 3D view and a state stream.
 
-* ``POST /api/sessions {system, params?, q0?, qd0?, integrator?, input?, running?, speed?}``
-  → ``{id, viewer_url, stream_url, …state}``;
+* ``POST /api/sessions {system, params?, q0?, qd0?, integrator?, input?, running?, speed?,
+  resume?}`` → ``{id, viewer_url, stream_url, …state}``; ``resume: {t, q, qd}`` carries
+  on from that state (a page rebuilding the session a restarted server lost);
 * ``GET /api/sessions/{id}`` → ``{t, q, qd, u, power, work, kinetic_energy,
   potential_energy, running, warning, …}`` (``power`` = τᵀ q̇ of the inputs, ``work`` =
   ∫ power dt since the last restart);
@@ -59,6 +60,17 @@ router = APIRouter(prefix="/sessions", tags=["sessions"])
 
 
 Speed = real(MIN_SPEED, MAX_SPEED)
+ResumeTime = real(0.0, 1e7, "s")
+"""A rebuilt session's clock: any time a page can have reached (~4 months at speed 1)."""
+
+
+class ResumeIn(BaseModel):
+    """Where a rebuilt session carries on (the page's last state of the one it lost)."""
+
+    model_config = ConfigDict(extra="forbid")
+    t: ResumeTime = Field(description="simulated time, s")
+    q: Coordinates = Field(description="coordinates")
+    qd: Velocities = Field(description="velocities")
 
 
 class SessionIn(BaseModel):
@@ -77,6 +89,11 @@ class SessionIn(BaseModel):
     )
     running: bool = Field(True, description="start playing at once")
     speed: Speed = Field(1.0, description="time scale, 0.01 … 10")
+    resume: ResumeIn | None = Field(
+        None,
+        description="carry on from this state and time instead of (q0, qd0), which stay "
+        "the state a reset returns to: how a page rebuilds a session the server lost",
+    )
 
 
 class SessionPatch(BaseModel):
@@ -159,6 +176,24 @@ def _check_q0(model, q0) -> np.ndarray | None:
     return q
 
 
+def _check_resume(model, r: ResumeIn) -> tuple[np.ndarray, np.ndarray, float]:
+    """The state a rebuilt session carries on from; 422 at ``resume.q`` or ``resume.qd``
+    when a length is wrong (or the quaternion zero)."""
+    for key, value, size, names in (
+        ("q", r.q, model.nq, model.coordinate_names),
+        ("qd", r.qd, model.n, model.velocity_names),
+    ):
+        if len(value) != size:
+            raise _error(
+                ["resume", key],
+                f"resume.{key} must have {size} entries ({', '.join(names)}); got {len(value)}",
+            )
+    q = np.asarray(r.q, float)
+    if model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
+        raise _error(["resume", "q"], "the quaternion (qw, qx, qy, qz) must not be zero")
+    return q, np.asarray(r.qd, float), float(r.t)
+
+
 def _input_error(exc: Exception) -> HTTPException:
     if isinstance(exc, InputError):
         return _error(["input", exc.field], str(exc))
@@ -185,6 +220,7 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     params = check_params(spec, body.params)
     q0 = _check_q0(model, body.q0)
     qd0 = check_vector("qd0", body.qd0, model.n, ", ".join(model.velocity_names))
+    resume = _check_resume(model, body.resume) if body.resume is not None else None
     try:
         s = manager.create(
             model,
@@ -194,7 +230,8 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
             qd0=qd0,
             integrator=body.integrator,
             input=body.input,
-            running=body.running,
+            # a rebuilt session starts paused: no tick runs from (q0, qd0) before it resumes
+            running=body.running and resume is None,
             speed=body.speed,
         )
     except SessionLimit as exc:
@@ -203,6 +240,14 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
         raise _error([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
         raise _input_error(exc) from exc
+    if resume is not None:
+        try:
+            s.resume(*resume)
+        except SessionError as exc:
+            manager.delete(s.id)
+            raise _error(["resume"], str(exc)) from exc
+        if body.running:
+            s.configure(running=True)
     out = s.details()
     out["viewer_url"] = viewer_url(request, s.id)
     base = str(request.base_url).rstrip("/").replace("http", "ws", 1)
