@@ -93,6 +93,31 @@ def test_reset_and_new_initial_state_restart(client):
     client.delete(f"/api/sessions/{sid}")
 
 
+def test_resume_carries_on_from_the_state_a_lost_session_had(client):
+    """A page rebuilding a session the server lost: its parameters, input and last state
+    come back; the initial state stays what a reset returns to."""
+    out = _create(
+        client,
+        q0=[0.2],
+        params={"l": 1.5},
+        input={"type": "constant", "values": [0.5]},
+        running=False,
+        resume={"t": 4.25, "q": [-0.7], "qd": [1.1]},
+    )
+    sid = out["id"]
+    assert out["t"] == 4.25 and out["q"] == [-0.7] and out["qd"] == [1.1]
+    assert out["q0"] == [0.2] and out["params"]["l"] == 1.5 and out["running"] is False
+    assert out["input"]["type"] == "constant"
+    out = client.patch(f"/api/sessions/{sid}", json={"reset": True}).json()
+    assert out["t"] == 0.0 and out["q"] == [0.2]
+    client.delete(f"/api/sessions/{sid}")
+    # running: it moves on from the resumed time, not from 0
+    sid = _create(client, q0=[0.1], resume={"t": 10.0, "q": [0.3], "qd": [0.0]})["id"]
+    s = _wait(client, sid, lambda s: s["t"] > 10.1)
+    assert s["q"][0] > 0.3  # it falls on from where it was
+    client.delete(f"/api/sessions/{sid}")
+
+
 def test_input_shows_in_the_state_and_can_be_removed(client):
     body = {"system": "planar_elbow", "input": {"type": "pd_gravity", "kp": 30, "target": [1, 0]}}
     r = client.post("/api/sessions", json=body)
@@ -215,6 +240,19 @@ def test_patch_422_names_the_field(client, body, loc, text):
         ({"system": "cartpole", "q0": [0.0]}, ["body", "q0"]),
         ({"system": "cartpole", "integrator": "euler"}, ["body", "integrator"]),
         ({"system": "cartpole", "params": {"l": 99}}, ["body", "params", "l"]),
+        (
+            {"system": "cartpole", "resume": {"t": 1, "q": [0.0], "qd": [0, 0]}},
+            ["body", "resume", "q"],
+        ),
+        (
+            {"system": "cartpole", "resume": {"t": -1, "q": [0, 0], "qd": [0, 0]}},
+            ["body", "resume", "t"],
+        ),
+        ({"system": "cartpole", "resume": {"q": [0, 0], "qd": [0, 0]}}, ["body", "resume", "t"]),
+        (
+            {"system": "free_body", "resume": {"t": 0, "q": [0] * 7, "qd": [0] * 6}},
+            ["body", "resume", "q"],
+        ),
     ],
 )
 def test_create_422(client, body, loc):
