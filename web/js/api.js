@@ -115,6 +115,16 @@ export function createSession(body, options) {
   return getJson(`${API}/sessions`, { ...options, method: "POST", body });
 }
 
+/** A live session's state and settings (404 once it has ended or the server restarted). */
+export function getSession(id, options) {
+  return getJson(sessionUrl(id), options);
+}
+
+/** Point the session's 3D views at the whole system again (the page's Frame button). */
+export function frameViewer(id, options) {
+  return getJson(`/viewer/${encodeURIComponent(id)}/frame`, { ...options, method: "POST" });
+}
+
 /** Change a live session (`{params, input, q0, qd0, running, reset, speed}`, any subset). */
 export function patchSession(id, body, options) {
   return getJson(sessionUrl(id), { ...options, method: "PATCH", body });

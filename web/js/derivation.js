@@ -8,8 +8,29 @@ import { fitTex } from "./fit.js";
 // alone is tens of kB of LaTeX, and rendering all of it up front would delay the page.
 const EAGER_LATEX = 4000;
 
+// Typesetting is done in slices of about this many ms, the page's thread given back
+// between them: the 3D view's iframe starts on the same thread, and a click or a key
+// must not wait for the planar elbow's dozen steps to be laid out at once.
+const SLICE_MS = 12;
+
+/** Give the thread back for a moment (input, the iframe's start-up, a paint). */
+const yieldToPage = () =>
+  new Promise((resolve) => {
+    const s = /** @type {any} */ (globalThis).scheduler;
+    if (s?.yield) s.yield().then(resolve);
+    else setTimeout(resolve, 0);
+  });
+
+/** Whether `node` is in (or just below) the viewport: typeset those first. */
+const inView = (/** @type {HTMLElement} */ node) => {
+  const r = node.getBoundingClientRect();
+  return r.bottom > 0 && r.top < innerHeight * 1.5;
+};
+
 /**
- * Fill `container` with the steps. Returns after the open steps are rendered.
+ * Fill `container` with the steps, and typeset their math straight away: the steps in
+ * view first, then the rest in order, in slices that give the page's thread back between
+ * them. Resolves once every open step is typeset (long ones wait until opened).
  * `only` (step ids) keeps those steps, in the derivation's order, numbered 1, 2, …
  * (a lesson shows the steps its text talks about).
  * @param {HTMLElement} container
@@ -18,11 +39,14 @@ const EAGER_LATEX = 4000;
  * @param {{steps: {id: string, title: string, latex: string, narrow?: string,
  *   text: string}[]}} derivation
  * @param {{only?: string[]}} [options]
+ * @returns {Promise<void>}
  */
-export function renderSteps(container, derivation, { only } = {}) {
+export async function renderSteps(container, derivation, { only } = {}) {
   const list = el("ol", { class: "steps" });
   const keep = only ? new Set(only) : null;
   const steps = keep ? derivation.steps.filter((s) => keep.has(s.id)) : derivation.steps;
+  /** @type {{math: HTMLElement, step: any}[]} */
+  const eager = [];
   steps.forEach((step, index) => {
     const math = el("div", { class: "step-math" });
     const details = el(
@@ -37,10 +61,9 @@ export function renderSteps(container, derivation, { only } = {}) {
       step.text ? el("p", { class: "step-text", text: step.text }) : null,
       math,
     );
-    const eager = step.latex.length <= EAGER_LATEX;
-    if (eager) {
+    if (step.latex.length <= EAGER_LATEX) {
       details.setAttribute("open", "");
-      fitTex(math, step.latex, step.narrow);
+      eager.push({ math, step });
     } else {
       math.append(el("p", { class: "muted", text: "Long expressions: rendered when opened." }));
       details.addEventListener(
@@ -51,7 +74,18 @@ export function renderSteps(container, derivation, { only } = {}) {
     }
     list.append(el("li", {}, details));
   });
+  // the steps' titles and sentences at once; their math follows, slice by slice
   container.replaceChildren(list);
+  const order = [...eager.filter((e) => inView(e.math)), ...eager.filter((e) => !inView(e.math))];
+  let slice = performance.now();
+  for (const { math, step } of order) {
+    if (!math.isConnected) return; // replaced meanwhile (a new derivation)
+    fitTex(math, step.latex, step.narrow);
+    if (performance.now() - slice > SLICE_MS) {
+      await yieldToPage();
+      slice = performance.now();
+    }
+  }
 }
 
 /**

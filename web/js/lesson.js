@@ -140,11 +140,16 @@ function lessonSystem(system, lesson) {
   };
 }
 
+/**
+ * The derivation's steps, typeset as soon as they arrive: they are what the student reads
+ * first, and never wait for the 3D view (renderSteps gives the thread back between
+ * slices, so the view's start-up runs beside it).
+ */
 async function showDerivation(lesson, derivationP) {
   const box = $("derivation");
   try {
     const derivation = await derivationP;
-    renderSteps(box, derivation, lesson.steps ? { only: lesson.steps } : {});
+    await renderSteps(box, derivation, lesson.steps ? { only: lesson.steps } : {});
     $("derivation-link").setAttribute("href", systemPageUrl(lesson.system));
     document.body.dataset.derivation = String(Math.round(performance.now()));
   } catch (err) {
@@ -170,17 +175,17 @@ function lessonInput(lesson) {
   return { values: null, controller: given.type === "none" ? null : given };
 }
 
-async function showLive(lesson, derivationP) {
+async function showLive(lesson, derivationP, systemP) {
   const root = $("live");
   let system;
   try {
-    system = lessonSystem(await getSystem(lesson.system), lesson);
+    system = lessonSystem(await systemP, lesson);
   } catch (err) {
     root.setAttribute("aria-busy", "false");
     root.replaceChildren(
       el("p", { class: "status error", text: `Could not load the system: ${err.message}` }),
     );
-    return;
+    return null;
   }
   // the share link's query wins over the lesson's own values
   const shared = readShared(
@@ -200,6 +205,7 @@ async function showLive(lesson, derivationP) {
     derivation: derivationP,
   });
   document.body.dataset.ready = "true";
+  return live;
 }
 
 async function main() {
@@ -223,24 +229,32 @@ async function main() {
     document.body.dataset.failed = "true";
     return;
   }
+  // the requests first: they run while the lesson's text is typeset
+  const systemP = getSystem(lesson.system);
+  systemP.catch(() => null); // showLive reports it
+  // one request for the derivation: the steps here, the numbers views in the live column
+  const derivationP = getDerivation(lesson.system);
+  derivationP.catch(() => null); // each user reports its own failure
   showHeader(lesson);
   setLessonHtml($("lesson-body"), lesson.body);
   // a hook for tests and for measuring: when the lesson's equations became visible
   document.body.dataset.equations = String(Math.round(performance.now()));
   noteLessonOpened(slug, lesson.exercises.map((e) => e.id));
   mountExercises(lesson, () => showProgress(slug));
-  // interactive parts (the action, identification, …): widgets/index.js imports each
-  mountWidgets($("lesson-body"));
+
   showProgress(slug);
   showNav(lesson);
   $("page-status").hidden = true;
   $("lesson").setAttribute("aria-busy", "false");
   document.body.dataset.exercises = String(lesson.exercises.length);
 
-  // one request for the derivation: the steps here, the numbers views in the live column
-  const derivationP = getDerivation(lesson.system);
-  derivationP.catch(() => null); // each user reports its own failure
-  await Promise.all([showDerivation(lesson, derivationP), showLive(lesson, derivationP)]);
+  // the live column first, so its session and 3D view start while the steps are typeset
+  const liveP = showLive(lesson, derivationP, systemP);
+  const derivationShown = showDerivation(lesson, derivationP);
+  // interactive parts (the action, identification, …): widgets/index.js imports each;
+  // once the 3D view has started (they are further down the lesson than the steps)
+  liveP.then((live) => live?.started).then(() => mountWidgets($("lesson-body")));
+  await Promise.all([derivationShown, liveP]);
 }
 
 main();

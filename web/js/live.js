@@ -4,7 +4,9 @@
 // The system page and the lesson pages both mount it:
 //
 //   const live = await mountLive(root, system, { params, q0, input, speed, shareBase });
-//   live.session;   // the session the column drives (null if it could not start)
+//   live.session;   // the session the column drives (null if it could not start; a new
+//                   //  one after the server lost it: recovery.js)
+//   await live.started; // the 3D view has its scene (or has been given long enough)
 //   live.close();   // end the session and the stream
 //
 // Without WebGL, or when no session can be started, the column still works: a trajectory
@@ -18,7 +20,9 @@ import {
   ApiError,
   createSession,
   endSession,
+  frameViewer,
   getDerivation,
+  getSession,
   openStream,
   patchSession,
   postSimulate,
@@ -29,8 +33,9 @@ import { createPlots } from "./plots.js";
 import { createRegressor } from "./regressor.js";
 import { shareUrl } from "./share.js";
 import { parameterSliders, slider } from "./sliders.js";
+import { createRecovery } from "./recovery.js";
 import { createSubstituted } from "./substituted.js";
-import { controls, showViewer } from "./viewer.js";
+import { controls, createViewer } from "./viewer.js";
 
 // The column's own styles (a page may link them itself to avoid a flash of plain layout).
 const STYLES = "/static/css/live.css";
@@ -40,6 +45,8 @@ const PATCH_MS = 80;
 // this often while a slider moves.
 const COMPUTED = { duration: 10, dt: 1e-3, samples: 600 };
 const COMPUTE_MS = 300;
+// The longest the column holds back its heavier parts for the 3D view to start (ms).
+const STARTUP_MS = 6000;
 
 /**
  * @typedef {{name: string, latex: string, unit: string, description?: string}} Coordinate
@@ -60,7 +67,7 @@ const COMPUTE_MS = 300;
  *   derivation?: object | Promise<object>,
  *   onError?: (where: string, err: Error) => void,
  * }} LiveOptions
- * @typedef {{session: any, close: () => void}} Live
+ * @typedef {{session: any, started: Promise<unknown>, close: () => void}} Live
  */
 
 /** Range of an initial-state slider from the coordinate's unit. */
@@ -177,27 +184,25 @@ export async function mountLive(root, system, options = {}) {
   );
   const report = options.onError ?? errorBox(root);
 
-  // --- what needs no session: the substituted equations and the regressor ------------
-  /** @type {ReturnType<typeof createRegressor> | null} */
-  let regressor = null;
-  let lastAnswer = null;
-  const substituted = createSubstituted(boxes.substituted, system.id, {
-    onAnswer: (answer) => {
-      lastAnswer = answer;
-      regressor?.update(answer);
-    },
-  });
-  substituted.update(params);
-  Promise.resolve(options.derivation ?? getDerivation(system.id))
-    .then((derivation) => {
-      regressor = createRegressor(boxes.regressor, /** @type {any} */ (derivation));
-      if (lastAnswer) regressor.update(lastAnswer);
-    })
-    .catch((err) => {
-      boxes.regressor.replaceChildren(el("p", { class: "muted", text: `Unavailable: ${err.message}` }));
-    });
+  const status = el("p", { id: "live-status", class: "live-status", role: "status", hidden: "" });
+  boxes.controls.after(status);
+  const say = (/** @type {string} */ text, kind = "note") => {
+    status.hidden = !text;
+    status.textContent = text;
+    status.dataset.kind = kind;
+  };
 
-  // --- the session ----------------------------------------------------------------------
+  // --- the session first: the 3D view takes longest to start ---------------------------
+  // What the page knows of the simulation, enough to start it again if the server loses
+  // it (recovery.js): the settings here, and the last state the stream sent.
+  let running = true;
+  /** @type {{t: number, q: number[], qd: number[]} | null} */
+  let lastState = null;
+  // the lesson's controller (LQR, PD + gravity) drives the inputs until a slider moves
+  const controller = options.controller || null;
+  let controlled = Boolean(controller);
+  const inputNow = () => (controlled && controller ? controller : inputBody());
+  /** @type {any} */
   let session = null;
   /** @type {Error | null} */
   let noSession = null;
@@ -208,11 +213,7 @@ export async function mountLive(root, system, options = {}) {
       ...(options.q0 ? { q0: options.q0 } : {}),
       ...(options.qd0 ? { qd0: options.qd0 } : {}),
       // a lesson's controller runs from the first step (no fall before it is set)
-      ...(options.controller
-        ? { input: options.controller }
-        : m && inputs.some((u) => u !== 0)
-          ? { input: inputBody() }
-          : {}),
+      ...(controller || (m && inputs.some((u) => u !== 0)) ? { input: inputNow() } : {}),
       speed,
     });
   } catch (err) {
@@ -223,14 +224,85 @@ export async function mountLive(root, system, options = {}) {
   const qd0 = session ? [...session.qd0] : options.qd0 ? [...options.qd0] : rest.qd;
   if (session) root.dataset.session = session.id; // lets tests and tools find (and end) it
 
-  const live = session !== null && showViewer(boxes.viewer, session, system.title);
+  /** @type {ReturnType<typeof controls> | null} */
+  let row = null;
+  /** @type {ReturnType<typeof createRecovery> | null} */
+  let recovery = null;
+  let viewerOpen = false;
+  const viewer =
+    session === null
+      ? null
+      : createViewer(boxes.viewer, system.title, {
+          onEvent: (event) => {
+            if (event === "open" && !recovery?.busy) row?.setConnection("connected");
+            if (event === "closed") {
+              viewerOpen = false;
+              row?.setConnection("lost");
+              recovery?.lost("viewer");
+            }
+            if (event === "open") viewerOpen = true;
+          },
+        });
+  viewer?.show(session);
+  const live = viewer !== null;
+  // Until the view has its scene (or a few seconds have passed), the column holds back
+  // its plots and running numbers: the same-origin iframe's start-up (viser parsing,
+  // building the scene) runs on the page's one thread too, and redrawing the plots at
+  // 60 Hz competes with it. The equations are never held back (see renderSteps).
+  const started = viewer
+    ? Promise.race([viewer.ready, new Promise((resolve) => setTimeout(resolve, STARTUP_MS))])
+    : Promise.resolve();
+  let warm = !viewer;
+  started.then(() => {
+    warm = true;
+    root.dataset.started = String(Math.round(performance.now()));
+  });
+
+  // --- the substituted equations and the regressor (they need no session) ---------------
+  /** @type {ReturnType<typeof createRegressor> | null} */
+  let regressor = null;
+  let lastAnswer = null;
+  const substituted = createSubstituted(boxes.substituted, system.id, {
+    onAnswer: (answer) => {
+      lastAnswer = answer;
+      regressor?.update(answer);
+    },
+  });
+  // equations are typeset at once, never held back for the 3D view (the plots and the
+  // numbers below are; they move anyway)
+  const substitute = () => substituted.update(params);
+  substitute();
+  Promise.resolve(options.derivation ?? getDerivation(system.id))
+    .then((derivation) => {
+      regressor = createRegressor(boxes.regressor, /** @type {any} */ (derivation));
+      if (lastAnswer) regressor.update(lastAnswer);
+    })
+    .catch((err) => {
+      boxes.regressor.replaceChildren(el("p", { class: "muted", text: `Unavailable: ${err.message}` }));
+    });
+
   const plots = createPlots(boxes.plots, system.coordinates, { inputs: m > 0 });
   const numbers = createNumbers(boxes.numbers, system.id);
   const onError = (err) => report("The simulation refused a change", err);
+  /**
+   * A change for the current session. A 404 (the session is gone) or no answer (the
+   * server is away) starts the recovery instead of reporting an error: the change is in
+   * the page's record already, and the new session gets it.
+   * @param {object} body
+   */
+  const patch = async (body) => {
+    if (!session) return null;
+    try {
+      return await patchSession(session.id, body);
+    } catch (err) {
+      if (recovery && err instanceof ApiError && (err.status === 404 || err.status === 0)) {
+        recovery.lost(err.status === 404 ? "gone" : "network");
+        return null;
+      }
+      throw err;
+    }
+  };
 
-  // the lesson's controller (LQR, PD + gravity) drives the inputs until a slider moves
-  const controller = options.controller || null;
-  let controlled = Boolean(controller);
   // --- the computed trajectory, where there is no 3D view -------------------------------
   /** @type {(() => void) | null} */
   let recompute = null;
@@ -294,12 +366,23 @@ export async function mountLive(root, system, options = {}) {
   };
   updateShare();
   if (session) {
-    controls(boxes.controls, session, {
-      onReset: () => plots.clear(),
+    running = session.running;
+    row = controls(boxes.controls, {
+      running,
+      speed,
+      patch,
+      onRunning: (r) => {
+        running = r;
+      },
+      onReset: () => {
+        lastState = null; // a new session would start from q0, as this one now does
+        plots.clear();
+      },
       onSpeed: (s) => {
         speed = s;
         updateShare();
       },
+      onFrame: live ? () => session && frameViewer(session.id) : undefined,
       onError,
     });
   }
@@ -311,14 +394,14 @@ export async function mountLive(root, system, options = {}) {
   const sendParams = throttle(() => {
     const body = changed;
     changed = {};
-    if (session) patchSession(session.id, { params: body }).catch(onError);
+    patch({ params: body }).catch(onError);
   }, PATCH_MS);
   parameterSliders(boxes.parameters, system.parameters, params, (name, value) => {
     params[name] = value;
     changed[name] = value;
     updateShare();
     sendParams();
-    substituted.update(params);
+    substitute();
     recompute?.();
   });
 
@@ -349,7 +432,7 @@ export async function mountLive(root, system, options = {}) {
     250,
   );
   const sendInput = throttle(() => {
-    if (session) patchSession(session.id, { input: inputBody() }).catch(onError);
+    patch({ input: inputBody() }).catch(onError);
   }, PATCH_MS);
   const inputSliders = system.inputs.map((u, i) => {
     const min = u.min ?? -20;
@@ -379,7 +462,7 @@ export async function mountLive(root, system, options = {}) {
       showController();
       plots.restartDrift();
       updateShare();
-      if (session) patchSession(session.id, { input: controller }).catch(onError);
+      patch({ input: controller }).catch(onError);
       recompute?.();
     });
     showController();
@@ -390,9 +473,10 @@ export async function mountLive(root, system, options = {}) {
   // Initial state: dimensionless coordinates (the free body's quaternion) keep the
   // server's value, since a slider per component would break its unit length.
   const sendState = throttle(() => {
-    if (session) patchSession(session.id, { q0, qd0 }).catch(onError);
+    patch({ q0, qd0 }).catch(onError);
   }, PATCH_MS);
   const onState = () => {
+    lastState = null; // the motion restarts from (q0, q̇0)
     updateShare();
     sendState();
     recompute?.();
@@ -422,28 +506,79 @@ export async function mountLive(root, system, options = {}) {
     });
   }
 
-  // --- the stream -------------------------------------------------------------------------
+  // --- the stream, and the recovery of a lost session -------------------------------------
+  /** @type {WebSocket | null} */
   let stream = null;
+  const onStreamState = (/** @type {any} */ state) => {
+    lastState = { t: state.t, q: state.q, qd: state.qd };
+    root.dataset.t = String(state.t);
+    if (state.warning) boxes.warning.textContent = state.warning;
+    if (!warm) return; // the view is starting (see `started`)
+    plots.push(state);
+    numbers.update(state, params);
+    showControllerInputs(state.u);
+  };
+  const openTheStream = () => {
+    const mine = openStream(session.stream_url, onStreamState, (/** @type {CloseEvent} */ event) => {
+      if (stream !== mine || closed) return; // replaced, or the page closed it
+      stream = null;
+      recovery?.lost(event.code === 4404 ? "gone" : "stream");
+    });
+    stream = mine;
+  };
+  /** The body of a new session that carries on from where the lost one was. */
+  const sessionBody = () => ({
+    system: system.id,
+    params: { ...params },
+    q0,
+    qd0,
+    ...(m ? { input: inputNow() } : {}),
+    speed,
+    running,
+    ...(lastState ? { resume: lastState } : {}),
+  });
+  let restarts = 0;
   if (session) {
-    stream = openStream(
-      session.stream_url,
-      (state) => {
-        plots.push(state);
-        numbers.update(state, params);
-        showControllerInputs(state.u);
-        root.dataset.t = String(state.t);
-        if (state.warning) boxes.warning.textContent = state.warning;
+    openTheStream();
+    recovery = createRecovery({
+      probe: async () => {
+        try {
+          await getSession(session.id);
+          return "alive";
+        } catch (err) {
+          if (err instanceof ApiError && err.status === 404) return "gone";
+          throw err;
+        }
       },
-      (event) => {
-        if (event.code === 4404) report("The simulation ended", new ApiError("session expired", 404));
+      restart: async () => {
+        const fresh = await createSession(sessionBody());
+        const old = stream;
+        session = fresh;
+        stream = null;
+        old?.close();
+        root.dataset.session = fresh.id;
+        root.dataset.restarts = String(++restarts);
+        openTheStream();
+        viewer?.show(fresh);
       },
-    );
+      reconnect: async () => {
+        if (!stream) openTheStream();
+        if (viewer && !viewerOpen) viewer.show(session);
+      },
+      onStatus: (kind, text) => {
+        if (kind === "reconnecting") row?.setConnection("reconnecting");
+        if (kind === "failed") row?.setConnection("lost");
+        say(text, kind);
+      },
+    });
   }
   let closed = false;
   const close = () => {
     if (closed) return;
     closed = true;
     removeEventListener("pagehide", close);
+    recovery?.stop();
+    viewer?.close();
     stream?.close();
     if (session) endSession(session.id);
     plots.destroy();
@@ -452,5 +587,11 @@ export async function mountLive(root, system, options = {}) {
   addEventListener("pagehide", close);
   root.setAttribute("aria-busy", "false");
   root.dataset.ready = "true";
-  return { session, close };
+  return {
+    get session() {
+      return session;
+    },
+    started,
+    close,
+  };
 }

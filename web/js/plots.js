@@ -146,6 +146,9 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
 
   function draw() {
     dirty = false;
+    // the time of the newest sample drawn (for tests and tools: the plots are moving)
+    const ts = qData[0];
+    container.dataset.drawnT = ts.length ? String(ts[ts.length - 1]) : "";
     qPlot.setData(/** @type {any} */ (qData));
     ePlot.setData(/** @type {any} */ (eData));
     pPlot?.setData(/** @type {any} */ (pData));

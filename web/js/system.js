@@ -41,23 +41,27 @@ async function main() {
   $("system-description").textContent = system.description || "";
   $("system-source").textContent = system.source || "";
 
+  const n = system.coordinates.length;
+  const shared = readShared(location.search, system.parameters, n, system.inputs.length);
+  const liveP = mountLive($("live"), system, {
+    ...shared,
+    derivation: derivationP,
+    onError: fail,
+  });
+  // the live column was started first (its session and 3D view take longest); the steps
+  // are typeset as soon as they arrive, never waiting for the view (renderSteps gives
+  // the thread back between slices, so both start together)
   derivationP
-    .then((derivation) => {
-      renderSteps(derivationBox, derivation);
+    .then(async (derivation) => {
       renderChecks($("checks"), derivation.checks);
+      await renderSteps(derivationBox, derivation);
       derivationBox.setAttribute("aria-busy", "false");
       // a hook for tests and for measuring: when equations became visible
       document.body.dataset.equations = String(Math.round(performance.now()));
     })
     .catch((err) => fail("Could not load the derivation", err));
 
-  const n = system.coordinates.length;
-  const shared = readShared(location.search, system.parameters, n, system.inputs.length);
-  const live = await mountLive($("live"), system, {
-    ...shared,
-    derivation: derivationP,
-    onError: fail,
-  });
+  const live = await liveP;
   // without a session the column plots a computed trajectory and says so itself
   if (live.session) document.body.dataset.session = live.session.id;
   $("page-status").hidden = true;

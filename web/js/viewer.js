@@ -1,6 +1,8 @@
-// The 3D view: the session's viser page in an iframe, and play / pause / reset / speed.
+// The 3D view: the session's viser page in an iframe, and the page's playback row — play /
+// pause, reset, speed, "Frame" (point the camera at the whole system) and the state of
+// the view's connection. viser's own panel is hidden inside the iframe (embedded-viewer.js):
+// this row is the only set of controls.
 
-import { patchSession } from "./api.js";
 import { el } from "./dom.js";
 
 /** True when this browser can make a WebGL context (viser's client needs one). */
@@ -14,14 +16,28 @@ export function hasWebGL() {
 }
 
 /**
- * Put the viewer (or a message saying why there is none) into `box`. Returns whether
- * the 3D view is there; without WebGL `box` holds the message and room for more below it.
- * @param {HTMLElement} box
- * @param {{viewer_url: string}} session
- * @param {string} title
- * @returns {boolean}
+ * @typedef {"open" | "closed" | "scene"} ViewerEvent
+ *   what embedded-viewer.js reports from inside the iframe: viser's websocket opened or
+ *   closed, the scene has arrived
+ * @typedef {{
+ *   show: (session: {viewer_url: string}) => void,
+ *   ready: Promise<void>,
+ *   close: () => void,
+ * }} Viewer
  */
-export function showViewer(box, session, title) {
+
+/**
+ * Put the viewer (or a message saying why there is none) into `box`. Returns null without
+ * WebGL (then `box` holds the message and room for more below it); else a viewer whose
+ * `show(session)` loads that session's view (again: a new iframe, after a restart),
+ * whose `ready` resolves when the first scene has arrived, and which reports what the
+ * iframe tells it to `onEvent` (only the current iframe's messages count).
+ * @param {HTMLElement} box
+ * @param {string} title
+ * @param {{onEvent?: (event: ViewerEvent) => void}} [hooks]
+ * @returns {Viewer | null}
+ */
+export function createViewer(box, title, { onEvent } = {}) {
   if (!hasWebGL()) {
     box.replaceChildren(
       el(
@@ -33,28 +49,65 @@ export function showViewer(box, session, title) {
           "instead of the animation.",
       ),
     );
-    return false;
+    return null;
   }
-  box.replaceChildren(
-    el("iframe", {
-      class: "viewer-frame",
-      src: session.viewer_url,
-      title: `3D view of the ${title}`,
-      loading: "eager",
-    }),
-  );
-  return true;
+  /** @type {HTMLIFrameElement | null} */
+  let frame = null;
+  /** @type {() => void} */
+  let resolveReady = () => {};
+  const ready = new Promise((resolve) => {
+    resolveReady = () => resolve(undefined);
+  });
+  /** @param {MessageEvent} event */
+  const onMessage = (event) => {
+    const data = event.data;
+    if (!frame || event.source !== frame.contentWindow || data?.source !== "lagrangelab-viewer") {
+      return;
+    }
+    if (data.event === "scene") resolveReady();
+    onEvent?.(data.event);
+  };
+  addEventListener("message", onMessage);
+  return {
+    show(session) {
+      frame = /** @type {HTMLIFrameElement} */ (
+        el("iframe", {
+          class: "viewer-frame",
+          src: session.viewer_url,
+          title: `3D view of the ${title}`,
+          loading: "eager",
+        })
+      );
+      box.replaceChildren(frame);
+    },
+    ready,
+    close() {
+      removeEventListener("message", onMessage);
+    },
+  };
 }
 
 /**
- * Play / pause, reset and speed buttons for a session.
+ * The playback row: play / pause, reset, speed, frame, and the connection state.
+ * Every action goes through `patch` (the live column sends it to whichever session is
+ * current, and notices a lost one); `onFrame` re-frames the view.
  * @param {HTMLElement} container
- * @param {{id: string, running: boolean, speed: number}} session
- * @param {{onReset?: () => void, onSpeed?: (speed: number) => void,
- *   onError: (err: Error) => void}} hooks
+ * @param {{
+ *   running: boolean,
+ *   speed: number,
+ *   patch: (body: object) => Promise<unknown>,
+ *   onRunning?: (running: boolean) => void,
+ *   onReset?: () => void,
+ *   onSpeed?: (speed: number) => void,
+ *   onFrame?: () => Promise<unknown>,
+ *   onError: (err: Error) => void,
+ * }} options
+ * @returns {{setConnection: (state: "connected" | "connecting" | "reconnecting" | "lost",
+ *   text?: string) => void, setRunning: (running: boolean) => void}}
  */
-export function controls(container, session, { onReset, onSpeed, onError }) {
-  let running = session.running;
+export function controls(container, options) {
+  const { patch, onRunning, onReset, onSpeed, onFrame, onError } = options;
+  let running = options.running;
   const play = el("button", { type: "button", id: "play", class: "primary" });
   const showPlay = () => {
     play.textContent = running ? "Pause" : "Play";
@@ -64,8 +117,9 @@ export function controls(container, session, { onReset, onSpeed, onError }) {
   play.addEventListener("click", async () => {
     running = !running;
     showPlay();
+    onRunning?.(running);
     try {
-      await patchSession(session.id, { running });
+      await patch({ running });
     } catch (err) {
       onError(err);
     }
@@ -73,7 +127,7 @@ export function controls(container, session, { onReset, onSpeed, onError }) {
   const reset = el("button", { type: "button", id: "reset", text: "Reset" });
   reset.addEventListener("click", async () => {
     try {
-      await patchSession(session.id, { reset: true });
+      await patch({ reset: true });
       onReset?.();
     } catch (err) {
       onError(err);
@@ -81,24 +135,63 @@ export function controls(container, session, { onReset, onSpeed, onError }) {
   });
   const speed = /** @type {HTMLSelectElement} */ (el("select", { id: "speed" }));
   const speeds = [0.1, 0.25, 0.5, 1, 2, 4];
-  if (!speeds.includes(session.speed)) speeds.push(session.speed); // from a share link
+  if (!speeds.includes(options.speed)) speeds.push(options.speed); // from a share link
   for (const s of speeds.sort((a, b) => a - b)) {
     const option = el("option", { value: String(s), text: `${s}×` });
-    if (s === session.speed) option.setAttribute("selected", "");
+    if (s === options.speed) option.setAttribute("selected", "");
     speed.append(option);
   }
   speed.addEventListener("change", async () => {
     try {
-      await patchSession(session.id, { speed: Number(speed.value) });
+      await patch({ speed: Number(speed.value) });
       onSpeed?.(Number(speed.value));
     } catch (err) {
       onError(err);
     }
+  });
+  const frame = el("button", {
+    type: "button",
+    id: "frame",
+    text: "Frame",
+    title: "Point the camera at the whole system",
+  });
+  frame.addEventListener("click", async () => {
+    try {
+      await onFrame?.();
+    } catch (err) {
+      onError(err);
+    }
+  });
+  if (!onFrame) frame.hidden = true;
+  const connection = el("span", {
+    id: "connection",
+    class: "connection",
+    role: "status",
+    "data-state": "connecting",
+    text: "connecting…",
   });
   container.replaceChildren(
     play,
     reset,
     el("label", { for: "speed", class: "speed-label", text: "Speed" }),
     speed,
+    frame,
+    connection,
   );
+  const LABELS = {
+    connected: "● connected",
+    connecting: "connecting…",
+    reconnecting: "reconnecting…",
+    lost: "○ not connected",
+  };
+  return {
+    setConnection(state, text) {
+      connection.dataset.state = state;
+      connection.textContent = text || LABELS[state];
+    },
+    setRunning(value) {
+      running = value;
+      showPlay();
+    },
+  };
 }
