@@ -8,9 +8,23 @@
   /** @param {string} event */
   const post = (event) =>
     window.parent.postMessage({ source: "lagrangelab-viewer", event }, location.origin);
-  const Native = window.WebSocket;
-  // every socket the page opens is viser's (one, reopened by viser after a drop)
-  window.WebSocket = class extends Native {
+  // viser keeps its websocket in a Web Worker, which tells the page {type: "connected"}
+  // and {type: "closed", …} (viser's WebsocketClientWorker); a socket of the page itself
+  // (a release without the worker) is watched too
+  const NativeWorker = window.Worker;
+  window.Worker = class extends NativeWorker {
+    /** @param {ConstructorParameters<typeof Worker>} args */
+    constructor(...args) {
+      super(...args);
+      this.addEventListener("message", (event) => {
+        const type = event.data && event.data.type;
+        if (type === "connected") post("open");
+        else if (type === "closed") post("closed");
+      });
+    }
+  };
+  const NativeSocket = window.WebSocket;
+  window.WebSocket = class extends NativeSocket {
     /** @param {ConstructorParameters<typeof WebSocket>} args */
     constructor(...args) {
       super(...args);
@@ -18,6 +32,7 @@
       this.addEventListener("close", () => post("closed"));
     }
   };
+
   // viser's own panel (its connection status, settings, scene tree) and notices: the page
   // around the view has the controls and the connection state, and on a phone the panel
   // would cover the small view. Everything beside the canvas's chain of ancestors is
@@ -28,14 +43,23 @@
   let queued = false;
   const hideBesideCanvas = () => {
     queued = false;
-    /** @type {Element | null} */
-    let e = document.querySelector("canvas");
-    for (; e && e !== document.body; e = e.parentElement) {
-      const parent = e.parentElement;
-      if (!parent) break;
-      for (const sibling of parent.children) {
-        if (sibling !== e && !sibling.hasAttribute(HIDDEN) && sibling.tagName !== "SCRIPT") {
-          sibling.setAttribute(HIDDEN, "");
+    // every canvas's chain of ancestors stays (the 3D view, and any small canvas of its
+    // own, such as the axes gizmo); what holds no canvas beside those chains is hidden
+    for (const canvas of document.querySelectorAll("canvas")) {
+      /** @type {Element | null} */
+      let e = canvas;
+      for (; e && e !== document.body; e = e.parentElement) {
+        const parent = e.parentElement;
+        if (!parent) break;
+        for (const sibling of parent.children) {
+          if (
+            sibling !== e &&
+            !sibling.hasAttribute(HIDDEN) &&
+            sibling.tagName !== "SCRIPT" &&
+            !sibling.querySelector("canvas")
+          ) {
+            sibling.setAttribute(HIDDEN, "");
+          }
         }
       }
     }
