@@ -64,6 +64,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/dynamics.py
 	$(BIN)/python bench/checks.py
 	$(BIN)/python bench/sessions.py
+	$(BIN)/python bench/pages.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .hypothesis .cache node_modules

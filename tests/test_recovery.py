@@ -154,6 +154,7 @@ JS_LINK_POSITION = """() => {
 def test_the_page_restarts_its_session_after_the_server_restarts(app_server, browser) -> None:
     base = app_server.base
     page = browser.new_page(viewport={"width": 1200, "height": 900})
+    page.set_default_timeout(90_000)  # a loaded machine: software WebGL shares two cores
     errors = watch(page)
     try:
         page.goto(f"{base}/systems/inverted_pendulum?q0=0.8")
@@ -169,7 +170,9 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
         l_new = float(slider.get_attribute("data-value"))
         assert l_new > 1.0
         _until(lambda: _session(base, old).json()["params"]["l"] == pytest.approx(l_new))
-        page.locator("#play").click()
+        # a click by script: hit-testing waits for frames the busy software renderer is slow
+        # to give (a pointer click is what test_pages checks)
+        page.evaluate("() => document.getElementById('play').click()")
         assert page.locator("#play").inner_text() == "Play"
         page.wait_for_timeout(1000)  # the paused state reaches the page
         before = _session(base, old).json()
@@ -201,7 +204,7 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
 
         # the new session's view and plots move again
         page.wait_for_function(f"() => ({JS_LINK_POSITION})() !== null", timeout=60_000)
-        page.locator("#play").click()
+        page.evaluate("() => document.getElementById('play').click()")
         t0 = float(live.get_attribute("data-t") or "0")
         page.wait_for_function(
             f"() => Number(document.getElementById('live').dataset.t) > {t0} + 0.5",

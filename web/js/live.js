@@ -565,8 +565,10 @@ export async function mountLive(root, system, options = {}) {
         if (!stream) openTheStream();
         if (viewer && !viewerOpen) viewer.show(session);
       },
-      onStatus: (kind, text) => {
+      onStatus: (kind, text, reason) => {
+        if (reason) root.dataset.lost = reason; // what noticed it (for tests and tools)
         if (kind === "reconnecting") row?.setConnection("reconnecting");
+        if (kind === "reconnected") row?.setConnection(viewerOpen || !viewer ? "connected" : "lost");
         if (kind === "failed") row?.setConnection("lost");
         say(text, kind);
       },

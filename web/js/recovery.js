@@ -10,7 +10,8 @@
 //     restart: async () => { ... },          // start a new session from the page's record,
 //                                            //  reconnect the view and the stream
 //     reconnect: async () => { ... },        // the session lives: reattach what dropped
-//     onStatus: (kind, text) => { ... },     // "reconnecting" | "restarted" | "failed" | "ok"
+//     onStatus: (kind, text, reason) => {},  // "reconnecting" (and what noticed it),
+//                                            //  "restarted", "reconnected", "failed"
 //   });
 //   recovery.lost("stream");   // whoever notices: a 404, a closed stream or viewer socket
 //
@@ -40,7 +41,7 @@ export function transient(err) {
  *   probe: () => Promise<"alive" | "gone">,
  *   restart: () => Promise<void>,
  *   reconnect?: () => Promise<void>,
- *   onStatus: (kind: RecoveryStatus, text: string) => void,
+ *   onStatus: (kind: RecoveryStatus, text: string, reason?: string) => void,
  *   delays?: number[],
  *   sleep?: (ms: number) => Promise<void>,
  * }} RecoveryOptions
@@ -63,7 +64,7 @@ export function createRecovery({
   let attempts = 0;
 
   async function recover(/** @type {string} */ reason) {
-    onStatus("reconnecting", RECONNECTING);
+    onStatus("reconnecting", RECONNECTING, reason);
     for (let k = 0; !stopped; k++) {
       attempts++;
       try {
