@@ -129,17 +129,24 @@ def pages(base: str) -> list[tuple[str, str, str]]:
     return out
 
 
-def warm(base: str, todo: list[tuple[str, str, str]]) -> None:
+def warm(base: str, todo: list[tuple[str, str, str]]) -> list[tuple[str, str, str]]:
     """What the server's warm-up leaves behind: every lesson, derivation and compiled
-    model built once (a session of each system, ended at once)."""
+    model built once (a session of each system, ended at once). Returns the pages that
+    can be timed (a lesson the server refuses is reported and left out)."""
+    ok = []
     with httpx.Client(base_url=base, timeout=900) as http:
         for label, url, system in todo:
             if label.startswith("lesson "):
-                http.get(f"/api/lessons/{url.rsplit('/', 1)[1]}").raise_for_status()
+                r = http.get(f"/api/lessons/{url.rsplit('/', 1)[1]}")
+                if r.status_code != 200:
+                    print(f"{label}: the server answers {r.status_code}, left out", flush=True)
+                    continue
             http.get(f"/api/systems/{system}/derivation").raise_for_status()
             r = http.post("/api/sessions", json={"system": system})
             if r.status_code == 201:
                 http.delete(f"/api/sessions/{r.json()['id']}")
+            ok.append((label, url, system))
+    return ok
 
 
 def measure(browser, url: str, timeout_s: float = 90.0) -> dict[str, float]:
@@ -192,7 +199,7 @@ def main() -> None:
             keys = args.only.split(",")
             todo = [t for t in todo if any(k in t[0] for k in keys)]
         t0 = time.monotonic()
-        warm(base, todo)
+        todo = warm(base, todo)
         print(f"warm-up: {time.monotonic() - t0:.1f} s", flush=True)
         print(f"{'page':44s} {'live':>7s} {'canvas':>7s} {'pose':>7s}   (s after ready, median)")
         with sync_playwright() as p:

@@ -93,3 +93,44 @@ def test_a_longer_pendulum_moves_the_camera_back_and_keeps_the_pivot_in_view():
     # the pivot is the centre of the pendulum's circle: near the middle of the picture
     assert np.abs(near.project(near.to_world(np.zeros((1, 3))))[0, :2]).max() < 0.2
     assert math.isclose(far.fov, near.fov)
+
+
+class _Camera:
+    """What the hub sets on a viser client's camera (and the aspect it reads)."""
+
+    aspect = 4 / 3
+
+    def __init__(self):
+        self.sets: list[tuple[str, object]] = []
+
+    def __setattr__(self, name, value):
+        if name != "sets":
+            self.sets.append((name, value))
+        object.__setattr__(self, name, value)
+
+
+def test_the_hub_reframes_when_a_length_changes_and_not_for_a_mass():
+    from types import SimpleNamespace
+
+    from lagrangelab.scenes.hub import ViewerHub
+
+    spec, scene = _scene("cartpole")
+    names = [x.name for x in spec.parameters]
+    p = np.array([x.default for x in spec.parameters])
+    camera = _Camera()
+    cv = SimpleNamespace(
+        client=SimpleNamespace(camera=camera), view=SimpleNamespace(compiled=scene), framing=None
+    )
+    hub = ViewerHub.__new__(ViewerHub)  # only the camera logic: no viser server
+    hub._frame(cv, p)
+    first, look = camera.position, camera.look_at
+    assert [k for k, _ in camera.sets] == ["fov", "position", "look_at"]
+    heavier = p.copy()
+    heavier[names.index("M")] *= 3
+    hub._frame(cv, heavier, force=False)
+    assert camera.position is first  # a heavier cart: the same view, not re-sent
+    longer = p.copy()
+    longer[names.index("l")] = spec.parameter("l").max
+    hub._frame(cv, longer, force=False)
+    # a longer pole: the camera moves back (the pole sweeps a larger circle)
+    assert np.linalg.norm(camera.position - camera.look_at) > 1.2 * np.linalg.norm(first - look)

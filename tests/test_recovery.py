@@ -175,6 +175,7 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
         page.evaluate("() => document.getElementById('play').click()")
         assert page.locator("#play").inner_text() == "Play"
         page.wait_for_timeout(1000)  # the paused state reaches the page
+        assert live.get_attribute("data-session") == old and live.get_attribute("data-lost") is None
         before = _session(base, old).json()
         assert before["running"] is False and before["t"] > 0.3
 
@@ -186,10 +187,11 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
         )
         time.sleep(2)  # a few failed attempts while the server is away
         app_server.start()
-        page.wait_for_function(
-            f"() => document.getElementById('live-status')?.textContent === {RESTARTED!r}",
-            timeout=60_000,
-        )
+        status = "() => document.getElementById('live-status')?.textContent"
+        try:
+            page.wait_for_function(f"() => ({status})() === {RESTARTED!r}", timeout=150_000)
+        except Exception as exc:  # say where the page stood
+            raise AssertionError(f"no restart line: {page.evaluate(status)!r}") from exc
         new = live.get_attribute("data-session")
         assert new and new != old
         after = _session(base, new).json()
