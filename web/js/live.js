@@ -293,7 +293,11 @@ export async function mountLive(root, system, options = {}) {
   const patch = async (body) => {
     if (!session) return null;
     try {
-      return await patchSession(session.id, body);
+      const state = await patchSession(session.id, body);
+      // the answer is the state after the change: what a restart would carry on from,
+      // should the stream not deliver it first
+      if (state?.id === session.id) lastState = { t: state.t, q: state.q, qd: state.qd };
+      return state;
     } catch (err) {
       if (recovery && err instanceof ApiError && (err.status === 404 || err.status === 0)) {
         recovery.lost(err.status === 404 ? "gone" : "network");
