@@ -134,3 +134,31 @@ def test_the_hub_reframes_when_a_length_changes_and_not_for_a_mass():
     hub._frame(cv, longer, force=False)
     # a longer pole: the camera moves back (the pole sweeps a larger circle)
     assert np.linalg.norm(camera.position - camera.look_at) > 1.2 * np.linalg.norm(first - look)
+
+
+def test_a_declared_camera_wins_at_connect_and_frame_still_frames_the_workspace():
+    """A system's YAML ``camera:`` is where its view starts (the hub does not re-frame it on
+    a length change); the Frame button (``_frame``) still shows the whole workspace."""
+    from dataclasses import replace
+    from types import SimpleNamespace
+
+    from lagrangelab.mechanics.spec import Camera
+    from lagrangelab.scenes.framing import rotation_matrix
+    from lagrangelab.scenes.hub import ViewerHub
+
+    spec, scene = _scene("inverted_pendulum")
+    declared = Camera(position=(0.0, -3.0, 1.0), look_at=(0.0, 0.0, 0.5), fov=40.0)
+    scene = SimpleNamespace(desc=replace(scene.desc, camera=declared), pose=scene.pose)
+    camera = _Camera()
+    cv = SimpleNamespace(
+        client=SimpleNamespace(camera=camera), view=SimpleNamespace(compiled=scene), framing=None
+    )
+    ViewerHub._declared_camera(cv)
+    R = rotation_matrix(scene.desc.root_wxyz)
+    assert np.allclose(camera.position, R @ np.array(declared.position))
+    assert np.allclose(camera.look_at, R @ np.array(declared.look_at))
+    assert math.isclose(camera.fov, math.radians(40.0))
+    assert cv.framing is None  # so _draw leaves the declared view alone
+    hub = ViewerHub.__new__(ViewerHub)
+    hub._frame(cv, np.array([p.default for p in spec.parameters]))
+    assert cv.framing is not None and not np.allclose(camera.position, R @ declared.position)
