@@ -102,11 +102,16 @@ class _Camera:
 
     def __init__(self):
         self.sets: list[tuple[str, object]] = []
+        self.hooks: list = []
 
     def __setattr__(self, name, value):
-        if name != "sets":
+        if name not in ("sets", "hooks"):
             self.sets.append((name, value))
         object.__setattr__(self, name, value)
+
+    def on_update(self, callback):
+        self.hooks.append(callback)
+        return callback
 
 
 def test_the_hub_reframes_when_a_length_changes_and_not_for_a_mass():
@@ -119,7 +124,10 @@ def test_the_hub_reframes_when_a_length_changes_and_not_for_a_mass():
     p = np.array([x.default for x in spec.parameters])
     camera = _Camera()
     cv = SimpleNamespace(
-        client=SimpleNamespace(camera=camera), view=SimpleNamespace(compiled=scene), framing=None
+        client=SimpleNamespace(camera=camera),
+        view=SimpleNamespace(compiled=scene),
+        framing=None,
+        extra={},
     )
     hub = ViewerHub.__new__(ViewerHub)  # only the camera logic: no viser server
     hub._frame(cv, p)
@@ -151,7 +159,10 @@ def test_a_declared_camera_wins_at_connect_and_frame_still_frames_the_workspace(
     scene = SimpleNamespace(desc=replace(scene.desc, camera=declared), pose=scene.pose)
     camera = _Camera()
     cv = SimpleNamespace(
-        client=SimpleNamespace(camera=camera), view=SimpleNamespace(compiled=scene), framing=None
+        client=SimpleNamespace(camera=camera),
+        view=SimpleNamespace(compiled=scene),
+        framing=None,
+        extra={},
     )
     ViewerHub._declared_camera(cv)
     R = rotation_matrix(scene.desc.root_wxyz)
@@ -162,3 +173,38 @@ def test_a_declared_camera_wins_at_connect_and_frame_still_frames_the_workspace(
     hub = ViewerHub.__new__(ViewerHub)
     hub._frame(cv, np.array([p.default for p in spec.parameters]))
     assert cv.framing is not None and not np.allclose(camera.position, R @ declared.position)
+
+
+def test_the_hub_reframes_when_the_canvas_changes_shape_and_not_on_an_orbit():
+    """The first camera report can come before the iframe has its final size (a phone lays
+    the live column out late): a later report of another aspect re-frames for it, while
+    a report of the same shape (an orbit, a zoom) leaves the student's view alone."""
+    import contextlib
+    import threading
+    from types import SimpleNamespace
+
+    from lagrangelab.scenes.hub import ViewerHub
+
+    spec, scene = _scene("cartpole")
+    p = np.array([x.default for x in spec.parameters])
+    camera = _Camera()
+    cv = SimpleNamespace(
+        client=SimpleNamespace(camera=camera, atomic=contextlib.nullcontext, flush=lambda: None),
+        view=SimpleNamespace(compiled=scene),
+        session=SimpleNamespace(lock=threading.Lock(), p=p),
+        framing=None,
+        extra={},
+    )
+    hub = ViewerHub.__new__(ViewerHub)
+    hub._frame(cv, p)
+    assert len(camera.hooks) == 1 and cv.framing.aspect == pytest.approx(4 / 3)
+    first = cv.framing
+    camera.hooks[0](SimpleNamespace(aspect=4 / 3 * 1.05))  # an orbit: nearly the same shape
+    assert cv.framing is first
+    camera.hooks[0](SimpleNamespace(aspect=0.6))  # the canvas is a tall phone's
+    assert cv.framing is not first and cv.framing.aspect == pytest.approx(0.6)
+    assert len(camera.hooks) == 1  # hooked once, not once per framing
+    # the cart's rail is wide: a narrower canvas needs the camera further back
+    assert np.linalg.norm(cv.framing.position - cv.framing.look_at) > np.linalg.norm(
+        first.position - first.look_at
+    )

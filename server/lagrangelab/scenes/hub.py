@@ -444,14 +444,18 @@ class ViewerHub:
         camera.position = R @ np.asarray(declared.position, float)
         camera.look_at = R @ np.asarray(declared.look_at, float)
 
-    def _frame(self, cv: _ClientView, p: np.ndarray, *, force: bool = True) -> None:
+    def _frame(
+        self, cv: _ClientView, p: np.ndarray, *, force: bool = True, aspect: float | None = None
+    ) -> None:
         """Point ``cv``'s camera at the whole reachable workspace at parameters ``p``
-        (:func:`~.framing.frame`, for the client's canvas); unless ``force``, only when
-        the view would change noticeably (a longer link, not a heavier one)."""
-        try:
-            aspect = float(cv.client.camera.aspect)
-        except (AssertionError, ZeroDivisionError, AttributeError):  # no camera report yet
-            aspect = 4 / 3
+        (:func:`~.framing.frame`, for the client's canvas, or one of ``aspect``); unless
+        ``force``, only when the view would change noticeably (a longer link, not a
+        heavier one)."""
+        if aspect is None:
+            try:
+                aspect = float(cv.client.camera.aspect)
+            except (AssertionError, ZeroDivisionError, AttributeError):  # no report yet
+                aspect = 4 / 3
         framing = frame_workspace(cv.view.compiled, p, aspect=aspect)
         if not force and framing.close_to(cv.framing):
             return
@@ -462,6 +466,27 @@ class ViewerHub:
         # elsewhere (a blank view)
         camera.position = framing.position
         camera.look_at = framing.look_at
+        if "reframe_on_resize" not in cv.extra:
+            cv.extra["reframe_on_resize"] = True
+            camera.on_update(lambda cam: self._reframe_if_resized(cv, cam))
+
+    def _reframe_if_resized(self, cv: _ClientView, camera: Any) -> None:
+        """A camera report from the browser: re-frame when the canvas's shape changed by
+        more than 10 % since the framing (the first report often comes before the iframe
+        has its final size — on a phone the live column is laid out late — and a turned
+        phone changes it). An orbit or a zoom changes no aspect: the student's view stays."""
+        framing = cv.framing
+        try:
+            aspect = float(camera.aspect)
+        except (AssertionError, ZeroDivisionError, AttributeError, TypeError, ValueError):
+            return
+        if framing is None or not aspect > 0 or abs(aspect - framing.aspect) <= 0.1 * aspect:
+            return
+        with cv.session.lock:
+            p = cv.session.p.copy()
+        with cv.client.atomic():
+            self._frame(cv, p, aspect=aspect)
+        cv.client.flush()
 
     def frame(self, session_id: str) -> int:
         """Re-frame every view of a session (the page's Frame button); how many."""
