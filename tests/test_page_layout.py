@@ -28,6 +28,7 @@ import pytest
 
 from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
 from lagrangelab.app import DEFAULT_NODE_MODULES
+from lagrangelab.content.lessons import Course
 from lagrangelab.systems import SYSTEM_IDS
 
 pytestmark = [needs_npm, needs_browser]
@@ -36,6 +37,7 @@ AXE = DEFAULT_NODE_MODULES / "axe-core" / "axe.min.js"
 # a cold cache derives the PUMA 560 on first visit (minutes on a busy machine)
 READY_MS = 300_000
 DESKTOP = {"width": 1440, "height": 900}
+LESSONS = [s for s in Course().summaries() if s["broken"] is None]
 PHONE = {"width": 390, "height": 844}
 
 # Every display of math that is wider than its box, and whether it shows that it scrolls:
@@ -304,46 +306,47 @@ def test_keyboard_reaches_the_first_slider(base_url, context) -> None:
         _close(page, base_url)
 
 
-def _pages(base_url: str) -> list[tuple[str, str]]:
-    lessons = httpx.get(f"{base_url}/api/lessons", timeout=60).json()
-    return (
-        [("/", "#chapters a")]
-        + [(f"/lessons/{lesson['slug']}", "body[data-ready]") for lesson in lessons]
-        + [(f"/systems/{sid}", "body[data-ready]") for sid in SYSTEM_IDS]
-    )
+# every page a student meets: the course index, every lesson, every system
+AXE_PAGES = (
+    [("/", "#chapters a")]
+    + [(f"/lessons/{lesson['slug']}", "body[data-ready]") for lesson in LESSONS]
+    + [(f"/systems/{sid}", "body[data-ready]") for sid in SYSTEM_IDS]
+)
+
+
+@pytest.fixture(scope="module")
+def axe_context(browser) -> Iterator:
+    """axe is injected as an inline <script>, which the pages' Content-Security-Policy
+    refuses (script-src 'self'): this context alone bypasses it, for the auditor only."""
+    ctx = browser.new_context(viewport=DESKTOP, bypass_csp=True)
+    yield ctx
+    ctx.close()
 
 
 @pytest.mark.skipif(not AXE.is_file(), reason="axe-core is missing from node_modules: `npm ci`")
-def test_axe_finds_no_serious_violation(base_url, browser) -> None:
-    """axe-core on every page: nothing serious or critical; every equation has its MathML."""
-    # axe is injected as an inline <script>, which the pages' Content-Security-Policy
-    # refuses (script-src 'self'): this context alone bypasses it, for the auditor only
-    axe_context = browser.new_context(viewport=DESKTOP, bypass_csp=True)
-    problems: dict[str, list] = {}
-    for path, ready in _pages(base_url):
-        page = _open(axe_context, base_url + path, viewport=DESKTOP, ready=ready)
-        try:
-            page.wait_for_timeout(300)
-            page.add_script_tag(path=str(AXE))
-            found = page.evaluate(
-                """async () => {
-                  const r = await axe.run(document, {resultTypes: ['violations']});
-                  return r.violations
-                    .filter((v) => v.impact === 'serious' || v.impact === 'critical')
-                    .map((v) => ({id: v.id, impact: v.impact, help: v.help,
-                                  nodes: v.nodes.slice(0, 3).map((n) => n.target.join(' '))}));
-                }"""
-            )
-            # KaTeX's MathML is what a screen reader reads: it must be there for every one
-            speechless = page.evaluate(
-                "() => [...document.querySelectorAll('.katex')]"
-                ".filter((k) => !k.querySelector('.katex-mathml math')).length"
-            )
-            if speechless:
-                found.append({"id": "katex-without-mathml", "count": speechless})
-            if found:
-                problems[path] = found
-        finally:
-            _close(page, base_url)
-    axe_context.close()
-    assert not problems, problems
+@pytest.mark.parametrize(("path", "ready"), AXE_PAGES, ids=[p for p, _ in AXE_PAGES])
+def test_axe_finds_no_serious_violation(base_url, axe_context, path, ready) -> None:
+    """axe-core on the page: nothing serious or critical; every equation has its MathML."""
+    page = _open(axe_context, base_url + path, viewport=DESKTOP, ready=ready)
+    try:
+        page.wait_for_timeout(300)
+        page.add_script_tag(path=str(AXE))
+        found = page.evaluate(
+            """async () => {
+              const r = await axe.run(document, {resultTypes: ['violations']});
+              return r.violations
+                .filter((v) => v.impact === 'serious' || v.impact === 'critical')
+                .map((v) => ({id: v.id, impact: v.impact, help: v.help,
+                              nodes: v.nodes.slice(0, 3).map((n) => n.target.join(' '))}));
+            }"""
+        )
+        # KaTeX's MathML is what a screen reader reads: it must be there for every one
+        speechless = page.evaluate(
+            "() => [...document.querySelectorAll('.katex')]"
+            ".filter((k) => !k.querySelector('.katex-mathml math')).length"
+        )
+        if speechless:
+            found.append({"id": "katex-without-mathml", "count": speechless})
+        assert not found, f"{path}: {found}"
+    finally:
+        _close(page, base_url)
