@@ -147,11 +147,34 @@ export function fitTex(node, wide, narrow = "") {
   return node;
 }
 
+/** Boxes of inline math that scroll by themselves (markScrolling), re-marked with fonts. */
+/** @type {Set<HTMLElement>} */
+const scrollBoxes = new Set();
+
+/**
+ * Mark a box that scrolls its math sideways by itself (`overflow-x: auto`, such as the
+ * live column's substituted matrices) as `markOverflow` marks display math: focusable
+ * and named while its content is wider than it, so the keyboard can scroll it too.
+ * Call it after each render of the box's content (its own size may not change).
+ * @param {HTMLElement} box
+ */
+export function markScrolling(box) {
+  if (!scrollBoxes.has(box)) {
+    scrollBoxes.add(box);
+    resized.observe(box); // not laid out yet (a closed <details>): marked when it is
+  }
+  markOverflow(box);
+}
+
 // KaTeX's fonts arrive after the first render; with them the math grows (its box does
 // not, so no ResizeObserver hears of it): measure again.
 document.fonts?.addEventListener("loadingdone", () => {
   for (const display of document.querySelectorAll(".katex-display")) {
     markOverflow(/** @type {HTMLElement} */ (display));
+  }
+  for (const box of scrollBoxes) {
+    if (box.isConnected) markOverflow(box);
+    else scrollBoxes.delete(box);
   }
   for (const [node, fit] of fits) {
     if (!node.isConnected) {

@@ -5,6 +5,7 @@
 import { postSubstitute } from "./api.js";
 import { el, throttle } from "./dom.js";
 import { renderTex } from "./tex.js";
+import { markScrolling } from "./fit.js";
 
 // A slider drag asks at most this often; the server caches answers per parameter set.
 const EVERY_MS = 200;
@@ -61,6 +62,7 @@ export function createSubstituted(container, systemId, { onAnswer } = {}) {
         const part = answer.results[key];
         if (part.latex) renderTex(node, part.latex, { display: key === "equations" });
         else node.replaceChildren(el("span", { class: "muted", text: part.note || "—" }));
+        markScrolling(node); // a PUMA's g(q) is wider than the column: keyboard-scrollable
       }
       // a note already shown in place of its matrix is not repeated below
       const shown = new Set(Object.values(answer.results).map((part) => part.note));
