@@ -31,8 +31,8 @@ LaTeX label), ``{widget}`` (an interactive widget of :data:`WIDGETS`), ``{try}``
 ``{note}`` (callouts). Every expression goes through the
 safe parser; ``derivation.<result>[i][j]`` names a result of the engine (0-based), so an
 expected answer can never drift from what the engine derives. Mistakes raise
-:class:`~.system_yaml.ContentError` with ``file:line``; :class:`Course` keeps a broken
-lesson listed with its error while the others work. See ``docs/authoring.md``.
+:class:`~lagrangelab.systems.yaml_loader.ContentError` with ``file:line``; :class:`Course`
+keeps a broken lesson listed with its error while the others work. See ``docs/authoring.md``.
 
 >>> course = Course(LESSONS)
 >>> "planar-elbow" in [s["slug"] for s in course.summaries()]
@@ -58,19 +58,26 @@ from mdit_py_plugins.dollarmath import dollarmath_plugin
 
 from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade, latex_of_answer
-from ..exercises.parser import ParseError, Parser
-from ..mechanics.lagrange import Derivation
+from ..mathtext import ParseError, Parser
+from ..mechanics import derive
+from ..mechanics.cache import cache_path
+from ..mechanics.results import Derivation
 from ..mechanics.spec import SystemSpec
-from . import mathcheck
-from .system_yaml import (
+from ..simulation import answer_motion as motion
+from ..simulation.start import start_problems
+from ..systems import UnknownSystem, load_system
+from ..systems.yaml_loader import (
     LESSONS,
     ContentError,
     _LineLoader,
+    find_system_files,
     lessons_root,
     load_system_yaml,
     relative,
+    yaml_id,
     yaml_problem,
 )
+from . import mathcheck
 
 __all__ = [
     "LESSONS",
@@ -111,7 +118,9 @@ FRONT_KEYS = {
     "steps",
 }
 EXERCISE_KEYS = {"id", "prompt", "type", "answer", "symbols", "hints", "solution", "feedback"}
-EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs"}
+EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs", "motion"}
+# ``motion:`` of an exercise: where its answer moves (simulation/answer_motion.py)
+MOTION_KEYS = {"q0", "qd0", "duration"}
 # ``quote``: the source's own text of the formula, verbatim (OCR and all), or a list of
 # such excerpts — what ``printed`` transcribes; tests/test_seed_quotes.py finds each in
 # the transcripts and reads it back to check the transcription
@@ -198,6 +207,7 @@ class Exercise:
     tolerance: float | None = None  # relative, for numeric answers (``tolerance:``)
     atol: float | None = None  # absolute, for numeric answers (``atol:``)
     sigfigs: int | None = None  # significant figures a numeric answer agrees to
+    motion: Any = None  # False: no "see your answer move"; or {q0, qd0, duration} of it
 
     def job(self, answer: str, fmt: str = "text") -> GradeJob:
         """The :class:`GradeJob` that checks ``answer`` (run it in a sandboxed worker)."""
@@ -738,6 +748,7 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
     rules[:0] = _accepted(x, data, ranges, kind)  # further right answers come first
     rules.extend(_convention_rules(x, str(data["answer"]), ranges))
     rounding = _rounding(path, data, expected)
+    motion_settings = _motion_settings(path, data, len(x.der.q))
     tests = []
     for t in data.get("tests", []) or []:
         if not isinstance(t, dict) or "answer" not in t or t.get("outcome") not in OUTCOMES:
@@ -775,6 +786,7 @@ def build_exercise(x: _Expressions, slug: str, data: dict, first: int) -> Exerci
         tests=tuple(tests),
         path=str(path),
         line=first,
+        motion=motion_settings,
         **rounding,
     )
 
@@ -847,6 +859,43 @@ def _rounding(path: Path, data: dict, expected: Any) -> dict[str, Any]:
             f"{keys}: only for an answer that is a number (this one has symbols; it is "
             "compared exactly at sampling points)",
         )
+    return out
+
+
+def _motion_settings(path: Path, data: dict, n: int) -> Any:
+    """``motion:`` of an exercise: ``false`` (the page offers no motion of the answer), or
+    ``{q0: [...], qd0: [...], duration: s}`` — where the answer's motion starts (default:
+    the lesson's ``q0``/``qd0``) and how long it runs (default 2 s, at most 10)."""
+    if "motion" not in data:
+        return None
+    raw, line = data["motion"], _line(data, "motion")
+    if raw is False or raw is True:
+        return None if raw else False
+    if not isinstance(raw, dict):
+        raise ContentError(path, line, "'motion' is false or a mapping {q0, qd0, duration}")
+    out: dict[str, Any] = {}
+    for key, value in _clean(raw).items():
+        where = _line(raw, key, line)
+        if key not in MOTION_KEYS:
+            known = ", ".join(sorted(MOTION_KEYS))
+            raise ContentError(path, where, f"unknown key motion.{key}; known: {known}")
+        if key == "duration":
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value <= 10:
+                raise ContentError(
+                    path, where, f"motion.duration is seconds in (0, 10], got {value!r}"
+                )
+            out[key] = float(value)
+            continue
+        if not (
+            isinstance(value, list)
+            and len(value) == n
+            and all(
+                isinstance(v, int | float) and not isinstance(v, bool) and abs(v) <= 100
+                for v in value
+            )
+        ):
+            raise ContentError(path, where, f"motion.{key} is a list of {n} numbers in [-100, 100]")
+        out[key] = [float(v) for v in value]
     return out
 
 
@@ -1012,30 +1061,6 @@ def build_lesson(source: _Source, spec_of: Callable[[str], SystemSpec], derive_f
     return Lesson(slug, str(path), clean, body, tuple(exercises), tuple(comparisons))
 
 
-def _yaml_id(path: Path) -> str | None:
-    """The top-level ``id:`` of a YAML file, read without parsing it."""
-    try:
-        for line in path.read_text(encoding="utf-8").splitlines():
-            if line.startswith("id:"):
-                return line.split(":", 1)[1].strip().strip("'\"") or None
-    except (OSError, UnicodeDecodeError):
-        return None
-    return None
-
-
-def yaml_systems(folder: Path) -> list[Path]:
-    """YAML files under ``folder`` that define a system (a top-level ``coordinates:``)."""
-    out = []
-    for f in sorted(folder.rglob("*.yaml")):
-        try:
-            text = f.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError):
-            continue
-        if re.search(r"^coordinates:", text, re.M):
-            out.append(f)
-    return out
-
-
 # --- the course ---------------------------------------------------------------------------
 class _Reported(list):
     """A list of errors that tells ``on_error`` about each one as it is added."""
@@ -1055,8 +1080,6 @@ class _Reported(list):
 
 
 def _default_spec_of(system_id: str) -> SystemSpec:
-    from ..systems import UnknownSystem, load_system
-
     try:
         return load_system(system_id)
     except UnknownSystem as exc:
@@ -1064,8 +1087,6 @@ def _default_spec_of(system_id: str) -> SystemSpec:
 
 
 def _default_derive(spec: SystemSpec) -> Derivation:
-    from ..mechanics import derive
-
     return derive(spec)
 
 
@@ -1106,7 +1127,7 @@ class Course:
     def system_files(self) -> list[Path]:
         """The YAML system files under the course folder (``lessons check`` validates them)."""
         folder = self.root.parent if self.root.is_file() else self.root
-        return yaml_systems(folder) if folder.is_dir() else []
+        return find_system_files(folder) if folder.is_dir() else []
 
     def spec_of(self, system_id: str) -> SystemSpec:
         """A system by id: built-in, under the default lessons folder, or in this course."""
@@ -1114,7 +1135,7 @@ class Course:
             return self._spec_of(system_id)
         except KeyError:
             for f in self.system_files():
-                if _yaml_id(f) == system_id:
+                if yaml_id(f) == system_id:
                     return self._system(f)
             raise
 
@@ -1266,8 +1287,6 @@ class Course:
         function (tests). Such lessons are built when the course is listed."""
         if self.derive_fn is not _default_derive:
             return True
-        from ..mechanics.cache import cache_path
-
         try:
             return cache_path(self.spec_of(str(src.meta.get("system")))).exists()
         except (ContentError, KeyError, ValueError, OSError):
@@ -1335,6 +1354,7 @@ class Course:
                 continue
             for ex in lesson.exercises:
                 errors.extend(ex.run_tests(root))
+            errors.extend(self._check_motion(lesson))
             errors.extend(self._check_state(lesson))
             spans.extend(self._math_of(path, lesson))
         if math:
@@ -1375,27 +1395,50 @@ class Course:
                 out.append(mathcheck.MathSpan(span.tex, span.display, where(span.tex)))
         return out
 
-    def _check_state(self, lesson: Lesson) -> list[str]:
-        """The initial state and input against the compiled model (the session's rules)."""
-        from ..numeric.inputs import InputError, make_input
-        from ..numeric.model import compile_model
+    def _check_motion(self, lesson: Lesson) -> list[str]:
+        """Every exercise whose answer is a piece of a model: its correct test answers
+        must build a model that moves as the true one (a short run); an exercise with
+        ``motion: {…}`` settings must be such a piece."""
+        name = relative(Path(lesson.path), self.root)
+        spec = self.spec_of(lesson.meta["system"])
+        errors = []
+        for ex in lesson.exercises:
+            if ex.motion is False:
+                continue
+            if not motion.offers_motion(ex, spec, lesson.meta.get("params")):
+                if isinstance(ex.motion, dict):
+                    errors.append(
+                        f"{name}:{ex.line}: exercise {ex.id!r}: 'motion' is set, but its "
+                        "answer is not a piece of a model of motion"
+                    )
+                continue
+            for t in ex.tests:
+                if t.outcome != "correct":
+                    continue
+                job = motion.MotionJob.for_exercise(
+                    ex, spec, t.answer, lesson_meta=lesson.meta, duration=0.5
+                )
+                reply = motion.run(job)
+                if not reply["ok"]:
+                    problem = reply["reason"]
+                elif [d["kind"] for d in reply["diagnoses"]] != ["same"]:
+                    problem = reply["diagnoses"][0]["message"]
+                else:
+                    continue
+                errors.append(
+                    f"{name}:{t.line}: exercise {ex.id!r}: test answer {t.answer!r} (declared "
+                    f"correct) does not move as the true model: {problem}"
+                )
+        return errors
 
+    def _check_state(self, lesson: Lesson) -> list[str]:
+        """The initial state and input against the rules of a live session."""
         meta, path = lesson.meta, Path(lesson.path)
         name = relative(path, self.root)
         src = self._sources[path][1]
         raw = src.meta if isinstance(src, _Source) else {}
-        spec = self.spec_of(meta["system"])
-        model = compile_model(self.derive_fn(spec))
-        errors = []
-        qd0 = meta.get("qd0")
-        if qd0 is not None and len(qd0) != model.n:
-            errors.append(
-                f"{name}:{_line(raw, 'qd0')}: 'qd0' has {len(qd0)} entries; {spec.id} has {model.n}"
-            )
-        if meta.get("input"):
-            params = {**spec.defaults(), **(meta.get("params") or {})}
-            try:
-                make_input(model, meta["input"], params)
-            except InputError as exc:
-                errors.append(f"{name}:{_line(raw, 'input')}: input.{exc.field}: {exc}")
-        return errors
+        der = self.derive_fn(self.spec_of(meta["system"]))
+        problems = start_problems(
+            der, qd0=meta.get("qd0"), input=meta.get("input"), params=meta.get("params")
+        )
+        return [f"{name}:{_line(raw, key)}: {message}" for key, message in problems]

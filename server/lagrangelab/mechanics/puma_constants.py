@@ -53,9 +53,10 @@ from typing import Any
 
 import sympy as sp
 
+from ..mathtext import ParseError, Parser
 from . import cache as disk_cache
 from .kinematics import Chain, Link, ModifiedDH, link_frames
-from .lagrange import Derivation
+from .results import Derivation
 
 log = logging.getLogger(__name__)
 
@@ -168,7 +169,7 @@ _FORMULAS = {
     "g4": "-g (m4 + m5 + m6) a5",
     "g5": "-g m6 rz6",
 }
-PRINTED = {
+PRINTED: dict[str, dict[str, Any]] = {
     n: {"value": v, "uncertainty": u, "formula": _FORMULAS.get(n)} for n, (v, u) in _TABLE.items()
 }
 """Table A3 of the lecture (value, ±) and its Part I/II formula where it prints one."""
@@ -791,8 +792,6 @@ def _drivers(expr: sp.Expr, engine: Mapping, akb: Mapping) -> list[tuple[str, fl
 
 def _formula_check(name: str, derived_akb: float, values: Mapping[str, float]):
     """The printed formula with AKB's data, and a one-symbol change that fixes it."""
-    from ..exercises.parser import ParseError, Parser
-
     text = _FORMULAS.get(name)
     if text is None:
         return None, None, None

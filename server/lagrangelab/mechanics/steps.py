@@ -19,14 +19,16 @@ for every system, a lesson's YAML system included; the page picks the layout tha
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TypeVar
 
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
+
+from .results import Step
 
 __all__ = [
     "NARROW",
@@ -436,7 +438,7 @@ def _vec(entries, names, label):
 
 
 def build_steps(der) -> list:
-    """The list of :class:`~.lagrange.Step` for a derivation, each in both layouts.
+    """The list of :class:`~.results.Step` for a derivation, each in both layouts.
 
     ``step.latex`` is printed in :data:`WIDE`, ``step.narrow`` in :data:`NARROW` with the
     step's parts stacked (:func:`stacked`).
@@ -444,10 +446,8 @@ def build_steps(der) -> list:
     return in_both_layouts(lambda: _build_steps(der))
 
 
-def in_both_layouts(build: Callable[[], list]) -> list:
+def in_both_layouts(build: Callable[[], Sequence[Step]]) -> list[Step]:
     """``build()``'s steps with ``narrow`` filled from a second run in :data:`NARROW`."""
-    from dataclasses import replace
-
     wide = in_layout(WIDE, build)
     narrow = in_layout(NARROW, build)
     return [
@@ -462,8 +462,6 @@ def _fitted(tex: str) -> str:
 
 
 def _build_steps(der) -> list:
-    from .lagrange import Step
-
     spec = der.spec
     names = spec.latex_names()
     q, qd, n = spec.q, spec.q_dot, spec.n

@@ -70,7 +70,8 @@ def _vector(cfg: Mapping, key: str, size: int, default: float | None = None) -> 
         return np.full(size, float(default))
     raw = cfg[key]
     try:
-        arr = np.full(size, float(raw)) if np.isscalar(raw) else np.asarray(raw, float)
+        scalar = np.isscalar(raw)  # a number, or text such as "2.5"
+        arr = np.full(size, float(raw)) if scalar else np.asarray(raw, float)
     except OverflowError:  # an integer too large for a float
         raise _out_of_range(key, f"a number or a list of {size} numbers") from None
     except (TypeError, ValueError):
@@ -233,15 +234,8 @@ class _LQR(_Controller):
 
 def linearize(model, q_eq: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
     """A, B of ẋ = A x + B u about (q*, 0) from the symbolic ∂g/∂q (C q̇ is 2nd order)."""
-    der = model.der
-    spec = der.spec
-    key = "_dg_dq"
-    fn = getattr(model, key, None)
-    if fn is None:
-        fn = sp.lambdify((spec.q, spec.params), der.gravity.jacobian(spec.q), "numpy")
-        setattr(model, key, fn)
     p = model.params_array(params)
-    dg = np.asarray(fn(list(q_eq), list(p)), float)
+    dg = model.gravity_jacobian(q_eq, p)
     D = model.mass_matrix(q_eq, p)
     Bq = model.input_matrix(q_eq, p)
     n = model.n
