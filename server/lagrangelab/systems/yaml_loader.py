@@ -147,9 +147,19 @@ def _derive_or_explain(path: Path, data: dict, spec: SystemSpec) -> None:
     try:
         derive(spec)
     except (SpecError, ValueError, TypeError, ArithmeticError, NotImplementedError) as exc:
-        key = next((k for k in ("kinetic", "bodies", "potential") if k in data), None)
-        line = _line(data, key) if key else _line(data)
-        raise ContentError(path, line, f"the engine cannot derive this system: {exc}") from None
+        raise ContentError(
+            path, _line_of_mistake(data, str(exc)), f"the engine cannot derive this system: {exc}"
+        ) from None
+
+
+def _line_of_mistake(data: dict, message: str) -> int | None:
+    """The line of the key a derivation or spec error is about (by what its message
+    names: the dissipation function, the input power …), else of the energies."""
+    for key, words in (("dissipation", "dissipation"), ("power", "input power")):
+        if key in data and words in message:
+            return _line(data, key)
+    key = next((k for k in ("kinetic", "bodies", "potential") if k in data), None)
+    return _line(data, key) if key else _line(data)
 
 
 def _req(path, d: dict, key: str, kind: type | tuple = str):
@@ -271,6 +281,7 @@ KEYS = {
         "kinetic",
         "potential",
         "power",
+        "dissipation",
         "gravity",
         "up",
         "bodies",
@@ -407,6 +418,8 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
     for x in (*params, *inputs):
         names[x.name] = sp.Symbol(x.name)
     parser = Parser(names)
+    # only to recognise a driven system: the engine does not derive explicit time yet
+    with_time = Parser({**names, "t": sp.Symbol("t")}) if "t" not in names else None
 
     def expr(d: dict, key: str):
         raw = d[key]
@@ -415,6 +428,14 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         try:
             value = parser.parse(str(raw))
         except ParseError as exc:
+            if with_time is not None and _parses(with_time, str(raw)):
+                raise ContentError(
+                    path,
+                    _line(d, key),
+                    f"{key}: the time t appears explicitly (a driven support such as "
+                    "A cos(W t)); the engine derives systems without explicit time only, "
+                    "not yet this one",
+                ) from None
             raise ContentError(path, _line(d, key), f"{key}: {exc}") from None
         if not isinstance(value, sp.Expr):
             raise ContentError(path, _line(d, key), f"'{key}' must be a scalar expression")
@@ -427,6 +448,8 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         kw["potential"] = expr(data, "potential")
     if "power" in data:
         kw["power"] = expr(data, "power")
+    if "dissipation" in data:
+        kw["dissipation"] = expr(data, "dissipation")
     if "gravity" in data:
         kw["gravity"] = expr(data, "gravity")
     if "up" in data:
@@ -482,7 +505,19 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
             **kw,
         )
     except SpecError as exc:
-        raise ContentError(path, _line(data), str(exc)) from None
+        message = str(exc)
+        named = any(w in message for w in ("dissipation", "input power"))
+        raise ContentError(
+            path, _line_of_mistake(data, message) if named else _line(data), message
+        ) from None
+
+
+def _parses(parser: Parser, text: str) -> bool:
+    try:
+        parser.parse(text)
+    except ParseError:
+        return False
+    return True
 
 
 # --- finding the systems of a folder ------------------------------------------------------
