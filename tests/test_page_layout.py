@@ -27,8 +27,8 @@ import httpx
 import pytest
 
 from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
+from course import COURSE
 from lagrangelab.app import DEFAULT_NODE_MODULES
-from lagrangelab.content.lessons import Course
 from lagrangelab.systems import SYSTEM_IDS
 
 pytestmark = [needs_npm, needs_browser]
@@ -37,7 +37,7 @@ AXE = DEFAULT_NODE_MODULES / "axe-core" / "axe.min.js"
 # a cold cache derives the PUMA 560 on first visit (minutes on a busy machine)
 READY_MS = 300_000
 DESKTOP = {"width": 1440, "height": 900}
-LESSONS = [s for s in Course().summaries() if s["broken"] is None]
+LESSONS = [s for s in COURSE.summaries() if s["broken"] is None]
 PHONE = {"width": 390, "height": 844}
 
 # Every display of math that is wider than its box, and whether it shows that it scrolls:
