@@ -61,7 +61,7 @@ from sympy.polys.rings import ring
 from .regressor import regressor
 from .results import BaseParameters, Check, FreeBodyDerivation, RegressorResult, Step
 from .spec import SpecError, SystemSpec
-from .steps import latex_of
+from .steps import in_both_layouts, latex_of
 
 __all__ = [
     "BODY_VELOCITY_NAMES",
@@ -460,7 +460,8 @@ def derive_free_body(spec: SystemSpec) -> FreeBodyDerivation:
         steps=(),
         body_form=body_form,
     )
-    der = replace(der, steps=_steps(der))  # the steps quote the results
+    # the steps quote the results, in both layouts (steps.in_both_layouts)
+    der = replace(der, steps=tuple(in_both_layouts(lambda: _steps(der))))
     return der
 
 
