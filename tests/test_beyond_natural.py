@@ -427,7 +427,6 @@ def test_explicit_time_is_reported_as_not_yet_derivable(tmp_path):
 
 
 @pytest.mark.browser
-@pytest.mark.xdist_group("browser")
 def test_the_bead_on_a_hoop_page_shows_its_steps_and_runs(base_url, browser):
     """The system page of a system beyond the natural form: its own steps render, the
     simulation runs, and the page raises no error."""

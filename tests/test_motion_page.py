@@ -12,7 +12,7 @@ import pytest
 
 from browsing import NO_WEBGL
 
-pytestmark = [pytest.mark.browser, pytest.mark.xdist_group("browser")]
+pytestmark = pytest.mark.browser
 
 SHOTS = Path(__file__).resolve().parents[1] / "docs" / "screenshots"
 FLIPPED = "m l^2 theta_ddot + m g l sin(theta) = -f l cos(theta)"
