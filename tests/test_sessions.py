@@ -27,11 +27,13 @@ def client():
     app = create_app(
         Settings(warm=False, session_expiry=EXPIRY, session_limit=1000, sessions_per_client=1000)
     )
+    # (another app of this process, the browser tests' server, may have a ticker of its own)
+    before = set(threading.enumerate())
     with TestClient(app) as c:
         yield c
     # the lifespan stopped the ticker and the viewer: no thread of ours is left
-    names = {t.name for t in threading.enumerate()}
-    assert "lagrangelab-sessions" not in names
+    ours = {t.name for t in threading.enumerate() if t not in before}
+    assert "lagrangelab-sessions" not in ours
 
 
 def _create(client, **body):
