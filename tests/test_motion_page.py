@@ -2,19 +2,17 @@
 on the inverted pendulum lesson, a sign-flipped equation of motion — after its check —
 opens by keyboard to q(t) and energy of both models overlaid and the "falls up" diagnosis,
 on a desktop and on a phone-sized screen; two more lessons' overlays (a D that is not
-positive definite, a T missing its ½). Screenshots: ``docs/screenshots/``."""
+positive definite, a T missing its ½). Screenshots go to ``$LAGRANGELAB_ARTIFACTS``
+(``browsing.artifact``); the ones in ``docs/screenshots/`` were copied from there by hand."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
-from browsing import NO_WEBGL
+from browsing import NO_WEBGL, artifact
 
 pytestmark = pytest.mark.browser
 
-SHOTS = Path(__file__).resolve().parents[1] / "docs" / "screenshots"
 FLIPPED = "m l^2 theta_ddot + m g l sin(theta) = -f l cos(theta)"
 
 
@@ -71,8 +69,7 @@ def _overlay(
         for chart in box.locator(".ex-motion-panel .uplot").all():
             assert chart.bounding_box()["width"] <= panel["width"] + 1
         box.locator(".ex-motion").scroll_into_view_if_needed()
-        SHOTS.mkdir(parents=True, exist_ok=True)
-        box.screenshot(path=str(SHOTS / shot))
+        box.screenshot(path=str(artifact(shot)))
         assert not errors, errors
     finally:
         page.close()
