@@ -32,6 +32,7 @@ READY_MS = 150_000  # a spatial arm derived and compiled on a cold cache, on a b
 # A full-page screenshot costs 2–4 s with the software-WebGL viewer on the page; these
 # two cover a small system and the large one (grouped sliders, long matrices).
 SCREENSHOTS = {"planar_elbow"}
+SHOT_MS = 150_000  # a full-page capture with the 3D view drawing, on a busy machine
 
 
 # --- routes, no browser -------------------------------------------------------------------
@@ -146,7 +147,9 @@ def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
         if system_id in SCREENSHOTS:
             page.wait_for_timeout(300)  # a few plotted frames
             shot = artifact(f"system-{system_id}.png")
-            page.screenshot(path=str(shot), full_page=True)
+            # a guard against a hang, not a speed limit: the software renderer draws the 3D
+            # view on every frame, and beside another worker's browser a capture can wait
+            page.screenshot(path=str(shot), full_page=True, timeout=SHOT_MS)
             assert shot.stat().st_size > 20_000
         assert p.errors == [], p.errors
     finally:
@@ -199,7 +202,9 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
         values = [float(v) for v in theta.evaluate_all("cs => cs.map(c => c.dataset.value)")]
         assert m2 in values  # θ₃ = l₁² m₂ with l₁ = 1
         assert page.locator("#theta-base-table .theta-value").count() >= 4
-        page.screenshot(path=str(artifact("system-planar_elbow-m2.png")), full_page=True)
+        page.screenshot(
+            path=str(artifact("system-planar_elbow-m2.png")), full_page=True, timeout=SHOT_MS
+        )
 
         link = page.locator("#share-link").get_attribute("href")
         assert link and "m2=" in link and "q0=0.6%2C0.4" in link, link
