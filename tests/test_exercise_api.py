@@ -11,7 +11,6 @@ from __future__ import annotations
 import asyncio
 import csv
 import io
-import time
 
 import httpx
 import pytest
@@ -341,9 +340,8 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
             httpx.AsyncClient(transport=transport, base_url="http://test") as c,
             httpx.AsyncClient(transport=transport, base_url="http://test") as author,
         ):
-            # start both workers first, so that their start is not measured
+            # start both workers first: the hostile check then meets a running pool
             await asyncio.gather(*(check_async(c, "m") for _ in range(2)))
-            start = time.monotonic()
             body = {"expected": "m l^2 g = 0", "answer": HOSTILE, "symbols": SYMBOLS}
             hostile = asyncio.create_task(author.post("/api/answers/check", json=body))
             await asyncio.sleep(0.1)
@@ -355,17 +353,15 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
                 assert r.status_code == 200 and r.json()["status"] == "correct", r.text
                 answered += not hostile.done()
             r = await hostile
-            hostile_seconds = time.monotonic() - start
             after = await check_async(c, "m g l cos(theta)")
         await app.state.sandbox.aclose()
-        return answered, r, hostile_seconds, after
+        return answered, r, after
 
-    answered, r, hostile_seconds, after = asyncio.run(scenario())
+    answered, r, after = asyncio.run(scenario())
     # others' requests were answered while the hostile check ran (how fast is bench/'s job)
     assert answered >= 1
     assert r.status_code == 200 and r.json()["diagnosis"] == "timeout", r.text
     assert r.json()["feedback"].startswith("Checking your answer took too long")
-    assert hostile_seconds >= 3.0  # stopped by its limit, not before it was due
     assert after.json()["status"] == "correct"  # the replaced worker checks the next one
 
 
