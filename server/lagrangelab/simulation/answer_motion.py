@@ -1149,6 +1149,17 @@ def _run(job: MotionJob) -> dict[str, Any]:
         mine = _simulate(answer.accel, system, q0, v0, u, p, job.duration, steps, every)
         return true, mine
 
+    def held_input(why: str):
+        """Both models pushed by a held input (for a difference no free motion shows);
+        the note says ``why``, then the input held."""
+        held_u = np.full(system.m, PROBE_INPUT)
+        held = ", ".join(
+            f"{_tex(s.name, job.latex_names)} = {_fmt(x)}"
+            for s, x in zip(system.u, held_u, strict=True)
+        )
+        notes.append({"kind": "input", "message": f"{why} {held} held."})
+        return (held_u, *both(held_u, v0))
+
     same = _same_model(system, answer, u, p, q0)
     told_by = [] if not same else _parameters_that_tell(system, answer, surgery, u, p, q0)
     notes: list[dict[str, str]] = []
@@ -1156,18 +1167,9 @@ def _run(job: MotionJob) -> dict[str, Any]:
     if not same and _coincide(system, true, mine):
         if system.m and _same_model(system, answer, u, p, q0, free=True):
             # only the input terms differ: no free motion shows it, so hold an input
-            u = np.full(system.m, PROBE_INPUT)
-            true, mine = both(u, v0)
-            held = ", ".join(
-                f"{_tex(s.name, job.latex_names)} = {_fmt(x)}"
-                for s, x in zip(system.u, u, strict=True)
-            )
-            notes.append(
-                {
-                    "kind": "input",
-                    "message": "Your answer differs from the true one in how the input "
-                    f"acts, which no free motion shows: both move with {held} held.",
-                }
+            u, true, mine = held_input(
+                "Your answer differs from the true one in how the input acts, which no "
+                "free motion shows: both move with"
             )
         else:
             # the terms changed act on velocities this start does not have yet (a
@@ -1190,19 +1192,9 @@ def _run(job: MotionJob) -> dict[str, Any]:
                 )
             elif system.m:
                 # still alike (an inertia no force accelerates): push with a held input
-                u = np.full(system.m, PROBE_INPUT)
-                true, mine = both(u, v0)
-                held = ", ".join(
-                    f"{_tex(s.name, job.latex_names)} = {_fmt(x)}"
-                    for s, x in zip(system.u, u, strict=True)
-                )
-                notes.append(
-                    {
-                        "kind": "input",
-                        "message": "Left alone your model moves as the true one: the terms you "
-                        f"changed act only when something accelerates it, so both move with "
-                        f"{held} held.",
-                    }
+                u, true, mine = held_input(
+                    "Left alone your model moves as the true one: the terms you changed act "
+                    "only when something accelerates it, so both move with"
                 )
     diagnoses, diverges_at = _diagnose(job, system, answer, surgery, true, mine, u, p, same)
     if same and told_by:
