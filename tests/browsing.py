@@ -28,6 +28,13 @@ needs_browser = pytest.mark.skipif(
 )
 
 
+# How long any one wait of a browser test (a selector, a response, a function, a click)
+# may take before it fails: a hang guard, not a speed limit. The pages' software WebGL and
+# typesetting beside another worker's browser have taken 10-100x their quiet time in CI,
+# so a test never bounds a wait by how fast it ought to be; it waits for the condition.
+HANG_MS = 180_000
+
+
 def browser_missing() -> str | None:
     """Why the browser tests cannot run here, or None when they can."""
     if not CHROMIUM.exists():

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 import lagrangelab as ll
-from browsing import CHROMIUM, browser_missing
+from browsing import CHROMIUM, HANG_MS, browser_missing
 from limits import NO_CLIENT_LIMITS
 
 # One cache folder for every derivation and compiled kernel of the run, never the user's
@@ -109,8 +109,31 @@ def browser():
 
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield b
+        yield _Guarded(b)
         b.close()
+
+
+class _Guarded:
+    """The browser, whose every new context and page waits up to ``HANG_MS`` by default
+    (Playwright's own default is 30 s): a wait fails only when the page hangs, never
+    because this machine is slower than another."""
+
+    def __init__(self, browser) -> None:
+        self._browser = browser
+
+    def __getattr__(self, name: str):
+        return getattr(self._browser, name)
+
+    def new_context(self, **options):
+        context = self._browser.new_context(**options)
+        context.set_default_timeout(HANG_MS)
+        return context
+
+    def new_page(self, **options):
+        page = self._browser.new_page(**options)
+        page.context.set_default_timeout(HANG_MS)
+        page.set_default_timeout(HANG_MS)
+        return page
 
 
 # --- the browser tests: marked, and skipped loudly when the browser cannot run ------------

@@ -198,7 +198,7 @@ def test_action_widget_in_the_lesson_page(base_url, browser):
         page.goto(f"{base_url}/lessons/stationary-action", wait_until="domcontentloaded")
         widget = page.locator(".widget[data-widget=action]")
         verdict = widget.locator(".widget-verdict")
-        verdict.wait_for(timeout=30_000)
+        verdict.wait_for()
         assert "minimum" in verdict.inner_text()
         assert widget.locator(".katex").count() >= 4  # formulas rendered with KaTeX
         assert widget.locator("canvas").count() >= 2  # the two uPlot charts
@@ -212,7 +212,6 @@ def test_action_widget_in_the_lesson_page(base_url, browser):
             "() => "
             "document.querySelector('.widget[data-widget=action] .widget-verdict')"
             ".textContent.includes('saddle')",
-            timeout=20_000,
         )
         assert widget.locator(".widget-table tbody tr").count() == 2  # midpoint and rk4
         assert errors == [], errors

@@ -166,15 +166,15 @@ def test_an_open_lesson_reloads_when_saved_and_keeps_its_scroll(course_dir, brow
     page = context.new_page()
     try:
         page.goto(f"{base}/lessons/slider")
-        page.get_by_text("First version.").wait_for(timeout=30_000)
-        page.wait_for_function("() => window.__devreloadWatching === true", timeout=30_000)
+        page.get_by_text("First version.").wait_for()
+        page.wait_for_function("() => window.__devreloadWatching === true")
         page.evaluate("window.scrollTo(0, 1500)")
         y = page.evaluate("window.scrollY")
         assert y > 1000
-        with page.expect_event("load", timeout=30_000):
+        with page.expect_event("load"):
             _bump(course_dir / "01-slider.md", LESSON.format(text="Edited version.", filler=FILLER))
-        page.get_by_text("Edited version.").wait_for(timeout=30_000)
-        page.wait_for_function(f"() => Math.abs(window.scrollY - {y}) < 5", timeout=10_000)
+        page.get_by_text("Edited version.").wait_for()
+        page.wait_for_function(f"() => Math.abs(window.scrollY - {y}) < 5")
     finally:
         context.close()
         stop()

@@ -437,8 +437,8 @@ def test_the_bead_on_a_hoop_page_shows_its_steps_and_runs(base_url, browser):
     errors: list[str] = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(f"{base_url}/systems/bead_on_hoop")
-    page.wait_for_selector("body[data-ready='true']", timeout=30_000)
-    page.wait_for_selector("#derivation .katex", timeout=30_000)
+    page.wait_for_selector("body[data-ready='true']")
+    page.wait_for_selector("#derivation .katex")
     text = page.inner_text("#derivation")
     assert "Kinetic energy by degree in the velocities" in text
     assert "Jacobi integral" in text

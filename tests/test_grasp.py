@@ -190,21 +190,18 @@ def test_grasp_widget_in_the_lesson_page(base_url, browser):
     try:
         page.goto(f"{base_url}/lessons/grasp")
         verdict = page.locator('.widget[data-widget="grasp"] .gr-verdict')
-        verdict.wait_for(timeout=30_000)
+        verdict.wait_for()
         page.wait_for_function(
             "() => document.querySelector('.gr-verdict')?.textContent.startsWith('held')",
-            timeout=30_000,
         )
         assert page.locator(".gr-picture line").count() >= 4  # links and arrows
         page.get_by_role("button", name="All torques 0").click()
         page.wait_for_function(
             "() => document.querySelector('.gr-verdict').textContent.startsWith('slips')",
-            timeout=10_000,
         )
         page.get_by_role("button", name="Hold it: set the balancing torques").click()
         page.wait_for_function(
             "() => document.querySelector('.gr-verdict').textContent.startsWith('held')",
-            timeout=10_000,
         )
         assert page.locator(".gr-formulas .katex").count() >= 6
         assert not errors, errors

@@ -183,7 +183,7 @@ def test_identify_widget_in_the_lesson_page(base_url, browser):
         page.goto(f"{base_url}/lessons/regressor", wait_until="domcontentloaded")
         widget = page.locator(".widget[data-widget=identify]")
         rows = widget.locator(".widget-table tbody tr")
-        rows.first.wait_for(timeout=30_000)
+        rows.first.wait_for()
         assert rows.count() == 5 and widget.locator("tr.not-identifiable").count() == 0
         assert widget.locator("canvas").count() >= 2
         # choose the lecture's nine parameters with the keyboard-reachable radio
@@ -192,7 +192,6 @@ def test_identify_widget_in_the_lesson_page(base_url, browser):
             "() => "
             "document.querySelectorAll('.widget[data-widget=identify] .widget-table tbody tr')"
             ".length === 9",
-            timeout=20_000,
         )
         assert widget.locator("tr.not-identifiable").count() == 7
         assert "rank 5 of 9" in widget.locator(".widget-readout").inner_text()

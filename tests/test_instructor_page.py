@@ -43,7 +43,7 @@ def test_common_feedback_renders_its_math(base_url: str, browser) -> None:
         page.fill("#token", "secret")
         page.click("#token-form button[type=submit]")
         item = page.locator("#rows li").first
-        item.wait_for(timeout=30_000)
+        item.wait_for()
         assert item.locator(".katex").count() == 2  # both names typeset
         text = item.inner_text()
         assert "$" not in text and "q_{1}" not in text, text

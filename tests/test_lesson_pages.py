@@ -126,12 +126,12 @@ class _Lesson:
 
     def open(self, url: str) -> None:
         self.page.goto(url, wait_until="domcontentloaded")
-        self.page.wait_for_selector("body[data-equations][data-exercises]", timeout=30_000)
+        self.page.wait_for_selector("body[data-equations][data-exercises]")
 
     def wait_live(self) -> None:
         # a session compiles its system's model first: seconds for a spatial arm on a
         # cold cache and a busy machine
-        self.page.wait_for_selector("body[data-ready]", timeout=90_000)
+        self.page.wait_for_selector("body[data-ready]")
 
     def exercise(self, exercise_id: str):
         return self.page.locator(f".exercise[data-exercise='{exercise_id}']")
@@ -156,7 +156,7 @@ def test_index_lists_every_lesson_by_chapter(base_url: str, browser) -> None:
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     try:
         page.goto(base_url, wait_until="domcontentloaded")
-        page.wait_for_selector("body[data-ready]", timeout=30_000)
+        page.wait_for_selector("body[data-ready]")
         chapters = sorted({les["chapter"] for les in lessons})
         shown = page.locator("section.chapter")
         assert [int(c) for c in shown.evaluate_all("ss => ss.map(s => s.dataset.chapter)")] == (
@@ -210,7 +210,7 @@ def test_index_shows_a_broken_lesson_greyed_with_its_error(base_url: str, browse
     )
     try:
         page.goto(base_url, wait_until="domcontentloaded")
-        page.wait_for_selector("body[data-ready]", timeout=30_000)
+        page.wait_for_selector("body[data-ready]")
         item = page.locator(".lesson-item[data-slug='broken-one']")
         assert "broken" in (item.get_attribute("class") or "")
         assert item.locator("a").count() == 0  # nothing to open
@@ -241,7 +241,7 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
     try:
         page = p.page
         p.wait_live()
-        page.wait_for_selector("body[data-derivation]", timeout=60_000)
+        page.wait_for_selector("body[data-derivation]")
         assert page.locator("#lesson-title").inner_text() == data["title"]
         # every math node of the body, objectives and prompts rendered, none failed
         n_math = page.locator(".math.inline, .math.block").count()
@@ -280,9 +280,7 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
             )
         # the stream reaches the page (a cold PUMA page is still busy typesetting its 6×6
         # matrices on a loaded 2-core machine: give it time)
-        page.wait_for_function(
-            "() => Number(document.getElementById('live').dataset.t) > 0", timeout=120_000
-        )
+        page.wait_for_function("() => Number(document.getElementById('live').dataset.t) > 0")
         page.screenshot(path=str(artifact(f"lesson-{slug}.png")))
         page.screenshot(path=str(artifact(f"lesson-{slug}-full.png")), full_page=True)
         assert p.errors == [], p.errors
@@ -309,9 +307,7 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
         # a wrong answer: read back, then the server's specific feedback
         answer.fill(wrong)
         preview = box.locator(".ex-preview")
-        page.wait_for_function(
-            "el => el.dataset.state === 'ok'", arg=preview.element_handle(), timeout=10_000
-        )
+        page.wait_for_function("el => el.dataset.state === 'ok'", arg=preview.element_handle())
         assert "We read your answer as" in preview.inner_text()
         assert preview.locator(".katex").count() == 1
         answer.press("Enter")
@@ -319,7 +315,6 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
         page.wait_for_function(
             "el => el.dataset.status === 'incorrect'",
             arg=feedback.element_handle(),
-            timeout=20_000,
         )
         # the sentence as the page shows it: its $…$ math rendered by KaTeX, Markdown as HTML
         words = max(re.split(r"\$[^$]+\$", expected_feedback), key=len).replace("*", "")
@@ -331,9 +326,7 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
 
         # a malformed answer: the parse error, at the place in what was typed
         answer.fill(right + " +")
-        page.wait_for_function(
-            "el => el.dataset.state === 'error'", arg=preview.element_handle(), timeout=10_000
-        )
+        page.wait_for_function("el => el.dataset.state === 'error'", arg=preview.element_handle())
         assert "column" not in preview.inner_text()
         assert "at the end, after ‘" in preview.inner_text()
 
@@ -357,7 +350,6 @@ def test_exercise_in_plain_text_feedback_hints_solution_and_progress(
         page.wait_for_function(
             "el => el.dataset.status === 'correct'",
             arg=feedback.element_handle(),
-            timeout=20_000,
         )
         assert "Correct" in feedback.inner_text()
         assert box.locator(".ex-status").inner_text() == "Solved"
@@ -442,7 +434,7 @@ def test_math_field_loads_on_focus_from_this_server_and_checks_latex(
         assert not [u for u in p.requests if "/vendor/mathlive/" in u]
         box.locator(".ex-math-toggle").check()  # the student opts in to the math editor
         field = box.locator("math-field")
-        field.wait_for(timeout=15_000)
+        field.wait_for()
         # the focus moves on into the math field: the student just goes on typing
         page.wait_for_function("() => document.activeElement.tagName === 'MATH-FIELD'")
         assert [u for u in p.requests if u.endswith("/vendor/mathlive/mathlive.min.mjs")]
@@ -458,24 +450,19 @@ def test_math_field_loads_on_focus_from_this_server_and_checks_latex(
         ).json()["latex"]
         field.evaluate("(mf, latex) => mf.executeCommand(['insert', latex])", latex)
         preview = box.locator(".ex-preview")
-        page.wait_for_function(
-            "el => el.dataset.state === 'ok'", arg=preview.element_handle(), timeout=10_000
-        )
+        page.wait_for_function("el => el.dataset.state === 'ok'", arg=preview.element_handle())
         field.press("Enter")
         feedback = box.locator(".ex-feedback")
         page.wait_for_function(
             "el => el.dataset.status === 'correct'",
             arg=feedback.element_handle(),
-            timeout=20_000,
         )
         box.screenshot(path=str(artifact("exercise-math-field.png")))
         # switching to plain text keeps the answer, as text the parser reads
         box.locator(".ex-math-toggle").uncheck()
         text = box.locator("input.ex-text").input_value()
         assert text
-        page.wait_for_function(
-            "el => el.dataset.state === 'ok'", arg=preview.element_handle(), timeout=10_000
-        )
+        page.wait_for_function("el => el.dataset.state === 'ok'", arg=preview.element_handle())
         assert p.errors == [], p.errors
     finally:
         p.close()
@@ -496,7 +483,7 @@ def test_a_failed_math_field_leaves_plain_text(base_url: str, browser) -> None:
         # a click, not check(): the page unticks the box again when the editor cannot load
         box.locator(".ex-math-toggle").click()
         note = box.locator(".ex-mode-note")
-        note.wait_for(timeout=10_000)
+        note.wait_for()
         assert "could not load" in note.inner_text()
         assert not box.locator(".ex-math-toggle").is_checked()
         assert box.locator("math-field").count() == 0
@@ -541,7 +528,7 @@ def test_broken_lesson_and_rate_limit_are_said_in_the_page(base_url: str, browse
         box.locator("input.ex-text").fill(right)
         box.locator(".ex-check").click()
         feedback = box.locator(".ex-feedback[data-status=error]")
-        feedback.wait_for(timeout=10_000)
+        feedback.wait_for()
         assert "Too many checks" in feedback.inner_text()
         assert "at most 10 checks a minute" in feedback.inner_text()
     finally:
@@ -646,7 +633,7 @@ def test_lesson_page_weight_and_first_render(base_url: str, browser) -> None:
     try:
         for visit in ("first", "warm"):
             page.goto(f"{base_url}/lessons/{slug}", wait_until="domcontentloaded")
-            page.wait_for_selector("body[data-equations][data-ready]", timeout=90_000)
+            page.wait_for_selector("body[data-equations][data-ready]")
             stats[visit] = page.evaluate(
                 """() => {
                   const nav = performance.getEntriesByType('navigation')[0];

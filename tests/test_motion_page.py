@@ -35,7 +35,7 @@ def _overlay(
     page.add_init_script(NO_WEBGL)
     try:
         page.goto(f"{base_url}/lessons/{slug}", wait_until="domcontentloaded")
-        page.wait_for_selector("body[data-equations][data-exercises]", timeout=30_000)
+        page.wait_for_selector("body[data-equations][data-exercises]")
         box = page.locator(f".exercise[data-exercise='{exercise_id}']")
         motion = box.locator(".ex-motion")
         assert motion.is_hidden()  # offered only after a check
@@ -44,7 +44,6 @@ def _overlay(
         page.wait_for_function(
             "el => el.dataset.status === 'incorrect'",
             arg=box.locator(".ex-feedback").element_handle(),
-            timeout=30_000,
         )
         button = box.locator(".ex-motion-show")
         assert button.is_visible() and button.get_attribute("aria-expanded") == "false"
@@ -53,7 +52,6 @@ def _overlay(
         page.wait_for_function(
             "el => el.dataset.state === 'shown' || el.dataset.state === 'error'",
             arg=motion.element_handle(),
-            timeout=60_000,
         )
         assert motion.get_attribute("data-state") == "shown", motion.inner_text()
         assert button.get_attribute("aria-expanded") == "true"
@@ -117,16 +115,14 @@ def test_an_answer_that_makes_no_model_says_why_in_the_page(base_url: str, brows
     page.add_init_script(NO_WEBGL)
     try:
         page.goto(f"{base_url}/lessons/inverted-pendulum", wait_until="domcontentloaded")
-        page.wait_for_selector("body[data-equations][data-exercises]", timeout=30_000)
+        page.wait_for_selector("body[data-equations][data-exercises]")
         box = page.locator(".exercise[data-exercise='pendulum-eom']")
         box.locator("input.ex-text").fill("m g l sin(theta) = -f l cos(theta)")
         box.locator(".ex-check").click()
         motion = box.locator(".ex-motion")
-        motion.wait_for(state="visible", timeout=30_000)
+        motion.wait_for(state="visible")
         box.locator(".ex-motion-show").click()
-        page.wait_for_function(
-            "el => el.dataset.state === 'error'", arg=motion.element_handle(), timeout=60_000
-        )
+        page.wait_for_function("el => el.dataset.state === 'error'", arg=motion.element_handle())
         status = box.locator(".ex-motion-status").inner_text()
         assert status.startswith("No motion to show: your equation has no acceleration"), status
         assert box.locator(".ex-motion-panel .uplot").count() == 0

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import httpx
 
-from browsing import needs_browser, needs_npm, watch
+from browsing import HANG_MS, needs_browser, needs_npm, watch
 
-READY_MS = 120_000
+READY_MS = HANG_MS
 
 # every step of the lesson that opens at once has its math typeset
 TYPESET = """() => {

@@ -21,18 +21,18 @@ import httpx
 import pytest
 from fastapi.testclient import TestClient
 
-from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
+from browsing import HANG_MS, NO_WEBGL, artifact, needs_browser, needs_npm
 from lagrangelab.app import Settings, create_app
 from lagrangelab.systems import SYSTEM_IDS, load_system
 
 # First visit of a system on a fresh cache derives it (the free body's export alone takes
 # seconds, ~6 s when two cores are busy): a generous wait for the page to say it is ready.
-READY_MS = 150_000  # a spatial arm derived and compiled on a cold cache, on a busy machine
+READY_MS = HANG_MS  # a spatial arm derived and compiled on a cold cache, on a busy machine
 
 # A full-page screenshot costs 2–4 s with the software-WebGL viewer on the page; these
 # two cover a small system and the large one (grouped sliders, long matrices).
 SCREENSHOTS = {"planar_elbow"}
-SHOT_MS = 150_000  # a full-page capture with the 3D view drawing, on a busy machine
+SHOT_MS = HANG_MS  # a full-page capture with the 3D view drawing, on a busy machine
 
 
 # --- routes, no browser -------------------------------------------------------------------
@@ -181,21 +181,19 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
         assert m2 > 0.8
         page.wait_for_function(
             f"() => Number(document.getElementById('numbers').dataset.d00) > {d00} + 1e-6",
-            timeout=10_000,
         )
         # T and V both depend on m2 (V's sign of change depends on the pose): T + V moves
         page.wait_for_function(
             "() => "
             "Math.abs(Number(document.getElementById('energy-total').textContent) - "
             f"{energy}) > 1e-3",
-            timeout=10_000,
         )
         # D₁₁ = m1 lc1² + m2 (l1² + lc2² + 2 l1 lc2 cos q2) + I1 + I2 grows with m2 (Spong 6.4.2)
         assert float(numbers.get_attribute("data-d00")) > d00
         # the equations with the numbers in follow the slider: d₁₁ = 1.304 + 0.64 cos q₂ at
         # m2 = 0.8, and θ's entries l₁² m₂, lc₂² m₂, … (regressor and base set) move with it
         params_now = "JSON.parse(document.getElementById('substituted').dataset.params || '{}')"
-        page.wait_for_function(f"() => {params_now}.m2 === {m2}", timeout=10_000)
+        page.wait_for_function(f"() => {params_now}.m2 === {m2}")
         d_latex = page.locator("#sub-D").inner_text()
         assert f"{2 * m2 * 0.4:.4g}" in d_latex, d_latex  # 2 m₂ l₁ lc₂ cos q₂
         theta = page.locator("#theta-table .theta-value")
@@ -311,7 +309,6 @@ def test_input_slider_range_power_work_and_share_link_round_trip(base_url: str, 
         # the session gets the force: work grows, and the balance holds to the integrator
         page.wait_for_function(
             "() => Number(document.getElementById('work-total').dataset.value) > 0.05",
-            timeout=10_000,
         )
         balance = float(page.locator("#energy-balance").get_attribute("data-value"))
         work = float(page.locator("#work-total").get_attribute("data-value"))
@@ -376,7 +373,6 @@ def test_without_a_session_the_page_plots_a_computed_trajectory(base_url: str, b
             page.keyboard.press("ArrowRight")
         page.wait_for_function(
             f"() => document.getElementById('computed-energy-total').textContent !== '{first}'",
-            timeout=10_000,
         )
         page.screenshot(path=str(artifact("system-inverted_pendulum-no-session.png")))
         assert errors == [], errors

@@ -154,11 +154,10 @@ JS_LINK_POSITION = """() => {
 def test_the_page_restarts_its_session_after_the_server_restarts(app_server, browser) -> None:
     base = app_server.base
     page = browser.new_page(viewport={"width": 1200, "height": 900})
-    page.set_default_timeout(90_000)  # a loaded machine: software WebGL shares two cores
     errors = watch(page)
     try:
         page.goto(f"{base}/systems/inverted_pendulum?q0=0.8")
-        page.wait_for_selector("#live[data-ready='true']", timeout=150_000)
+        page.wait_for_selector("#live[data-ready='true']")
         page.wait_for_function("() => Number(document.getElementById('live').dataset.t) > 0.3")
         live = page.locator("#live")
         old = live.get_attribute("data-session")
@@ -182,7 +181,6 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
         page.wait_for_function(
             f"() => Math.abs(Number(document.getElementById('live').dataset.t) - {before['t']})"
             " < 1e-9",
-            timeout=60_000,
         )
         assert before["running"] is False and before["t"] > 0.3
 
@@ -190,13 +188,12 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
         # the page notices (its stream and the viewer's socket close) and keeps trying
         page.wait_for_function(
             "() => /reconnecting/.test(document.getElementById('live-status')?.textContent)",
-            timeout=30_000,
         )
         time.sleep(2)  # a few failed attempts while the server is away
         app_server.start()
         status = "() => document.getElementById('live-status')?.textContent"
         try:
-            page.wait_for_function(f"() => ({status})() === {RESTARTED!r}", timeout=150_000)
+            page.wait_for_function(f"() => ({status})() === {RESTARTED!r}")
         except Exception as exc:  # say where the page stood
             raise AssertionError(f"no restart line: {page.evaluate(status)!r}") from exc
         new = live.get_attribute("data-session")
@@ -212,12 +209,11 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
         assert page.locator("#play").inner_text() == "Play"
 
         # the new session's view and plots move again
-        page.wait_for_function(f"() => ({JS_LINK_POSITION})() !== null", timeout=60_000)
+        page.wait_for_function(f"() => ({JS_LINK_POSITION})() !== null")
         page.evaluate("() => document.getElementById('play').click()")
         t0 = float(live.get_attribute("data-t") or "0")
         page.wait_for_function(
             f"() => Number(document.getElementById('live').dataset.t) > {t0} + 0.5",
-            timeout=30_000,
         )
         p1 = page.evaluate(JS_LINK_POSITION)
         page.wait_for_timeout(600)
@@ -226,7 +222,6 @@ def test_the_page_restarts_its_session_after_the_server_restarts(app_server, bro
         assert _session(base, new).json()["viewers"] >= 1
         page.wait_for_function(  # the plots draw the new session's samples
             f"() => Number(document.getElementById('plots').dataset.drawnT) > {t0} + 0.5",
-            timeout=30_000,
         )
         assert page.locator("#connection").get_attribute("data-state") == "connected"
         # while the server was away the browser logged its failed connections; nothing else

@@ -166,8 +166,8 @@ def test_a_yaml_system_has_its_page_with_a_live_view(base_url, browser):
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(f"{base_url}/systems/spring_pendulum")
-    page.wait_for_selector("body[data-ready='true']", timeout=30_000)
-    page.wait_for_selector("#derivation .katex", timeout=30_000)
+    page.wait_for_selector("body[data-ready='true']")
+    page.wait_for_selector("#derivation .katex")
     session = page.evaluate("document.body.dataset.session")
 
     def state():

@@ -72,7 +72,7 @@ def _open(browser, url: str, *, viewport=None):
     )
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(url, wait_until="domcontentloaded")
-    page.wait_for_selector("body[data-equations][data-exercises]", timeout=60_000)
+    page.wait_for_selector("body[data-equations][data-exercises]")
     return context, page, errors
 
 
@@ -110,14 +110,13 @@ def _page_check(page, box, answer: str) -> tuple[dict, dict, tuple[str, float | 
     request, and the verdict the page rendered from it."""
     for _ in range(30):
         _type_into_default(page, box, answer)
-        with page.expect_response("**/api/exercises/*/check", timeout=60_000) as answered:
+        with page.expect_response("**/api/exercises/*/check") as answered:
             page.keyboard.press("Enter")
         response = answered.value
         body = json.loads(response.request.post_data or "{}")
         page.wait_for_function(
             "el => !['checking', undefined, ''].includes(el.dataset.status)",
             arg=box.locator(".ex-feedback").element_handle(),
-            timeout=60_000,
         )
         verdict = _rendered_verdict(box)
         if response.status != 429:
@@ -198,7 +197,6 @@ def test_a_typed_answer_is_previewed_as_typed_and_checked(
         page.wait_for_function(
             "el => ['ok', 'error'].includes(el.dataset.state)",
             arg=preview.element_handle(),
-            timeout=20_000,
         )
         box.screenshot(path=str(artifact(f"exercise-typed-preview-{name}.png")))
         # read back as typed: rendered by KaTeX from the server's parse, dots as accents
@@ -208,7 +206,7 @@ def test_a_typed_answer_is_previewed_as_typed_and_checked(
         page.keyboard.press("Enter")
         feedback = box.locator(".ex-feedback")
         page.wait_for_function(
-            "el => el.dataset.status === 'correct'", arg=feedback.element_handle(), timeout=30_000
+            "el => el.dataset.status === 'correct'", arg=feedback.element_handle()
         )
         box.screenshot(path=str(artifact(f"exercise-typed-answer-{name}.png")))
         assert errors == [], errors
@@ -216,11 +214,10 @@ def test_a_typed_answer_is_previewed_as_typed_and_checked(
         context.close()
 
 
-def _wait_state(page, locator, attribute: str, values: tuple[str, ...], timeout=30_000) -> str:
+def _wait_state(page, locator, attribute: str, values: tuple[str, ...]) -> str:
     page.wait_for_function(
         f"([el, values]) => values.includes(el.dataset.{attribute})",
         arg=[locator.element_handle(), list(values)],
-        timeout=timeout,
     )
     return locator.get_attribute(f"data-{attribute}") or ""
 
@@ -294,7 +291,7 @@ def test_the_math_editor_is_an_opt_in_remembered_and_never_says_a_latex_column(
         assert not toggle.is_checked()
         toggle.check()
         field = box.locator("math-field")
-        field.wait_for(timeout=30_000)
+        field.wait_for()
         page.wait_for_function("() => document.activeElement.tagName === 'MATH-FIELD'")
         # the prompt's `r_dot^2` typed into the math editor is not what the student meant
         # (MathLive puts `dot^2` in a subscript): whatever comes back names no column of
@@ -307,7 +304,7 @@ def test_the_math_editor_is_an_opt_in_remembered_and_never_says_a_latex_column(
         assert "column" not in box.locator(".ex-preview").inner_text()
         # the choice is remembered: the next page opens with the math editor on
         page.reload(wait_until="domcontentloaded")
-        page.wait_for_selector("body[data-equations][data-exercises]", timeout=60_000)
+        page.wait_for_selector("body[data-equations][data-exercises]")
         assert box.locator(".ex-math-toggle").is_checked()
         # and off again: plain text, which reads the prompt's spelling as typed
         box.locator(".ex-math-toggle").uncheck()
@@ -341,7 +338,7 @@ def test_a_wrong_try_after_a_solved_one_says_both_and_a_reload_keeps_them(
         head = feedback.locator(".ex-verdict").inner_text()
         assert head in ("Not quite.", "Partly right."), head
         page.reload(wait_until="domcontentloaded")
-        page.wait_for_selector("body[data-equations][data-exercises]", timeout=60_000)
+        page.wait_for_selector("body[data-equations][data-exercises]")
         # the last try's verdict with its own sentence, not "Correct." over a wrong answer
         assert badge.inner_text() == "Solved earlier"
         assert feedback.get_attribute("data-status") == "incorrect"

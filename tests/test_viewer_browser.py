@@ -67,7 +67,7 @@ def _state(base_url: str, sid: str) -> dict:
 def _open_viewer(browser, url: str):
     page = browser.new_page(viewport={"width": 960, "height": 640})
     page.goto(url)
-    page.wait_for_selector("canvas", timeout=30_000)
+    page.wait_for_selector("canvas")
     return page
 
 
@@ -113,14 +113,12 @@ def test_viewer_shows_the_session_and_receives_scene_updates(base_url, browser):
         page.wait_for_function(
             f"(name) => ({JS_NODE_POSITION})(name) !== null",
             arg="/lagrangelab/link2",
-            timeout=60_000,
         )
         p1 = page.evaluate(JS_NODE_POSITION, "/lagrangelab/link2")
         # waits on what must happen, not on a fixed sleep (a loaded machine is only slower)
         page.wait_for_function(
             f"([name, p1]) => JSON.stringify(({JS_NODE_POSITION})(name)) !== JSON.stringify(p1)",
             arg=["/lagrangelab/link2", p1],
-            timeout=60_000,
         )  # the browser's link 2 moved
         s2 = _wait_state(base_url, sid, lambda s: s["scene_updates"] > s1["scene_updates"] + 5)
         assert s2["t"] > s1["t"] and s2["q"] != s1["q"]
