@@ -352,6 +352,9 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
                 r = await check_async(c, "m g l cos(theta)")
                 assert r.status_code == 200 and r.json()["status"] == "correct", r.text
                 answered += not hostile.done()
+                # a student's pace, not a flood: a fast machine answered the 200 answers a
+                # student may send to one exercise in a day within the hostile 3 s
+                await asyncio.sleep(0.05)
             r = await hostile
             after = await check_async(c, "m g l cos(theta)")
         await app.state.sandbox.aclose()
