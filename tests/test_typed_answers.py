@@ -93,32 +93,28 @@ def _type_into_default(page, box, text: str, *, look: bool = False) -> None:
     page.keyboard.type(text)
 
 
-def _rendered_verdict(box) -> tuple[str, float | None, str]:
-    """The verdict as the page shows it: status, the score in its text, the text."""
-    feedback = box.locator(".ex-feedback")
-    status = feedback.get_attribute("data-status") or ""
-    score_text = feedback.locator(".ex-score").all_inner_texts()
-    score = None
-    if score_text:
-        m = re.search(r"Score ([0-9]+(?:\.[0-9]+)?)", score_text[0])
-        score = float(m.group(1)) if m else None
-    return status, score, feedback.inner_text()
+# The verdict as the page shows it, once the check is answered: status, the score in its
+# text, the text (one call into the page, not one per attribute).
+VERDICT = """el => {
+  const status = el.dataset.status;
+  if (['checking', undefined, ''].includes(status)) return false;
+  const m = /Score ([0-9]+(?:\\.[0-9]+)?)/.exec(el.querySelector('.ex-score')?.innerText ?? '');
+  return {status, score: m ? Number(m[1]) : null, text: el.innerText};
+}"""
 
 
 def _page_check(page, box, answer: str) -> tuple[dict, dict, tuple[str, float | None, str]]:
     """Type ``answer``, press Enter: what the page sent, what the API answered to that very
     request, and the verdict the page rendered from it."""
+    feedback = box.locator(".ex-feedback").element_handle()
     for _ in range(30):
         _type_into_default(page, box, answer)
         with page.expect_response("**/api/exercises/*/check") as answered:
             page.keyboard.press("Enter")
         response = answered.value
         body = json.loads(response.request.post_data or "{}")
-        page.wait_for_function(
-            "el => !['checking', undefined, ''].includes(el.dataset.status)",
-            arg=box.locator(".ex-feedback").element_handle(),
-        )
-        verdict = _rendered_verdict(box)
+        shown = page.wait_for_function(VERDICT, arg=feedback).json_value()
+        verdict = (shown["status"], shown["score"], shown["text"])
         if response.status != 429:
             assert response.status == 200, response.text()
             return body, response.json(), verdict
