@@ -38,7 +38,8 @@ import httpx
 import websockets
 from websockets.asyncio.client import connect
 
-from lagrangelab.scenes.wire import camera_message, payload
+from lagrangelab.scenes.viser_backend import camera_message
+from lagrangelab.scenes.wire import payload
 
 ROOT = Path(__file__).resolve().parents[1]
 TICKS = os.sysconf("SC_CLK_TCK")

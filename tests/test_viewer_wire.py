@@ -9,13 +9,8 @@ import numpy as np
 import pytest
 import zstandard
 
-from lagrangelab.scenes.wire import (
-    PoseEncoder,
-    camera_message,
-    decode,
-    scene_owner,
-    zstd_raw,
-)
+from lagrangelab.scenes.viser_backend import camera_message, scene_owner
+from lagrangelab.scenes.wire import PoseEncoder, decode, zstd_raw
 from lagrangelab.simulation.session import Trace
 
 viser = pytest.importorskip("viser")

@@ -43,7 +43,6 @@ import contextlib
 import logging
 import re
 from functools import cache
-from pathlib import Path
 
 from fastapi import APIRouter, HTTPException, Request, WebSocket
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
@@ -69,13 +68,13 @@ def viewer_path(session_id: str) -> str:
     return f"{VIEWER_PREFIX}/{session_id}/"
 
 
-@cache
-def client_html() -> str:
-    """viser's built client from the installed package (read once, ~0.8 MB)."""
-    import viser
+def client_html(port: int | None = None) -> str:
+    """viser's built client from the installed package (read once, ~0.8 MB), or from the
+    viser server on ``port`` where the package keeps it elsewhere
+    (:func:`~lagrangelab.scenes.viser_backend.client_html`)."""
+    from .scenes import viser_backend
 
-    path = Path(viser.__file__).resolve().parent / "client" / "build" / "index.html"
-    return path.read_text(encoding="utf-8")
+    return viser_backend.client_html(port)
 
 
 EMBED_HEAD = (
@@ -86,18 +85,24 @@ EMBED_HEAD = (
 
 
 @cache
-def embedded_html() -> str:
+def embedded_html(port: int | None = None) -> str:
     """viser's client with the page's hook and style in its head (see the module doc)."""
-    html = client_html()
+    html = client_html(port)
     head = html.find("<head>")
     if head < 0:
         return EMBED_HEAD + html
     return html[: head + 6] + EMBED_HEAD + html[head + 6 :]
 
 
-def _page() -> HTMLResponse:
+def _page(request: Request) -> HTMLResponse:
+    hub = getattr(request.app.state, "viewer", None)
     try:
-        html = embedded_html()
+        try:
+            html = embedded_html()
+        except OSError:  # not in the wheel where viser 1.1 has it: ask viser's own server
+            if hub is None or not hub.running:
+                raise
+            html = embedded_html(hub.port)
     except OSError as exc:
         raise HTTPException(503, f"viser's web client is not installed: {exc}") from exc
     # the page is the same for every session; the URL carries the session
@@ -105,15 +110,15 @@ def _page() -> HTMLResponse:
 
 
 @router.get("/")
-def viewer_index() -> HTMLResponse:
+def viewer_index(request: Request) -> HTMLResponse:
     """The viewer without a session (it says how to get one)."""
-    return _page()
+    return _page(request)
 
 
 @router.get("/{session_id}/")
-def viewer_page(session_id: str) -> HTMLResponse:
+def viewer_page(session_id: str, request: Request) -> HTMLResponse:
     """The 3D view of one session."""
-    return _page()
+    return _page(request)
 
 
 @router.post("/{session_id}/frame", status_code=204)
@@ -159,13 +164,10 @@ async def _pump_browser_to_viser(ws: WebSocket, upstream, max_size: int) -> None
 
 
 async def _pump_viser_to_browser(ws: WebSocket, upstream, link) -> None:
-    from .scenes.wire import payload
-
     async for data in upstream:
         if isinstance(data, bytes):
             await ws.send_bytes(data)
-            if not link.ready and link.marker in payload(data):
-                link.open()
+            link.watch(data)
         else:
             await ws.send_text(data)
 
@@ -178,7 +180,7 @@ async def _pump_poses_to_browser(ws: WebSocket, link) -> None:
             await ws.send_bytes(frame)
 
 
-async def _proxy(ws: WebSocket, upstream_path: str) -> None:
+async def _proxy(ws: WebSocket, upstream_path: str, session_id: str | None = None) -> None:
     from .scenes.hub import LINK_PARAM
 
     settings = ws.app.state.settings
@@ -190,7 +192,7 @@ async def _proxy(ws: WebSocket, upstream_path: str) -> None:
         await ws.close(code=1013, reason="the 3D viewer is not running")
         return
     offered = [p for p in ws.scope.get("subprotocols", []) if p.startswith("viser-v")]
-    link = hub.open_link(asyncio.get_running_loop())
+    link = hub.open_link(asyncio.get_running_loop(), session_id)
     url = f"ws://127.0.0.1:{hub.port}{upstream_path}?{LINK_PARAM}={link.id}"
     try:
         await _relay(ws, url, offered, link, settings.ws_max_size)
@@ -247,7 +249,7 @@ async def viewer_socket(ws: WebSocket, session_id: str) -> None:
         return
     from .scenes.hub import SESSION_PATH
 
-    await _proxy(ws, f"{SESSION_PATH}{session_id}")
+    await _proxy(ws, f"{SESSION_PATH}{session_id}", session_id)
 
 
 @router.websocket("")

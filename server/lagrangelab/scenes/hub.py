@@ -22,6 +22,15 @@ its nodes; until then, and when the browser is slow, only the newest pose is kep
 is the whole pose, so nothing is lost by skipping one. A viewer without a link (straight
 to viser's port) gets everything from viser, inside ``client.atomic()``.
 
+Everything the hub needs of viser beyond its public API — the request path, the client
+buffers, the scene's owner id — comes from :mod:`.viser_backend`. With a viser that lacks
+one of those, the backend says so once in the log and the hub takes the public path for
+every viewer: viser draws every frame (inside ``client.atomic()``), and since viser does
+not say which URL a client came by, the hub asks: a hidden node with a fresh token goes to
+the new client alone (:data:`~.viser_backend.HELLO`), the proxy that sees it on its own
+upstream connection names the client (:meth:`ViewerLink.watch`), and the hub builds that
+session's scene.
+
 Measured on the 2-core machine of ``bench/sessions.py``: viser's per-client path cost
 about 0.6 ms of GIL time per viewer and frame (message objects, its buffer and window
 timer, serialization, the proxy's second hop), which capped the live viewers at about 15;
@@ -54,11 +63,12 @@ import numpy as np
 from ..numeric.model import CompiledModel
 from ..simulation.manager import SessionManager
 from ..simulation.session import Session
+from . import viser_backend
 from .description import CompiledScene, compile_scene, describe
 from .framing import Framing, rotation_matrix
 from .framing import frame as frame_workspace
 from .viser_scene import ROOT, VISIBLE_DECIMALS, SystemView
-from .wire import PoseEncoder, scene_owner
+from .wire import PoseEncoder, payload
 
 log = logging.getLogger(__name__)
 
@@ -85,27 +95,7 @@ def client_message_ok(data: bytes) -> bool:
     >>> client_message_ok(b"junk")
     False
     """
-    from viser import _messages
-
-    try:
-        _messages.Message.deserialize(data)
-    except Exception:  # whatever viser would have raised on it
-        return False
-    return True
-
-
-def _message_buffer(client: Any) -> Any:
-    """viser's outgoing message buffer of one client, or None if viser's internals are not
-    those of 1.1 (then every client is drawn with the public ``client.atomic()``)."""
-    try:
-        buf = client._websock_connection.get_message_buffer()
-        for name in ("atomic_start", "buffer_lock", "event_loop", "message_event"):
-            getattr(buf, name)
-        if not isinstance(buf.atomic_counter, int):
-            return None
-        return buf
-    except AttributeError:
-        return None
+    return viser_backend.readable(data)
 
 
 class _Batch:
@@ -114,12 +104,13 @@ class _Batch:
     Drawing a client inside ``client.atomic()`` wakes viser's event loop (a write to its
     self-pipe, from this thread) once per client when the block ends — the largest single
     cost of a frame with many viewers. Here each client's buffer is held in viser's own
-    atomic state while its messages are queued; :meth:`release` lets them all go and
-    wakes the loop once, flushing every client: each tick is one update on every screen.
+    atomic state while its messages are queued (:class:`~.viser_backend.HeldBuffers`);
+    :meth:`release` lets them all go and wakes the loop once, flushing every client: each
+    tick is one update on every screen.
     """
 
     def __init__(self) -> None:
-        self.held: list[Any] = []
+        self.held = viser_backend.HeldBuffers()
 
     def draw(self, draw: Callable[..., bool], cv: _ClientView, *args: Any) -> None:
         """``draw(cv, *args)`` queues the frame; True means it should go out at once."""
@@ -130,37 +121,13 @@ class _Batch:
             if urgent:
                 cv.client.flush()
             return
-        buf.atomic_start()
-        self.held.append(buf)
+        self.held.hold(buf)
         draw(cv, *args)
 
     def release(self) -> Callable[[], None] | None:
         """Let the held frames go; returns the call that wakes viser's loop to send them
         (any thread may make it; None if nothing was held)."""
-        if not self.held:
-            return None
-        held, self.held = self.held, []
-        for buf in held:
-            with buf.buffer_lock:
-                buf.atomic_counter -= 1
-
-        def wake() -> None:
-            # every client's frame goes out now, not at the end of viser's own 1/60 s
-            # window timer: that timer starts after each send, so it runs a little slower
-            # than the ticker and would merge every sixth frame or so into the next
-            for buf in held:
-                buf.message_event.set()
-                buf.flush_event.set()
-
-        loop = held[0].event_loop
-        return lambda: _call_soon(loop, wake)
-
-
-def _call_soon(loop: Any, fn: Callable, *args: Any) -> None:
-    try:
-        loop.call_soon_threadsafe(fn, *args)
-    except RuntimeError:  # that loop has stopped: nobody left to send to
-        pass
+        return self.held.release()
 
 
 class ViewerLink:
@@ -172,14 +139,36 @@ class ViewerLink:
     the next (each is a whole pose).
     """
 
-    def __init__(self, loop: asyncio.AbstractEventLoop):
+    def __init__(self, loop: asyncio.AbstractEventLoop, session_id: str | None = None):
         self.id = secrets.token_urlsafe(12)
         self.loop = loop
+        self.session_id = session_id
+        """The session the proxy's URL names (the hub's only clue to it when viser does
+        not tell the request path, :func:`~.viser_backend.on_request_path`)."""
         self.marker = f"{ROOT}/ready/{self.id}".encode()
         """Bytes of the marker node's name: the last thing viser sends of the scene."""
         self.ready = False
+        self.watching = True
+        self.claim: Callable[[int, str], None] | None = None
+        """Set by the hub when it must ask who a client is: called with the client id
+        and token of the :data:`~.viser_backend.HELLO` node seen on this connection."""
         self.pending: bytes | None = None
         self.event = asyncio.Event()
+
+    def watch(self, frame: bytes) -> None:
+        """A frame from viser on its way to the browser, read until the scene is there:
+        the :data:`~.viser_backend.HELLO` node names the client (public path only), the
+        marker node opens the link."""
+        if self.ready or not self.watching:
+            return
+        body = payload(frame)
+        if self.claim is not None:
+            found = viser_backend.hello_in(body)
+            if found is not None:
+                claim, self.claim = self.claim, None
+                claim(*found)
+        if self.marker in body:
+            self.open()
 
     def offer(self, frame: bytes) -> None:
         self.pending = frame
@@ -258,6 +247,9 @@ class ViewerHub:
         self._departed = 0
         self._views: dict[str, list[_ClientView]] = {}
         self._scenes: dict[int, CompiledScene] = {}
+        self._ask = False
+        self._unplaced: dict[int, tuple[Any, str, Any]] = {}
+        """Clients asked who they are (public path): client id → (client, token, node)."""
 
     # --- lifecycle --------------------------------------------------------------------------
     @property
@@ -271,45 +263,33 @@ class ViewerHub:
         return self.server is not None
 
     def start(self) -> None:
-        import viser
-
         if self.server is not None:
             return
-        server = viser.ViserServer(host=self.host, port=self._port, verbose=False)
-        self.server = server
         # The page around the view has the only controls (play, reset, speed, frame) and
         # says whether the view is connected: viser's own panel would be a second set,
-        # over the scene. With no GUI element in it, it holds only viser's connection
-        # status; minimized, and without logo or share button, it is a thin rail (the
-        # viewer page's style, :mod:`lagrangelab.viewer`, hides that too).
-        server.gui.configure_theme(show_logo=False, show_share_button=False)
-        server.gui.main_panel.minimize()
-        # The path of the upstream request names the session. viser does not hand it to
-        # on_client_connect, so read it from the websocket connection when it opens (its
-        # infra callback runs before the client's first message, hence before
-        # on_client_connect).
-        ws = server._websock_server
-
-        def remember_path(conn: Any) -> None:
-            try:
-                path = ws._live_connections[conn.client_id].request.path
-            except (AttributeError, KeyError):
-                log.error("cannot read the viewer's request path (viser changed?)")
-                return
-            path, _, query = path.partition("?")
-            link = dict(kv.partition("=")[::2] for kv in query.split("&")).get(LINK_PARAM)
-            if path.startswith(SESSION_PATH):
-                with self._lock:
-                    self._session_of_client[conn.client_id] = path[len(SESSION_PATH) :]
-                    if link:
-                        self._link_of_client[conn.client_id] = link
-
-        ws.on_client_connect(remember_path)
+        # over the scene (start_server leaves it empty and minimized).
+        server = viser_backend.start_server(self.host, self._port)
+        self.server = server
+        # The path of the upstream request names the session and the link. viser does not
+        # hand it to on_client_connect; the backend reads it when the socket opens, or,
+        # where it cannot, the hub asks each new client through its scene (_on_connect).
+        self._ask = not viser_backend.on_request_path(server, self._remember_path)
+        if self._ask:
+            log.info("viewer: viser tells no request path; clients are asked who they are")
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
         self.manager.add_listener(self._on_frame)
         self.manager.on_removed(self._on_removed)
-        log.info("viewer (viser) on %s:%d", self.host, self.port)
+        log.info("viewer (viser %s) on %s:%d", viser_backend.version(), self.host, self.port)
+
+    def _remember_path(self, client_id: int, path: str) -> None:
+        path, _, query = path.partition("?")
+        link = dict(kv.partition("=")[::2] for kv in query.split("&")).get(LINK_PARAM)
+        if path.startswith(SESSION_PATH):
+            with self._lock:
+                self._session_of_client[client_id] = path[len(SESSION_PATH) :]
+                if link:
+                    self._link_of_client[client_id] = link
 
     def stop(self) -> None:
         server, self.server = self.server, None
@@ -320,14 +300,20 @@ class ViewerHub:
             self._views.clear()
             self._session_of_client.clear()
             self._link_of_client.clear()
+            self._unplaced.clear()
         for v in views:
             with v.session.lock:
                 v.session.viewers = max(0, v.session.viewers - 1)
 
     # --- links to the proxy ------------------------------------------------------------------
-    def open_link(self, loop: asyncio.AbstractEventLoop) -> ViewerLink:
-        """A link for a new proxied connection (its id goes in the upstream URL)."""
-        link = ViewerLink(loop)
+    def open_link(
+        self, loop: asyncio.AbstractEventLoop, session_id: str | None = None
+    ) -> ViewerLink:
+        """A link for a new proxied connection to ``session_id``'s view (its id goes in
+        the upstream URL)."""
+        link = ViewerLink(loop, session_id)
+        if self._ask:
+            link.claim = lambda client_id, token: self._claim_soon(link, client_id, token)
         with self._lock:
             self._links[link.id] = link
         return link
@@ -351,6 +337,41 @@ class ViewerHub:
             sid = self._session_of_client.pop(client.client_id, None)
             link_id = self._link_of_client.pop(client.client_id, None)
             link = self._links.get(link_id) if link_id else None
+        if self._ask:
+            # viser's public API does not say which URL this client came by: a hidden
+            # node with a fresh token goes to this client alone; the proxy that sees it
+            # on its upstream connection names the client (ViewerLink.watch → _claim)
+            token = secrets.token_hex(8)
+            name = f"{viser_backend.HELLO}{client.client_id}_{token}"
+            node = client.scene.add_frame(name, show_axes=False, visible=False)
+            with self._lock:
+                self._unplaced[client.client_id] = (client, token, node)
+            client.flush()
+            return
+        self._attach(client, sid, link)
+
+    def _claim_soon(self, link: ViewerLink, client_id: int, token: str) -> None:
+        """The proxy of ``link`` saw the hello of ``client_id`` (on the app's loop): build
+        its view on a worker thread (it is many messages)."""
+        link.loop.run_in_executor(None, self._claim, link, client_id, token)
+
+    def _claim(self, link: ViewerLink, client_id: int, token: str) -> None:
+        with self._lock:
+            entry = self._unplaced.get(client_id)
+            if entry is None or entry[1] != token:
+                return
+            del self._unplaced[client_id]
+            known = link.id in self._links
+        client, _, node = entry
+        try:
+            node.remove()
+            self._attach(client, link.session_id, link if known else None)
+        except Exception:  # a client gone meanwhile; nothing to show it
+            log.debug("placing viewer %d failed", client_id, exc_info=True)
+
+    def _attach(self, client: Any, sid: str | None, link: ViewerLink | None) -> None:
+        """Build the view of session ``sid`` for ``client`` (reached through ``link``, if
+        the proxy's), or say there is none."""
         session = self.manager.find(sid) if sid else None
         if session is None:
             client.gui.add_markdown(
@@ -372,19 +393,21 @@ class ViewerHub:
             # thirtieth are not all drawn in the same tick (with 50 viewers in phase, those
             # ticks ran late)
             count=client.client_id,
-            buffer=_message_buffer(client),
+            buffer=viser_backend.client_buffer(client),
         )
         self._add_drags(cv)
         if compiled.desc.camera is not None:
             self._declared_camera(cv)  # the system declares where its view starts
         else:
             self._frame(cv, p)
-        owner = scene_owner(client.scene)
+        owner = viser_backend.scene_owner(client.scene)
         if link is not None and owner is not None:
             # the end of the scene: once the proxy has passed this on, poses may follow
             client.scene.add_frame(link.marker.decode(), show_axes=False, visible=False)
             trace = view.trace.name if view.trace is not None else None
             cv.link, cv.encoder = link, PoseEncoder(view.pose_paths, owner, trace)
+        elif link is not None:
+            link.watching = False  # viser sends it all; the proxy needs to read nothing
         with self._lock:
             self._views.setdefault(session.id, []).append(cv)
         with session.lock:
@@ -403,6 +426,7 @@ class ViewerHub:
         with self._lock:
             self._session_of_client.pop(client.client_id, None)
             self._link_of_client.pop(client.client_id, None)
+            self._unplaced.pop(client.client_id, None)
             found = None
             for sid, views in self._views.items():
                 for cv in views:
@@ -590,7 +614,7 @@ class ViewerHub:
         for link, frame in frames:
             by_loop.setdefault(link.loop, []).append((link, frame))
         for loop, items in by_loop.items():
-            _call_soon(loop, _deliver, items, wake)
+            viser_backend.call_soon(loop, _deliver, items, wake)
             wake = None
         if wake is not None:
             wake()

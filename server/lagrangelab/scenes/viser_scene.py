@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from . import viser_backend
 from .description import CompiledScene, SceneGeometry, ScenePose, Shape
 
 log = logging.getLogger(__name__)
@@ -40,39 +41,6 @@ def _key(a) -> tuple[float, ...]:
 def _exact(a: np.ndarray) -> tuple[float, ...]:
     """The values of an array rounded already (:meth:`BatchPose.rounded`)."""
     return tuple(a.ravel().tolist())
-
-
-def _pose_sender(handle: Any, attr: str):
-    """A function that sends a new position or orientation of ``handle``.
-
-    The public setters (``handle.position = …``) compare the new value with the old one
-    by ``np.allclose`` and were most of the cost of a frame with many sessions; this view
-    already skips unchanged values, so it queues viser's own message directly. If viser's
-    internals differ from 1.1's, it falls back to the public setter.
-    """
-    try:
-        from viser import _messages
-
-        impl = handle._impl
-        current = impl.position if attr == "position" else impl.wxyz
-        make = (
-            _messages.SetPositionMessage if attr == "position" else _messages.SetOrientationMessage
-        )
-        queue = impl.api._queue_scene_message
-        if not callable(queue) or not isinstance(current, np.ndarray):
-            raise AttributeError(attr)
-    except (AttributeError, ImportError):
-
-        def public(value: tuple[float, ...]) -> None:
-            setattr(handle, attr, np.asarray(value, float))
-
-        return public
-
-    def fast(value: tuple[float, ...]) -> None:
-        current[:] = value  # keep the handle's own state right (e.g. for late joiners)
-        queue(make(impl.name, value))
-
-    return fast
 
 
 class SystemView:
@@ -195,7 +163,7 @@ class SystemView:
             self._last[key] = k
             send = self._senders.get(key)
             if send is None:
-                send = self._senders[key] = _pose_sender(handle, attr)
+                send = self._senders[key] = viser_backend.pose_sender(handle, attr)
             send(k)
 
     @property

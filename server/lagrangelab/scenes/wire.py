@@ -11,8 +11,8 @@ Building viser's message objects, pushing them through its per-client buffer and
 timer, serializing them one by one and the proxy's second hop cost about 0.6 ms of GIL
 time per viewer and frame on the machine the benchmark ran on. The hub encodes the frame
 itself instead: the message dicts come from viser's own serializer
-(``as_serializable_dict``), once per scene node, so the wire form is viser's; each frame
-only puts the new numbers in. The msgpack goes in a
+(:func:`~.viser_backend.pose_messages`), once per scene node, so the wire form is
+viser's; each frame only puts the new numbers in. The msgpack goes in a
 zstd frame of raw blocks (:func:`zstd_raw`): the format asks for zstd, and compressing
 a few hundred bytes is not worth its time. The proxy
 (:mod:`lagrangelab.viewer`) sends it to the browser.
@@ -27,34 +27,24 @@ from typing import Any
 import msgspec
 import numpy as np
 
-__all__ = ["PoseEncoder", "camera_message", "decode", "payload", "scene_owner", "zstd_raw"]
+from . import viser_backend
 
-
-def scene_owner(scene: Any) -> str | None:
-    """The owner id viser stamps on the messages of a scene (``str(client_id)`` for a
-    client's own scene): the browser applies a message to the node of that owner only.
-    None if viser's internals are not those of 1.1 (then the hub lets viser draw)."""
-    owner = getattr(scene, "_owner_id", None)
-    return owner if isinstance(owner, str) else None
+__all__ = ["PoseEncoder", "decode", "payload", "zstd_raw"]
 
 
 class PoseEncoder:
     """Encodes the pose of a fixed list of scene nodes (positions and orientations) as one
-    viser websocket frame, stamped with the nodes' ``owner`` (:func:`scene_owner`), and
+    viser websocket frame, stamped with the nodes' ``owner``
+    (:func:`~.viser_backend.scene_owner`), and
     now and then the new points of a line-segments node (the trace)."""
 
     def __init__(self, paths: Sequence[str], owner: str, trace: str | None = None):
-        from viser import _messages
-
-        self._messages = _messages
         self.paths, self.owner, self.trace = tuple(paths), owner, trace
         self._position, self._wxyz = [], []
         for path in self.paths:
-            position = _messages.SetPositionMessage(path, (0.0, 0.0, 0.0))
-            wxyz = _messages.SetOrientationMessage(path, (1.0, 0.0, 0.0, 0.0))
-            position.owner = wxyz.owner = owner  # as viser's SceneApi stamps them
-            self._position.append(position.as_serializable_dict())
-            self._wxyz.append(wxyz.as_serializable_dict())
+            position, wxyz = viser_backend.pose_messages(path, owner)
+            self._position.append(position)
+            self._wxyz.append(wxyz)
 
     def encode(
         self,
@@ -75,10 +65,9 @@ class PoseEncoder:
             messages.append(d)
         buffers: list[memoryview] = []
         if trace is not None and self.trace is not None:
-            update = self._messages.SceneNodeUpdateMessage(
-                self.trace, {"points": trace}, self.owner
+            messages.append(
+                viser_backend.node_update(self.trace, {"points": trace}, self.owner, buffers)
             )
-            messages.append(update.as_serializable_dict(buffers))
         inner = msgspec.msgpack.encode(
             {
                 "messages": messages,
@@ -119,25 +108,6 @@ def zstd_raw(data: bytes) -> bytes:
         last = start + _ZSTD_BLOCK >= n
         out += [((len(block) << 3) | last).to_bytes(3, "little"), block]  # type 0: raw
     return b"".join(out)
-
-
-def camera_message() -> bytes:
-    """A browser's first message, its camera: viser registers a client only on it. For
-    clients without a browser (the tests, ``bench/sessions.py``)."""
-    from viser import _messages
-
-    msg = _messages.ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0),
-        position=(3.0, -3.0, 2.0),
-        fov=1.0,
-        near=0.01,
-        far=100.0,
-        image_height=480,
-        image_width=640,
-        look_at=(0.0, 0.0, 0.0),
-        up_direction=(0.0, 0.0, 1.0),
-    )
-    return msgspec.msgpack.encode(msg.as_serializable_dict())
 
 
 def payload(frame: bytes) -> bytes:
