@@ -343,8 +343,8 @@ class ViewerHub:
             # on its upstream connection names the client (ViewerLink.watch → _claim)
             token = secrets.token_hex(8)
             name = f"{viser_backend.HELLO}{client.client_id}_{token}"
-            node = client.scene.add_frame(name, show_axes=False, visible=False)
-            with self._lock:
+            with self._lock:  # held until it is listed: the proxy may answer at once
+                node = client.scene.add_frame(name, show_axes=False, visible=False)
                 self._unplaced[client.client_id] = (client, token, node)
             client.flush()
             return
