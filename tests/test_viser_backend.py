@@ -197,3 +197,18 @@ def test_through_the_proxy_a_public_only_viser_still_shows_the_session_moving(pu
         assert not any("/lagrangelab/ready/" in n for n in created)  # no link of its own
         assert len(set(link2)) == 10, f"link 2 moved {len(set(link2))} times in 60 s"
         client.delete(f"/api/sessions/{sid}")
+
+
+def test_without_the_build_in_the_wheel_the_client_comes_from_visers_own_port(
+    monkeypatch, tmp_path, server
+):
+    monkeypatch.setattr(viser_backend, "_client_path", lambda: tmp_path / "index.html")
+    viser_backend._client_file.cache_clear()
+    try:
+        assert "viser/client/build/index.html" in viser_backend.probe().missing
+        with pytest.raises(OSError):
+            viser_backend.client_html()
+        html = viser_backend.client_html(server.get_port())
+    finally:
+        viser_backend._client_file.cache_clear()
+    assert "<html" in html[:500].lower() and len(html) > 100_000  # viser's whole client

@@ -50,6 +50,7 @@ __all__ = [
     "HELLO",
     "HeldBuffers",
     "Probe",
+    "call_soon",
     "camera_message",
     "client_buffer",
     "client_html",
