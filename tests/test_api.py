@@ -16,7 +16,7 @@ from lagrangelab import derive, load_system
 from lagrangelab.api.deps import DerivationStore
 from lagrangelab.app import Settings, create_app
 from lagrangelab.export import RESULT_KEYS
-from lagrangelab.systems import SYSTEM_IDS, content_systems
+from lagrangelab.systems import module_ids, system_ids
 
 STEP_IDS = [
     "coordinates",
@@ -93,8 +93,11 @@ def test_list_systems_has_every_written_system_with_the_contract_fields(client):
     assert r.status_code == 200, r.text
     systems = r.json()
     ids = [s["id"] for s in systems]
-    # every built-in system, then the YAML systems of the lessons folder
-    assert ids == [*SYSTEM_IDS, *sorted(content_systems())]
+    # every system of the registry: the Python ones in the order of the course, then the
+    # YAML systems of the lessons folder
+    assert ids == list(system_ids())
+    assert ids.index("falling_mass") < ids.index("cartpole") < ids.index("puma560")
+    assert ids.index("free_body") < ids.index("spring_pendulum")
     assert "spring_pendulum" in ids
     assert {"falling_mass", "cartpole", "planar_elbow", "planar_elbow_remote"} <= set(ids)
     for s in systems:
@@ -138,7 +141,7 @@ def test_unknown_system_is_404_listing_the_known_ids(client, path):
     assert r.status_code == 404, r.text
     detail = r.json()["detail"]
     assert "unknown system 'nope'" in detail
-    for system_id in SYSTEM_IDS:
+    for system_id in system_ids():
         assert system_id in detail
 
 
@@ -297,7 +300,7 @@ def test_warm_up_derives_in_the_background(tmp_path, monkeypatch):
 
     def fake_derive(spec, *, cache):
         seen.append(spec.id)
-        if len(seen) == len(SYSTEM_IDS) + len(content_systems()):
+        if len(seen) == len(system_ids()):
             done.set()
         return derive(spec, cache=False) if spec.id == "falling_mass" else _raise()
 
@@ -311,4 +314,5 @@ def test_warm_up_derives_in_the_background(tmp_path, monkeypatch):
     assert seen[0] == "falling_mass"  # smallest first (fewest parameters) …
     if "puma560" in seen:
         assert seen[-1] == "puma560"  # … the largest last
-    assert set(seen) == {*SYSTEM_IDS, *content_systems()}  # the YAML systems too
+    assert set(seen) == set(system_ids())  # the YAML systems too
+    assert set(module_ids()) < set(seen)

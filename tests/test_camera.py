@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 import lagrangelab as ll
-from lagrangelab.scenes.description import compile_scene, describe
+from lagrangelab.scenes import compile_scene, describe
 from lagrangelab.scenes.framing import coordinate_ranges, frame, workspace_points
-from lagrangelab.systems import SYSTEM_IDS, content_systems
+from lagrangelab.systems import system_ids
 
-REGISTRY = [*SYSTEM_IDS, *sorted(content_systems())]
+REGISTRY = system_ids()
 ASPECTS = (16 / 9, 4 / 3, 1.0, 0.6)  # wide screen, the page's 4:3 box, square, a tall phone
 
 

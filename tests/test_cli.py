@@ -9,7 +9,7 @@ import time
 import pytest
 
 from lagrangelab.cli import Progress, main
-from lagrangelab.systems import SYSTEM_IDS
+from lagrangelab.systems import module_ids
 
 
 @pytest.fixture(autouse=True)
@@ -58,7 +58,7 @@ def test_unknown_system_exits_2_listing_the_ids(capsys):
     out, err = capsys.readouterr()
     assert out == ""
     assert "unknown system 'nope'" in err
-    for system_id in SYSTEM_IDS:
+    for system_id in module_ids():
         assert system_id in err
 
 

@@ -22,9 +22,9 @@ from lagrangelab.numeric.integrators import rk4_step
 from lagrangelab.numeric.simulate import simulate
 from lagrangelab.simulation.manager import SessionManager
 from lagrangelab.simulation.session import Session
-from lagrangelab.systems import SYSTEM_IDS, content_systems
+from lagrangelab.systems import system_ids
 
-ALL_IDS = [*SYSTEM_IDS, *sorted(content_systems())]
+ALL_IDS = system_ids()
 
 
 @pytest.fixture(scope="module")

@@ -57,7 +57,7 @@ def test_stages_import_only_forward():
 def test_mechanics_at_runtime_loads_neither_fastapi_nor_viser():
     code = (
         "import sys, lagrangelab.mechanics, lagrangelab.systems as s\n"
-        "[s.load_system(i) for i in s.SYSTEM_IDS]\n"
+        "[s.load_system(i) for i in s.module_ids()]\n"
         "bad = [m for m in ('fastapi', 'viser', 'uvicorn') if m in sys.modules]\n"
         "print(bad); raise SystemExit(1 if bad else 0)"
     )

@@ -10,6 +10,7 @@ import lagrangelab as ll
 from lagrangelab.numeric.inputs import InputError, make_input
 from lagrangelab.numeric.model import SingularMassMatrix
 from lagrangelab.numeric.simulate import simulate
+from lagrangelab.systems import module_ids
 
 LAGRANGIAN = [
     "falling_mass",
@@ -20,7 +21,7 @@ LAGRANGIAN = [
     "planar_elbow_remote",
 ]
 CHAINS = ["mls_3link", "puma560"]
-ALL = [*LAGRANGIAN, *CHAINS, "free_body"]
+ALL = module_ids()  # every Python system of the registry
 
 
 def model_of(system_id):

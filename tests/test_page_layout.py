@@ -29,7 +29,7 @@ import pytest
 from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
 from course import COURSE
 from lagrangelab.app import DEFAULT_NODE_MODULES
-from lagrangelab.systems import SYSTEM_IDS
+from lagrangelab.systems import module_ids
 
 pytestmark = [needs_npm, needs_browser]
 
@@ -310,7 +310,7 @@ def test_keyboard_reaches_the_first_slider(base_url, context) -> None:
 AXE_PAGES = (
     [("/", "#chapters a")]
     + [(f"/lessons/{lesson['slug']}", "body[data-ready]") for lesson in LESSONS]
-    + [(f"/systems/{sid}", "body[data-ready]") for sid in SYSTEM_IDS]
+    + [(f"/systems/{sid}", "body[data-ready]") for sid in module_ids()]
 )
 
 

@@ -23,7 +23,7 @@ from fastapi.testclient import TestClient
 
 from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
 from lagrangelab.app import Settings, create_app
-from lagrangelab.systems import SYSTEM_IDS, load_system
+from lagrangelab.systems import load_system, module_ids
 
 # First visit of a system on a fresh cache derives it (the free body's export alone takes
 # seconds, ~6 s when two cores are busy): a generous wait for the page to say it is ready.
@@ -43,7 +43,7 @@ def client() -> Iterator[TestClient]:
     yield TestClient(create_app(Settings(warm=False, viewer=False)))
 
 
-@pytest.mark.parametrize("system_id", SYSTEM_IDS)
+@pytest.mark.parametrize("system_id", module_ids())
 def test_system_page_is_served(client: TestClient, system_id: str) -> None:
     r = client.get(f"/systems/{system_id}")
     assert r.status_code == 200, r.text
@@ -114,7 +114,7 @@ class _Page:
 
 @needs_npm
 @needs_browser
-@pytest.mark.parametrize("system_id", SYSTEM_IDS)
+@pytest.mark.parametrize("system_id", module_ids())
 def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
     spec = load_system(system_id)
     # the 3D view in software WebGL costs a core per page: drawn for the screenshots,

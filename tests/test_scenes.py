@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 
 import lagrangelab as ll
-from lagrangelab.scenes.description import compile_scene, describe, equivalent_box
-from lagrangelab.systems import SYSTEM_IDS
+from lagrangelab.scenes.compiled import compile_scene
+from lagrangelab.scenes.description import describe
+from lagrangelab.scenes.rotations import equivalent_box
+from lagrangelab.systems import module_ids
 
 
 def _scene(system_id: str):
@@ -27,7 +29,7 @@ def _rest(spec, scene, q):
     return scene.pose([q], np.zeros((1, len(d.v))), np.zeros((1, len(d.u))), _defaults(spec))
 
 
-@pytest.mark.parametrize("system_id", SYSTEM_IDS)
+@pytest.mark.parametrize("system_id", module_ids())
 def test_every_builtin_system_has_a_finite_scene(system_id):
     spec, scene = _scene(system_id)
     q = np.full(spec.n, 0.3)
@@ -116,7 +118,7 @@ def test_the_viser_view_builds_and_moves_every_system():
 
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
-        for system_id in SYSTEM_IDS:
+        for system_id in module_ids():
             spec, scene = _scene(system_id)
             p = _defaults(spec)
             view = SystemView(server.scene, scene, p)

@@ -105,7 +105,7 @@ def test_yaml_system_through_the_api(tmp_path, monkeypatch):
 
 
 def test_declared_visuals_and_initial_state_reach_the_scene_and_the_session():
-    from lagrangelab.scenes.description import compile_scene, describe
+    from lagrangelab.scenes import compile_scene, describe
     from lagrangelab.simulation.session import Session
 
     spec = load_system_yaml(EXAMPLES / "spring_pendulum.yaml")

@@ -54,7 +54,7 @@ from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
 from .settings import DEFAULT_NODE_MODULES, DEFAULT_WEB_DIR, Settings
 from .simulation import SessionManager
-from .systems import SYSTEM_IDS, content_systems
+from .systems import system_ids
 from .viewer import router as viewer_router
 
 log = logging.getLogger(__name__)
@@ -202,7 +202,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     def system_page(system_id: str) -> FileResponse | HTMLResponse:
         # The page itself is static; its modules fetch the system from the API. Checking
         # the id here gives a real 404 for a mistyped link instead of a page that fails later.
-        if system_id not in SYSTEM_IDS and system_id not in content_systems():
+        if system_id not in system_ids():
             return HTMLResponse(_not_found_page(system_id), status_code=404)
         page = web / "system.html"
         if not page.is_file():
@@ -247,7 +247,7 @@ def _not_found_page(system_id: str) -> str:
     >>> "cartpole" in _not_found_page("nope")
     True
     """
-    ids = [*SYSTEM_IDS, *sorted(content_systems())]
+    ids = system_ids()
     links = "".join(f'<li><a href="/systems/{i}">{i}</a></li>' for i in ids)
     return (
         '<!doctype html><html lang="en"><head><meta charset="utf-8" />'

@@ -33,7 +33,7 @@ from .export import derivation_to_dict
 from .mechanics import Derivation, derive
 from .mechanics.simplify import is_small
 from .mechanics.steps import LATEX_OPS
-from .systems import SYSTEM_IDS, UnknownSystem, load_system
+from .systems import UnknownSystem, load_system, module_ids
 from .systems.yaml_loader import ContentError, lessons_root
 
 __all__ = ["Progress", "main"]
@@ -204,11 +204,6 @@ def _cmd_derive(args: argparse.Namespace) -> int:
         return _unknown(args.system)
     except ContentError as exc:
         print(f"{PROG}: {exc.relative_to(lessons_root())}", file=sys.stderr)
-        return 2
-    except ModuleNotFoundError as exc:
-        if exc.name != f"lagrangelab.systems.{args.system}":
-            raise
-        print(f"{PROG}: system {args.system!r} is declared but not written yet", file=sys.stderr)
         return 2
     with Progress(spec.id) as progress:
         der = derive(spec, cache=not args.no_cache, progress=progress)
@@ -395,7 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
     der = sub.add_parser(
         "derive",
         help="derive the equations of motion of a built-in or a course's YAML system",
-        epilog="systems: " + ", ".join(SYSTEM_IDS),
+        epilog="systems: " + ", ".join(module_ids()),
     )
     der.add_argument("system", metavar="SYSTEM", help="a system id, e.g. planar_elbow")
     der.add_argument(

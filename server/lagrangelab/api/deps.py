@@ -28,7 +28,7 @@ from starlette.requests import HTTPConnection
 
 from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
-from ..systems import SYSTEM_IDS, UnknownSystem, content_systems, load_system
+from ..systems import UnknownSystem, load_system, system_ids
 from ..systems.yaml_loader import ContentError
 from .errors import ContentMistake
 from .guards import browser_id
@@ -50,40 +50,27 @@ __all__ = [
 
 
 def get_system(system_id: str) -> SystemSpec:
-    """The built-in system ``system_id``; 404 with the list of known ids otherwise."""
+    """The system ``system_id``; 404 with the list of known ids otherwise."""
     try:
         return load_system(system_id)
     except UnknownSystem as exc:
         raise HTTPException(status_code=404, detail=str(exc)) from exc
     except ContentError as exc:  # an instructor's YAML system with a mistake: say where
         raise ContentMistake("the system file", exc) from exc
-    except ModuleNotFoundError as exc:
-        if exc.name != f"lagrangelab.systems.{system_id}":
-            raise
-        raise HTTPException(
-            status_code=404, detail=f"system {system_id!r} is declared but not written yet"
-        ) from exc
 
 
 def load_available(ids: Iterable[str] | None = None) -> list[SystemSpec]:
-    """The specs of ``ids`` in order (default: the built-in systems, then the YAML systems
-    of the lessons folder), skipping with a warning a declared-but-unwritten built-in and a
-    YAML file with a mistake (``lagrangelab lessons check`` names its line).
-
-    A built-in module that exists but fails to import or validate still raises: only a
-    declared-but-unwritten system is skipped, so the list endpoint keeps working while a
-    system is being written.
+    """The specs of ``ids`` in order (default: every system of the registry, the Python
+    ones in the order of the course, then the YAML systems of the lessons folder),
+    skipping with a warning a YAML file with a mistake (``lagrangelab lessons check``
+    names its line). A Python module that fails to import or validate still raises.
     """
     specs = []
-    for system_id in ids if ids is not None else [*SYSTEM_IDS, *sorted(content_systems())]:
+    for system_id in ids if ids is not None else system_ids():
         try:
             specs.append(load_system(system_id))
         except ContentError as exc:
             log.warning("system %r skipped: %s", system_id, exc)
-        except ModuleNotFoundError as exc:
-            if exc.name != f"lagrangelab.systems.{system_id}":
-                raise
-            log.warning("system %r is declared in SYSTEM_IDS but has no module", system_id)
     return specs
 
 

@@ -20,7 +20,7 @@ look-at point), with tan(fov_h / 2) = aspect · tan(fov / 2); the smallest such 
 is the camera's (a closed form per point, then the maximum).
 
 >>> import lagrangelab as ll
->>> from lagrangelab.scenes.description import compile_scene, describe
+>>> from lagrangelab.scenes import compile_scene, describe
 >>> scene = compile_scene(describe(ll.derive(ll.load_system("inverted_pendulum"))))
 >>> f = frame(scene, [1.0, 1.0, 9.81], aspect=1.5)
 >>> bool(f.visible(f.to_world(workspace_points(scene, [1.0, 1.0, 9.81]))).all())
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .description import CompiledScene
+from .compiled import CompiledScene
 
 __all__ = [
     "DEFAULT_FOV",

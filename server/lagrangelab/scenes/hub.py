@@ -54,7 +54,8 @@ import numpy as np
 from ..numeric.model import CompiledModel
 from ..simulation.manager import SessionManager
 from ..simulation.session import Session
-from .description import CompiledScene, compile_scene, describe
+from .compiled import CompiledScene, compile_scene
+from .description import describe
 from .framing import Framing, rotation_matrix
 from .framing import frame as frame_workspace
 from .viser_scene import ROOT, VISIBLE_DECIMALS, SystemView

@@ -18,7 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from .description import CompiledScene, SceneGeometry, ScenePose, Shape
+from .compiled import CompiledScene, SceneGeometry, ScenePose
+from .description import Shape
 
 log = logging.getLogger(__name__)
 
@@ -201,7 +202,7 @@ class SystemView:
     @property
     def pose_paths(self) -> list[str]:
         """The scene paths of the moving frames and then the segments, in the order of
-        :class:`~.description.BatchPose`'s rows (what :class:`~.wire.PoseEncoder` sets)."""
+        :class:`~.compiled.BatchPose`'s rows (what :class:`~.wire.PoseEncoder` sets)."""
         d = self.compiled.desc
         return [
             self.frame_handles[n].name

@@ -4,8 +4,30 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..mechanics.results import Derivation
 from ..mechanics.spec import Body, Coordinate, Input, SystemSpec
 from ._common import gravity, mass
+from .look import (
+    CART,
+    LINK,
+    MASS,
+    RAIL,
+    X_AXIS,
+    Z_AXIS,
+    Drag,
+    Look,
+    Shape,
+    aside,
+    body,
+    body_frame,
+    gravity_arrow,
+    input_force,
+    sym,
+    vec3,
+)
+
+ORDER = 40
+"""Place in the list of systems (the order of the course)."""
 
 
 def spec() -> SystemSpec:
@@ -36,4 +58,42 @@ def spec() -> SystemSpec:
         gravity=g,
         up=(0.0, 0.0, 1.0),
         source="Spong, Example 6.4.1",
+    )
+
+
+def look(der: Derivation) -> Look:
+    """A carriage on a column (q1) carrying a horizontal beam (q2) with a tool at its end."""
+    spec = der.spec
+    m1, m2 = sym(spec, "m1"), sym(spec, "m2")
+    b1, b2 = body(spec, "link1"), body(spec, "link2")
+    arm = 1.2  # drawn length of the horizontal link (it does not enter the dynamics)
+    s1, s2 = sp.cbrt(m1), sp.cbrt(m2)
+    return Look(
+        frames=(body_frame(spec, "link1"), body_frame(spec, "link2")),
+        shapes=(
+            Shape("column", "", "box", (0.06, 0.06, 3.0), RAIL, vec3(0, 0, 1.0), role="rail"),
+            Shape("carriage", "link1", "box", (0.16 * s1, 0.16 * s1, 0.2 * s1), CART, role="link"),
+            Shape(
+                "beam",
+                "link2",
+                "box",
+                (arm, 0.05 * s2, 0.05 * s2),
+                LINK,
+                vec3(-arm / 2, 0, 0),
+                role="link",
+            ),
+            Shape("tool", "link2", "sphere", (0.05,), MASS, role="tool"),
+        ),
+        arrows=(
+            input_force(spec, b1.position, Z_AXIS, 0),
+            input_force(spec, b2.position, X_AXIS, 1),
+            gravity_arrow(spec, aside((0.3, 0.0, 1.0), 2.5, False)),
+        ),
+        trace=vec3(*b2.position),
+        drags=(
+            Drag("link2/tool", vec3(*b2.position), (0, 1)),
+            Drag("link1/carriage", vec3(*b1.position), (0,)),
+        ),
+        reach=2.5,
+        center=(0.3, 0.0, 1.0),
     )

@@ -4,8 +4,28 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..mechanics.results import Derivation
 from ..mechanics.spec import Body, Coordinate, Input, SystemSpec, power_of_force
 from ._common import gravity, mass
+from .look import (
+    MASS,
+    RAIL,
+    Z_AXIS,
+    Drag,
+    Look,
+    Shape,
+    aside,
+    body,
+    body_frame,
+    gravity_arrow,
+    input_force,
+    point_radius,
+    sym,
+    vec3,
+)
+
+ORDER = 10
+"""Place in the list of systems (the order of the course)."""
 
 
 def spec() -> SystemSpec:
@@ -29,4 +49,26 @@ def spec() -> SystemSpec:
             "∂L/∂h = −m g, so the equation is m ḧ + m g = F (ḧ = −g when F = 0). The "
             "printed form holds if h is measured downwards.",
         ),
+    )
+
+
+def look(der: Derivation) -> Look:
+    """A ball on a vertical rail; a student drags it up and down."""
+    spec = der.spec
+    m = sym(spec, "m")
+    b = body(spec, "mass")
+    return Look(
+        frames=(body_frame(spec, "mass"),),
+        shapes=(
+            Shape("rail", "", "cylinder", (0.01, 4.0), RAIL, vec3(0, 0, 1.0), role="rail"),
+            Shape("ball", "mass", "sphere", (point_radius(m),), MASS, role="mass"),
+        ),
+        arrows=(
+            input_force(spec, b.position, Z_AXIS),
+            gravity_arrow(spec, aside((0.0, 0.0, 1.0), 2.5, False)),
+        ),
+        trace=None,
+        drags=(Drag("mass/ball", vec3(*b.position), (0,)),),
+        reach=2.5,
+        center=(0.0, 0.0, 1.0),
     )

@@ -18,8 +18,28 @@ from __future__ import annotations
 import sympy as sp
 
 from ..mechanics.free_body import body_velocity_latex
+from ..mechanics.results import Derivation
 from ..mechanics.spec import Coordinate, Input, Parameter, SystemSpec
 from ._common import gravity, inertia, mass
+from .look import (
+    FORCE,
+    JOINT,
+    LINK_2,
+    MOMENTUM,
+    OMEGA,
+    TORQUE,
+    Arrow,
+    FrameSpec,
+    Look,
+    Shape,
+    aside,
+    gravity_arrow,
+    sym,
+    vec3,
+)
+
+ORDER = 90
+"""Place in the list of systems (the order of the course)."""
 
 
 def _product_of_inertia(name: str, latex: str, axes: str) -> Parameter:
@@ -84,4 +104,37 @@ def spec() -> SystemSpec:
             "which is what produces [ω^b] I^b ω^b (as in the f line).",
             "The spatial τ line ends with I^{s_0} d/dt ω^{s(t)}; it is I^{s(t₀)} ω̇^{s(t₀)}.",
         ),
+    )
+
+
+def look(der: Derivation) -> Look:
+    """The body's pose is q itself: the COM position and the quaternion map ``R(𝐪)`` of
+    its derivation (``body_form["rotation"]``). The box is the solid box of the same mass
+    and inertia; ω_s = R ω_b and the angular momentum L_s = R I_b ω_b are drawn at the
+    COM, the wrench (f_b, τ_b) turned into world axes."""
+    spec = der.spec
+    q, v = spec.q, tuple(der.q_dot)
+    R = sp.Matrix(der.body_form["rotation"])
+    Ib = sp.Matrix(der.body_form["body_inertia"])
+    p = vec3(*q[:3])
+    w_b = sp.Matrix(v[3:6])
+    f_b = sp.Matrix(spec.u[:3])
+    t_b = sp.Matrix(spec.u[3:6])
+    inertia = tuple(sym(spec, n) for n in ("Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz"))
+    return Look(
+        frames=(FrameSpec("body", p, R),),
+        shapes=(
+            Shape("box", "body", "inertia_box", (sym(spec, "m"), *inertia), LINK_2, opacity=0.85),
+            Shape("axes", "body", "axes", (0.3,), JOINT, role="frame"),
+        ),
+        arrows=(
+            Arrow("omega", p, vec3(*(R * w_b)), OMEGA, 0.25, "omega"),
+            Arrow("momentum", p, vec3(*(R * Ib * w_b)), MOMENTUM, 1.0, "momentum"),
+            Arrow("input_force", p, vec3(*(R * f_b)), FORCE, 0.1, "force"),
+            Arrow("input_torque", p, vec3(*(R * t_b)), TORQUE, 0.3, "torque"),
+            gravity_arrow(spec, aside((0.0, 0.0, 0.0), 2.2, False)),
+        ),
+        trace=p,
+        reach=2.2,
+        center=(0.0, 0.0, 0.0),
     )

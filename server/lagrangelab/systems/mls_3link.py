@@ -17,8 +17,13 @@ from __future__ import annotations
 import sympy as sp
 
 from ..mechanics.kinematics import Chain, Link, Screw, chain_bodies, trans
+from ..mechanics.results import Derivation
 from ..mechanics.spec import Coordinate, Input, SystemSpec
 from ._common import gravity, inertia, length, mass
+from .look import ChainLook, sym
+
+ORDER = 70
+"""Place in the list of systems (the order of the course)."""
 
 
 def arm_chain() -> Chain:
@@ -105,3 +110,10 @@ def spec() -> SystemSpec:
             "Σ (J_i^b)ᵀ 𝔐_i^b J_i^b (a 6×n by 6×6 by 6×n product needs the transpose).",
         ),
     )
+
+
+def look(der: Derivation) -> ChainLook:
+    """The generic drawing of the PoE chain, the forearm drawn out to its far end (l2 is
+    drawn only; it does not enter the dynamics), where the tool is."""
+    l0, l1, l2 = (sym(der.spec, n) for n in ("l0", "l1", "l2"))
+    return ChainLook(tip_home=(0, l1 + l2, l0))

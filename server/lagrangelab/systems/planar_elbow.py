@@ -9,8 +9,33 @@ from __future__ import annotations
 
 import sympy as sp
 
+from ..mechanics.results import Derivation
 from ..mechanics.spec import Body, Coordinate, Input, RegressorForm, SystemSpec
 from ._common import gravity, inertia, length, mass, rot_z
+from .look import (
+    COM,
+    FORCE_SCALE,
+    JOINT,
+    LINK,
+    LINK_2,
+    MASS,
+    RAIL,
+    TORQUE,
+    ZERO3,
+    Arrow,
+    Drag,
+    Look,
+    Shape,
+    aside,
+    body,
+    body_frame,
+    gravity_arrow,
+    sym,
+    vec3,
+)
+
+ORDER = 50
+"""Place in the list of systems (the order of the course)."""
 
 
 def arm_parameters():
@@ -95,3 +120,58 @@ def spec() -> SystemSpec:
             "The transcript's y13 reads cos(q2)(2 q̇1 + q̇2); it is cos(q2)(2 q̈1 + q̈2).",
         ),
     )
+
+
+def arm_look(der: Derivation) -> Look:
+    """planar_elbow and planar_elbow_remote: links drawn in their body frames.
+
+    Body i's frame is at its COM with x along the link (``R = Rz(angle)``), so joint i is
+    at (−lc_i, 0, 0) and the far end at (l_i − lc_i, 0, 0) in it. The cross-section
+    grows with m/l (constant density).
+    """
+    spec = der.spec
+    m1, m2, l1, l2 = (sym(spec, n) for n in ("m1", "m2", "l1", "l2"))
+    lc1, lc2 = sym(spec, "lc1"), sym(spec, "lc2")
+    w1, w2 = 0.06 * sp.sqrt(m1 / l1), 0.06 * sp.sqrt(m2 / l2)
+    b1, b2 = body(spec, "link1"), body(spec, "link2")
+    R1, R2 = sp.Matrix(b1.rotation), sp.Matrix(b2.rotation)
+    p1, p2 = sp.Matrix(b1.position), sp.Matrix(b2.position)
+    elbow = p1 + R1 * sp.Matrix([l1 - lc1, 0, 0])  # far end of link 1, from its own pose
+    tip = p2 + R2 * sp.Matrix([l2 - lc2, 0, 0])
+    tau1, tau2 = spec.u
+    reach = 1.3 * (spec.parameter("l1").default + spec.parameter("l2").default)
+    return Look(
+        frames=(body_frame(spec, "link1"), body_frame(spec, "link2")),
+        shapes=(
+            Shape("base", "", "box", (0.2, 0.08, 0.1), RAIL, vec3(0, -0.06, 0), role="base"),
+            Shape(
+                "joint1", "link1", "cylinder", (0.045, 0.12), JOINT, vec3(-lc1, 0, 0), role="joint"
+            ),
+            Shape("bar", "link1", "box", (l1, w1, w1), LINK, vec3(l1 / 2 - lc1, 0, 0)),
+            Shape("com", "link1", "sphere", (0.7 * w1,), COM, role="com"),
+            Shape(
+                "joint2", "link2", "cylinder", (0.04, 0.11), JOINT, vec3(-lc2, 0, 0), role="joint"
+            ),
+            Shape("bar", "link2", "box", (l2, w2, w2), LINK_2, vec3(l2 / 2 - lc2, 0, 0)),
+            Shape("com", "link2", "sphere", (0.7 * w2,), COM, role="com"),
+            Shape("tip", "link2", "sphere", (0.035,), MASS, vec3(l2 - lc2, 0, 0), role="tool"),
+        ),
+        arrows=(
+            Arrow("input_" + tau1.name, ZERO3, vec3(0, 0, tau1), TORQUE, FORCE_SCALE, "torque"),
+            Arrow(
+                "input_" + tau2.name, vec3(*elbow), vec3(0, 0, tau2), TORQUE, FORCE_SCALE, "torque"
+            ),
+            gravity_arrow(spec, aside((0.3, 0.0, 0.0), reach, True)),
+        ),
+        trace=vec3(*tip),
+        drags=(
+            Drag("link2/tip", vec3(*tip), (0, 1)),
+            Drag("link2/joint2", vec3(*elbow), (0,)),
+        ),
+        reach=reach,
+        center=(0.3, 0.0, 0.0),
+        planar=True,
+    )
+
+
+look = arm_look

@@ -10,7 +10,13 @@ import sympy as sp
 
 from ..mechanics.spec import Body, Coordinate, Input, SystemSpec
 from ._common import rot_z
-from .planar_elbow import arm_parameters
+from .planar_elbow import arm_look, arm_parameters
+
+ORDER = 60
+"""Place in the list of systems (the order of the course)."""
+
+look = arm_look
+"""Drawn as the planar elbow: each link in its body frame (the frames follow p1, p2)."""
 
 
 def spec() -> SystemSpec:

@@ -22,8 +22,13 @@ from importlib import resources
 import sympy as sp
 
 from ..mechanics.kinematics import DH, Chain, Link, chain_bodies
+from ..mechanics.results import Derivation
 from ..mechanics.spec import Coordinate, Input, Parameter, SystemSpec
 from ._common import gravity, length, mass
+from .look import ChainLook
+
+ORDER = 80
+"""Place in the list of systems (the order of the course)."""
 
 N_JOINTS = 6
 INERTIA_KEYS = ("Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz")
@@ -174,3 +179,9 @@ def spec() -> SystemSpec:
             "data file (akb86_modified_dh, akb86_table_a3) for comparison, not used here.",
         ),
     )
+
+
+def look(der: Derivation) -> ChainLook:
+    """The generic drawing of the DH chain (links along d_i and a_i, a joint cylinder per
+    axis) with an 8 cm flange and the tool a student drags by its first three joints."""
+    return ChainLook(tool=0.08)
