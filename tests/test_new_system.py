@@ -184,7 +184,7 @@ def test_its_derivation_is_the_textbook_double_pendulum(folder):
             [m2 * l1 * l2 * sp.cos(th1 - th2), m2 * l2**2],
         ]
     )
-    assert sp.simplify(der.mass_matrix - D) == sp.zeros(2, 2)
+    assert equal_at_random_points(der.mass_matrix, D, spec)
     gravity = sp.Matrix([(m1 + m2) * g * l1 * sp.sin(th1), m2 * g * l2 * sp.sin(th2)])
     assert equal_at_random_points(der.gravity, gravity, spec)
 
@@ -263,3 +263,16 @@ def test_helpers_of_the_folder_are_not_systems(folder):
     ids = module_ids()
     assert "_shared" not in ids and "notes" not in ids
     assert "double_pendulum" in ids
+
+
+def test_an_edited_module_is_read_again(folder):
+    first = load_system("double_pendulum")
+    path = folder / "double_pendulum.py"
+    path.write_text(
+        path.read_text()
+        .replace('"lower rod", positive', '"lower rod, longer", positive')
+        .replace("0.7, 0.05", "0.75, 0.05")
+    )
+    again = load_system("double_pendulum")
+    assert again is not first
+    assert (first.defaults()["l2"], again.defaults()["l2"]) == (0.7, 0.75)

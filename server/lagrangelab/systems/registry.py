@@ -42,7 +42,6 @@ SYSTEMS_ENV = "LAGRANGELAB_SYSTEMS"
 """The variable naming extra folders of system modules (``os.pathsep``-separated)."""
 
 _PACKAGE = __name__.rpartition(".")[0]
-_HELPERS = frozenset({"look", "registry", "yaml_loader"})
 _LAST = 10**9  # the ORDER of a module that declares none
 
 _lock = threading.Lock()
@@ -64,7 +63,7 @@ def _builtin() -> dict[str, ModuleType]:
     here = [str(Path(__file__).parent)]
     found = {}
     for info in pkgutil.iter_modules(here):
-        if info.name.startswith("_") or info.name in _HELPERS:
+        if info.name.startswith("_"):
             continue
         module = importlib.import_module(f"{_PACKAGE}.{info.name}")
         if _is_system(module):
