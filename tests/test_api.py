@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import random
 import threading
 import time
@@ -44,11 +43,6 @@ def client(tmp_path, monkeypatch):
         yield c
 
 
-def written(system_id: str) -> bool:
-    """Whether the module of a declared system exists yet (some are being written)."""
-    return importlib.util.find_spec(f"lagrangelab.systems.{system_id}") is not None
-
-
 # --- reading `expr` back ------------------------------------------------------------------------
 def symbols_of(spec) -> dict[str, sp.Symbol]:
     """Every name an `expr` may use: q, q_dot, q_ddot, parameters, inputs."""
@@ -88,7 +82,7 @@ def assert_vector(expr, M, spec):
 
 
 # --- systems --------------------------------------------------------------------------------------
-def test_list_systems_has_every_written_system_with_the_contract_fields(client):
+def test_list_systems_has_every_system_with_the_contract_fields(client):
     r = client.get("/api/systems")
     assert r.status_code == 200, r.text
     systems = r.json()
