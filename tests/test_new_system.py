@@ -21,7 +21,14 @@ from sympy.parsing.sympy_parser import parse_expr
 import lagrangelab as ll
 from lagrangelab.app import Settings, create_app
 from lagrangelab.scenes import compile_scene, describe
-from lagrangelab.systems import UnknownSystem, load_system, look_of, module_ids, system_ids
+from lagrangelab.systems import (
+    UnknownSystem,
+    content_systems,
+    load_system,
+    look_of,
+    module_ids,
+    system_ids,
+)
 from lagrangelab.systems.registry import SYSTEMS_ENV
 
 DOUBLE_PENDULUM = '''
@@ -276,3 +283,15 @@ def test_an_edited_module_is_read_again(folder):
     again = load_system("double_pendulum")
     assert again is not first
     assert (first.defaults()["l2"], again.defaults()["l2"]) == (0.7, 0.75)
+
+
+def test_a_module_shadows_a_yaml_system_of_the_same_id(folder):
+    assert "spring_pendulum" in content_systems()  # a YAML system of the course
+    text = (folder / "double_pendulum.py").read_text()
+    (folder / "spring_pendulum.py").write_text(
+        text.replace('"double_pendulum"', '"spring_pendulum"')
+    )
+    assert "spring_pendulum" in module_ids()
+    assert "spring_pendulum" not in content_systems()
+    assert system_ids().count("spring_pendulum") == 1
+    assert load_system("spring_pendulum").title == "Double pendulum"

@@ -73,12 +73,12 @@ def content_systems() -> dict[str, str]:
     global _listing
     root = lessons_root()
     files = sorted(root.rglob("*.yaml")) if root.is_dir() else []
-    key = (str(root), *((str(f), *_stamp(f)) for f in files))
+    modules = module_ids()  # a module named like a YAML system shadows it
+    key = (str(root), modules, *((str(f), *_stamp(f)) for f in files))
     with _lock:
         if _listing is not None and _listing[0] == key:
             return dict(_listing[1])
     out: dict[str, str] = {}
-    modules = set(module_ids())
     for f in find_system_files(root) if root.is_dir() else ():
         sid = yaml_id(f)
         if sid and sid not in modules:
