@@ -12,7 +12,8 @@ import pytest
 
 import lagrangelab as ll
 from lagrangelab.scenes import viser_backend
-from lagrangelab.scenes.description import compile_scene, describe
+from lagrangelab.scenes.compiled import compile_scene
+from lagrangelab.scenes.description import describe
 from lagrangelab.scenes.wire import decode
 
 viser = pytest.importorskip("viser")
