@@ -44,16 +44,17 @@ lint: $(STAMP)
 jscheck: $(NPM_STAMP)
 	node_modules/.bin/tsc -p jsconfig.json
 
-# pytest-xdist: the browser tests in one group (one server, one Chromium), the rest spread
-# over the other workers. The derivations and kernels of the runs are kept in a folder of
-# their own (git-ignored); its keys hash the engine's code, so a change of mechanics/ or
-# numeric/ re-derives instead of loading an old entry.
+# pytest-xdist over both cores, work-stealing: a worker that runs out of tests takes
+# pending ones from the other, so the long browser tests at the end do not leave a core
+# idle. The derivations and kernels of the runs are kept in a folder of their own
+# (git-ignored); its keys hash the engine's code, so a change of mechanics/ or numeric/
+# re-derives instead of loading an old entry.
 PYTEST_WORKERS ?= 2
 TEST_CACHE := $(CURDIR)/.cache/test-derivations
 PYTEST := LAGRANGELAB_TEST_RUN_CACHE=$(TEST_CACHE) $(BIN)/python -m pytest
 
 test: lint jscheck $(NPM_STAMP)
-	$(PYTEST) -n $(PYTEST_WORKERS) --dist loadgroup --durations=30
+	$(PYTEST) -n $(PYTEST_WORKERS) --dist worksteal --durations=30
 
 # the part a developer runs while working: no browser, nothing marked slow (under a minute)
 test-fast: $(STAMP)
