@@ -10,7 +10,7 @@ NPM    ?= npm
 HOST   ?= 127.0.0.1
 PORT   ?= 8000
 
-.PHONY: serve test test-fast test-durations lint jscheck bench clean
+.PHONY: serve test test-fast test-durations lint jscheck api-types bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -40,9 +40,23 @@ lint: $(STAMP)
 	$(BIN)/lint-imports
 	$(BIN)/mypy
 
-# the ES modules of web/ type-checked against KaTeX's and uPlot's own .d.ts (jsconfig.json)
+# the ES modules of web/ type-checked against KaTeX's and uPlot's own .d.ts and the API's
+# types (jsconfig.json)
 jscheck: $(NPM_STAMP)
 	node_modules/.bin/tsc -p jsconfig.json
+
+# the API's request and response types for the pages, from the app's OpenAPI schema
+# (`lagrangelab openapi`), by openapi-typescript (tools/api-types: it needs TypeScript 5's
+# compiler API, which tsc 7 does not have). tests/test_api_types.py fails when the
+# committed file is stale. Defaults make a field optional: what a request may leave out.
+# (The test runs this recipe with API_TYPES and OPENAPI_JSON in a temporary folder.)
+API_TYPES    := web/js/api-types.d.ts
+OPENAPI_JSON := .cache/openapi.json
+api-types: $(STAMP) $(NPM_STAMP)
+	@mkdir -p $(dir $(OPENAPI_JSON))
+	$(BIN)/python -m lagrangelab.cli openapi > $(OPENAPI_JSON)
+	tools/api-types/node_modules/.bin/openapi-typescript $(OPENAPI_JSON) \
+	  --default-non-nullable=false -o $(API_TYPES)
 
 # pytest-xdist: the browser tests in one group (one server, one Chromium), the rest spread
 # over the other workers. The derivations and kernels of the runs are kept in a folder of

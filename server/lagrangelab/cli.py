@@ -1,13 +1,16 @@
-"""The ``lagrangelab`` command: ``serve``, ``derive SYSTEM`` and ``cache clear``.
+"""The ``lagrangelab`` command: ``serve``, ``derive SYSTEM``, ``cache clear`` and ``openapi``.
 
 ::
 
     lagrangelab serve [--host 127.0.0.1] [--port 8000] [--no-warm] [--reload-content]
     lagrangelab derive planar_elbow [--format text|latex|json] [--no-cache] [--lessons PATH]
     lagrangelab cache clear
+    lagrangelab openapi > openapi.json
 
 ``serve`` runs uvicorn with the limits of :func:`server_config` (header and keep-alive
 timeouts, a connection cap, websocket message size; ``docs/security.md``).
+``openapi`` writes the HTTP API's OpenAPI schema (what ``/openapi.json`` serves) on
+stdout; ``make api-types`` turns it into the pages' types, ``web/js/api-types.d.ts``.
 ``derive`` writes the result on stdout and nothing else there; progress (for derivations
 longer than a second) and errors go to stderr. Exit codes: 0 success, 2 bad usage or an
 unknown system.
@@ -312,6 +315,17 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_openapi(args: argparse.Namespace) -> int:
+    from .app import Settings, create_app  # only here, as for `serve`
+
+    # the defaults, not the environment: the schema is the code's, whatever the machine
+    # (an in-memory attempts database, so that nothing is created on disk)
+    schema = create_app(Settings(attempts_url="sqlite://")).openapi()
+    json.dump(schema, sys.stdout, indent=2, ensure_ascii=False)
+    sys.stdout.write("\n")
+    return 0
+
+
 def _cmd_cache(args: argparse.Namespace) -> int:
     from .mechanics import cache
 
@@ -367,7 +381,8 @@ def _cmd_lessons(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser (subcommands ``serve``, ``derive``, ``cache``, ``lessons``)."""
+    """The argument parser (subcommands ``serve``, ``derive``, ``cache``, ``lessons``,
+    ``openapi``)."""
     parser = argparse.ArgumentParser(
         prog=PROG, description="Derive, simulate and teach the dynamics of mechanical systems."
     )
@@ -439,6 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="a lesson file or folder (default $LAGRANGELAB_LESSONS or the built-in lessons/)",
     )
     lessons.set_defaults(run=_cmd_lessons)
+
+    openapi = sub.add_parser("openapi", help="write the HTTP API's OpenAPI schema (JSON) on stdout")
+    openapi.set_defaults(run=_cmd_openapi)
     return parser
 
 
