@@ -199,3 +199,30 @@ def test_identify_widget_in_the_lesson_page(base_url, browser):
         assert errors == [], errors
     finally:
         page.close()
+
+
+@needs_npm
+@needs_browser
+def test_identify_widget_says_why_it_could_not_start(base_url, browser):
+    """The widget's first request is checked like every other: an error answer stops it
+    with the server's sentence (it used to read the error body as the list of forms)."""
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    page.add_init_script(NO_WEBGL)
+    sentence = "the identification is resting today"
+
+    def refuse(route):
+        if route.request.method != "GET":
+            return route.fallback()
+        route.fulfill(
+            status=503, content_type="application/json", body=f'{{"detail": "{sentence}"}}'
+        )
+
+    page.route("**/api/systems/*/identify", refuse)
+    try:
+        page.goto(f"{base_url}/lessons/regressor", wait_until="domcontentloaded")
+        error = page.locator(".widget[data-widget=identify] .status.error")
+        error.wait_for(timeout=30_000)
+        assert error.inner_text() == f'The interactive part "identify" could not start: {sentence}'
+        assert page.locator(".widget[data-widget=identify] .widget-table").count() == 0
+    finally:
+        page.close()

@@ -51,3 +51,28 @@ def test_common_feedback_renders_its_math(base_url: str, browser) -> None:
         assert not errors, errors
     finally:
         page.close()
+
+
+@needs_npm
+@needs_browser
+def test_a_refused_token_is_said_and_forgotten(base_url: str, browser) -> None:
+    page = browser.new_page()
+    page.route(
+        "**/api/instructor/summary*",
+        lambda route: route.fulfill(
+            status=401,
+            content_type="application/json",
+            body=json.dumps({"detail": "wrong instructor token"}),
+        ),
+    )
+    try:
+        page.goto(f"{base_url}/instructor")
+        page.fill("#token", "not-the-token")
+        page.click("#token-form button[type=submit]")
+        status = page.locator("#status.error")
+        status.wait_for(timeout=30_000)
+        assert status.inner_text() == "Not accepted: wrong instructor token"
+        assert page.evaluate("sessionStorage.getItem('lagrangelab.instructor-token')") is None
+        assert page.locator("#results").is_hidden()
+    finally:
+        page.close()

@@ -91,7 +91,7 @@ export async function renderSteps(container, derivation, { only } = {}) {
 /**
  * The symbolic and numeric checks the server ran on the derivation.
  * @param {HTMLElement} container
- * @param {Record<string, {ok: boolean, title: string, method: string, detail: string}>} checks
+ * @param {import("./api.js").Derivation["checks"]} checks
  */
 export function renderChecks(container, checks) {
   const items = Object.entries(checks || {}).map(([key, check]) =>

@@ -4,6 +4,8 @@
 // open the stream of changes, GET /api/dev/content-events (server-sent events).
 // Progress lives in localStorage already; the scroll position is kept across the reload.
 
+import { CONTENT_EVENTS_URL, getDevMode } from "./api.js";
+
 const SCROLL_KEY = `lagrangelab-devreload-scroll:${location.pathname}`;
 
 /** What this page shows: `{lesson}` on /lessons/{slug}, `{system}` on /systems/{id}. */
@@ -36,12 +38,12 @@ async function watch() {
   const page = shown();
   if (!page.lesson && !page.system) return;
   try {
-    const mode = await (await fetch("/api/dev/mode")).json();
+    const mode = await getDevMode();
     if (!mode.reload_content) return;
   } catch {
     return; // no server, or an old one: no development mode
   }
-  const events = new EventSource("/api/dev/content-events");
+  const events = new EventSource(CONTENT_EVENTS_URL);
   events.addEventListener("change", (event) => {
     const data = JSON.parse(/** @type {MessageEvent} */ (event).data);
     const mine = page.lesson

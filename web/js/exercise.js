@@ -32,18 +32,8 @@ import { tex } from "./tex.js";
 const PREVIEW_MS = 300;
 
 /**
- * @typedef {{
- *   id: string,
- *   prompt: string,
- *   answer_type: "expression" | "equation" | "vector" | "matrix",
- *   symbols: {name: string, latex: string}[],
- *   hints: string[],
- *   solution: string,
- *   motion?: boolean,
- * }} Exercise
- * @typedef {{status: "correct" | "incorrect" | "invalid", score: number, feedback: string,
- *   feedback_html?: string, interpreted_latex: string | null, diagnosis?: string | null,
- *   column?: number | null}} CheckReply
+ * @typedef {import("./api.js").Exercise} Exercise
+ * @typedef {import("./api.js").CheckReply} CheckReply
  */
 
 const TEXT_EXAMPLES = {
@@ -474,13 +464,11 @@ export function mountExercise(box, exercise, { number, onProgress }) {
     feedback.dataset.status = "checking";
     feedback.replaceChildren(el("span", { class: "muted", text: "Checking…" }));
     try {
-      const reply = /** @type {CheckReply} */ (
-        await checkAnswer(exercise.id, { answer, format, student: studentId() })
-      );
+      const reply = await checkAnswer(exercise.id, { answer, format, student: studentId() });
       if (reply.status === "invalid" && reply.diagnosis === "parse") {
         // the parse error at the place in what they typed, in the feedback and the field
-        const column = typeof reply.column === "number" ? reply.column : null;
-        const sentence = showParseError(reply.feedback, column, answer, format);
+        // (a check's reply has no column: errorPlace reads it from the sentence)
+        const sentence = showParseError(reply.feedback, null, answer, format);
         reply.feedback = sentence;
         reply.feedback_html = "";
         showFeedback(reply);

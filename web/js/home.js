@@ -113,11 +113,7 @@ function showStatus(status, message, kind) {
   status.replaceChildren(message);
 }
 
-/**
- * @typedef {{slug: string, title: string, chapter: number, chapter_title: string,
- *   order: number, system: string, summary: string, exercises?: string[],
- *   broken: string | null}} LessonSummary
- */
+/** @typedef {import("./api.js").LessonSummary} LessonSummary */
 
 /** This browser's progress on a lesson, as a short mark. */
 function progressMark(slug, ids = null) {

@@ -5,11 +5,10 @@
 // `?token=` link would put the token in the browser history and in the server's access log,
 // so the server refuses it (400; docs/security.md).
 
+import { ApiError, getAttemptsCsv, getInstructorSummary } from "./api.js";
 import { el } from "./dom.js";
 import { tex } from "./tex.js";
 
-const SUMMARY_URL = "/api/instructor/summary";
-const CSV_URL = "/api/instructor/attempts.csv";
 const TOKEN_KEY = "lagrangelab.instructor-token";
 
 const form = /** @type {HTMLFormElement} */ (document.getElementById("token-form"));
@@ -36,21 +35,14 @@ function say(text, kind = "") {
 }
 
 /**
- * Fetch `url` with the token; throws an Error with the server's sentence on a failure.
- * @param {string} url
+ * What to show for a failed request; a token the server did not accept is forgotten.
+ * @param {any} err
  */
-async function authorized(url) {
-  const response = await fetch(url, { headers: { Authorization: `Bearer ${token()}` } });
-  if (response.ok) return response;
-  let detail = response.statusText;
-  try {
-    const body = await response.json();
-    if (typeof body.detail === "string") detail = body.detail;
-  } catch {
-    // not JSON: keep the status text
-  }
-  if (response.status === 401) sessionStorage.removeItem(TOKEN_KEY);
-  throw new Error(response.status === 401 ? `Not accepted: ${detail}` : detail);
+function failure(err) {
+  if (!(err instanceof ApiError)) return err.message;
+  if (err.status !== 401) return err.detail;
+  sessionStorage.removeItem(TOKEN_KEY);
+  return `Not accepted: ${err.detail}`;
 }
 
 /** @param {number} x  a fraction in [0, 1] */
@@ -58,12 +50,7 @@ function percent(x) {
   return `${Math.round(x * 100)} %`;
 }
 
-/**
- * @typedef {{feedback: string, count: number}} FeedbackCount
- * @typedef {{exercise_id: string, attempts: number, students: number, correct: number,
- *   success_rate: number, mean_score: number, solved_by: number,
- *   last_attempt: string | null, common_feedback: FeedbackCount[]}} ExerciseSummary
- */
+/** @typedef {import("./api.js").InstructorSummary["exercises"][number]} ExerciseSummary */
 
 /**
  * A feedback sentence as the student saw it: its `$…$` spans typeset by KaTeX (the
@@ -115,9 +102,7 @@ async function load() {
   }
   say("Loading the attempts…", "loading");
   try {
-    const response = await authorized(SUMMARY_URL);
-    /** @type {{total_attempts: number, exercises: ExerciseSummary[]}} */
-    const summary = await response.json();
+    const summary = await getInstructorSummary(token());
     rows.replaceChildren(...summary.exercises.map(row));
     if (!summary.exercises.length) {
       rows.append(el("tr", {}, el("td", { colspan: "6", text: "No attempts yet." })));
@@ -128,14 +113,14 @@ async function load() {
     say("");
   } catch (err) {
     results.hidden = true;
-    say(err.message, "error");
+    say(failure(err), "error");
   }
 }
 
 async function downloadCsv() {
   say("Preparing the CSV…", "loading");
   try {
-    const blob = await (await authorized(CSV_URL)).blob();
+    const blob = await getAttemptsCsv(token());
     const url = URL.createObjectURL(blob);
     const link = el("a", { href: url, download: "attempts.csv" });
     document.body.append(link);
@@ -144,7 +129,7 @@ async function downloadCsv() {
     setTimeout(() => URL.revokeObjectURL(url), 30_000);
     say("");
   } catch (err) {
-    say(err.message, "error");
+    say(failure(err), "error");
   }
 }
 

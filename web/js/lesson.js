@@ -23,16 +23,8 @@ import { mountWidgets } from "./widgets/index.js";
 const $ = (id) => /** @type {HTMLElement} */ (document.getElementById(id));
 
 /**
- * @typedef {import("./exercise.js").Exercise} Exercise
- * @typedef {{slug: string, title: string}} LessonLink
- * @typedef {{
- *   slug: string, title: string, chapter: number, chapter_title: string, order: number,
- *   summary: string, system: string, objectives: string[],
- *   params: Record<string, number> | null, q0: number[] | null, qd0: number[] | null,
- *   input: ({type: string, values?: number[]} & Record<string, unknown>) | null,
- *   steps: string[] | null, body: string,
- *   exercises: Exercise[], prev: LessonLink | null, next: LessonLink | null,
- * }} Lesson
+ * @typedef {import("./api.js").Lesson} Lesson
+ * @typedef {Lesson["next"]} LessonLink
  */
 
 function slugFromPath() {

@@ -49,13 +49,8 @@ const COMPUTE_MS = 300;
 const STARTUP_MS = 6000;
 
 /**
- * @typedef {{name: string, latex: string, unit: string, description?: string}} Coordinate
- * @typedef {{name: string, latex: string, unit: string, description?: string,
- *   default: number, min: number | null, max: number | null}} Parameter
- * @typedef {{name: string, latex: string, unit: string, description?: string,
- *   min?: number, max?: number}} Input
- * @typedef {{id: string, title: string, coordinates: Coordinate[], parameters: Parameter[],
- *   inputs: Input[]}} System
+ * @typedef {import("./api.js").System} System
+ * @typedef {System["coordinates"][number]} Coordinate
  * @typedef {{
  *   params?: Record<string, number>,
  *   q0?: number[] | null,

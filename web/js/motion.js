@@ -16,11 +16,8 @@ const TRUE_COLORS = ["#3b4fd8", "#2f9e44", "#ae3ec9", "#1098ad", "#495057", "#f0
 const ANSWER_COLOR = "#d8573b";
 
 /**
- * @typedef {{kind: string, message: string, message_html?: string}} Diagnosis
- * @typedef {{t: number[], coordinates: string[], q0: number[], qd0: number[],
- *   input: number[], expected: {q: number[][], energy: number[]},
- *   answer: {q: (number[] | null)[], energy: (number | null)[], stopped_at?: number | null},
- *   diagnoses: Diagnosis[], diverges_at: number | null}} MotionReply
+ * @typedef {import("./api.js").MotionReply} MotionReply
+ * @typedef {MotionReply["diagnoses"][number]} Diagnosis
  */
 
 /**
@@ -62,7 +59,7 @@ export function mountMotion(exercise, { base }) {
   const root = el("div", { class: "ex-motion" }, el("div", { class: "ex-actions" }, button), panel);
   root.hidden = true;
 
-  /** @type {{answer: string, format: string} | null} */
+  /** @type {{answer: string, format: "latex" | "text"} | null} */
   let offered = null;
   /** @type {uPlot[]} */
   let plots = [];
@@ -132,7 +129,7 @@ export function mountMotion(exercise, { base }) {
     diagnoses.replaceChildren();
     clearPlots();
     try {
-      show(/** @type {MotionReply} */ (await postMotion(exercise.id, offered)));
+      show(await postMotion(exercise.id, offered));
     } catch (err) {
       root.dataset.state = "error";
       const detail = err instanceof ApiError ? err.detail : err.message;
@@ -156,7 +153,7 @@ export function mountMotion(exercise, { base }) {
   return {
     root,
     /** After a check: offer the motion of this answer (a new answer closes the old one). */
-    offer(/** @type {string} */ answer, /** @type {string} */ format) {
+    offer(/** @type {string} */ answer, /** @type {"latex" | "text"} */ format) {
       if (!exercise.motion) return;
       offered = { answer, format };
       root.hidden = false;

@@ -109,8 +109,7 @@ export function slider(spec, idPrefix, onInput) {
 /**
  * The parameter sliders, grouped per link in collapsed <details> for large systems.
  * @param {HTMLElement} container
- * @param {{name: string, latex: string, unit: string, description?: string,
- *   default: number, min: number | null, max: number | null}[]} parameters
+ * @param {import("./api.js").System["parameters"]} parameters
  * @param {Record<string, number>} values  current values (defaults or from a share link)
  * @param {(name: string, value: number) => void} onInput
  * @returns {Map<string, ReturnType<typeof slider>>}

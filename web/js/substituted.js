@@ -10,13 +10,7 @@ import { markScrolling } from "./fit.js";
 // A slider drag asks at most this often; the server caches answers per parameter set.
 const EVERY_MS = 200;
 
-/**
- * @typedef {{latex: string | null, substituted: number, total: number, note?: string | null}} Part
- * @typedef {{values: number[], latex: string[]}} ThetaValues
- * @typedef {{params: Record<string, number>, results: Record<string, Part>,
- *   parameter_vector: ThetaValues | null, base_parameters: ThetaValues | null,
- *   notes: string[]}} Substituted
- */
+/** @typedef {import("./api.js").Substituted} Substituted */
 
 /**
  * @param {HTMLElement} container

@@ -8,11 +8,11 @@
 //   q0, qd0, params.
 
 import uPlot from "uplot";
-import { getSystem } from "../api.js";
+import { errorText, getSystem, postAction } from "../api.js";
 import { el, throttle } from "../dom.js";
 import { slider } from "../sliders.js";
 import { renderTex } from "../tex.js";
-import { formatValue, mountArguments, postWidget } from "./index.js";
+import { formatValue, mountArguments } from "./index.js";
 
 const COLORS = ["#3b4fd8", "#d8573b", "#2f9e44"];
 const EPS_SAMPLES = 41;
@@ -257,9 +257,8 @@ export async function mount(node, second, third) {
     setBusy(true, "Integrating the action…");
     const steps = Math.min(500, Math.max(20, Math.round(state.duration / 0.02)));
     try {
-      const reply = await postWidget(
+      const reply = await postAction(
         systemId,
-        "action",
         {
           params,
           q0: state.q0,
@@ -270,7 +269,7 @@ export async function mount(node, second, third) {
           eps_samples: EPS_SAMPLES,
           discrete_steps: withDiscrete ? steps : 0,
         },
-        controller.signal,
+        { signal: controller.signal },
       );
       if (controller !== inflight) return;
       data = reply;
@@ -280,7 +279,7 @@ export async function mount(node, second, third) {
     } catch (err) {
       discreteStale = discreteStale || withDiscrete;
       if (err.name === "AbortError") return;
-      setBusy(false, `Could not compute the action: ${err.message}`);
+      setBusy(false, `Could not compute the action: ${errorText(err)}`);
       status.classList.add("error");
     }
   }

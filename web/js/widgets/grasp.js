@@ -9,11 +9,11 @@
 // Options (```{widget} block): q (the pose), tau (initial torques; default: the balance),
 // box_mass, mu, squeeze, box_height (m, only drawn).
 
-import { getSystem } from "../api.js";
+import { errorText, getGraspModel, getSystem, postGrasp } from "../api.js";
 import { el, throttle } from "../dom.js";
 import { slider } from "../sliders.js";
 import { tex } from "../tex.js";
-import { formatValue, getJson, mountArguments, postWidget, svg } from "./index.js";
+import { formatValue, mountArguments, svg } from "./index.js";
 
 const COLORS = { force: "#d8573b", weight: "#2f9e44", net: "#ae3ec9" };
 let counter = 0;
@@ -43,7 +43,7 @@ export async function mount(node, second, third) {
     );
   const fail = (err) => {
     status.classList.add("error");
-    status.replaceChildren(el("span", { text: String(err.message || err) }));
+    status.replaceChildren(el("span", { text: errorText(err) }));
   };
   busy("Deriving the fingertip Jacobians…");
   let sys;
@@ -51,7 +51,7 @@ export async function mount(node, second, third) {
   try {
     [sys, model] = await Promise.all([
       getSystem(systemId),
-      getJson(`/api/systems/${encodeURIComponent(systemId)}/grasp`),
+      getGraspModel(systemId),
     ]);
   } catch (err) {
     fail(err);
@@ -178,7 +178,7 @@ export async function mount(node, second, third) {
         squeeze: state.squeeze,
       };
       if (params) body.params = params;
-      const r = await postWidget(systemId, "grasp", body, controller.signal);
+      const r = await postGrasp(systemId, body, { signal: controller.signal });
       if (controller.signal.aborted) return null;
       status.replaceChildren();
       return r;

@@ -8,10 +8,11 @@
 // params.
 
 import uPlot from "uplot";
+import { errorText, getIdentifyForms, postIdentify } from "../api.js";
 import { el, throttle } from "../dom.js";
 import { slider } from "../sliders.js";
 import { renderTex, tex } from "../tex.js";
-import { formatValue, mountArguments, postWidget } from "./index.js";
+import { formatValue, mountArguments } from "./index.js";
 
 const COLORS = { ok: "#3b4fd8", no: "#8a8fa0", truth: "#2f9e44", fit: "#d8573b" };
 const CHANNELS = [
@@ -32,7 +33,7 @@ let counter = 0;
 export async function mount(node, second, third) {
   const { options, system: systemId, lesson } = mountArguments(node, second, third);
   const prefix = `identify-${++counter}`;
-  const list = await (await fetch(`/api/systems/${encodeURIComponent(systemId)}/identify`)).json();
+  const list = await getIdentifyForms(systemId);
   const forms = list.forms || [];
   const state = {
     form: options.form || "base",
@@ -295,9 +296,8 @@ export async function mount(node, second, third) {
     inflight = controller;
     setBusy(true, "Running the experiment and solving the least-squares problem…");
     try {
-      const reply = await postWidget(
+      const reply = await postIdentify(
         systemId,
-        "identify",
         {
           params,
           form: state.form,
@@ -307,7 +307,7 @@ export async function mount(node, second, third) {
           seed: state.seed,
           q_star: qStar,
         },
-        controller.signal,
+        { signal: controller.signal },
       );
       if (controller !== inflight) return;
       data = reply;
@@ -315,7 +315,7 @@ export async function mount(node, second, third) {
       setBusy(false, "");
     } catch (err) {
       if (err.name === "AbortError") return;
-      setBusy(false, `Could not identify: ${err.message}`);
+      setBusy(false, `Could not identify: ${errorText(err)}`);
       status.classList.add("error");
     }
   }

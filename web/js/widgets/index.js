@@ -5,6 +5,7 @@
 // `mount(node, options, systemId)`. A widget that fails shows its error in place; the
 // rest of the lesson keeps working.
 
+import { errorText } from "../api.js";
 import { el } from "../dom.js";
 
 /** The widget modules of this folder (server: content/lessons.py WIDGETS). */
@@ -47,7 +48,7 @@ async function mountOne(box) {
     box.replaceChildren(
       el("p", {
         class: "status error",
-        text: `The interactive part "${name}" could not start: ${err.message}`,
+        text: `The interactive part "${name}" could not start: ${errorText(err)}`,
       }),
     );
   } finally {
@@ -73,47 +74,6 @@ export function mountArguments(node, second, third) {
     };
   }
   return { options: second || {}, system: node.dataset.system || "", lesson: null };
-}
-
-/**
- * POST JSON to a widget endpoint of a system (`/api/systems/{id}/{path}`); the server's
- * 422 sentence becomes the error message.
- * @param {string} systemId
- * @param {string} path
- * @param {unknown} body
- * @param {AbortSignal} [signal]
- */
-export async function postWidget(systemId, path, body, signal) {
-  const url = `/api/systems/${encodeURIComponent(systemId)}/${path}`;
-  return readReply(
-    await fetch(url, {
-      method: "POST",
-      headers: { "Content-Type": "application/json", Accept: "application/json" },
-      body: JSON.stringify(body),
-      signal,
-    }),
-  );
-}
-
-/** GET a widget's JSON; a failed request throws with the server's own sentence. */
-export async function getJson(url) {
-  return readReply(await fetch(url, { headers: { Accept: "application/json" } }));
-}
-
-/** @param {Response} response */
-async function readReply(response) {
-  if (!response.ok) {
-    let detail = response.statusText;
-    try {
-      const data = await response.json();
-      if (typeof data.detail === "string") detail = data.detail;
-      else if (Array.isArray(data.detail)) detail = data.detail.map((d) => d.msg).join("; ");
-    } catch {
-      // not JSON: keep the status text
-    }
-    throw new Error(detail);
-  }
-  return response.json();
 }
 
 const SVG = "http://www.w3.org/2000/svg";

@@ -14,10 +14,11 @@
 // Options (```{widget} block): q ([q1 … q6], the engine's angles), joint (2 or 3).
 
 import uPlot from "uplot";
+import { errorText, getPumaConstants, postPumaGravity } from "../api.js";
 import { el, throttle } from "../dom.js";
 import { slider } from "../sliders.js";
 import { tex } from "../tex.js";
-import { formatValue, getJson, mountArguments, postWidget, svg } from "./index.js";
+import { formatValue, mountArguments, svg } from "./index.js";
 
 const COLORS = { engine: "#3b4fd8", derived: "#2f9e44", printed: "#d8573b" };
 const GROUPS = [
@@ -63,7 +64,7 @@ export async function mount(node, second, third) {
   };
   const fail = (err) => {
     status.classList.add("error");
-    status.replaceChildren(el("span", { text: String(err.message || err) }));
+    status.replaceChildren(el("span", { text: errorText(err) }));
   };
   const summary = el("p", { class: "pc-summary" });
   const method = el("details", { class: "pc-method" });
@@ -84,7 +85,7 @@ export async function mount(node, second, third) {
 
   let data;
   try {
-    data = await getJson(`/api/systems/${encodeURIComponent(systemId)}/puma-constants`);
+    data = await getPumaConstants(systemId);
   } catch (err) {
     fail(err);
     return;
@@ -477,7 +478,7 @@ function mountGravity(box, systemId, options, prefix, fail) {
     );
     try {
       const body = { q, joint, points: 121 };
-      const r = await postWidget(systemId, "puma-gravity", body, controller.signal);
+      const r = await postPumaGravity(systemId, body, { signal: controller.signal });
       if (controller.signal.aborted) return;
       status.replaceChildren();
       drawBars(bars, r);
