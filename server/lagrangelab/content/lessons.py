@@ -95,8 +95,9 @@ __all__ = [
 ANSWER_TYPES = ("expression", "equation", "vector", "matrix")
 OUTCOMES = ("correct", "incorrect", "invalid")
 CALLOUTS = {"try": "Try this", "note": "Note"}
-# interactive widgets a lesson may embed with ```{widget}: name → what it shows (the page
-# has one module per widget in web/js/widgets/)
+# interactive widgets a lesson may embed with ```{widget}: name → what it shows. The one
+# list of them: the page has one module per name, web/js/widgets/NAME.js, and mounts only
+# what the server wrote (tests/test_widget_registry.py keeps the two together)
 WIDGETS = {
     "action": "the action S[q + εδ] against ε for the true path and a perturbation",
     "identify": "least-squares identification of θ from a simulated, noisy trajectory",

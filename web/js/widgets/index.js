@@ -1,15 +1,20 @@
 // The interactive parts of a lesson. The server writes each as
 //   <div class="widget" data-widget="NAME" data-options="{…json…}" data-system="SYSTEM_ID">
-// and mountWidgets(root) imports ./NAME.js for every such node (only the names below: a
-// lesson file cannot make the page load an arbitrary module) and calls its
+// and mountWidgets(root) imports ./NAME.js for every such node and calls its
 // `mount(node, options, systemId)`. A widget that fails shows its error in place; the
 // rest of the lesson keeps working.
+//
+// Which widgets exist is said once, by the server's registry (content/lessons.py WIDGETS,
+// one module of this folder each; tests/test_widget_registry.py keeps the two together):
+// a lesson file that names another widget is refused when it is loaded, so the server
+// writes no other name. The page still never imports from outside this folder: a name
+// that is not a plain module name is refused here too.
 
 import { errorText } from "../api.js";
 import { el } from "../dom.js";
 
-/** The widget modules of this folder (server: content/lessons.py WIDGETS). */
-export const WIDGETS = ["action", "identify", "puma-constants", "grasp"];
+/** A widget's name: the name of its module in this folder, without ".js". */
+const WIDGET_NAME = /^[a-z][a-z0-9-]*$/;
 
 /**
  * Mount every widget under `root`. Resolves when all have mounted (or failed).
@@ -30,7 +35,7 @@ export async function mountWidgets(root) {
 /** @param {HTMLElement} box */
 async function mountOne(box) {
   const name = box.dataset.widget || "";
-  if (!WIDGETS.includes(name)) {
+  if (!WIDGET_NAME.test(name) || name === "index") {
     box.replaceChildren(el("p", { class: "status error", text: `Unknown widget "${name}".` }));
     return;
   }
