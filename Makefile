@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	touch $(STAMP)
 
-$(NPM_STAMP): package.json package-lock.json
+$(NPM_STAMP): package.json package-lock.json tools/api-types/package.json
 	@command -v $(NPM) >/dev/null 2>&1 || { \
 	  echo "error: npm is not installed; the pages need KaTeX and uPlot from npm." >&2; \
 	  echo "       Install Node.js 20+ with npm (e.g. apt-get install nodejs npm), then rerun." >&2; \
