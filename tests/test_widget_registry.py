@@ -25,3 +25,11 @@ def test_a_widget_has_a_module_that_mounts(name):
     source = (FOLDER / f"{name}.js").read_text()
     assert re.search(r"^export (async )?function mount\(", source, re.M), name
     assert re.fullmatch(r"[a-z][a-z0-9-]*", name)  # what widgets/index.js accepts
+
+
+def test_the_authoring_guide_names_every_widget():
+    guide = (FOLDER.parents[2] / "docs" / "authoring.md").read_text()
+    section = guide[guide.index("### `{widget}`") :]
+    section = section[: section.index("\n### ", 1)]
+    named = set(re.findall(r"`([a-z][a-z0-9-]*)` \(", section))
+    assert named == set(WIDGETS)
