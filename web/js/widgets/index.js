@@ -1,14 +1,20 @@
 // The interactive parts of a lesson. The server writes each as
 //   <div class="widget" data-widget="NAME" data-options="{…json…}" data-system="SYSTEM_ID">
-// and mountWidgets(root) imports ./NAME.js for every such node (only the names below: a
-// lesson file cannot make the page load an arbitrary module) and calls its
+// and mountWidgets(root) imports ./NAME.js for every such node and calls its
 // `mount(node, options, systemId)`. A widget that fails shows its error in place; the
 // rest of the lesson keeps working.
+//
+// Which widgets exist is said once, by the server's registry (content/lessons.py WIDGETS,
+// one module of this folder each; tests/test_widget_registry.py keeps the two together):
+// a lesson file that names another widget is refused when it is loaded, so the server
+// writes no other name. The page still never imports from outside this folder: a name
+// that is not a plain module name is refused here too.
 
+import { errorText } from "../api.js";
 import { el } from "../dom.js";
 
-/** The widget modules of this folder (server: content/lessons.py WIDGETS). */
-export const WIDGETS = ["action", "identify", "puma-constants", "grasp"];
+/** A widget's name: the name of its module in this folder, without ".js". */
+const WIDGET_NAME = /^[a-z][a-z0-9-]*$/;
 
 /**
  * Mount every widget under `root`. Resolves when all have mounted (or failed).
@@ -29,7 +35,7 @@ export async function mountWidgets(root) {
 /** @param {HTMLElement} box */
 async function mountOne(box) {
   const name = box.dataset.widget || "";
-  if (!WIDGETS.includes(name)) {
+  if (!WIDGET_NAME.test(name) || name === "index") {
     box.replaceChildren(el("p", { class: "status error", text: `Unknown widget "${name}".` }));
     return;
   }
@@ -47,7 +53,7 @@ async function mountOne(box) {
     box.replaceChildren(
       el("p", {
         class: "status error",
-        text: `The interactive part "${name}" could not start: ${err.message}`,
+        text: `The interactive part "${name}" could not start: ${errorText(err)}`,
       }),
     );
   } finally {
@@ -73,47 +79,6 @@ export function mountArguments(node, second, third) {
     };
   }
   return { options: second || {}, system: node.dataset.system || "", lesson: null };
-}
-
-/**
- * POST JSON to a widget endpoint of a system (`/api/systems/{id}/{path}`); the server's
- * 422 sentence becomes the error message.
- * @param {string} systemId
- * @param {string} path
- * @param {unknown} body
- * @param {AbortSignal} [signal]
- */
-export async function postWidget(systemId, path, body, signal) {
-  const url = `/api/systems/${encodeURIComponent(systemId)}/${path}`;
-  return readReply(
-    await fetch(url, {
-      method: "POST",
-      headers: { "Content-Type": "application/json", Accept: "application/json" },
-      body: JSON.stringify(body),
-      signal,
-    }),
-  );
-}
-
-/** GET a widget's JSON; a failed request throws with the server's own sentence. */
-export async function getJson(url) {
-  return readReply(await fetch(url, { headers: { Accept: "application/json" } }));
-}
-
-/** @param {Response} response */
-async function readReply(response) {
-  if (!response.ok) {
-    let detail = response.statusText;
-    try {
-      const data = await response.json();
-      if (typeof data.detail === "string") detail = data.detail;
-      else if (Array.isArray(data.detail)) detail = data.detail.map((d) => d.msg).join("; ");
-    } catch {
-      // not JSON: keep the status text
-    }
-    throw new Error(detail);
-  }
-  return response.json();
 }
 
 const SVG = "http://www.w3.org/2000/svg";
