@@ -66,17 +66,6 @@ def artifact(name: str) -> Path:
     return folder / name
 
 
-def full_page_shot(page, path: Path, **options) -> None:
-    """A screenshot of the whole page as a student scrolling through it sees it: the parts
-    off screen, which the page leaves unrendered until they come near the viewport
-    (content-visibility), are rendered for the capture."""
-    style = page.add_style_tag(content="* { content-visibility: visible !important; }")
-    try:
-        page.screenshot(path=str(path), full_page=True, **options)
-    finally:
-        style.evaluate("s => s.remove()")
-
-
 def watch(page) -> list[str]:
     """The console errors and uncaught exceptions of ``page``, as they come."""
     errors: list[str] = []

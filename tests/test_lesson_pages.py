@@ -27,7 +27,7 @@ import httpx
 import pytest
 from fastapi.testclient import TestClient
 
-from browsing import NO_WEBGL, artifact, full_page_shot, needs_browser, needs_npm
+from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
 from course import COURSE  # the app's own course, shared by the test modules
 from lagrangelab.app import Settings, create_app
 from lagrangelab.exercises.grading import grade
@@ -282,7 +282,7 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
         # matrices on a loaded 2-core machine: give it time)
         page.wait_for_function("() => Number(document.getElementById('live').dataset.t) > 0")
         page.screenshot(path=str(artifact(f"lesson-{slug}.png")))
-        full_page_shot(page, artifact(f"lesson-{slug}-full.png"))
+        page.screenshot(path=str(artifact(f"lesson-{slug}-full.png")), full_page=True)
         assert p.errors == [], p.errors
     finally:
         p.close()

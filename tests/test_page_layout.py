@@ -42,28 +42,19 @@ PHONE = {"width": 390, "height": 844}
 
 # Every display of math that is wider than its box, and whether it shows that it scrolls:
 # marked by fit.js, scrolling itself (overflow-x auto) with the edge shadows, focusable.
-# Each display is looked at where a student sees it, on screen: a lesson's off-screen
-# parts are not laid out until they come near the viewport (content-visibility), and the
-# layout that fits is chosen then. A few frames on screen let the choice settle.
-OVERFLOWING = """async () => {
-  const frame = () => new Promise((done) => requestAnimationFrame(() => done()));
-  const found = [];
-  for (const d of document.querySelectorAll('.katex-display')) {
-    d.scrollIntoView({block: 'center'});
-    for (let i = 0; i < 4; i++) await frame();
-    if (d.clientWidth === 0 || d.scrollWidth <= d.clientWidth + 1) continue;
+OVERFLOWING = """() => [...document.querySelectorAll('.katex-display')]
+  .filter((d) => d.clientWidth > 0 && d.scrollWidth > d.clientWidth + 1)
+  .map((d) => {
     const style = getComputedStyle(d);
-    found.push({
+    return {
       where: d.closest('[id]')?.id ?? '?',
       scroll: d.scrollWidth, box: d.clientWidth,
       marked: d.classList.contains('scrolls')
         && ['auto', 'scroll'].includes(style.overflowX)
         && style.backgroundImage.includes('gradient')
         && d.tabIndex === 0,
-    });
-  }
-  return found;
-}"""
+    };
+  })"""
 
 
 @pytest.fixture(scope="module")
@@ -99,6 +90,7 @@ def _open_every_step(page) -> None:
     page.wait_for_function(
         "() => [...document.querySelectorAll('details.step')].every("
         "d => d.querySelector('.step-math .katex'))",
+        timeout=120_000,
     )
     page.wait_for_timeout(300)  # ResizeObserver callbacks: the layouts chosen, marks set
 

@@ -21,7 +21,7 @@ import httpx
 import pytest
 from fastapi.testclient import TestClient
 
-from browsing import HANG_MS, NO_WEBGL, artifact, full_page_shot, needs_browser, needs_npm
+from browsing import HANG_MS, NO_WEBGL, artifact, needs_browser, needs_npm
 from lagrangelab.app import Settings, create_app
 from lagrangelab.systems import load_system, module_ids
 
@@ -149,7 +149,7 @@ def test_system_page_renders(base_url: str, browser, system_id: str) -> None:
             shot = artifact(f"system-{system_id}.png")
             # a guard against a hang, not a speed limit: the software renderer draws the 3D
             # view on every frame, and beside another worker's browser a capture can wait
-            full_page_shot(page, shot, timeout=SHOT_MS)
+            page.screenshot(path=str(shot), full_page=True, timeout=SHOT_MS)
             assert shot.stat().st_size > 20_000
         assert p.errors == [], p.errors
     finally:
@@ -200,7 +200,9 @@ def test_mass_slider_changes_numbers_and_energy_and_share_link_round_trips(
         values = [float(v) for v in theta.evaluate_all("cs => cs.map(c => c.dataset.value)")]
         assert m2 in values  # θ₃ = l₁² m₂ with l₁ = 1
         assert page.locator("#theta-base-table .theta-value").count() >= 4
-        full_page_shot(page, artifact("system-planar_elbow-m2.png"), timeout=SHOT_MS)
+        page.screenshot(
+            path=str(artifact("system-planar_elbow-m2.png")), full_page=True, timeout=SHOT_MS
+        )
 
         link = page.locator("#share-link").get_attribute("href")
         assert link and "m2=" in link and "q0=0.6%2C0.4" in link, link
@@ -275,7 +277,7 @@ def test_without_webgl_the_page_says_so_and_still_plots(base_url: str, browser) 
         )
         assert page.locator("#computed-plot-q .u-wrap").count() == 1
         assert "Computed trajectory" in page.locator("#computed-note").inner_text()
-        full_page_shot(page, artifact("system-cartpole-no-webgl.png"))
+        page.screenshot(path=str(artifact("system-cartpole-no-webgl.png")), full_page=True)
         assert errors == [], errors
     finally:
         page.close()
@@ -327,7 +329,7 @@ def test_input_slider_range_power_work_and_share_link_round_trip(base_url: str, 
             assert q.errors == [], q.errors
         finally:
             q.close()
-        full_page_shot(page, artifact("system-cartpole-force.png"))
+        page.screenshot(path=str(artifact("system-cartpole-force.png")), full_page=True)
         assert p.errors == [], p.errors
     finally:
         p.close()
