@@ -1,7 +1,7 @@
 """Answer checks through the sandboxed pool: latency of one check and checks per second.
 
 Typical answers, checked against the engine's own results (expected answers as a lesson's
-``derivation.…`` reference gives them, sampling ranges from ``lessons.default_ranges``):
+``derivation.…`` reference gives them, sampling ranges from ``content.expressions.default_ranges``):
 
 * ``d11``: the entry d11 of the planar elbow's inertia matrix (Spong 6.4.2), written as a
   student would (right, and with one term missing);
@@ -37,7 +37,7 @@ from pathlib import Path
 import sympy as sp
 
 import lagrangelab as ll
-from lagrangelab.content.lessons import default_ranges
+from lagrangelab.content.expressions import default_ranges
 from lagrangelab.exercises.grading import GradeJob, grade
 from lagrangelab.exercises.sandbox import TIMEOUT, SandboxPool
 

@@ -12,7 +12,7 @@ import math
 import pytest
 import sympy as sp
 
-from lagrangelab.content.lessons import Course
+from lagrangelab.content.course import Course
 from lagrangelab.exercises.checker import Checker, significant_figures
 from lagrangelab.exercises.grading import grade
 from lagrangelab.systems.yaml_loader import ContentError

@@ -17,7 +17,7 @@ from lagrangelab import systems
 from lagrangelab.app import Settings, create_app
 from lagrangelab.cli import main
 from lagrangelab.content import mathcheck
-from lagrangelab.content.lessons import Course
+from lagrangelab.content.course import Course
 from lagrangelab.systems.yaml_loader import ContentError
 
 LESSON = """\

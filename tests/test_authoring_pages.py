@@ -13,7 +13,7 @@ import httpx
 import pytest
 
 from browsing import NO_WEBGL, needs_browser, needs_npm
-from lagrangelab.content.lessons import Course
+from lagrangelab.content.course import Course
 
 
 @needs_npm

@@ -328,7 +328,7 @@ def test_an_underivable_system_is_422_on_every_route_and_reported_with_its_line(
     from fastapi.testclient import TestClient
 
     from lagrangelab.app import Settings, create_app
-    from lagrangelab.content.lessons import Course
+    from lagrangelab.content.course import Course
 
     monkeypatch.setenv("LAGRANGELAB_LESSONS", str(tmp_path))
     monkeypatch.setenv("LAGRANGELAB_CACHE", str(tmp_path / "cache"))

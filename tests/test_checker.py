@@ -8,7 +8,8 @@ import pytest
 import sympy as sp
 
 import lagrangelab as ll
-from lagrangelab.content.lessons import Course, feedback_html
+from lagrangelab.content.course import Course
+from lagrangelab.content.markdown import feedback_html
 from lagrangelab.exercises.checker import Checker, FeedbackRule
 from lagrangelab.exercises.grading import grade
 

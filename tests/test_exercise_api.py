@@ -1,7 +1,7 @@
 """The check endpoints, the attempts they record and the instructor's view of them.
 
 Most tests use a small fake course (the contract of ``Course.exercise(id).job(answer,
-fmt)``); one uses a real :class:`~lagrangelab.content.lessons.Course` on a lesson file.
+fmt)``); one uses a real :class:`~lagrangelab.content.course.Course` on a lesson file.
 The hostile check that has to be killed is a real one: ``(m + g + l + q)^100 = 0`` against
 an equation makes the checker expand a sum to the 100th power (minutes of sympy).
 """
@@ -18,7 +18,7 @@ import sympy as sp
 from fastapi.testclient import TestClient
 
 from lagrangelab.app import Settings, create_app
-from lagrangelab.content.lessons import Course, UnknownExercise
+from lagrangelab.content.course import Course, UnknownExercise
 from lagrangelab.exercises.grading import GradeJob
 from lagrangelab.systems.yaml_loader import ContentError
 

@@ -120,7 +120,7 @@ def test_a_system_without_fingertips_is_refused():
 
 def test_lesson_exercises_match_the_model(model):
     """The typed answers of lesson 15 are the model's J_1ᵀ F_1 and det J_1."""
-    from lagrangelab.content.lessons import Course
+    from lagrangelab.content.course import Course
 
     course = Course()
     f = model.fingers[0]

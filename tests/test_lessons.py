@@ -16,7 +16,7 @@ import lagrangelab as ll
 from course import COURSE  # the app's own course, shared by the test modules
 from lagrangelab.app import Settings, create_app
 from lagrangelab.cli import main
-from lagrangelab.content.lessons import Course, UnknownExercise, UnknownLesson
+from lagrangelab.content.course import Course, UnknownExercise, UnknownLesson
 from lagrangelab.exercises.checker import Checker
 from lagrangelab.exercises.grading import grade
 from lagrangelab.numeric.simulate import simulate

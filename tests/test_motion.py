@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from lagrangelab.content.lessons import Course
+from lagrangelab.content.course import Course
 from lagrangelab.simulation import answer_motion as motion
 from lagrangelab.simulation.answer_motion import MotionJob, NoModel, Piece, piece_of
 

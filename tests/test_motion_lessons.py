@@ -9,7 +9,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from lagrangelab.app import Settings, create_app
-from lagrangelab.content.lessons import Course
+from lagrangelab.content.course import Course
 from lagrangelab.simulation import answer_motion as motion
 
 LESSON = """\

@@ -156,7 +156,7 @@ def test_table_a3_comparison_names_the_causes(puma):
 
 def test_lesson_exercise_g1_is_the_matched_constant(puma):
     """The typed answer of exercise puma-g1 is the constant the matching finds."""
-    from lagrangelab.content.lessons import Course
+    from lagrangelab.content.course import Course
 
     _, consts = puma
     ex = Course().exercise("puma-g1")

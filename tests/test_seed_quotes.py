@@ -38,7 +38,8 @@ import pytest
 import sympy as sp
 
 import lagrangelab as ll
-from lagrangelab.content.lessons import _Expressions, read_source
+from lagrangelab.content.expressions import Expressions
+from lagrangelab.content.source import read_source
 from lagrangelab.exercises.checker import Checker
 from lagrangelab.mathtext import ParseError, Parser
 from lagrangelab.systems.yaml_loader import LESSONS
@@ -293,7 +294,7 @@ def _kind(value: Any) -> str:
 class Reader:
     """Reads source formulas in one lesson's symbols, as the lesson's own parser does."""
 
-    x: _Expressions
+    x: Expressions
     seed: str
 
     def read(self, tex: str) -> Any | None:
@@ -356,16 +357,16 @@ def compare_blocks() -> Iterator[Block]:
 
 @cache
 def _course():
-    from lagrangelab.content.lessons import Course
+    from lagrangelab.content.course import Course
 
     return Course(LESSONS)
 
 
 @cache
-def expressions(path: Path) -> _Expressions:
+def expressions(path: Path) -> Expressions:
     meta = read_source(path).meta
     spec = _course().spec_of(meta["system"])
-    return _Expressions(path, spec, ll.derive(spec))
+    return Expressions(path, spec, ll.derive(spec))
 
 
 def quotes_of(data: dict) -> list[str]:
@@ -599,7 +600,7 @@ expect: agrees
 
 
 def test_a_quote_is_kept_with_its_comparison_and_must_be_text(tmp_path):
-    from lagrangelab.content.lessons import Course
+    from lagrangelab.content.course import Course
     from lagrangelab.systems.yaml_loader import ContentError
 
     f = tmp_path / "01-pendulum.md"

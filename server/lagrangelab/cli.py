@@ -328,7 +328,7 @@ def _cmd_cache(args: argparse.Namespace) -> int:
 
 
 def _cmd_lessons(args: argparse.Namespace) -> int:
-    from .content.lessons import Course
+    from .content.course import Course
 
     course = Course(args.path)
     if not course.files() and not course.system_files():

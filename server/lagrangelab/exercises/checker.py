@@ -16,7 +16,7 @@ quantity by name (its ``quantities``: ``F``, ``theta_ddot``), an answer ``F = â€
 checked as its right-hand side.
 
 Feedback is plain text whose math is always between single dollars (``$q_{1}$``), so the
-page renders each fragment with KaTeX (``content.lessons.feedback_html`` marks them).
+page renders each fragment with KaTeX (``content.markdown.feedback_html`` marks them).
 
 >>> import sympy as sp
 >>> m, v = sp.symbols("m v")

@@ -216,7 +216,7 @@ class MotionJob:
         duration: float | None = None,
     ) -> MotionJob:
         """The job for ``answer`` to a lesson's exercise (a
-        :class:`~lagrangelab.content.lessons.Exercise`): the start state and duration as
+        :class:`~lagrangelab.content.exercise.Exercise`): the start state and duration as
         given, else the exercise's ``motion:`` settings, else the lesson's ``q0``/``qd0``
         (zeros where it has none) and 2 s."""
         meta = dict(lesson_meta or {})

@@ -24,7 +24,7 @@ from collections.abc import AsyncIterator
 from fastapi import APIRouter, HTTPException, Request
 from fastapi.responses import StreamingResponse
 
-from ...content.lessons import Course
+from ...content.course import Course
 from ...content.watch import ContentWatch
 from ...systems.yaml_loader import relative, yaml_id
 from .lessons import course_of

@@ -23,7 +23,7 @@ client (a second → 429), fair queueing among clients, and a rate limit that ch
 worker time a check used (``Settings.check_cost`` seconds a token; 429 with
 ``Retry-After``). A client may store ``Settings.attempts_per_day`` attempts per exercise in
 24 h (then 429). The exercise comes from the app's
-:class:`~lagrangelab.content.lessons.Course` (``app.state.course``, as for
+:class:`~lagrangelab.content.course.Course` (``app.state.course``, as for
 ``/api/lessons``): an unknown id is 404, a lesson file with a mistake 422 with its
 ``file:line``.
 """
@@ -48,7 +48,8 @@ from fastapi.responses import StreamingResponse
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 from starlette.concurrency import run_in_threadpool
 
-from ...content.lessons import Course, UnknownExercise, feedback_html
+from ...content.course import Course, UnknownExercise
+from ...content.markdown import feedback_html
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
 from ...exercises.sandbox import SandboxPool

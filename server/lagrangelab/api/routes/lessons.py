@@ -13,7 +13,7 @@ from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request
 from pydantic import BaseModel, Field
 from starlette.concurrency import run_in_threadpool
 
-from ...content.lessons import Course, UnknownLesson
+from ...content.course import Course, UnknownLesson
 from ...simulation.answer_motion import offers_motion
 from ...systems.yaml_loader import ContentError
 from ..schemas import ErrorOut

@@ -20,7 +20,8 @@ from fastapi import APIRouter, HTTPException, Request
 from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
-from ...content.lessons import Course, UnknownExercise, feedback_html
+from ...content.course import Course, UnknownExercise
+from ...content.markdown import feedback_html
 from ...exercises.sandbox import FAILURES
 from ...simulation import answer_motion as motion
 from ...systems.yaml_loader import ContentError
