@@ -1,4 +1,4 @@
-"""A student's answer in motion (simulation/answer_motion.py): each diagnosis with the typical
+"""A student's answer in motion (simulation/answer_motion/): each diagnosis with the typical
 mistake it is for, the answers that make no model, and the whitelist of the tree.
 
 The exercises are the course's own (lessons/), so a test reads as "on this exercise, this
@@ -14,6 +14,9 @@ import sympy as sp
 from lagrangelab.content.course import Course
 from lagrangelab.simulation import answer_motion as motion
 from lagrangelab.simulation.answer_motion import MotionJob, NoModel, Piece, piece_of
+from lagrangelab.simulation.answer_motion.diagnoses import ENERGY_TOLERANCE
+from lagrangelab.simulation.answer_motion.reading import check_tree
+from lagrangelab.simulation.answer_motion.worker import PROBE_INPUT
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +101,7 @@ def test_missing_half_in_T_does_not_conserve_energy(course):
     # the sentence's number is the run's: read it back from the energy series
     e = np.array(reply["answer"]["energy"])
     scale = max(abs(reply["expected"]["energy"][0]), 1e-9)
-    assert np.max(np.abs(e - e[0])) > motion.ENERGY_TOLERANCE * scale
+    assert np.max(np.abs(e - e[0])) > ENERGY_TOLERANCE * scale
 
 
 def test_missing_centrifugal_term_does_not_conserve_energy(course):
@@ -178,7 +181,7 @@ def test_divergence_time_is_the_first_sample_beyond_0_1_rad(course):
 def test_a_mistake_only_in_the_input_terms_moves_with_the_input_held(course):
     reply = move(course, "pendulum-fd", "g sin(theta)/l + f cos(theta)/(m l)")
     assert kinds(reply)[0] == "input"
-    assert reply["input"] == [motion.PROBE_INPUT]
+    assert reply["input"] == [PROBE_INPUT]
     assert reply["diverges_at"] is not None
 
 
@@ -258,10 +261,10 @@ def test_the_pieces_of_the_course_are_read_from_the_references():
 )
 def test_the_tree_whitelist_refuses_what_the_parser_never_builds(node):
     with pytest.raises(NoModel):
-        motion._check_tree(node + sp.Symbol("m"), {sp.Symbol("m")})
+        check_tree(node + sp.Symbol("m"), {sp.Symbol("m")})
 
 
 def test_the_whitelist_admits_the_parsers_functions():
     m = sp.Symbol("m")
     tree = sp.sin(m) + sp.sqrt(m) * sp.Abs(m) ** sp.Rational(1, 3) + sp.exp(m) * sp.pi
-    motion._check_tree(sp.Eq(tree, sp.atan(m) * sp.Float(0.5)), {m})
+    check_tree(sp.Eq(tree, sp.atan(m) * sp.Float(0.5)), {m})

@@ -17,6 +17,8 @@ import pytest
 from course import COURSE  # the app's own course, shared by the test modules
 from lagrangelab.simulation import answer_motion as motion
 from lagrangelab.simulation.answer_motion import MotionJob, piece_of
+from lagrangelab.simulation.answer_motion.models import system_of
+from lagrangelab.simulation.answer_motion.reading import find_piece
 
 # a minute of CPU (the PUMA 560's motions most of it): make test-fast leaves it out
 pytestmark = pytest.mark.slow
@@ -70,9 +72,9 @@ def test_the_course_has_motion_for_every_kind_of_piece():
         if spec.id == "free_body":
             continue
         job = MotionJob.for_exercise(exercise, spec, "0", lesson_meta=lesson.meta)
-        system = motion._system(spec)
+        system = system_of(spec)
         try:
-            piece = motion._find_piece(job, system, system.model.params_array(job.params))
+            piece = find_piece(job, system, system.model.params_array(job.params))
         except motion.NoModel:
             continue
         kinds.add(piece.kind)

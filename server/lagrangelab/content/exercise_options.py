@@ -19,7 +19,7 @@ from .source import clean, line_of
 
 __all__ = ["MOTION_KEYS", "accepted_answers", "convention_rules", "motion_of", "rounding_of"]
 
-# ``motion:`` of an exercise: where its answer moves (simulation/answer_motion.py)
+# ``motion:`` of an exercise: where its answer moves (simulation/answer_motion/)
 MOTION_KEYS = {"q0", "qd0", "duration"}
 
 
