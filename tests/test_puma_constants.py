@@ -18,6 +18,9 @@ import lagrangelab as ll
 from lagrangelab.app import Settings, create_app
 from lagrangelab.mechanics import puma_constants as pc
 from lagrangelab.mechanics.kinematics import com_positions, link_frames, mass_matrix_body_jacobians
+from lagrangelab.mechanics.puma_akb import FRAME_SHIFT, akb_chain, akb_names_values, akb_parameters
+from lagrangelab.mechanics.puma_comparison import comparison
+from lagrangelab.mechanics.puma_tables import ANGLE_SHIFT, NAMES, PRINTED_B, Q
 from lagrangelab.numeric.model import compile_model
 from lagrangelab.numeric.puma_gravity import abbreviated_gravity
 from lagrangelab.systems import puma560
@@ -41,7 +44,7 @@ def model(puma):
 def _abbreviated(entries, values):
     """The abbreviated entries as numpy functions of the lecture's angles."""
     subs = {sp.Symbol(k): v for k, v in values.items()}
-    return {n: sp.lambdify([pc.Q], e.xreplace(subs), "numpy") for n, e in entries.items()}
+    return {n: sp.lambdify([Q], e.xreplace(subs), "numpy") for n, e in entries.items()}
 
 
 def test_lecture_angles_are_the_engines_minus_pi_for_joints_2_and_3():
@@ -49,12 +52,12 @@ def test_lecture_angles_are_the_engines_minus_pi_for_joints_2_and_3():
     same arm when q_engine = q_lecture + (π, π, π, 0, 0, 0): the transform between the two
     frames of each link is the same at every pose (q1's π only turns the base)."""
     spec = ll.load_system("puma560")
-    akb = pc.akb_chain(puma560.data())
+    akb = akb_chain(puma560.data())
     lengths = {sp.Symbol("d1"): 0, sp.Symbol("a2"): 0.4318, sp.Symbol("a3"): 0.0203}
     lengths |= {sp.Symbol("d3"): 0.2435 - 0.0934, sp.Symbol("d4"): 0.4331}
-    Fc = [sp.lambdify([pc.Q], F.xreplace(lengths), "numpy") for F in link_frames(spec.chain)]
-    Fa = [sp.lambdify([pc.Q], F, "numpy") for F in link_frames(akb)]
-    shift = np.array([float(s) for s in pc._FRAME_SHIFT])
+    Fc = [sp.lambdify([Q], F.xreplace(lengths), "numpy") for F in link_frames(spec.chain)]
+    Fa = [sp.lambdify([Q], F, "numpy") for F in link_frames(akb)]
+    shift = np.array([float(s) for s in FRAME_SHIFT])
     first = None
     for _ in range(5):
         qa = RNG.uniform(-np.pi, np.pi, 6)
@@ -69,10 +72,10 @@ def test_lecture_angles_are_the_engines_minus_pi_for_joints_2_and_3():
     # the COMs of the two data sets nearly agree too (Corke's d3 is 0.05 mm shorter)
     defaults = {sp.Symbol(k): v for k, v in spec.defaults().items()}
     Pc = [
-        sp.lambdify([pc.Q], p.xreplace(lengths).xreplace(defaults), "numpy")
+        sp.lambdify([Q], p.xreplace(lengths).xreplace(defaults), "numpy")
         for p in com_positions(spec.chain)
     ]
-    Pa = [sp.lambdify([pc.Q], p, "numpy") for p in com_positions(akb)]
+    Pa = [sp.lambdify([Q], p, "numpy") for p in com_positions(akb)]
     qa = RNG.uniform(-np.pi, np.pi, 6)
     for k in (1, 2):  # the upper arm and the forearm
         np.testing.assert_allclose(np.ravel(Pc[k](qa + shift)), np.ravel(Pa[k](qa)), atol=2e-3)
@@ -85,7 +88,7 @@ def test_abbreviated_form_reproduces_the_engines_D_and_g(puma, model):
     p = der.spec.defaults()
     values = consts.values(p)
     fns = _abbreviated(consts.entries, values)
-    shift = np.array([float(s) for s in pc.ANGLE_SHIFT])
+    shift = np.array([float(s) for s in ANGLE_SHIFT])
     for _ in range(6):
         ql = RNG.uniform(-np.pi, np.pi, 6)
         D = model.mass_matrix(ql + shift, model.params_array(p))
@@ -105,19 +108,19 @@ def test_akb_parameters_reproduce_akbs_own_chain(puma):
     AKB's own modified-DH chain (derived here from the data file, no Corke frames)."""
     der, consts = puma
     spec = der.spec
-    akb_values, transforms = pc.akb_parameters(spec.chain, puma560.data(), spec.defaults())
+    akb_values, transforms = akb_parameters(spec.chain, puma560.data(), spec.defaults())
     # the rotations between the two frames of a link are signed permutations
     for T in transforms:
         R = np.array(T[:3, :3], float)
         np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
         assert set(np.round(np.abs(R).ravel(), 12)) <= {0.0, 1.0}
-    chain = pc.akb_chain(puma560.data())
+    chain = akb_chain(puma560.data())
     D = mass_matrix_body_jacobians(chain)
     g = sp.Float(akb_values["g"])
     V = sum(lk.mass * g * p[2] for lk, p in zip(chain.links, com_positions(chain), strict=True))
-    G = sp.Matrix([V]).jacobian(pc.Q)
-    fD = sp.lambdify([pc.Q], D, "numpy")
-    fG = sp.lambdify([pc.Q], G, "numpy")
+    G = sp.Matrix([V]).jacobian(Q)
+    fD = sp.lambdify([Q], D, "numpy")
+    fG = sp.lambdify([Q], G, "numpy")
     fns = _abbreviated(consts.entries, consts.values(akb_values))
     for _ in range(4):
         ql = RNG.uniform(-np.pi, np.pi, 6)
@@ -131,12 +134,10 @@ def test_akb_parameters_reproduce_akbs_own_chain(puma):
 def test_table_a3_comparison_names_the_causes(puma):
     der, consts = puma
     spec = der.spec
-    akb, _ = pc.akb_parameters(spec.chain, puma560.data(), spec.defaults())
+    akb, _ = akb_parameters(spec.chain, puma560.data(), spec.defaults())
     rows = {
         r.name: r
-        for r in pc.comparison(
-            consts, spec.defaults(), akb, pc.akb_names_values(puma560.data(), 9.81)
-        )
+        for r in comparison(consts, spec.defaults(), akb, akb_names_values(puma560.data(), 9.81))
     }
     assert len(rows) == 34
     # g1 is the upper arm's and the load's moment: −37.2 N m as printed
@@ -181,7 +182,7 @@ def test_constants_endpoint(client, puma):
     assert r.status_code == 200, r.text
     data = r.json()
     names = [c["name"] for c in data["constants"]]
-    assert names == list(pc.NAMES)
+    assert names == list(NAMES)
     row = data["constants"][names.index("g1")]
     assert row["verdict"] == "agrees" and "r_{x2}" in row["expression"]
     assert row["formula"] and row["formula_value"] == pytest.approx(-22.896, abs=1e-3)
@@ -272,7 +273,7 @@ def test_b_ijk_is_the_lectures_convention(model):
 def coriolis_rows(puma, model):
     der, _ = puma
     spec = der.spec
-    akb, _ = pc.akb_parameters(spec.chain, puma560.data(), spec.defaults())
+    akb, _ = akb_parameters(spec.chain, puma560.data(), spec.defaults())
     return pcor.coriolis_comparison(model, spec.defaults(), akb), akb
 
 
@@ -305,7 +306,7 @@ def test_table_a5_every_printed_constant_compared(coriolis_rows):
     the nearest engine b_ijk (clearly: the runner-up is at least twice as far), and the
     test pins which constants differ beyond their printed rounding."""
     rows, _ = coriolis_rows
-    assert len(rows) == sum(len(line.terms) for line in pc.PRINTED_B) == 18
+    assert len(rows) == sum(len(line.terms) for line in PRINTED_B) == 18
     entries = {r.label: r.entry for r in rows}
     assert entries == {
         "b114": "b112",
@@ -343,8 +344,8 @@ def test_table_a5_every_printed_constant_compared(coriolis_rows):
 def test_fit_does_not_depend_on_the_grid(model):
     """The grid fit is the exact projection: a finer grid gives the same constants."""
     p = model.params_array(model.der.spec.defaults())
-    shift = np.array([float(s) for s in pc.ANGLE_SHIFT])
-    line = pc.PRINTED_B[0]
+    shift = np.array([float(s) for s in ANGLE_SHIFT])
+    line = PRINTED_B[0]
     fits = []
     for n in (pcor.GRID_POINTS, pcor.GRID_POINTS + 3):
         ql = pcor.lecture_grid(n)

@@ -11,13 +11,13 @@ with MLS's Christoffel symbols ``Γ_ijk = ½(∂d_ij/∂q_k + ∂d_ik/∂q_j −
 engine's ``christoffel`` kernel holds Spong's ``c_jki = Γ_ijk``). The lecture's first entry
 fixes this convention: its ``b112 = 2{−I3 SC2 + …}`` is ``∂a11/∂q2``.
 
-Each numeric line of Table A5 (:data:`~lagrangelab.mechanics.puma_constants.PRINTED_B`)
+Each numeric line of Table A5 (:data:`~lagrangelab.mechanics.puma_tables.PRINTED_B`)
 is a sum of printed constants times trigonometric products. The engine's constants for
 the same products are a least-squares fit of its b_ijk over a uniform grid of poses; on
 that grid the fit is the exact projection onto the printed products (the grid integrates
 every product of two of the arm's trigonometric terms exactly), so a term the printed line
 leaves out does not leak into a fitted constant. Angles: the engine's ``q`` is the
-lecture's plus :data:`~lagrangelab.mechanics.puma_constants.ANGLE_SHIFT`; velocities are
+lecture's plus :data:`~lagrangelab.mechanics.puma_tables.ANGLE_SHIFT`; velocities are
 the same in both.
 
 >>> PAIRS[:3], len(PAIRS)
@@ -34,7 +34,7 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ..mechanics.puma_constants import ANGLE_SHIFT, PRINTED_B, PrintedCoriolis, Q, akb_term
+from ..mechanics.puma_tables import ANGLE_SHIFT, PRINTED_B, PrintedCoriolis, Q, akb_term
 
 __all__ = [
     "PAIRS",

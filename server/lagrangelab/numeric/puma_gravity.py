@@ -20,7 +20,8 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from ..mechanics.puma_constants import ANGLE_SHIFT, GRAVITATIONAL, Q, abbreviated_entries
+from ..mechanics.puma_constants import abbreviated_entries
+from ..mechanics.puma_tables import ANGLE_SHIFT, GRAVITATIONAL, Q
 
 __all__ = ["abbreviated_gravity", "gravity_sweep"]
 

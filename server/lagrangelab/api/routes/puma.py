@@ -29,16 +29,10 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ...mathtext import ParseError, Parser
 from ...mechanics import derive
-from ...mechanics.puma_constants import (
-    LATEX,
-    NAMES,
-    PRINTED,
-    UNREAD_B,
-    akb_names_values,
-    akb_parameters,
-    comparison,
-    puma_constants,
-)
+from ...mechanics.puma_akb import akb_names_values, akb_parameters
+from ...mechanics.puma_comparison import comparison
+from ...mechanics.puma_constants import puma_constants
+from ...mechanics.puma_tables import LATEX, NAMES, PRINTED, UNREAD_B
 from ...numeric.puma_coriolis import coriolis_comparison
 from ...numeric.puma_gravity import abbreviated_gravity, gravity_sweep
 from ...systems.puma560 import data as puma_data
