@@ -1,4 +1,4 @@
-"""One list of the lessons' widgets: ``content.lessons.WIDGETS``. The page has one module
+"""One list of the lessons' widgets: ``content.source.WIDGETS``. The page has one module
 per name in ``web/js/widgets/`` and mounts whatever name the server wrote, so a name
 without its module, or a module the registry does not name, is an error here."""
 
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from lagrangelab.content.lessons import WIDGETS
+from lagrangelab.content.source import WIDGETS
 
 FOLDER = Path(__file__).resolve().parents[1] / "web" / "js" / "widgets"
 HELPERS = {"index"}  # the folder's shared module: mountWidgets and the widgets' helpers

@@ -4,7 +4,7 @@
 // `mount(node, options, systemId)`. A widget that fails shows its error in place; the
 // rest of the lesson keeps working.
 //
-// Which widgets exist is said once, by the server's registry (content/lessons.py WIDGETS,
+// Which widgets exist is said once, by the server's registry (content/source.py WIDGETS,
 // one module of this folder each; tests/test_widget_registry.py keeps the two together):
 // a lesson file that names another widget is refused when it is loaded, so the server
 // writes no other name. The page still never imports from outside this folder: a name
