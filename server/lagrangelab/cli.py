@@ -369,7 +369,7 @@ def _cmd_lessons(args: argparse.Namespace) -> int:
     count, errors = course.check(
         progress, warn=lambda w: say(f"warning: {w}"), on_error=lambda e: say(f"  {e}")
     )
-    exercises = sum(len(s.exercise_ids) for s in course._sources_ok())
+    exercises = sum(len(s.exercise_ids) for s in course.sources_ok())
     status = "ok" if not errors else f"{len(errors)} error{'s' if len(errors) != 1 else ''}"
     say(f"{count} files, {exercises} exercises checked: {status}")
     return 1 if errors else 0

@@ -144,7 +144,7 @@ class Course:
             self._built.pop(path, None)
         return hit[1]
 
-    def _index(self) -> list[tuple[Path, LessonSource | ContentError, str | None]]:
+    def index(self) -> list[tuple[Path, LessonSource | ContentError, str | None]]:
         """Every file with its source (or error) and slug, duplicates marked broken."""
         out = []
         seen_slugs: dict[str, Path] = {}
@@ -188,7 +188,7 @@ class Course:
         broken}]`` in course order (``exercises``: the ids); ``broken`` is ``None`` or the
         error ``file:line: message``."""
         rows = []
-        for path, src, slug in self._index():
+        for path, src, slug in self.index():
             meta = src.meta if isinstance(src, LessonSource) else {}
             if isinstance(src, LessonSource) and self._cheap(src):
                 self._build(path, src)  # a broken body is listed broken, before anyone opens it
@@ -222,7 +222,7 @@ class Course:
 
     def lesson(self, slug: str) -> Lesson:
         """The built lesson ``slug``; ``UnknownLesson`` or the lesson's ``ContentError``."""
-        for path, src, s in self._index():
+        for path, src, s in self.index():
             if s != slug:
                 continue
             if isinstance(src, ContentError):
@@ -266,14 +266,15 @@ class Course:
 
     def exercise(self, exercise_id: str) -> Exercise:
         """The exercise ``exercise_id`` of whichever lesson declares it."""
-        for _path, src, slug in self._index():
+        for _path, src, slug in self.index():
             if isinstance(src, LessonSource) and any(e == exercise_id for e, _ in src.exercise_ids):
                 lesson = self.lesson(slug)
                 return next(e for e in lesson.exercises if e.id == exercise_id)
         raise UnknownExercise(exercise_id)
 
-    def _sources_ok(self) -> list[LessonSource]:
-        return [src for _p, src, _s in self._index() if isinstance(src, LessonSource)]
+    def sources_ok(self) -> list[LessonSource]:
+        """The lessons that parse (the broken files left out)."""
+        return [src for _p, src, _s in self.index() if isinstance(src, LessonSource)]
 
     def neighbours(self, slug: str) -> tuple[dict | None, dict | None]:
         rows = [r for r in self.summaries() if r["broken"] is None or r["slug"] == slug]
@@ -312,7 +313,7 @@ class Course:
                 self._system(f)
             except ContentError as exc:
                 errors.append(exc.relative_to(root))
-        for path, src, slug in self._index():
+        for path, src, slug in self.index():
             count += 1
             if progress is not None:
                 progress(slug)

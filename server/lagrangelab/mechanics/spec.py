@@ -32,6 +32,7 @@ are Symbols named ``<name>_dot`` and ``<name>_ddot``.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from collections.abc import Sequence
@@ -413,13 +414,10 @@ class SystemSpec:
 
         Memoized on the (immutable) spec: hashing the PUMA's bodies takes ~70 ms.
         """
-        memo = self.__dict__.get("_fingerprint")
-        if memo is None:
-            memo = self._fingerprint_uncached()
-            object.__setattr__(self, "_fingerprint", memo)
-        return memo
+        return self._fingerprint
 
-    def _fingerprint_uncached(self) -> str:
+    @functools.cached_property
+    def _fingerprint(self) -> str:
         h = hashlib.sha256()
         parts: list[str] = [self.id, self.kind, repr(self.up)]
         parts += [repr(c) for c in self.coordinates]

@@ -99,7 +99,9 @@ class CompiledModel:
         return arr
 
     # --- kernels ---------------------------------------------------------------------------
-    def _kernel(self, name: str) -> Kernel:
+    def kernel(self, name: str) -> Kernel:
+        """The compiled kernel ``name`` (``"dynamics"``, ``"energies"``, ``"input_matrix"``,
+        ``"mass_matrix"``, ``"velocity_map"``...), built on first use and kept."""
         k = self._kernels.get(name)
         if k is None:
             k = self._build(name)
@@ -191,7 +193,7 @@ class CompiledModel:
         """q̇ = J(q) v (the identity for ordinary coordinates)."""
         if not self.has_pose_map:
             return np.asarray(v, float)
-        J = self._kernel("velocity_map")(q, self.params_array(params))["J"]
+        J = self.kernel("velocity_map")(q, self.params_array(params))["J"]
         return J @ v if J.ndim == 2 else np.einsum("...ij,...j->...i", J, v)
 
     def normalize(self, q) -> np.ndarray:
@@ -205,19 +207,19 @@ class CompiledModel:
 
     def mass_matrix(self, q, params=None) -> np.ndarray:
         """D(q), shape (..., n, n)."""
-        return self._kernel("mass_matrix")(q, self.params_array(params))["D"]
+        return self.kernel("mass_matrix")(q, self.params_array(params))["D"]
 
     def coriolis_matrix(self, q, qd, params=None) -> np.ndarray:
         """C(q, q̇) built from Christoffel symbols (Spong 6.3.13), shape (..., n, n)."""
-        return self._kernel("coriolis")(q, qd, self.params_array(params))["C"]
+        return self.kernel("coriolis")(q, qd, self.params_array(params))["C"]
 
     def gravity(self, q, params=None) -> np.ndarray:
         """g(q) = ∂V/∂q, shape (..., n)."""
-        return self._kernel("gravity")(q, self.params_array(params))["g"][..., 0]
+        return self.kernel("gravity")(q, self.params_array(params))["g"][..., 0]
 
     def bias(self, q, qd, params=None) -> np.ndarray:
         """C(q, q̇) q̇ + g(q), shape (..., n)."""
-        return self._kernel("dynamics")(q, qd, self.params_array(params))["h"][..., 0]
+        return self.kernel("dynamics")(q, qd, self.params_array(params))["h"][..., 0]
 
     @property
     def constant_input_matrix(self) -> bool:
@@ -256,18 +258,18 @@ class CompiledModel:
 
     def input_matrix(self, q, params=None) -> np.ndarray:
         """B(q) with τ = B u, shape (..., n, m)."""
-        B = self._kernel("input_matrix")(q, self.params_array(params))["B"]
+        B = self.kernel("input_matrix")(q, self.params_array(params))["B"]
         return B[..., : len(self.input_names)]
 
     def kinetic_energy(self, q, qd, params=None) -> np.ndarray:
-        return self._kernel("energies")(q, qd, self.params_array(params))["T"]
+        return self.kernel("energies")(q, qd, self.params_array(params))["T"]
 
     def potential_energy(self, q, params=None, qd=None) -> np.ndarray:
         qd = np.zeros((*np.shape(q)[:-1], self.n)) if qd is None else qd
-        return self._kernel("energies")(q, qd, self.params_array(params))["V"]
+        return self.kernel("energies")(q, qd, self.params_array(params))["V"]
 
     def energies(self, q, qd, params=None) -> tuple[np.ndarray, np.ndarray]:
-        out = self._kernel("energies")(q, qd, self.params_array(params))
+        out = self.kernel("energies")(q, qd, self.params_array(params))
         return out["T"], out["V"]
 
     @property
@@ -291,24 +293,24 @@ class CompiledModel:
         """``q̇ᵀ ∂R/∂q̇ ≥ 0``, the power the dampers take out of the energy, shape (...)."""
         if not self.dissipates:
             return np.zeros(np.shape(qd)[:-1])
-        return self._kernel("dissipation")(q, qd, self.params_array(params))["P"][..., 0, 0]
+        return self.kernel("dissipation")(q, qd, self.params_array(params))["P"][..., 0, 0]
 
     def dL_dq(self, q, qd, params=None) -> np.ndarray:
         """∂L/∂q at (q, q̇), shape (..., n) — the force term of the Hamiltonian form."""
-        return self._kernel("dL_dq")(q, qd, self.params_array(params))["dL_dq"][..., 0]
+        return self.kernel("dL_dq")(q, qd, self.params_array(params))["dL_dq"][..., 0]
 
     def christoffel(self, q, params=None) -> np.ndarray:
         """Spong's c_ijk, shape (..., n, n, n) indexed [i, j, k]."""
         n = self.n
-        c = self._kernel("christoffel")(q, self.params_array(params))["c"]
+        c = self.kernel("christoffel")(q, self.params_array(params))["c"]
         return c.reshape((*c.shape[:-2], n, n, n))
 
     def regressor(self, q, qd, qdd, params=None) -> np.ndarray:
         """Y(q, q̇, q̈), shape (..., n, p); ``Y @ theta(params) = τ``."""
-        return self._kernel("regressor")(q, qd, qdd, self.params_array(params))["Y"]
+        return self.kernel("regressor")(q, qd, qdd, self.params_array(params))["Y"]
 
     def theta(self, params=None) -> np.ndarray:
-        return self._kernel("theta")(self.params_array(params))["theta"][..., 0]
+        return self.kernel("theta")(self.params_array(params))["theta"][..., 0]
 
     def power(self, q, qd, u, params=None) -> np.ndarray:
         """Input power P = (B u) · q̇."""
@@ -320,7 +322,7 @@ class CompiledModel:
         c = self.c
         if c is not None:
             return c.inverse_dynamics(q, qd, qdd, self.params_array(params))
-        out = self._kernel("dynamics")(q, qd, self.params_array(params))
+        out = self.kernel("dynamics")(q, qd, self.params_array(params))
         return np.einsum("...ij,...j->...i", out["D"], qdd) + out["h"][..., 0]
 
     @property
@@ -351,7 +353,7 @@ class CompiledModel:
                     "state (check that masses and inertias are positive)"
                 )
             return qdd
-        out = self._kernel("dynamics")(q, qd, p)
+        out = self.kernel("dynamics")(q, qd, p)
         rhs = np.asarray(tau, float) - out["h"][..., 0]
         return solve_spd(out["D"], rhs)
 

@@ -49,7 +49,7 @@ def affected(course: Course, files: list[str]) -> dict[str, list[str]]:
             if f.endswith((".yaml", ".yml")) and (sid := yaml_id(base / f)) is not None
         }
     )
-    lessons = {slug for path, _src, slug in course._index() if relative(path, course.root) in files}
+    lessons = {slug for path, _src, slug in course.index() if relative(path, course.root) in files}
     lessons |= {row["slug"] for row in course.summaries() if row["system"] in systems}
     return {"files": files, "lessons": sorted(lessons), "systems": systems}
 

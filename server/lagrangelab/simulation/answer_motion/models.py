@@ -31,9 +31,9 @@ class TrueSystem:
         self.u, self.p = tuple(spec.u), tuple(spec.params)
         self.n, self.m = len(self.q), len(self.u)
         self.by_name = {s.name: s for s in (*self.q, *self.v, *self.a, *self.u, *self.p)}
-        self._dyn = self.model._kernel("dynamics").scalar
-        self._energies = self.model._kernel("energies").scalar
-        self._B = self.model._kernel("input_matrix").scalar if self.m else None
+        self._dyn = self.model.kernel("dynamics").scalar
+        self._energies = self.model.kernel("energies").scalar
+        self._B = self.model.kernel("input_matrix").scalar if self.m else None
 
     def true_part(self, piece: Piece) -> Any:
         """The engine's value of ``piece`` (plain sympy over the system's symbols)."""

@@ -113,7 +113,7 @@ def _run(job: MotionJob) -> dict[str, Any]:
             f"your answer is not a finite real number at the start state ({start}): a root "
             "or logarithm of a negative number, or a division by zero"
         )
-    ops = 8 * (system.model._kernel("dynamics").ops + 50)  # RK4: 4 stages, 2 models
+    ops = 8 * (system.model.kernel("dynamics").ops + 50)  # RK4: 4 stages, 2 models
     steps = max(
         math.ceil(job.duration * MIN_STEPS_PER_SECOND),
         min(math.ceil(job.duration * job.steps_per_second), math.ceil(OPERATION_BUDGET / ops)),
