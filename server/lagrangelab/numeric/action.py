@@ -37,10 +37,11 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from ..mechanics.action import action_terms
 from .codegen import Kernel, build_kernel
-from .model import CompiledModel
+from .model import CompiledModel, Params
 from .simulate import simulate
 
 __all__ = ["ActionScan", "DiscreteCheck", "action_scan", "discrete_action_check", "simpson"]
@@ -48,7 +49,7 @@ __all__ = ["ActionScan", "DiscreteCheck", "action_scan", "discrete_action_check"
 FINE_DT = 1e-3
 """The true path is integrated with steps of at most this (s)."""
 
-_KERNELS: dict = {}
+_KERNELS: dict[tuple[str, str], Kernel] = {}
 _LOCK = threading.Lock()
 
 
@@ -109,13 +110,13 @@ class ActionScan:
 
 def action_scan(
     model: CompiledModel,
-    q0,
-    qd0,
+    q0: npt.ArrayLike,
+    qd0: npt.ArrayLike,
     duration: float,
-    amplitudes,
+    amplitudes: npt.ArrayLike,
     *,
-    params=None,
-    eps=None,
+    params: Params = None,
+    eps: npt.ArrayLike | None = None,
     intervals: int = 400,
 ) -> ActionScan:
     """S[q + εδ] for the true path from (q0, q̇0) over ``[0, duration]`` (see module doc).
@@ -132,7 +133,7 @@ def action_scan(
     if a.shape[0] != n:
         raise ValueError(f"amplitudes need one row per coordinate ({n}), got {a.shape}")
     modes = a.shape[1]
-    eps = np.linspace(-1.0, 1.0, 41) if eps is None else np.asarray(eps, float)
+    eps_ = np.linspace(-1.0, 1.0, 41) if eps is None else np.asarray(eps, float)
 
     sub = max(1, math.ceil(duration / intervals / FINE_DT - 1e-9))
     dt = duration / (intervals * sub)
@@ -148,8 +149,8 @@ def action_scan(
     delta = (a @ phi).T  # (N+1, n)
     delta_d = (a @ phid).T
 
-    Q = q[None] + eps[:, None, None] * delta[None]
-    QD = qd[None] + eps[:, None, None] * delta_d[None]
+    Q = q[None] + eps_[:, None, None] * delta[None]
+    QD = qd[None] + eps_[:, None, None] * delta_d[None]
     T, V = model.energies(Q, QD, p)
     S = (T - V) @ w
     T0, V0 = model.energies(q, qd, p)
@@ -192,7 +193,7 @@ def action_scan(
         q=q,
         qd=qd,
         delta=delta,
-        eps=eps,
+        eps=eps_,
         S=S,
         S0=S0,
         dS=dS,
@@ -219,7 +220,13 @@ class DiscreteCheck:
 
 
 def discrete_action_check(
-    model: CompiledModel, q0, qd0, duration: float, steps: int, *, params=None
+    model: CompiledModel,
+    q0: npt.ArrayLike,
+    qd0: npt.ArrayLike,
+    duration: float,
+    steps: int,
+    *,
+    params: Params = None,
 ) -> list[DiscreteCheck]:
     """The midpoint discrete action along the ``midpoint`` and the ``rk4`` path of
     ``steps`` equal steps (see module doc)."""

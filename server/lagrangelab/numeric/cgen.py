@@ -34,13 +34,16 @@ import os
 import shutil
 import subprocess
 import tempfile
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
 
 from ..mechanics import cache as disk_cache
+from ..mechanics.results import Derivation
 
 log = logging.getLogger(__name__)
 
@@ -49,21 +52,25 @@ __all__ = ["CDynamics", "build_c_dynamics"]
 _P = ctypes.c_void_p
 
 
-class _Printer(C99CodePrinter):
+class _Printer(C99CodePrinter):  # type: ignore[misc]  # sympy ships no types: its printers are Any
     """C99 with integer powers as products (``pow`` is slow for x²)."""
 
-    def _print_Pow(self, expr):
+    def _print_Pow(self, expr: sp.Pow) -> str:
         b, e = expr.as_base_exp()
         if e.is_Integer and 1 < int(e) <= 4:
             s = self.parenthesize(b, 100)
             return "(" + "*".join([s] * int(e)) + ")"
         if e.is_Integer and e == -1:
             return f"(1.0/{self.parenthesize(b, 100)})"
-        return super()._print_Pow(expr)
+        printed: str = super()._print_Pow(expr)
+        return printed
 
 
 def _c_statements(
-    lvalues: list[str], exprs: list[sp.Expr], arrays: tuple[tuple[str, list], ...], op: str = "="
+    lvalues: list[str],
+    exprs: list[sp.Expr],
+    arrays: tuple[tuple[str, Sequence[sp.Symbol]], ...],
+    op: str = "=",
 ) -> list[str]:
     """C statements ``lvalue op expr``, the expressions CSE'd together.
 
@@ -90,9 +97,9 @@ def _c_source(
     D: sp.MatrixBase,
     h: sp.MatrixBase,
     B: sp.MatrixBase,
-    q,
-    v,
-    p,
+    q: Sequence[sp.Symbol],
+    v: Sequence[sp.Symbol],
+    p: Sequence[sp.Symbol],
     damping: sp.MatrixBase | None = None,
 ) -> str:
     """The C source for D(q), h = C(q, q̇) q̇ + g(q) (+ the terms beyond the natural form)
@@ -279,19 +286,33 @@ class CDynamics:
         batch.restype = ctypes.c_int
 
     @staticmethod
-    def _c(a) -> np.ndarray:
+    def _c(a: npt.ArrayLike) -> np.ndarray:
         return np.ascontiguousarray(a, dtype=np.float64)
 
-    def forward_dynamics(self, q, v, tau, p) -> np.ndarray | None:
+    def forward_dynamics(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, p: npt.ArrayLike
+    ) -> np.ndarray | None:
         """q̈ for one state or a batch; ``None`` when D is not positive definite."""
         return self._call(self.lib.fd, self.lib.fd_batch, q, v, tau, p)
 
-    def inverse_dynamics(self, q, v, qdd, p) -> np.ndarray | None:
+    def inverse_dynamics(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, qdd: npt.ArrayLike, p: npt.ArrayLike
+    ) -> np.ndarray:
         """τ = D q̈ + C q̇ + g for one state or a batch."""
-        return self._call(self.lib.id, self.lib.id_batch, q, v, qdd, p)
+        tau = self._call(self.lib.id, self.lib.id_batch, q, v, qdd, p)
+        assert tau is not None  # id never fails: it factors nothing (its C returns 0)
+        return tau
 
-    def _call(self, one, many, q, v, x, p) -> np.ndarray | None:
-        q, v, x, p = self._c(q), self._c(v), self._c(x), self._c(p)
+    def _call(
+        self,
+        one: Callable[..., int],
+        many: Callable[..., int],
+        q_in: npt.ArrayLike,
+        v_in: npt.ArrayLike,
+        x_in: npt.ArrayLike,
+        p_in: npt.ArrayLike,
+    ) -> np.ndarray | None:
+        q, v, x, p = self._c(q_in), self._c(v_in), self._c(x_in), self._c(p_in)
         if q.ndim == 1 and v.ndim == 1 and x.ndim == 1:
             out = np.empty(self.n)
             bad = one(q.ctypes.data, v.ctypes.data, x.ctypes.data, p.ctypes.data, out.ctypes.data)
@@ -316,33 +337,43 @@ class CDynamics:
         )
         return None if bad else out
 
-    def _inputs(self, u, count: int | None = None) -> np.ndarray:
+    def _inputs(self, u_in: npt.ArrayLike | None, count: int | None = None) -> np.ndarray:
         """u as the C code reads it, shape (m,) or (count, m); a zero of length one
         stands in for a system without inputs (C has no arrays of length zero)."""
         shape = (self.m,) if count is None else (count, self.m)
-        u = np.zeros(shape) if u is None else self._c(u)
+        u = np.zeros(shape) if u_in is None else self._c(u_in)
         if u.shape != shape:
             raise ValueError(f"u has shape {u.shape}; this system's is {shape}")
         return u if self.m else np.zeros(1)
 
-    def rk4(self, q, v, p, h: float, steps: int, *, u=None, tau=None):
+    def rk4(
+        self,
+        q_in: npt.ArrayLike,
+        v_in: npt.ArrayLike,
+        p_in: npt.ArrayLike,
+        h: float,
+        steps: int,
+        *,
+        u: npt.ArrayLike | None = None,
+        tau: npt.ArrayLike | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, float] | None:
         """``steps`` RK4 steps with ``τ = τ₀ + B(q) u``: τ₀ (``tau``, shape (n,)) and the
         physical inputs u (shape (m,)) held constant, B(q) evaluated at every stage.
 
         Returns ``(q, v, work)``, work = ∫ τᵀ q̇ dt over the steps, or ``None`` if D went
         singular.
         """
-        q, v = np.array(q, float), np.array(v, float)
-        tau = np.zeros(self.n) if tau is None else self._c(tau)
-        if tau.shape != (self.n,):
-            raise ValueError(f"tau has shape {tau.shape}; this system's is ({self.n},)")
-        u, p = self._inputs(u), self._c(p)
+        q, v = np.array(q_in, float), np.array(v_in, float)
+        tau0 = np.zeros(self.n) if tau is None else self._c(tau)
+        if tau0.shape != (self.n,):
+            raise ValueError(f"tau has shape {tau0.shape}; this system's is ({self.n},)")
+        u_c, p = self._inputs(u), self._c(p_in)
         work = ctypes.c_double(0.0)
         bad = self.lib.rk4(
             q.ctypes.data,
             v.ctypes.data,
-            tau.ctypes.data,
-            u.ctypes.data,
+            tau0.ctypes.data,
+            u_c.ctypes.data,
             p.ctypes.data,
             float(h),
             int(steps),
@@ -350,13 +381,21 @@ class CDynamics:
         )
         return None if bad else (q, v, work.value)
 
-    def rk4_batch(self, q, v, u, p, h: float, steps):
+    def rk4_batch(
+        self,
+        q_in: npt.ArrayLike,
+        v_in: npt.ArrayLike,
+        u_in: npt.ArrayLike | None,
+        p_in: npt.ArrayLike,
+        h: float,
+        steps_in: npt.ArrayLike,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`rk4` (τ₀ = 0) for N states at once: q (N, nq), v (N, n), u (N, m),
         p (N, P), steps (N,). Returns (q, v, work, bad): the new states, the inputs' work
         of each and whether D went singular (that row is then left part-way)."""
-        q, v = np.array(q, float, order="C"), np.array(v, float, order="C")
-        u, p = self._inputs(u, len(q)), self._c(p)
-        steps = np.ascontiguousarray(steps, dtype=np.int64)  # C long on LP64
+        q, v = np.array(q_in, float, order="C"), np.array(v_in, float, order="C")
+        u, p = self._inputs(u_in, len(q)), self._c(p_in)
+        steps = np.ascontiguousarray(steps_in, dtype=np.int64)  # C long on LP64
         bad = np.zeros(len(q), dtype=np.intc)
         work = np.zeros(len(q))
         self._held.rk4_batch(
@@ -409,7 +448,14 @@ def _compile(cc: str, src: str) -> bytes:
         return out.read_bytes()
 
 
-def build_c_dynamics(der, q, v, p, *, cache: bool = True) -> CDynamics | None:
+def build_c_dynamics(
+    der: Derivation,
+    q: Sequence[sp.Symbol],
+    v: Sequence[sp.Symbol],
+    p: Sequence[sp.Symbol],
+    *,
+    cache: bool = True,
+) -> CDynamics | None:
     """Compile (or load from the cache) the C forward dynamics; ``None`` without a compiler.
 
     The library is a cache entry like any other (:mod:`..mechanics.cache`: keyed by the C

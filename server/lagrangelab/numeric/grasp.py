@@ -35,7 +35,7 @@ both forces in their cones.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -63,18 +63,20 @@ class CompiledGrasp:
     _points: Any
     _rods: Any
 
-    def args(self, q: Sequence[float], params: Mapping[str, float]) -> tuple[list, list]:
+    def args(
+        self, q: Sequence[float], params: Mapping[str, float]
+    ) -> tuple[list[float], list[float]]:
         return [float(x) for x in q], [float(params[n]) for n in self.p_names]
 
-    def tips(self, q, params) -> np.ndarray:
+    def tips(self, q: Sequence[float], params: Mapping[str, float]) -> np.ndarray:
         """The fingertips, shape (2, 2): rows p_1, p_2."""
         return np.asarray(self._tips(*self.args(q, params)), float).reshape(2, 2)
 
-    def jacobians(self, q, params) -> np.ndarray:
+    def jacobians(self, q: Sequence[float], params: Mapping[str, float]) -> np.ndarray:
         """J_1, J_2, shape (2, 2, 2)."""
         return np.asarray(self._jacobians(*self.args(q, params)), float).reshape(2, 2, 2)
 
-    def drawing(self, q, params) -> dict[str, Any]:
+    def drawing(self, q: Sequence[float], params: Mapping[str, float]) -> dict[str, Any]:
         """The named points and rods of the system's ``visual``, as [x, y]."""
         names = list(self.model.points)
         pts = np.asarray(self._points(*self.args(q, params)), float).reshape(-1, 2)
@@ -96,7 +98,11 @@ def compile_grasp(model: GraspModel) -> CompiledGrasp:
     jac = sp.Matrix([[*f.J] for f in model.fingers])
     pts = sp.Matrix([list(v) for v in model.points.values()] or [[0, 0]])
     rods = sp.Matrix([[*a, *b] for _, a, b in model.rods] or [[0, 0, 0, 0]])
-    f = lambda M: sp.lambdify([q, p], M, modules="numpy", cse=True)  # noqa: E731
+
+    def f(M: sp.Matrix) -> Callable[..., Any]:
+        fn: Callable[..., Any] = sp.lambdify([q, p], M, modules="numpy", cse=True)
+        return fn
+
     idx = {s.name: k for k, s in enumerate(q)}
     joints = tuple(tuple(idx[j] for j in fi.joints) for fi in model.fingers)
     return CompiledGrasp(
@@ -130,7 +136,9 @@ def _cross(r: np.ndarray, f: np.ndarray) -> float:
     return float(r[0] * f[1] - r[1] * f[0])
 
 
-def fingertip_forces(J: np.ndarray, tau: Sequence[float], joints) -> tuple[np.ndarray, list]:
+def fingertip_forces(
+    J: np.ndarray, tau: Sequence[float], joints: tuple[tuple[int, int], tuple[int, int]]
+) -> tuple[np.ndarray, list[str]]:
     """``F_i = J_i^{-T} τ_i`` for both fingers; a singular finger gets NaN and a note."""
     torques = np.asarray(tau, float)
     F = np.full((2, 2), np.nan)

@@ -35,11 +35,12 @@ import threading
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 
 from .codegen import Kernel, build_kernel
 from .integrators import rk4_step
-from .model import CompiledModel
+from .model import CompiledModel, Params
 
 __all__ = ["CHANNELS", "Experiment", "Identification", "excite", "forms_of", "identify"]
 
@@ -50,7 +51,10 @@ PHYSICS_DT = 1e-3
 FREQUENCIES = np.array([0.17, 0.31, 0.53, 0.87])
 WEIGHTS = np.array([1.0, 0.8, 0.6, 0.45])
 
-_KERNELS: dict = {}
+_Form = tuple[tuple[sp.Expr, ...], Kernel, Kernel, tuple[str, ...]]
+"""(θ expressions, Y kernel, θ kernel, relations) of one parametrization."""
+
+_KERNELS: dict[tuple[str, str, str], _Form] = {}
 _LOCK = threading.Lock()
 
 
@@ -71,7 +75,7 @@ class Identification:
     """The least-squares estimate of one θ and how good it is."""
 
     form: str
-    theta: tuple  # sympy expressions of the θ_j
+    theta: tuple[sp.Expr, ...]  # sympy expressions of the θ_j
     true: np.ndarray  # θ at the simulated parameters
     estimate: np.ndarray
     std_error: np.ndarray  # from the residual as if all noise were in τ; inf: unidentifiable
@@ -98,8 +102,8 @@ def excite(
     model: CompiledModel,
     duration: float,
     *,
-    params=None,
-    q_star=None,
+    params: Params = None,
+    q_star: npt.ArrayLike | None = None,
     rate: float = 100.0,
     amplitude: float = 0.5,
     seed: int = 0,
@@ -123,9 +127,10 @@ def excite(
     omega = 2 * np.pi * FREQUENCIES
     amp = amplitude * kp[:, None] * WEIGHTS[None, :]
 
-    def torque(t, q, v):
+    def torque(t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         wave = np.sum(amp * np.sin(omega[None, :] * t + phases), axis=1)
-        return g_star + kp * (q_star - q) - kd * v + wave
+        tau: np.ndarray = g_star + kp * (q_star - q) - kd * v + wave
+        return tau
 
     c = model.c
     q, v = q_star.copy(), np.zeros(n)
@@ -142,7 +147,7 @@ def excite(
         else:
             for _ in range(sub):
 
-                def f(_t, x, u=u):
+                def f(_t: float, x: np.ndarray, u: np.ndarray = u) -> np.ndarray:
                     return np.concatenate([x[n:], model.forward_dynamics(x[:n], x[n:], u, p)])
 
                 x = rk4_step(f, tk, np.concatenate([q, v]), h / sub)
@@ -165,7 +170,7 @@ def forms_of(model: CompiledModel) -> tuple[str, ...]:
     return tuple(out)
 
 
-def _form(model: CompiledModel, form: str):
+def _form(model: CompiledModel, form: str) -> _Form:
     """(θ expressions, Y kernel, θ kernel, relations) of one parametrization, compiled once."""
     der, spec = model.der, model.der.spec
     key = (spec.id, spec.fingerprint(), form)

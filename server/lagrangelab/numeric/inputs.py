@@ -30,9 +30,13 @@ True
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import sympy as sp
+
+if TYPE_CHECKING:
+    from .model import CompiledModel, Params
 
 __all__ = ["INPUT_TYPES", "InputError", "make_input"]
 
@@ -63,7 +67,9 @@ def _out_of_range(key: str, what: str) -> InputError:
     )
 
 
-def _vector(cfg: Mapping, key: str, size: int, default: float | None = None) -> np.ndarray:
+def _vector(
+    cfg: Mapping[str, Any], key: str, size: int, default: float | None = None
+) -> np.ndarray:
     if key not in cfg:
         if default is None:
             raise InputError(key, f"'{key}' is required")
@@ -83,7 +89,7 @@ def _vector(cfg: Mapping, key: str, size: int, default: float | None = None) -> 
     return arr
 
 
-def _scalar(cfg: Mapping, key: str, default: float) -> float:
+def _scalar(cfg: Mapping[str, Any], key: str, default: float) -> float:
     try:
         v = float(cfg.get(key, default))
     except OverflowError:
@@ -101,7 +107,7 @@ class _Input:
     kind = "none"
     uses_state = False
 
-    def __init__(self, model, params):
+    def __init__(self, model: CompiledModel, params: np.ndarray) -> None:
         self.model, self.params, self.m = model, params, len(model.input_names)
 
     def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
@@ -109,7 +115,7 @@ class _Input:
 
 
 class _TimeFunction(_Input):
-    def __init__(self, model, params, cfg: Mapping):
+    def __init__(self, model: CompiledModel, params: np.ndarray, cfg: Mapping[str, Any]) -> None:
         super().__init__(model, params)
         self.kind = cfg.get("type", "none")
         m = self.m
@@ -127,23 +133,25 @@ class _TimeFunction(_Input):
             self.frequency = _scalar(cfg, "frequency", 1.0)
             self.phase = _scalar(cfg, "phase", 0.0)
 
-    def __call__(self, t, q, qd):
+    def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         k = self.kind
         if k == "constant":
             return self.values
         if k == "step":
             return self.values if t >= self.t0 else np.zeros(self.m)
         if k == "ramp":
-            return self.slope * max(0.0, t - self.t0)
+            ramp: np.ndarray = self.slope * max(0.0, t - self.t0)
+            return ramp
         if k == "sine":
             w = 2 * np.pi * self.frequency
-            return self.offset + self.amplitude * np.sin(w * t + self.phase)
+            u: np.ndarray = self.offset + self.amplitude * np.sin(w * t + self.phase)
+            return u
         return np.zeros(self.m)
 
 
-def _fully_actuated(model) -> bool:
+def _fully_actuated(model: CompiledModel) -> bool:
     B = sp.Matrix(model.der.input_matrix)
-    return B.shape == (model.n, model.n) and B == sp.eye(model.n)
+    return bool(B.shape == (model.n, model.n) and B == sp.eye(model.n))
 
 
 class _Controller(_Input):
@@ -151,7 +159,7 @@ class _Controller(_Input):
 
     uses_state = True
 
-    def __init__(self, model, params, cfg: Mapping):
+    def __init__(self, model: CompiledModel, params: np.ndarray, cfg: Mapping[str, Any]) -> None:
         super().__init__(model, params)
         inputs = model.der.spec.inputs
         saturate = cfg.get("saturate", True)
@@ -160,16 +168,17 @@ class _Controller(_Input):
         self.lo = np.array([i.min for i in inputs], float) if saturate else None
         self.hi = np.array([i.max for i in inputs], float) if saturate else None
 
-    def law(self, t, q, qd) -> np.ndarray:  # pragma: no cover - every controller has one
+    # every controller overrides it
+    def law(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
 
-    def __call__(self, t, q, qd):
+    def __call__(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         u = self.law(t, q, qd)
         return u if self.lo is None else np.clip(u, self.lo, self.hi)
 
 
 class _Joint(_Controller):
-    def __init__(self, model, params, cfg: Mapping):
+    def __init__(self, model: CompiledModel, params: np.ndarray, cfg: Mapping[str, Any]) -> None:
         super().__init__(model, params, cfg)
         self.kind = cfg["type"]
         if not _fully_actuated(model):
@@ -186,14 +195,17 @@ class _Joint(_Controller):
         if np.any(self.kp < 0) or np.any(self.kd < 0):
             raise InputError("kp", "gains kp and kd must be ≥ 0")
 
-    def law(self, t, q, qd):
+    def law(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         e = self.target - q
+        pd: np.ndarray = self.kp * e - self.kd * qd
         if self.kind == "pd":
-            return self.kp * e - self.kd * qd
+            return pd
         if self.kind == "pd_gravity":
-            return self.kp * e - self.kd * qd + self.model.gravity(q, self.params)
+            with_gravity: np.ndarray = pd + self.model.gravity(q, self.params)
+            return with_gravity
         D = self.model.mass_matrix(q, self.params)
-        return D @ (self.kp * e - self.kd * qd) + self.model.bias(q, qd, self.params)
+        u: np.ndarray = D @ (self.kp * e - self.kd * qd) + self.model.bias(q, qd, self.params)
+        return u
 
 
 class _LQR(_Controller):
@@ -201,7 +213,7 @@ class _LQR(_Controller):
 
     kind = "lqr"
 
-    def __init__(self, model, params, cfg: Mapping):
+    def __init__(self, model: CompiledModel, params: np.ndarray, cfg: Mapping[str, Any]) -> None:
         super().__init__(model, params, cfg)
         self.angles = np.array([c.unit == "rad" for c in model.der.spec.coordinates])
         from scipy.linalg import solve_continuous_are
@@ -225,14 +237,17 @@ class _LQR(_Controller):
         self.K = np.linalg.solve(np.diag(Rd), Bl.T @ P)
         self.A, self.B = A, Bl
 
-    def law(self, t, q, qd):
+    def law(self, t: float, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         e = q - self.target
         if len(self.angles) == len(e):  # the short way round: θ − θ* in (−π, π]
             e = np.where(self.angles, (e + np.pi) % (2 * np.pi) - np.pi, e)
-        return -self.K @ np.concatenate([e, qd])
+        u: np.ndarray = -self.K @ np.concatenate([e, qd])
+        return u
 
 
-def linearize(model, q_eq: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
+def linearize(
+    model: CompiledModel, q_eq: np.ndarray, params: Params
+) -> tuple[np.ndarray, np.ndarray]:
     """A, B of ẋ = A x + B u about (q*, 0) from the symbolic ∂g/∂q (C q̇ is 2nd order).
 
     Beyond the natural form the whole bias h is linearized: a damper and a gyroscopic
@@ -256,7 +271,9 @@ def linearize(model, q_eq: np.ndarray, params) -> tuple[np.ndarray, np.ndarray]:
     return A, Bl
 
 
-def make_input(model, cfg: Mapping | None, params=None) -> _Input:
+def make_input(
+    model: CompiledModel, cfg: Mapping[str, Any] | None, params: Params = None
+) -> _Input:
     """Build an input from its description (see module doc); raises InputError."""
     p = model.params_array(params)
     if not cfg:

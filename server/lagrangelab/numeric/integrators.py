@@ -39,7 +39,8 @@ def rk4_step(f: Rhs, t: float, x: np.ndarray, h: float) -> np.ndarray:
     k2 = f(t + h / 2, x + h / 2 * k1)
     k3 = f(t + h / 2, x + h / 2 * k2)
     k4 = f(t + h, x + h * k3)
-    return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    x1: np.ndarray = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return x1
 
 
 def midpoint_step(
@@ -51,7 +52,7 @@ def midpoint_step(
     """
     z1 = z + h * f(t, z)  # explicit Euler predictor
     for _ in range(max_iter):
-        z_new = z + h * f(t + h / 2, (z + z1) / 2)
+        z_new: np.ndarray = z + h * f(t + h / 2, (z + z1) / 2)
         err = np.max(np.abs(z_new - z1)) / (1.0 + np.max(np.abs(z_new)))
         z1 = z_new
         if err < tol:

@@ -29,18 +29,30 @@ import json
 import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 
 from ..mechanics import cache as disk_cache
 from ..mechanics.results import Derivation
 from .codegen import Kernel, build_kernel, kernel_from_source
 
+if TYPE_CHECKING:
+    from .cgen import CDynamics
+
 log = logging.getLogger(__name__)
 
+Params = Mapping[str, float] | npt.ArrayLike | None
+"""A model's parameters: ``None`` (the defaults), ``{name: value}`` or an array in
+``parameter_names`` order (:meth:`CompiledModel.params_array`)."""
+
 __all__ = ["CompiledModel", "SingularMassMatrix", "compile_model"]
+
+_KernelSource = tuple[tuple[str, ...], dict[str, tuple[int, ...]], str, int]
+"""A generated kernel as :func:`.codegen.kernel_from_source` takes it: argument names,
+output shapes, source and operation count."""
 
 
 class SingularMassMatrix(np.linalg.LinAlgError):
@@ -61,8 +73,8 @@ class CompiledModel:
     """``auto`` (C where a compiler exists, else numpy), ``c`` or ``numpy``."""
     cache: bool = True
     """Read and write generated kernels in the disk cache (:mod:`..mechanics.cache`)."""
-    _kernels: dict = field(default_factory=dict, repr=False)
-    _sources: dict = field(default_factory=dict, repr=False)
+    _kernels: dict[str, Any] = field(default_factory=dict, repr=False)
+    _sources: dict[str, _KernelSource] = field(default_factory=dict, repr=False)
     _dg_dq: Callable[..., Any] | None = field(default=None, repr=False)
     """∂g/∂q lambdified on first use (:meth:`gravity_jacobian`)."""
     _dh: Callable[..., Any] | None = field(default=None, repr=False)
@@ -81,7 +93,7 @@ class CompiledModel:
         return self.der.spec.id
 
     # --- parameters ----------------------------------------------------------------------
-    def params_array(self, params=None) -> np.ndarray:
+    def params_array(self, params: Params = None) -> np.ndarray:
         """Parameters as an array in ``parameter_names`` order (defaults filled in)."""
         if params is None:
             return self.defaults
@@ -138,7 +150,7 @@ class CompiledModel:
             (("q", q), ("qd", v), ("qdd", a), ("p", p)),
         )
         vv = sp.Matrix(v)
-        outputs: dict
+        outputs: dict[str, sp.MatrixBase | sp.Expr]
         args: tuple[tuple[str, Any], ...]  # (argument name, its symbols) in call order
         if name == "dynamics":
             outputs, args = {"D": der.mass_matrix, "h": der.bias}, QV
@@ -179,7 +191,9 @@ class CompiledModel:
             raise KeyError(name)
         return build_kernel(name, outputs, args)
 
-    def _symbols(self):
+    def _symbols(
+        self,
+    ) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
         # the free body's velocities are its twist ξ, not q̇: the derivation says which
         return self.der.q, self.der.q_dot, self.der.q_ddot
 
@@ -189,35 +203,41 @@ class CompiledModel:
         """Whether q̇ ≠ velocity (the free body: q̇ = J(q) ξ with a unit quaternion in q)."""
         return "velocity_map" in getattr(self.der, "body_form", {})
 
-    def position_rate(self, q, v, params=None) -> np.ndarray:
+    def position_rate(
+        self, q: npt.ArrayLike, v: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         """q̇ = J(q) v (the identity for ordinary coordinates)."""
         if not self.has_pose_map:
             return np.asarray(v, float)
         J = self.kernel("velocity_map")(q, self.params_array(params))["J"]
-        return J @ v if J.ndim == 2 else np.einsum("...ij,...j->...i", J, v)
+        vel = np.asarray(v, float)
+        rate: np.ndarray = J @ vel if J.ndim == 2 else np.einsum("...ij,...j->...i", J, vel)
+        return rate
 
-    def normalize(self, q) -> np.ndarray:
+    def normalize(self, q: npt.ArrayLike) -> np.ndarray:
         """Project q back on its manifold: renormalise the free body's quaternion."""
         if not self.has_pose_map:
-            return q
-        q = np.array(q, float)
-        quat = q[..., 3:7]
-        q[..., 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
-        return q
+            return np.asarray(q, float)
+        out = np.array(q, float)
+        quat = out[..., 3:7]
+        out[..., 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
+        return out
 
-    def mass_matrix(self, q, params=None) -> np.ndarray:
+    def mass_matrix(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
         """D(q), shape (..., n, n)."""
         return self.kernel("mass_matrix")(q, self.params_array(params))["D"]
 
-    def coriolis_matrix(self, q, qd, params=None) -> np.ndarray:
+    def coriolis_matrix(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         """C(q, q̇) built from Christoffel symbols (Spong 6.3.13), shape (..., n, n)."""
         return self.kernel("coriolis")(q, qd, self.params_array(params))["C"]
 
-    def gravity(self, q, params=None) -> np.ndarray:
+    def gravity(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
         """g(q) = ∂V/∂q, shape (..., n)."""
         return self.kernel("gravity")(q, self.params_array(params))["g"][..., 0]
 
-    def bias(self, q, qd, params=None) -> np.ndarray:
+    def bias(self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None) -> np.ndarray:
         """C(q, q̇) q̇ + g(q), shape (..., n)."""
         return self.kernel("dynamics")(q, qd, self.params_array(params))["h"][..., 0]
 
@@ -226,7 +246,7 @@ class CompiledModel:
         """B does not depend on q (joint torques, the cart-pole's [1, 0]ᵀ)."""
         return not (self.der.input_matrix.free_symbols & set(self.der.q))
 
-    def gravity_jacobian(self, q, params=None) -> np.ndarray:
+    def gravity_jacobian(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
         """∂g/∂q at one configuration, shape (n, nq): the stiffness of gravity about an
         equilibrium, for linearizing ẋ = A x + B u there (:func:`..numeric.inputs.linearize`).
 
@@ -239,9 +259,11 @@ class CompiledModel:
                 (spec.q, spec.params), self.der.gravity.jacobian(spec.q), "numpy"
             )
         p = self.params_array(params)
-        return np.asarray(self._dg_dq(list(q), list(p)), float)
+        return np.asarray(self._dg_dq(list(np.asarray(q, float)), list(p)), float)
 
-    def bias_jacobians(self, q, params=None) -> tuple[np.ndarray, np.ndarray]:
+    def bias_jacobians(
+        self, q: npt.ArrayLike, params: Params = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``(∂h/∂q, ∂h/∂q̇)`` at ``(q, q̇ = 0)`` of the whole bias ``h`` (:attr:`~.Derivation.bias`:
         ``C q̇ + g`` and the gyroscopic, rate-free and damping terms), each (n, n): the
         linearization of a system beyond the natural form, where the damping and G q̇
@@ -253,22 +275,28 @@ class CompiledModel:
             jac = (h.jacobian(spec.q).xreplace(at_rest), h.jacobian(der.q_dot).xreplace(at_rest))
             self._dh = sp.lambdify((spec.q, spec.params), jac, "numpy")
         p = self.params_array(params)
-        dq, dv = self._dh(list(q), list(p))
+        dq, dv = self._dh(list(np.asarray(q, float)), list(p))
         return np.asarray(dq, float), np.asarray(dv, float)
 
-    def input_matrix(self, q, params=None) -> np.ndarray:
+    def input_matrix(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
         """B(q) with τ = B u, shape (..., n, m)."""
         B = self.kernel("input_matrix")(q, self.params_array(params))["B"]
         return B[..., : len(self.input_names)]
 
-    def kinetic_energy(self, q, qd, params=None) -> np.ndarray:
+    def kinetic_energy(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         return self.kernel("energies")(q, qd, self.params_array(params))["T"]
 
-    def potential_energy(self, q, params=None, qd=None) -> np.ndarray:
+    def potential_energy(
+        self, q: npt.ArrayLike, params: Params = None, qd: npt.ArrayLike | None = None
+    ) -> np.ndarray:
         qd = np.zeros((*np.shape(q)[:-1], self.n)) if qd is None else qd
         return self.kernel("energies")(q, qd, self.params_array(params))["V"]
 
-    def energies(self, q, qd, params=None) -> tuple[np.ndarray, np.ndarray]:
+    def energies(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         out = self.kernel("energies")(q, qd, self.params_array(params))
         return out["T"], out["V"]
 
@@ -289,44 +317,55 @@ class CompiledModel:
         """Whether the system has a Rayleigh dissipation function (a damper)."""
         return getattr(self.der, "damping", None) is not None
 
-    def dissipated_power(self, q, qd, params=None) -> np.ndarray:
+    def dissipated_power(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         """``q̇ᵀ ∂R/∂q̇ ≥ 0``, the power the dampers take out of the energy, shape (...)."""
         if not self.dissipates:
             return np.zeros(np.shape(qd)[:-1])
         return self.kernel("dissipation")(q, qd, self.params_array(params))["P"][..., 0, 0]
 
-    def dL_dq(self, q, qd, params=None) -> np.ndarray:
+    def dL_dq(self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None) -> np.ndarray:
         """∂L/∂q at (q, q̇), shape (..., n) — the force term of the Hamiltonian form."""
         return self.kernel("dL_dq")(q, qd, self.params_array(params))["dL_dq"][..., 0]
 
-    def christoffel(self, q, params=None) -> np.ndarray:
+    def christoffel(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
         """Spong's c_ijk, shape (..., n, n, n) indexed [i, j, k]."""
         n = self.n
         c = self.kernel("christoffel")(q, self.params_array(params))["c"]
         return c.reshape((*c.shape[:-2], n, n, n))
 
-    def regressor(self, q, qd, qdd, params=None) -> np.ndarray:
+    def regressor(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         """Y(q, q̇, q̈), shape (..., n, p); ``Y @ theta(params) = τ``."""
         return self.kernel("regressor")(q, qd, qdd, self.params_array(params))["Y"]
 
-    def theta(self, params=None) -> np.ndarray:
+    def theta(self, params: Params = None) -> np.ndarray:
         return self.kernel("theta")(self.params_array(params))["theta"][..., 0]
 
-    def power(self, q, qd, u, params=None) -> np.ndarray:
+    def power(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, u: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         """Input power P = (B u) · q̇."""
-        tau = np.einsum("...ij,...j->...i", self.input_matrix(q, params), u)
-        return np.einsum("...i,...i->...", tau, qd)
+        tau = np.einsum("...ij,...j->...i", self.input_matrix(q, params), np.asarray(u, float))
+        power: np.ndarray = np.einsum("...i,...i->...", tau, np.asarray(qd, float))
+        return power
 
-    def inverse_dynamics(self, q, qd, qdd, params=None) -> np.ndarray:
+    def inverse_dynamics(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         """τ = D(q) q̈ + C(q, q̇) q̇ + g(q) (Spong 6.3.12), shape (..., n)."""
         c = self.c
         if c is not None:
             return c.inverse_dynamics(q, qd, qdd, self.params_array(params))
         out = self.kernel("dynamics")(q, qd, self.params_array(params))
-        return np.einsum("...ij,...j->...i", out["D"], qdd) + out["h"][..., 0]
+        D_qdd = np.einsum("...ij,...j->...i", out["D"], np.asarray(qdd, float))
+        tau: np.ndarray = D_qdd + out["h"][..., 0]
+        return tau
 
     @property
-    def c(self):
+    def c(self) -> CDynamics | None:
         """The compiled C forward dynamics (:mod:`.cgen`), or ``None`` (no compiler, or
         ``backend="numpy"``). Built on first use, cached on disk."""
         if "_c" not in self._kernels:
@@ -339,9 +378,12 @@ class CompiledModel:
                 if c is None and self.backend == "c":
                     raise RuntimeError("backend 'c' requested but no C compiler is available")
             self._kernels["_c"] = c
-        return self._kernels["_c"]
+        c_dynamics: CDynamics | None = self._kernels["_c"]
+        return c_dynamics
 
-    def forward_dynamics(self, q, qd, tau, params=None) -> np.ndarray:
+    def forward_dynamics(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike, params: Params = None
+    ) -> np.ndarray:
         """q̈ = D⁻¹(τ − C q̇ − g), by Cholesky; raises SingularMassMatrix if D is not SPD."""
         p = self.params_array(params)
         c = self.c
@@ -390,7 +432,7 @@ def solve_spd(D: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     return np.linalg.solve(np.swapaxes(L, -1, -2), y)[..., 0]
 
 
-def _cholesky_solve(L: list, b: list) -> np.ndarray:
+def _cholesky_solve(L: list[list[float]], b: list[float]) -> np.ndarray:
     """L Lᵀ x = b by forward and back substitution on Python floats (one small system:
     cheaper than two numpy solves)."""
     n = len(b)
@@ -420,10 +462,10 @@ def _kernel_of(name: str, payload: bytes) -> Kernel:
     return kernel_from_source(name, tuple(d["arg_names"]), shapes, d["source"], int(d["ops"]))
 
 
-_MODELS: dict = {}
+_MODELS: dict[tuple[str, str, str], CompiledModel] = {}
 
 
-def compile_model(der, *, cache: bool = True, backend: str = "auto") -> CompiledModel:
+def compile_model(der: Derivation, *, cache: bool = True, backend: str = "auto") -> CompiledModel:
     """Compile a derivation to numeric functions (kernels are generated on first use and
     cached on disk, keyed by the spec's hash and the engine's code; ``cache=False``
     neither reads nor writes them)."""

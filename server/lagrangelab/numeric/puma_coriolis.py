@@ -27,14 +27,19 @@ the same in both.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 
 from ..mechanics.puma_tables import ANGLE_SHIFT, PRINTED_B, PrintedCoriolis, Q, akb_term
+
+if TYPE_CHECKING:
+    from .model import CompiledModel, Params
 
 __all__ = [
     "PAIRS",
@@ -51,7 +56,9 @@ PAIRS = tuple((j, k) for j in range(1, 7) for k in range(j + 1, 7))
 GRID_POINTS = 10  # per angle: exact for trigonometric products up to degree 9 in one angle
 
 
-def coriolis_split(model, q, params=None) -> tuple[np.ndarray, np.ndarray]:
+def coriolis_split(
+    model: CompiledModel, q: npt.ArrayLike, params: Params = None
+) -> tuple[np.ndarray, np.ndarray]:
     """``(B, C_A)`` at the engine's angles ``q`` (shape (..., 6)): ``B[..., i, p]`` is
     ``b_i,jk`` for ``(j, k) = PAIRS[p]`` (shape (..., 6, 15)), ``C_A[..., i, j] = c_ij``
     (shape (..., 6, 6)), so that ``C(q, q̇) q̇ = B [q̇q̇] + C_A [q̇²]``."""
@@ -61,9 +68,9 @@ def coriolis_split(model, q, params=None) -> tuple[np.ndarray, np.ndarray]:
     return B, CA
 
 
-def velocity_products(qd) -> tuple[np.ndarray, np.ndarray]:
+def velocity_products(qd_in: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """``([q̇q̇], [q̇²])``: the 15 products ``q̇_j q̇_k`` (j < k) and the 6 squares."""
-    qd = np.asarray(qd, float)
+    qd = np.asarray(qd_in, float)
     pairs = np.stack([qd[..., j - 1] * qd[..., k - 1] for j, k in PAIRS], -1)
     return pairs, qd**2
 
@@ -76,8 +83,9 @@ def lecture_grid(points: int = GRID_POINTS) -> np.ndarray:
 
 
 @cache
-def _term_kernel(factors: tuple[tuple[str, ...], ...]):
-    return sp.lambdify([Q], [akb_term(f) for f in factors], "numpy")
+def _term_kernel(factors: tuple[tuple[str, ...], ...]) -> Callable[..., list[Any]]:
+    fn: Callable[..., list[Any]] = sp.lambdify([Q], [akb_term(f) for f in factors], "numpy")
+    return fn
 
 
 def _design(line: PrintedCoriolis, ql: np.ndarray) -> np.ndarray:
@@ -107,7 +115,7 @@ class CoriolisRow:
 
 
 def _fit(A: np.ndarray, y: np.ndarray) -> np.ndarray:
-    x, *_ = np.linalg.lstsq(A, y, rcond=None)
+    x: np.ndarray = np.linalg.lstsq(A, y, rcond=None)[0]
     return x
 
 
@@ -131,7 +139,7 @@ def _column(B: np.ndarray, entry: str) -> np.ndarray:
 
 
 def coriolis_comparison(
-    model, engine_params: Mapping[str, float], akb_params: Mapping[str, float]
+    model: CompiledModel, engine_params: Mapping[str, float], akb_params: Mapping[str, float]
 ) -> list[CoriolisRow]:
     """Every printed constant of Table A5's numeric lines, with the engine's constant for
     the same trigonometric product (both parameter sets) and the verdict: ``differs`` when

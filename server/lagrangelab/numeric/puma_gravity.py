@@ -14,37 +14,45 @@ array([ 0.   , 37.449,  0.249,  0.   ,  0.   ,  0.   ])
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import cache
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 import sympy as sp
 
 from ..mechanics.puma_constants import abbreviated_entries
 from ..mechanics.puma_tables import ANGLE_SHIFT, GRAVITATIONAL, Q
 
+if TYPE_CHECKING:
+    from .model import CompiledModel, Params
+
 __all__ = ["abbreviated_gravity", "gravity_sweep"]
 
 
 @cache
-def _kernel():
+def _kernel() -> Callable[..., list[Any]]:
     entries = abbreviated_entries()
     G = [sp.Integer(0)] + [entries[f"G{i}"] for i in range(2, 6)] + [sp.Integer(0)]
     consts = [sp.Symbol(n) for n in GRAVITATIONAL]
-    return sp.lambdify([Q, consts], G, modules="numpy", cse=True)
+    fn: Callable[..., list[Any]] = sp.lambdify([Q, consts], G, modules="numpy", cse=True)
+    return fn
 
 
-def abbreviated_gravity(constants: Mapping[str, float], q) -> np.ndarray:
+def abbreviated_gravity(constants: Mapping[str, float], q: npt.ArrayLike) -> np.ndarray:
     """``(G1 … G6)`` of the abbreviated form at the engine's angles ``q`` (shape (..., 6))."""
-    q = np.asarray(q, float)
+    angles = np.asarray(q, float)
     shift = np.array([float(s) for s in ANGLE_SHIFT])
-    ql = np.moveaxis(q - shift, -1, 0)
+    ql = np.moveaxis(angles - shift, -1, 0)
     values = [float(constants[n]) for n in GRAVITATIONAL]
     out = _kernel()(list(ql), values)
     return np.stack([np.broadcast_to(np.asarray(x, float), ql.shape[1:]) for x in out], axis=-1)
 
 
-def gravity_sweep(model, q, params, joint: int, points: int) -> tuple[np.ndarray, np.ndarray]:
+def gravity_sweep(
+    model: CompiledModel, q: npt.ArrayLike, params: Params, joint: int, points: int
+) -> tuple[np.ndarray, np.ndarray]:
     """The engine's g along a sweep of joint ``joint`` (1-based) over [−π, π] with the other
     joints at ``q``: ``(angles (points,), g (points, 6))``."""
     angles = np.linspace(-np.pi, np.pi, points)

@@ -21,14 +21,16 @@ True
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .inputs import make_input
 from .integrators import INTEGRATORS, dopri45, midpoint_step, rk4_step
-from .model import CompiledModel, SingularMassMatrix
+from .model import CompiledModel, Params, SingularMassMatrix
 
 __all__ = ["Trajectory", "simulate"]
 
@@ -53,7 +55,8 @@ class Trajectory:
 
     @property
     def energy(self) -> np.ndarray:
-        return self.kinetic_energy + self.potential_energy
+        E: np.ndarray = self.kinetic_energy + self.potential_energy
+        return E
 
     def energy_drift(self) -> float:
         """max |E − E₀ − W| / max(|E₀|, max T): the relative energy balance error."""
@@ -64,13 +67,13 @@ class Trajectory:
 
 def simulate(
     model: CompiledModel,
-    q0,
-    qd0,
+    q0: npt.ArrayLike,
+    qd0: npt.ArrayLike,
     duration: float,
     dt: float = 1e-3,
-    params=None,
+    params: Params = None,
     integrator: str = "rk4",
-    input: dict | None = None,
+    input: Mapping[str, Any] | None = None,
     *,
     max_samples: int = 5000,
     rtol: float = 1e-8,
@@ -93,35 +96,44 @@ def simulate(
     if integrator == "rk45":  # adaptive: step from sample to sample
         dt, steps, every = dt * every, math.ceil(round(steps / every, 9)), 1
     # free body: q̇ = J(q) ξ and the quaternion is renormalised after every step
-    rate = (lambda qq, vv: model.position_rate(qq, vv, p)) if model.has_pose_map else None
+    rate: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
+    if model.has_pose_map:
+        rate = lambda qq, vv: model.position_rate(qq, vv, p)  # noqa: E731
     renorm = model.normalize if model.has_pose_map else None
     no_input = not input or input.get("type", "none") == "none"
 
     B_const = model.input_matrix(q, p) if model.constant_input_matrix else None
 
-    def tau_of(t, qq, vv):
+    def tau_of(t: float, qq: np.ndarray, vv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         u = ctrl(t, qq, vv)
         if not model.input_names:
             return np.zeros(n), u
         B = B_const if B_const is not None else model.input_matrix(qq, p)
         return B @ u, u
 
-    def f(t, x):
+    def f(t: float, x: np.ndarray) -> np.ndarray:
         qq, vv = x[:nq], x[nq:]
         tau, _ = tau_of(t, qq, vv)
         a = model.forward_dynamics(qq, vv, tau, p)
         return np.concatenate([rate(qq, vv) if rate else vv, a])
 
-    def f_hamilton(t, z):  # z = (q, p_mom), p_mom = D(q) q̇; ṗ = ∂L/∂q + τ
+    def f_hamilton(t: float, z: np.ndarray) -> np.ndarray:
+        # z = (q, p_mom), p_mom = D(q) q̇; ṗ = ∂L/∂q + τ
         qq, mom = z[:nq], z[nq:]
         D = model.mass_matrix(qq, p)
         vv = np.linalg.solve(D, mom)
         tau, _ = tau_of(t, qq, vv)
         return np.concatenate([vv, model.dL_dq(qq, vv, p) + tau])
 
-    ts, qs, vs, us, Ts, Vs, Ps = [], [], [], [], [], [], []
+    ts: list[float] = []
+    qs: list[np.ndarray] = []
+    vs: list[np.ndarray] = []
+    us: list[np.ndarray] = []
+    Ts: list[float] = []
+    Vs: list[float] = []
+    Ps: list[float] = []
 
-    def record(t) -> bool:
+    def record(t: float) -> bool:
         """Append the sample at t; False (and nothing appended) where T, V or the power
         overflow: the state is finite but too large for its energy to be."""
         try:
@@ -144,7 +156,7 @@ def simulate(
         Ps.append(P)
         return True
 
-    def energy_warning(t) -> str | None:
+    def energy_warning(t: float) -> str | None:
         """A conservative run whose energy grew by > 10 % has gone unstable."""
         E, scale = Ts[-1] + Vs[-1], max(abs(E0), max(Ts), 1e-9)
         if E - E0 <= 0.1 * scale:
@@ -180,7 +192,9 @@ def simulate(
         u_c = np.asarray(ctrl(0.0, q, v), float)
         h_last = duration - (steps - 1) * dt  # ≤ dt, as the Python loop's last step
 
-        def run(q, v, count: int, last: bool):
+        def run(
+            q: np.ndarray, v: np.ndarray, count: int, last: bool
+        ) -> tuple[np.ndarray, np.ndarray, float] | None:
             """``count`` steps of dt, the last of them h_last if ``last``."""
             res = lib.rk4(q, v, p, dt, count - 1 if last else count, u=u_c)
             if res is not None and last:
