@@ -29,6 +29,7 @@ delta**2*g*l*m*cos(theta) + delta_dot**2*l**2*m
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import sympy as sp
@@ -47,8 +48,8 @@ class ActionTerms:
     ``L_vv[i, j] = ∂²L/∂q̇_i∂q̇_j``.
     """
 
-    q: tuple
-    q_dot: tuple
+    q: tuple[sp.Symbol, ...]
+    q_dot: tuple[sp.Symbol, ...]
     lagrangian: sp.Expr
     dL_dq: sp.ImmutableMatrix
     dL_dqdot: sp.ImmutableMatrix
@@ -78,7 +79,9 @@ def action_terms(der: Derivation) -> ActionTerms:
     return ActionTerms(q, v, L, Lq, Lv, Lqq, Lqv, Lvv)
 
 
-def perturbation_symbols(q) -> tuple[tuple, tuple]:
+def perturbation_symbols(
+    q: Sequence[sp.Symbol],
+) -> tuple[tuple[sp.Symbol, ...], tuple[sp.Symbol, ...]]:
     """Symbols ``δ_i`` and ``δ̇_i`` for the coordinates ``q`` (named ``delta`` and
     ``delta_dot`` for one coordinate, ``delta_<q>`` and ``delta_<q>_dot`` otherwise)."""
     if len(q) == 1:

@@ -52,7 +52,7 @@ import tempfile
 import threading
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy
 import sympy
@@ -304,7 +304,7 @@ _BUILDING: dict[Path, threading.Lock] = {}
 _BUILDING_GUARD = threading.Lock()
 
 
-def _identity(x):
+def _identity(x: Any) -> Any:  # the default (de)serializer: T is bytes then
     return x
 
 
@@ -379,7 +379,7 @@ def _across_processes(path: Path) -> Iterator[None]:
         os.close(fd)  # closing releases the lock
 
 
-def _load(kind: Kind, key: bytes, path: Path, deserialize: Callable[[bytes], T]):
+def _load(kind: Kind, key: bytes, path: Path, deserialize: Callable[[bytes], T]) -> tuple[T] | None:
     """``(value,)`` of an authentic entry, or None (absent, tampered or not readable)."""
     try:
         raw = path.read_bytes()

@@ -29,6 +29,7 @@ l1*l2*sin(q2)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import sympy as sp
 
@@ -69,11 +70,15 @@ class GraspModel:
     points: dict[str, sp.ImmutableMatrix]
     rods: tuple[tuple[str, sp.ImmutableMatrix, sp.ImmutableMatrix], ...]
 
-    def latex(self) -> dict:
+    def latex(self) -> dict[str, list[Any]]:
         """Each finger's p_i, J_i, J_iᵀ, det J_i and F_i = J_i^{-T} τ_i as LaTeX."""
         names = {s: t for s, t in self.spec.latex_names().items()}
-        tex = lambda e: sp.latex(e, symbol_names=names)  # noqa: E731
-        out = []
+
+        def tex(e: sp.Basic) -> str:
+            printed: str = sp.latex(e, symbol_names=names)
+            return printed
+
+        out: list[dict[str, Any]] = []
         for k, f in enumerate(self.fingers, start=1):
             tau = sp.Matrix(f.torques)
             wrt = ", ".join(names.get(sp.Symbol(j), j) for j in f.joints)

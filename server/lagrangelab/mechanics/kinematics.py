@@ -205,11 +205,11 @@ def exp_twist(
 
 
 # --- chain description ------------------------------------------------------------------
-def _imm(M) -> sp.ImmutableMatrix:
+def _imm(M: sp.MatrixBase | Sequence[Sequence[sp.Expr | float]]) -> sp.ImmutableMatrix:
     return sp.ImmutableMatrix(M)
 
 
-def _vec(v) -> Vec3:
+def _vec(v: Sequence[sp.Expr | float]) -> Vec3:
     x, y, z = (sp.sympify(c) for c in v)
     return (x, y, z)
 
@@ -403,7 +403,9 @@ def com_positions(chain: Chain) -> tuple[sp.Matrix, ...]:
     return tuple(out)
 
 
-def spong_jacobians(chain: Chain, i: int, point: Sequence[sp.Expr] | None = None):
+def spong_jacobians(
+    chain: Chain, i: int, point: Sequence[sp.Expr] | None = None
+) -> tuple[sp.Matrix, sp.Matrix]:
     """``(J_v, J_ω)`` (3×n each, world components) of a point fixed in link ``i`` (0-based;
     default its COM), so that ``v = J_v q̇`` and ``ω = J_ω q̇`` (Spong 4.6).
 
@@ -544,7 +546,9 @@ def mass_matrix_body_jacobians(chain: Chain, *, armature: bool = True) -> sp.Mat
     l1*l2*m2*cos(q2) + l2**2*m2
     """
     n = chain.n
-    terms: dict[tuple[int, int], list] = {(r, c): [] for r in range(n) for c in range(r, n)}
+    terms: dict[tuple[int, int], list[sp.Expr]] = {
+        (r, c): [] for r in range(n) for c in range(r, n)
+    }
     for i, lk in enumerate(chain.links):
         J = body_jacobian(chain, i)
         Jv, Jw = J[:3, :], J[3:, :]

@@ -38,7 +38,7 @@ True
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 
 import sympy as sp
@@ -83,7 +83,12 @@ def derive(spec: SystemSpec, *, cache: bool = True, progress: Progress | None = 
     return build()
 
 
-def ddt(expr: sp.Expr, q, q_dot, q_ddot) -> sp.Expr:
+def ddt(
+    expr: sp.Expr,
+    q: Sequence[sp.Symbol],
+    q_dot: Sequence[sp.Symbol],
+    q_ddot: Sequence[sp.Symbol],
+) -> sp.Expr:
     """Total time derivative by the chain rule: ``Σ ∂f/∂q_i q̇_i + Σ ∂f/∂q̇_i q̈_i``."""
     return sp.Add(
         *[sp.diff(expr, a) * b for a, b in zip(q, q_dot, strict=True)],
@@ -138,7 +143,7 @@ def diff_tree(x: sp.Symbol) -> Callable[[sp.Expr, sp.Symbol], sp.Expr]:
     return derivative
 
 
-def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
+def _body_mass_matrix(body: Body, q: Sequence[sp.Symbol], n: int) -> sp.Matrix:
     """``m Jᵥᵀ Jᵥ + J_ωᵀ R I Rᵀ J_ω`` of one body (Spong 6.2.21)."""
     pos = sp.Matrix(body.position)
     Jv = body.position_jacobian if body.position_jacobian is not None else pos.jacobian(q)
@@ -159,7 +164,9 @@ def _body_mass_matrix(body: Body, q, n: int) -> sp.Matrix:
     return D
 
 
-def _energies(spec: SystemSpec):
+def _energies(
+    spec: SystemSpec,
+) -> tuple[sp.Expr, sp.Expr, sp.Matrix, bool, tuple[sp.Expr, sp.Expr, sp.Expr] | None]:
     q, qd = spec.q, sp.Matrix(spec.q_dot)
     n = spec.n
     parts = None
@@ -218,7 +225,7 @@ def _energies(spec: SystemSpec):
 
 
 def split_by_degree(
-    expr: sp.Expr, q_dot, *, what: str = "the expression"
+    expr: sp.Expr, q_dot: Sequence[sp.Symbol], *, what: str = "the expression"
 ) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
     """``(E₂, E₁, E₀)``: the parts of ``expr`` of degree 2, 1 and 0 in the velocities.
 

@@ -57,6 +57,14 @@ __all__ = [
 ]
 
 
+DHRow = tuple[float, float, float, float]
+"""``(d, a, alpha, theta)`` of a DH or modified DH joint."""
+ScrewRow = tuple[np.ndarray, np.ndarray, np.ndarray]
+"""``(axis, point, home)`` of a product-of-exponentials joint."""
+ParamValues = Mapping[str, float] | Mapping[sp.Symbol, float] | Mapping[str | sp.Symbol, float]
+"""Parameter values keyed by name or by Symbol."""
+
+
 @dataclass(frozen=True)
 class NumericChain:
     """A :class:`~.kinematics.Chain` with every parameter replaced by its value (float64).
@@ -68,7 +76,7 @@ class NumericChain:
 
     convention: str
     kinds: tuple[str, ...]
-    geometry: tuple
+    geometry: tuple[DHRow | ScrewRow, ...]
     mass: np.ndarray
     com: np.ndarray
     inertia: np.ndarray
@@ -80,20 +88,20 @@ class NumericChain:
         return len(self.kinds)
 
 
-def numeric_chain(chain: Chain, params: Mapping) -> NumericChain:
+def numeric_chain(chain: Chain, params: ParamValues) -> NumericChain:
     """Substitute parameter values (keys: names or Symbols) into a chain's description."""
     subs = {(sp.Symbol(k) if isinstance(k, str) else k): sp.Float(v) for k, v in params.items()}
 
-    def num(e) -> float:
+    def num(e: sp.Expr | float) -> float:
         v = sp.sympify(e).xreplace(subs)
         if v.free_symbols:
             raise ValueError(f"no value for {sorted(map(str, v.free_symbols))} in {e}")
         return float(v)
 
-    def arr(M) -> np.ndarray:
+    def arr(M: sp.MatrixBase) -> np.ndarray:
         return np.array([[num(x) for x in row] for row in sp.Matrix(M).tolist()], dtype=float)
 
-    geometry: list[tuple] = []
+    geometry: list[DHRow | ScrewRow] = []
     for lk in chain.links:
         j = lk.joint
         if isinstance(j, DH | ModifiedDH):
@@ -148,7 +156,9 @@ def _exp(axis: np.ndarray, point: np.ndarray, th: float, kind: str) -> np.ndarra
     return T
 
 
-def forward_kinematics(nc: NumericChain, q: Sequence[float] | np.ndarray):
+def forward_kinematics(
+    nc: NumericChain, q: Sequence[float] | np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """World frames ``T_world_link_i`` (n, 4, 4) and joint axes ``z_i``, points ``o_i`` (n, 3).
 
     Standard DH: joint i turns about ``z_{i-1}`` through ``o_{i-1}``; modified DH: ``z_i``
@@ -161,7 +171,7 @@ def forward_kinematics(nc: NumericChain, q: Sequence[float] | np.ndarray):
     T = nc.base.copy()
     for i in range(n):
         kind, geo = nc.kinds[i], nc.geometry[i]
-        if nc.convention == "poe":
+        if len(geo) == 3:  # PoE (nc.convention == "poe"): (axis, point, home)
             axis, point, home = geo
             z[i] = T[:3, :3] @ axis
             o[i] = T[:3, :3] @ point + T[:3, 3]
@@ -181,10 +191,11 @@ def forward_kinematics(nc: NumericChain, q: Sequence[float] | np.ndarray):
 
 
 def _coms(nc: NumericChain, frames: np.ndarray) -> np.ndarray:
-    return np.einsum("nij,nj->ni", frames[:, :3, :3], nc.com) + frames[:, :3, 3]
+    coms: np.ndarray = np.einsum("nij,nj->ni", frames[:, :3, :3], nc.com) + frames[:, :3, 3]
+    return coms
 
 
-def _default_gravity(params: Mapping | None) -> tuple[float, float, float]:
+def _default_gravity(params: ParamValues | None) -> tuple[float, float, float]:
     g = 9.81
     if params is not None:
         for k, v in params.items():
@@ -198,7 +209,7 @@ def rnea(
     q: Sequence[float] | np.ndarray,
     q_dot: Sequence[float] | np.ndarray,
     q_ddot: Sequence[float] | np.ndarray,
-    params: Mapping | None = None,
+    params: ParamValues | None = None,
     *,
     gravity: Sequence[float] | None = None,
 ) -> np.ndarray:
@@ -254,7 +265,7 @@ def rnea(
 def gravity_torque(
     chain: NumericChain | Chain,
     q: Sequence[float] | np.ndarray,
-    params: Mapping | None = None,
+    params: ParamValues | None = None,
     *,
     gravity: Sequence[float] | None = None,
 ) -> np.ndarray:
@@ -264,7 +275,7 @@ def gravity_torque(
 
 
 def mass_matrix_rnea(
-    chain: NumericChain | Chain, q: Sequence[float] | np.ndarray, params: Mapping | None = None
+    chain: NumericChain | Chain, q: Sequence[float] | np.ndarray, params: ParamValues | None = None
 ) -> np.ndarray:
     """``D(q)`` column by column: ``D e_j = RNEA(q, 0, e_j)`` without gravity (Walker–Orin)."""
     nc = chain if isinstance(chain, NumericChain) else numeric_chain(chain, params or {})
@@ -278,7 +289,7 @@ def mass_matrix_rnea(
 def potential_energy(
     chain: NumericChain | Chain,
     q: Sequence[float] | np.ndarray,
-    params: Mapping | None = None,
+    params: ParamValues | None = None,
     *,
     gravity: Sequence[float] | None = None,
 ) -> float:

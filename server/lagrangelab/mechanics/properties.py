@@ -69,7 +69,7 @@ def evaluate_many(
     memo: dict[int, np.ndarray | float] = {}
     keep: list[sp.Basic] = []  # ids are only unique while the objects live
 
-    def ev(e: sp.Basic):
+    def ev(e: sp.Basic) -> np.ndarray | float:
         key = id(e)
         hit = memo.get(key)
         if hit is not None:
@@ -112,9 +112,11 @@ def evaluate_many(
     return np.array(rows).reshape(len(rows), n)
 
 
-def random_point(spec: SystemSpec, rng: random.Random, *, with_params: bool = True):
+def random_point(
+    spec: SystemSpec, rng: random.Random, *, with_params: bool = True
+) -> dict[sp.Symbol, sp.Float]:
     """A random state (q, q̇, q̈, u) and, optionally, random parameters inside their ranges."""
-    pt = {}
+    pt: dict[sp.Symbol, sp.Float] = {}
     for s in (*spec.q, *spec.q_dot, *spec.q_ddot, *spec.u):
         pt[s] = sp.Float(rng.uniform(-1.5, 1.5), 30)
     for p in spec.parameters:
@@ -134,7 +136,11 @@ def _sample(spec: SystemSpec, rng: random.Random, k: int) -> dict[sp.Symbol, np.
 
 
 def _zero(
-    M: sp.Matrix, small: bool, spec: SystemSpec, rng: random.Random, parts: Iterable = ()
+    M: sp.Matrix,
+    small: bool,
+    spec: SystemSpec,
+    rng: random.Random,
+    parts: Iterable[sp.MatrixBase] = (),
 ) -> tuple[bool, str]:
     """Whether every entry of ``M`` vanishes: symbolically when small, else numerically.
 
@@ -187,13 +193,21 @@ def _positive_definite(D: sp.Matrix, spec: SystemSpec, rng: random.Random) -> tu
     return True, f"Cholesky at {N_PD} random configurations, default parameters"
 
 
-def run_checks(spec: SystemSpec, D, C, g, dD, el_lhs, small: bool) -> dict:
+def run_checks(
+    spec: SystemSpec,
+    D: sp.Matrix,
+    C: sp.Matrix,
+    g: sp.Matrix,
+    dD: sp.Matrix,
+    el_lhs: sp.Matrix,
+    small: bool,
+) -> dict[str, Check]:
     """Euler–Lagrange residual, D symmetric positive definite, Ḋ − 2C skew."""
     rng = random.Random(hash(spec.id) & 0xFFFF)
     n = spec.n
     qd = spec.q_dot
     qdd = sp.Matrix(spec.q_ddot)
-    checks = {}
+    checks: dict[str, Check] = {}
     lhs = D * qdd + C * sp.Matrix(qd) + g
     residual = el_lhs - lhs
     ok, how = _zero(residual, small, spec, rng, parts=(el_lhs, lhs))

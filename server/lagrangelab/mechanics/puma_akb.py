@@ -45,7 +45,9 @@ def akb_chain(data: Mapping[str, Any]) -> Chain:
     return Chain(Q, tuple(links))
 
 
-def akb_parameters(engine_chain: Chain, data: Mapping[str, Any], defaults: Mapping[str, float]):
+def akb_parameters(
+    engine_chain: Chain, data: Mapping[str, Any], defaults: Mapping[str, float]
+) -> tuple[dict[str, float], list[sp.Matrix]]:
     """AKB's link data as values of the engine's parameters (``puma560`` names).
 
     The lengths are AKB's (``d3 = d2ᴬ + d3ᴬ``, ``d4 = d4ᴬ``, ``a3 = −a3ᴬ``); each link's COM

@@ -47,7 +47,9 @@ def _fmt(x: float) -> str:
     return f"{x:.3g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.3e}"
 
 
-def _drivers(expr: sp.Expr, engine: Mapping, akb: Mapping) -> list[tuple[str, float, float, float]]:
+def _drivers(
+    expr: sp.Expr, engine: Mapping[str, float], akb: Mapping[str, float]
+) -> list[tuple[str, float, float, float]]:
     """Parameters whose change from the engine's set to AKB's moves the constant most."""
     base = {sp.Symbol(k): v for k, v in engine.items()}
     v0 = float(expr.xreplace(base))
@@ -62,7 +64,9 @@ def _drivers(expr: sp.Expr, engine: Mapping, akb: Mapping) -> list[tuple[str, fl
     return out
 
 
-def _formula_check(name: str, derived_akb: float, values: Mapping[str, float]):
+def _formula_check(
+    name: str, derived_akb: float, values: Mapping[str, float]
+) -> tuple[str | None, float | None, str | None]:
     """The printed formula with AKB's data, and a one-symbol change that fixes it."""
     text = FORMULAS.get(name)
     if text is None:

@@ -213,14 +213,16 @@ def _assumptions(defaults: Mapping[str, float]) -> dict[sp.Symbol, sp.Expr]:
     return out
 
 
-def _engine_entry(der: Derivation, name: str, zero: Mapping) -> sp.Expr:
+def _engine_entry(der: Derivation, name: str, zero: Mapping[sp.Symbol, sp.Expr]) -> sp.Expr:
     kind, i, j = ENTRY_INDEX[name]
     e = der.mass_matrix[i, j] if kind == "D" else der.gravity[i]
     e = e.xreplace(zero)
     return e.xreplace({q: q + s for q, s in zip(Q, ANGLE_SHIFT, strict=True) if s != 0})
 
 
-def _solve(der: Derivation, entries: dict[str, sp.Expr], zero: Mapping) -> tuple[dict, int]:
+def _solve(
+    der: Derivation, entries: dict[str, sp.Expr], zero: Mapping[sp.Symbol, sp.Expr]
+) -> tuple[dict[str, sp.Expr], int]:
     """Match normal forms; returns the constants and the number of equations."""
     motors = {}
     for i in range(1, 7):
@@ -258,7 +260,9 @@ def _solve(der: Derivation, entries: dict[str, sp.Expr], zero: Mapping) -> tuple
     return {n: out[n] for n in NAMES}, len(rows)
 
 
-def _in_span(der: Derivation, name: str, exprs: dict[str, sp.Expr], zero: Mapping) -> bool:
+def _in_span(
+    der: Derivation, name: str, exprs: dict[str, sp.Expr], zero: Mapping[sp.Symbol, sp.Expr]
+) -> bool:
     """Is every normal-form coefficient of entry ``name`` a rational combination of the
     constants? (the entry can then be written in them)."""
     target = trig_normal_form(_engine_entry(der, name, zero), Q)

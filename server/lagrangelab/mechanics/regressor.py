@@ -36,7 +36,7 @@ from .spec import RegressorForm, SystemSpec
 __all__ = ["BaseParameters", "RegressorResult", "base_parameters", "regressor", "regressor_for"]
 
 
-def _split(term: sp.Expr, state: set, params: set):
+def _split(term: sp.Expr, state: set[sp.Symbol], params: set[sp.Symbol]) -> tuple[sp.Expr, sp.Expr]:
     """``coeff * monomial``: the parameter part (without numbers) and the rest."""
     num, rest_factors, par_factors = sp.Integer(1), [], []
     for f in sp.Mul.make_args(term):
@@ -49,12 +49,14 @@ def _split(term: sp.Expr, state: set, params: set):
     return sp.Mul(*par_factors), num * sp.Mul(*rest_factors)
 
 
-def _columns(spec: SystemSpec, lhs: sp.Matrix, known: tuple[str, ...] = ()):
+def _columns(
+    spec: SystemSpec, lhs: sp.Matrix, known: tuple[str, ...] = ()
+) -> tuple[list[sp.Expr], dict[sp.Expr, list[sp.Expr]]]:
     """Monomials in the parameters and the coefficient of each in every equation."""
     params = {p.symbol for p in spec.parameters if p.name not in known}
     state = set(spec.q) | set(spec.q_dot) | set(spec.q_ddot)
     order: list[sp.Expr] = []
-    coeffs: dict[sp.Expr, list] = {}
+    coeffs: dict[sp.Expr, list[sp.Expr]] = {}
     for row in range(lhs.rows):
         for term in sp.Add.make_args(sp.expand(lhs[row])):
             mono, rest = _split(term, state, params)
@@ -97,7 +99,7 @@ def regressor_for(
     """
     order, coeffs = _columns(spec, lhs, form.known)
     params = {p.symbol for p in spec.parameters if p.name not in form.known}
-    state: set = set()
+    state: set[sp.Symbol] = set()
     A = sp.zeros(len(form.theta), len(order))
     index = {m: i for i, m in enumerate(order)}
     extra: list[sp.Expr] = []

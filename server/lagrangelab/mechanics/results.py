@@ -70,7 +70,7 @@ class RegressorResult:
 
     name: str
     title: str
-    theta: tuple
+    theta: tuple[sp.Expr, ...]
     Y: sp.ImmutableMatrix
     ok: bool = True
     message: str = ""
@@ -85,7 +85,7 @@ class BaseParameters:
     plain sentences naming the merged parameters.
     """
 
-    theta: tuple
+    theta: tuple[sp.Expr, ...]
     Y: sp.ImmutableMatrix
     kept: tuple[int, ...]
     K: sp.ImmutableMatrix
@@ -113,8 +113,8 @@ class Derivation:
     dL_dq: sp.ImmutableMatrix
     generalized_forces: sp.ImmutableMatrix
     mass_matrix: sp.ImmutableMatrix
-    christoffel: tuple
-    christoffel_mls: tuple
+    christoffel: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
+    christoffel_mls: tuple[tuple[tuple[sp.Expr, ...], ...], ...]
     coriolis_matrix: sp.ImmutableMatrix
     gravity: sp.ImmutableMatrix
     input_matrix: sp.ImmutableMatrix
@@ -125,7 +125,7 @@ class Derivation:
     steps: tuple[Step, ...]
     body_form: dict[str, Any] = field(default_factory=dict, compare=False)
     # --- beyond the natural form (None where T is a quadratic form and nothing dissipates) --
-    kinetic_parts: tuple | None = None
+    kinetic_parts: tuple[sp.Expr, sp.Expr, sp.Expr] | None = None
     """``(T₂, T₁, T₀)``, the parts of T of degree 2, 1 and 0 in q̇, where T₁ or T₀ ≠ 0."""
     gyroscopic: sp.ImmutableMatrix | None = None
     """``G = (∂a/∂q) − (∂a/∂q)ᵀ`` from ``T₁ = aᵀ q̇``: skew, its force G q̇ does no work."""

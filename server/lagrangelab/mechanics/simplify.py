@@ -32,7 +32,7 @@ SMALL_TERMS = 400
 
 def is_small(expr: sp.Basic, limit: int = SMALL_OPS) -> bool:
     """Whether an expression is small enough to tidy and print in full."""
-    return sp.count_ops(expr, visual=False) <= limit
+    return bool(sp.count_ops(expr, visual=False) <= limit)
 
 
 def expanded_terms(e: sp.Basic) -> int:
@@ -50,7 +50,7 @@ def expanded_terms(e: sp.Basic) -> int:
             out *= expanded_terms(a)
         return out
     if e.is_Pow and e.exp.is_Integer and e.exp > 0:
-        return expanded_terms(e.base) ** int(e.exp)
+        return int(expanded_terms(e.base) ** int(e.exp))
     return 1
 
 

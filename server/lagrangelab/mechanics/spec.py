@@ -35,7 +35,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -384,7 +384,7 @@ class SystemSpec:
                         f"{self.id}: body {b.name!r}: {label} may depend on q and parameters only"
                     )
 
-    def _expressions(self):
+    def _expressions(self) -> Iterator[tuple[str, sp.Expr]]:
         if self.kinetic is not None:
             yield "kinetic energy T", sp.sympify(self.kinetic)
         if self.potential is not None:

@@ -19,7 +19,11 @@ import sympy as sp
 __all__ = ["trig_normal_form"]
 
 
-def trig_normal_form(expr: sp.Expr, angles: Sequence[sp.Symbol]) -> dict[tuple, sp.Expr]:
+Exponents = tuple[tuple[int, ...], tuple[int, ...]]
+"""``(a, b)``: the exponents of the sines and of the cosines, in the order of the angles."""
+
+
+def trig_normal_form(expr: sp.Expr, angles: Sequence[sp.Symbol]) -> dict[Exponents, sp.Expr]:
     """``expr`` as ``Σ coeff · Π s_i^a_i c_i^b_i`` with every ``a_i ∈ {0, 1}``.
 
     ``sin`` and ``cos`` of sums of ``angles`` are expanded, ``s_i² = 1 − c_i²`` applied; the
@@ -42,14 +46,14 @@ def trig_normal_form(expr: sp.Expr, angles: Sequence[sp.Symbol]) -> dict[tuple, 
         raise ValueError("the expression has angles outside sin/cos of sums")
     others = sorted(e.free_symbols - set(s) - set(c), key=str)
     poly = sp.Poly(e, *s, *c, *others, domain="QQ")
-    acc: dict[tuple, dict[tuple, Any]] = {}
+    acc: dict[Exponents, dict[tuple[int, ...], Any]] = {}
     for mon, coef in poly.terms():
         se, ce, pe = list(mon[:n]), list(mon[n : 2 * n]), mon[2 * n :]
         parts = {tuple([0] * n): coef}  # c-exponents to add → coefficient
         for i in range(n):
             m, se[i] = divmod(se[i], 2)
             if m:  # s^(2m) = (1 − c²)^m
-                new: dict[tuple, Any] = {}
+                new: dict[tuple[int, ...], Any] = {}
                 for add, cf in parts.items():
                     for k in range(m + 1):
                         a = list(add)
