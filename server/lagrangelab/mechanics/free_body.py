@@ -115,7 +115,7 @@ def body_velocity_latex() -> dict[str, str]:
     return out
 
 
-def skew(v: Sequence) -> sp.Matrix:
+def skew(v: Sequence[sp.Expr]) -> sp.Matrix:
     """``[v]×``, the matrix with ``[v]× u = v × u``.
 
     >>> a, b, c = sp.symbols("a b c")
@@ -126,7 +126,7 @@ def skew(v: Sequence) -> sp.Matrix:
     return sp.Matrix([[0, -z, y], [z, 0, -x], [-y, x, 0]])
 
 
-def quaternion_product(a: Sequence, b: Sequence) -> list:
+def quaternion_product(a: Sequence[Any], b: Sequence[Any]) -> list[Any]:
     """Hamilton product ``(a₀, a) ⊗ (b₀, b) = (a₀b₀ − a·b, a₀b + b₀a + a × b)``.
 
     Works on anything with ``+`` and ``*`` (sympy expressions, polynomial-ring elements).
@@ -145,46 +145,53 @@ def quaternion_product(a: Sequence, b: Sequence) -> list:
 
 
 # --- polynomials on |𝐪| = 1 ------------------------------------------------------------
+PolyElement = Any
+"""An element of sympy's sparse polynomial ring (sympy ships no types for it)."""
+
+
 class _Ring:
     """Polynomials in the pose, velocities and parameters (sympy's sparse ring, lex with qw
     first). ``reduce`` is the remainder modulo ``|𝐪|² − 1``: its leading term is qw², so the
     remainder has degree ≤ 1 in qw and is unique — two polynomials agree on the unit sphere
     iff their remainders are equal. Much faster than ``expand`` on expressions."""
 
-    def __init__(self, symbols: Sequence[sp.Symbol], quat: Sequence[sp.Symbol]):
+    def __init__(self, symbols: Sequence[sp.Symbol], quat: Sequence[sp.Symbol]) -> None:
         order = [*quat, *(s for s in symbols if s not in quat)]
         self.ring, *gens = ring(order, QQ, lex)
         self.gen = dict(zip(order, gens, strict=True))
         w, x, y, z = (self.gen[s] for s in quat)
         self.unit = w**2 + x**2 + y**2 + z**2 - 1
 
-    def __call__(self, expr) -> Any:  # an element of the ring (sympy's PolyElement)
+    def __call__(self, expr: sp.Basic | int) -> PolyElement:
         return self.ring.from_expr(sp.sympify(expr))
 
-    def reduce(self, p):
+    def reduce(self, p: PolyElement) -> PolyElement:
         return p.rem([self.unit])
 
 
-def _mm(A, B):
+def _mm(
+    A: Sequence[Sequence[PolyElement]], B: Sequence[Sequence[PolyElement]]
+) -> list[list[PolyElement]]:
     return [
         [sum((A[i][k] * B[k][j] for k in range(len(B))), 0 * A[0][0]) for j in range(len(B[0]))]
         for i in range(len(A))
     ]
 
 
-def _mv(A, v):
+def _mv(A: Sequence[Sequence[PolyElement]], v: Sequence[PolyElement]) -> list[PolyElement]:
     return [sum((A[i][k] * v[k] for k in range(len(v))), 0 * A[0][0]) for i in range(len(A))]
 
 
-def _tr(A):
+def _tr(A: Sequence[Sequence[PolyElement]]) -> list[list[PolyElement]]:
     return [list(r) for r in zip(*A, strict=True)]
 
 
-def _cross(a, b):
+def _cross(a: Sequence[PolyElement], b: Sequence[PolyElement]) -> list[PolyElement]:
     return [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 
 
-def _to_matrix(A) -> sp.Matrix:
+def _to_matrix(A: Sequence[Any]) -> sp.Matrix:
+    """A vector or a matrix (a list of rows) of ring elements as a sympy Matrix."""
     if A and isinstance(A[0], list):
         return sp.Matrix([[e.as_expr() for e in row] for row in A])
     return sp.Matrix([e.as_expr() for e in A])
@@ -203,7 +210,17 @@ def _random_unit_quaternion(rng: random.Random) -> tuple[sp.Rational, ...]:
 
 
 # --- the derivation ----------------------------------------------------------------------
-def _parts(spec: SystemSpec):
+def _parts(
+    spec: SystemSpec,
+) -> tuple[
+    tuple[sp.Symbol, ...],
+    tuple[sp.Symbol, ...],
+    sp.Symbol,
+    sp.Matrix,
+    sp.Expr,
+    sp.Matrix,
+    tuple[sp.Symbol, ...],
+]:
     """Symbols of the spec: position, quaternion, m, I_b, the gravity constant, the wrench."""
     if spec.n != 7:
         raise SpecError(f"{spec.id}: a free body has 7 coordinates (p, quaternion), not {spec.n}")
@@ -256,7 +273,11 @@ def derive_free_body(spec: SystemSpec) -> FreeBodyDerivation:
     R_r = [[P.reduce(cols[j][i]) for j in range(3)] for i in range(3)]
     quat_rate_r = [c * QQ(1, 2) for c in quaternion_product(q_r, [zero, *om_r])]
 
-    def ddt_r(f, rates=quat_rate_r, extra=()):
+    def ddt_r(
+        f: PolyElement,
+        rates: Sequence[PolyElement] = quat_rate_r,
+        extra: Sequence[tuple[PolyElement, PolyElement]] = (),
+    ) -> PolyElement:
         """d/dt on the ring: chain rule through 𝐪 (given rates) and any (symbol, rate)."""
         out = sum((f.diff(a) * b for a, b in zip(q_r, rates, strict=True)), zero)
         for a, b in extra:
@@ -465,7 +486,14 @@ def derive_free_body(spec: SystemSpec) -> FreeBodyDerivation:
     return der
 
 
-def _positive_definite(spec, D, R, quat, I_b, rng) -> Check:
+def _positive_definite(
+    spec: SystemSpec,
+    D: sp.Matrix,
+    R: sp.Matrix,
+    quat: Sequence[sp.Symbol],
+    I_b: sp.Matrix,
+    rng: random.Random,
+) -> Check:
     """D = 𝔐 at the default parameters (it holds no pose), and the spatial inertia
     R I_b Rᵀ (the lower block of the spatial mass matrix) at random exact rotations:
     Cholesky in rational arithmetic, so no tolerance is involved."""
@@ -486,7 +514,13 @@ def _positive_definite(spec, D, R, quat, I_b, rng) -> Check:
     )
 
 
-def _regressor(spec, lhs, quat, rng, checks):
+def _regressor(
+    spec: SystemSpec,
+    lhs: sp.Matrix,
+    quat: Sequence[sp.Symbol],
+    rng: random.Random,
+    checks: dict[str, Check],
+) -> tuple[RegressorResult, BaseParameters | None]:
     """``Y θ = D ξ̇ + C ξ + g`` with θ the products of parameters (m, g m, the I entries).
 
     With the body frame at the COM the first moments m·c vanish, so of a rigid body's 10
@@ -511,7 +545,9 @@ def _regressor(spec, lhs, quat, rng, checks):
 
 
 # --- steps -------------------------------------------------------------------------------
-def _rows(labels, values, names, label) -> str:
+def _rows(
+    labels: Sequence[str], values: Sequence[sp.Expr], names: dict[sp.Symbol, str], label: str
+) -> str:
     body = r" \\ ".join(
         f"{a} &= {latex_of(e, names, label=label)}" for a, e in zip(labels, values, strict=True)
     )
@@ -523,15 +559,21 @@ def _steps(der: FreeBodyDerivation) -> tuple[Step, ...]:
     spec, bf = der.spec, der.body_form
     names = {sp.Symbol(k): v for k, v in body_velocity_latex().items()}
     names.update(spec.latex_names())
-    L = lambda e, label="": latex_of(e, names, label=label)  # noqa: E731
+
+    def L(e: sp.Basic, label: str = "") -> str:
+        return latex_of(e, names, label=label)
+
     qlat = ", ".join(names[s] for s in spec.q)
     xi = bf["body_velocity"]
     xlat = [names[s] for s in xi]
     chk = der.checks
-    tick = lambda key: r"\checkmark" if chk[key].ok else r"\times"  # noqa: E731
+
+    def tick(key: str) -> str:
+        return r"\checkmark" if chk[key].ok else r"\times"
+
     steps: list[Step] = []
 
-    def add(id_, title, latex, text):
+    def add(id_: str, title: str, latex: str, text: str) -> None:
         steps.append(Step(id_, title, latex, text))
 
     add(

@@ -28,7 +28,7 @@ from typing import TypeVar
 import sympy as sp
 from sympy.printing.latex import LatexPrinter
 
-from .results import Step
+from .results import Derivation, Step
 
 __all__ = [
     "NARROW",
@@ -237,7 +237,7 @@ def latex_width(tex: str) -> float:
     return width
 
 
-class BrokenLatex(LatexPrinter):
+class BrokenLatex(LatexPrinter):  # type: ignore[misc]  # sympy ships no types: Any
     """sympy's LaTeX, with every sum wider than ``width`` em broken into aligned lines.
 
     The lines break between terms, before a + or −, and the continuation lines are indented:
@@ -251,13 +251,15 @@ class BrokenLatex(LatexPrinter):
     True
     """
 
-    def __init__(self, names: dict, width: float, *, indent: str = r"\quad"):
+    def __init__(
+        self, names: dict[sp.Symbol, str], width: float, *, indent: str = r"\quad"
+    ) -> None:
         super().__init__({"symbol_names": names})
         self.width = width
         self.indent = indent
         self._depth = 0
 
-    def _print_Add(self, expr, order=None):
+    def _print_Add(self, expr: sp.Add, order: str | None = None) -> str:
         # a sum inside a term of a sum shares its line with the factors and the sign
         # before it: it gets a smaller budget, so the outer line fits too
         width = max(self.width * NESTED**self._depth, NESTED_MIN)
@@ -317,7 +319,7 @@ def stacked(tex: str) -> str:
     return r"\begin{gathered}" + r" \\ ".join(p.strip() for p in parts) + r"\end{gathered}"
 
 
-def count_ops_fast(expr) -> int:
+def count_ops_fast(expr: sp.Basic | float) -> int:
     """The operation count of the expression tree, like ``sympy.count_ops`` (±1 per node).
 
     Memoized on the DAG: a shared subexpression is counted as often as it occurs but walked
@@ -325,7 +327,7 @@ def count_ops_fast(expr) -> int:
     """
     memo: dict[int, int] = {}
 
-    def ops(e) -> int:
+    def ops(e: sp.Basic) -> int:
         hit = memo.get(id(e))
         if hit is not None:
             return hit
@@ -342,15 +344,16 @@ def count_ops_fast(expr) -> int:
     return ops(sp.sympify(expr))
 
 
-def is_small(expr, limit: int = LATEX_OPS) -> bool:
+def is_small(expr: sp.Basic | float, limit: int = LATEX_OPS) -> bool:
     """Whether an expression is small enough to print in full."""
     return count_ops_fast(expr) <= limit
 
 
-def _entry(e, printer: BrokenLatex, name: str) -> str:
+def _entry(e: sp.Basic, printer: BrokenLatex, name: str) -> str:
     """One entry in full, or its name and size when it is too large to print."""
     if is_small(e, LATEX_OPS):
-        return printer.doprint(e)
+        printed: str = printer.doprint(e)
+        return printed
     return rf"{name}\,[{count_ops_fast(e)}\ \text{{ops}}]"
 
 
@@ -358,7 +361,7 @@ def _index(M: sp.MatrixBase, r: int, c: int) -> str:
     return f"{r + 1}" if M.cols == 1 else f"{r + 1}{c + 1}"
 
 
-def latex_of(expr, names: dict, *, label: str = "") -> str:
+def latex_of(expr: sp.Basic, names: dict[sp.Symbol, str], *, label: str = "") -> str:
     """LaTeX of an expression or matrix in the system's own symbols; summaries when huge.
 
     Printed in the current :class:`Layout` (:func:`latex_layout`): long sums in lines, and
@@ -384,11 +387,12 @@ def latex_of(expr, names: dict, *, label: str = "") -> str:
         return r"\begin{pmatrix}" + r" \\ ".join(rows) + r"\end{pmatrix}"
     printer = BrokenLatex(names, layout.width, indent=layout.indent)
     if is_small(expr, LATEX_OPS):
-        return printer.doprint(expr)
+        printed: str = printer.doprint(expr)
+        return printed
     return rf"{label or 'f'}\,[{count_ops_fast(expr)}\ \text{{operations}}]"
 
 
-def _entries(M: sp.MatrixBase, names: dict, label: str, layout: Layout) -> str:
+def _entries(M: sp.MatrixBase, names: dict[sp.Symbol, str], label: str, layout: Layout) -> str:
     """``(label_{ij}):`` and one aligned line per entry."""
     symmetric = M.is_square and all(M[r, c] == M[c, r] for r in range(M.rows) for c in range(r))
     rows = []
@@ -412,7 +416,7 @@ def _entries(M: sp.MatrixBase, names: dict, label: str, layout: Layout) -> str:
     )
 
 
-def velocity_terms(expr: sp.Expr, q_dot) -> dict[str, list[sp.Expr]]:
+def velocity_terms(expr: sp.Expr, q_dot: Sequence[sp.Symbol]) -> dict[str, list[sp.Expr]]:
     """Split a quadratic-in-q̇ expression into centrifugal (q̇_i²) and Coriolis (q̇_i q̇_j)."""
     out: dict[str, list[sp.Expr]] = {"centrifugal": [], "coriolis": [], "other": []}
     for term in sp.Add.make_args(sp.expand(expr)):
@@ -426,18 +430,18 @@ def velocity_terms(expr: sp.Expr, q_dot) -> dict[str, list[sp.Expr]]:
     return out
 
 
-def _row(entries, names: dict, label: str) -> str:
+def _row(entries: Sequence[sp.Expr], names: dict[sp.Symbol, str], label: str) -> str:
     """A vector written as a transposed row, ``(a,\\ b)^T``; entry by entry when narrow."""
     if _LAYOUT.get().entries:
         return latex_of(sp.Matrix(entries), names, label=label)
     return "(" + ",\\ ".join(sp.latex(t, symbol_names=names) for t in entries) + ")^T"
 
 
-def _vec(entries, names, label):
+def _vec(entries: Sequence[sp.Expr], names: dict[sp.Symbol, str], label: str) -> str:
     return latex_of(sp.Matrix(entries), names, label=label)
 
 
-def build_steps(der) -> list:
+def build_steps(der: Derivation) -> list[Step]:
     """The list of :class:`~.results.Step` for a derivation, each in both layouts.
 
     ``step.latex`` is printed in :data:`WIDE`, ``step.narrow`` in :data:`NARROW` with the
@@ -461,7 +465,7 @@ def _fitted(tex: str) -> str:
     return tex if latex_width(tex) <= WIDE.width else stacked(tex)
 
 
-def _build_steps(der) -> list:
+def _build_steps(der: Derivation) -> list[Step]:
     spec = der.spec
     names = spec.latex_names()
     q, qd, n = spec.q, spec.q_dot, spec.n
@@ -469,7 +473,7 @@ def _build_steps(der) -> list:
     qdlat = [names[s] for s in qd]
     steps: list[Step] = []
 
-    def add(id_, title, latex, text):
+    def add(id_: str, title: str, latex: str, text: str) -> None:
         steps.append(Step(id_, title, latex, text))
 
     coords = ", ".join(f"{c.latex}\\ [\\mathrm{{{c.unit or '-'}}}]" for c in spec.coordinates)
@@ -666,12 +670,12 @@ def _build_steps(der) -> list:
     return steps
 
 
-def latex_free(expr) -> str:
+def latex_free(expr: sp.Basic) -> str:
     """A short plain-text rendering (for the step sentences)."""
     return str(expr) if is_small(expr, 60) else "…"
 
 
-def beyond_natural_steps(der) -> list:
+def beyond_natural_steps(der: Derivation) -> list[Step]:
     """The steps of the terms beyond ``D q̈ + C q̇ + g = τ``, shown after the matrix form:
     a kinetic energy with parts linear in or free of q̇ (a moving frame) and Rayleigh's
     dissipation. Empty for a system in the natural form."""
