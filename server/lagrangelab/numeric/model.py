@@ -214,10 +214,10 @@ class CompiledModel:
         rate: np.ndarray = J @ vel if J.ndim == 2 else np.einsum("...ij,...j->...i", J, vel)
         return rate
 
-    def normalize(self, q: npt.ArrayLike) -> np.ndarray:
+    def normalize(self, q: np.ndarray) -> np.ndarray:
         """Project q back on its manifold: renormalise the free body's quaternion."""
         if not self.has_pose_map:
-            return np.asarray(q, float)
+            return q
         out = np.array(q, float)
         quat = out[..., 3:7]
         out[..., 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
