@@ -498,6 +498,8 @@ class _RoundedLatex(LatexPrinter):
 
     def __init__(self, names: dict, digits: int, *, order: str | None = None):
         super().__init__({"symbol_names": names, "order": order})
+        self.names = names
+        """The LaTeX of each symbol, as the printer writes it."""
         self.digits = digits
 
     def _print_Float(self, expr: sp.Float) -> str:
@@ -626,7 +628,7 @@ def _beyond_natural(der: Derivation) -> sp.Matrix | None:
     return sp.Matrix([sp.Add(*[t[k] for t in terms]) for k in range(der.mass_matrix.rows)])
 
 
-def _substituted_equations(der, D, C, g, rep, printer) -> dict:
+def _substituted_equations(der, D, C, g, rep, printer: _RoundedLatex) -> dict:
     """Row k: τ_k = Σ_j D_kj q̈_j + Σ_j C_kj q̇_j + g_k with the numbers in.
 
     The terms come in the order of the matrix form, not in sympy's sorted order: each D_kj
@@ -644,7 +646,7 @@ def _substituted_equations(der, D, C, g, rep, printer) -> dict:
             "note": "not substituted: D, C or g has entries too large to print",
         }
     tau = der.generalized_forces.xreplace(rep)
-    names = printer._settings["symbol_names"]
+    names = printer.names
     extra = _beyond_natural(der)
     if extra is not None:
         extra = extra.xreplace(rep)
