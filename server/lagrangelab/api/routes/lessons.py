@@ -10,13 +10,16 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request
-from pydantic import BaseModel, Field
 from starlette.concurrency import run_in_threadpool
 
 from ...content.course import Course, UnknownLesson
 from ...simulation.answer_motion import offers_motion
 from ...systems.yaml_loader import ContentError
-from ..schemas import ErrorOut
+from ..schemas.common import ErrorOut
+from ..schemas.lessons import (
+    LessonOut,
+    LessonSummaryOut,
+)
 
 router = APIRouter(prefix="/lessons", tags=["lessons"])
 
@@ -35,64 +38,6 @@ def get_course(request: Request) -> Course:
 
 
 CourseDep = Annotated[Course, Depends(get_course)]
-
-
-class LessonSummaryOut(BaseModel):
-    slug: str
-    title: str
-    chapter: int
-    chapter_title: str
-    order: int
-    system: str
-    summary: str
-    exercises: list[str] = Field(description="the ids of the lesson's exercises")
-    broken: str | None = Field(description="null, or the error of a broken file: file:line: …")
-
-
-class ExerciseSymbolOut(BaseModel):
-    name: str
-    latex: str
-
-
-class ExerciseOut(BaseModel):
-    id: str
-    prompt: str = Field(description="HTML (math as .math spans for KaTeX)")
-    answer_type: str = Field(description="expression, equation, vector or matrix")
-    symbols: list[ExerciseSymbolOut]
-    hints: list[str]
-    solution: str
-    motion: bool = Field(
-        False, description="the answer is a piece of a model: POST …/motion can show it move"
-    )
-
-
-class NeighbourOut(BaseModel):
-    slug: str
-    title: str
-
-
-class LessonOut(BaseModel):
-    slug: str
-    title: str
-    chapter: int
-    chapter_title: str
-    order: int
-    summary: str
-    system: str
-    objectives: list[str] = Field(description="HTML, one per objective")
-    params: dict[str, float] | None
-    q0: list[float] | None
-    qd0: list[float] | None
-    input: dict[str, Any] | None
-    steps: list[str] | None = Field(description="derivation step ids to show; null: all")
-    body: str = Field(
-        description="HTML: math as <span class='math inline'> / <div class='math block'>, "
-        "exercises as <div class='exercise' data-exercise='ID'>, comparisons as "
-        "<figure class='compare'>, callouts as <aside class='callout try|note'>"
-    )
-    exercises: list[ExerciseOut]
-    prev: NeighbourOut | None
-    next: NeighbourOut | None
 
 
 @router.get("", response_model=list[LessonSummaryOut], summary="List the lessons")

@@ -29,26 +29,29 @@ import asyncio
 import contextlib
 import json
 import logging
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, Depends, HTTPException, Request, Response, WebSocket
-from pydantic import BaseModel, ConfigDict, Field
 from starlette.websockets import WebSocketDisconnect
 
 from ...numeric.inputs import InputError
 from ...simulation.manager import SessionLimit, SessionManager
-from ...simulation.session import MAX_SPEED, MIN_SPEED, Session, SessionError
+from ...simulation.session import Session, SessionError
 from ...viewer import viewer_url
 from ..deps import client_of, get_system
 from ..guards import origin_allowed
 from ..ratelimit import RateLimiter, retry_after
-from ..schemas import real
+from ..schemas.sessions import (
+    ResumeIn,
+    SessionCreated,
+    SessionIn,
+    SessionPatch,
+    SessionState,
+    TickerOut,
+)
 from .dynamics import (
     MODELS,
-    Coordinates,
-    Params,
-    Velocities,
     _error,
     check_params,
     check_vector,
@@ -57,94 +60,6 @@ from .dynamics import (
 log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
-
-
-Speed = real(MIN_SPEED, MAX_SPEED)
-ResumeTime = real(0.0, 1e7, "s")
-"""A rebuilt session's clock: any time a page can have reached (~4 months at speed 1)."""
-
-
-class ResumeIn(BaseModel):
-    """Where a rebuilt session carries on (the page's last state of the one it lost)."""
-
-    model_config = ConfigDict(extra="forbid")
-    t: ResumeTime = Field(description="simulated time, s")
-    q: Coordinates = Field(description="coordinates")
-    qd: Velocities = Field(description="velocities")
-
-
-class SessionIn(BaseModel):
-    """A new live simulation."""
-
-    model_config = ConfigDict(extra="forbid")
-    system: str = Field(description="a built-in system id (GET /api/systems)")
-    params: Params | None = Field(None, description="parameters by name")
-    q0: Coordinates | None = Field(None, description="initial coordinates (default: zeros)")
-    qd0: Velocities | None = Field(None, description="initial velocities (default: zeros)")
-    integrator: Literal["rk4", "midpoint", "rk45"] = Field(
-        "rk4", description="rk4 (fixed 1 ms step), midpoint (symplectic), rk45 (adaptive)"
-    )
-    input: dict[str, Any] | None = Field(
-        None, description="{type: none|constant|step|ramp|sine|pd|pd_gravity|…, …}"
-    )
-    running: bool = Field(True, description="start playing at once")
-    speed: Speed = Field(1.0, description="time scale, 0.01 … 10")
-    resume: ResumeIn | None = Field(
-        None,
-        description="carry on from this state and time instead of (q0, qd0), which stay "
-        "the state a reset returns to: how a page rebuilds a session the server lost",
-    )
-
-
-class SessionPatch(BaseModel):
-    """Changes to a live simulation; every field is optional."""
-
-    model_config = ConfigDict(extra="forbid")
-    params: Params | None = Field(None, description="parameters to change")
-    input: dict[str, Any] | None = Field(
-        None, description="the new input ({} or {type: none} removes it)"
-    )
-    q0: Coordinates | None = Field(None, description="new initial coordinates: restarts")
-    qd0: Velocities | None = Field(None, description="new initial velocities: restarts")
-    running: bool | None = Field(None, description="play (true) or pause (false)")
-    reset: bool = Field(False, description="restart from the initial state")
-    speed: Speed | None = Field(None, description="0.01 … 10")
-
-
-class SessionState(BaseModel):
-    id: str
-    system: str
-    t: float = Field(description="simulated time, s")
-    q: list[float]
-    qd: list[float]
-    u: list[float] = Field(description="physical inputs applied now")
-    power: float | None = Field(description="input power P = τᵀ q̇, τ = B(q) u (W)")
-    work: float | None = Field(
-        description="work of the inputs since the last restart, W = ∫ P dt (J); "
-        "E(t) − E(0) = W(t) up to the integrator's error"
-    )
-    kinetic_energy: float | None
-    potential_energy: float | None
-    running: bool
-    warning: str | None
-    speed: float
-    frame: int = Field(description="counts changes of the state")
-    params_version: int = Field(
-        description="counts parameter changes: the energy jumps where it moves"
-    )
-    params: dict[str, float]
-    input: dict[str, Any] | None
-    integrator: str
-    q0: list[float]
-    qd0: list[float]
-    viewers: int = Field(description="3D views attached now")
-    streams: int = Field(description="state streams attached now")
-    scene_updates: int = Field(description="frames drawn in the 3D views so far")
-
-
-class SessionCreated(SessionState):
-    viewer_url: str = Field(description="the 3D view of this session (for an iframe)")
-    stream_url: str = Field(description="websocket of the state at the display rate")
 
 
 def get_manager(request: Request) -> SessionManager:
@@ -253,21 +168,6 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     base = str(request.base_url).rstrip("/").replace("http", "ws", 1)
     out["stream_url"] = f"{base}/api/sessions/{s.id}/stream"
     return out
-
-
-class TickerOut(BaseModel):
-    sessions: int = Field(description="live sessions")
-    frames: int = Field(description="display frames run since start")
-    late: int = Field(description="frames that ended after their deadline")
-    late_fraction: float
-    mean_tick_ms: float = Field(description="mean time one frame of all sessions took")
-    worst_tick_ms: float
-    busy_seconds: float = Field(description="time the frames took, in all")
-    cpu_seconds: float = Field(description="CPU time of the ticker's thread in them")
-    recent_ms: dict[str, float] = Field(
-        description="the last 10 s of frames: p50, p99 and max of their time (ms), and the "
-        "CPU time of the slowest"
-    )
 
 
 @router.get("", response_model=TickerOut, summary="How the session ticker keeps up")

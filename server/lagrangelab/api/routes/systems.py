@@ -13,14 +13,14 @@ import threading
 from typing import Any
 
 from fastapi import APIRouter
-from pydantic import BaseModel, ConfigDict, Field
 from starlette.concurrency import run_in_threadpool
 
 from ...export import substitute_to_dict, system_to_dict
 from ...mechanics import Derivation, SystemSpec, derive
 from ..deps import DerivationsDep, SystemDep, load_available
-from ..schemas import DerivationOut, ErrorOut, SystemOut, integer
-from .dynamics import Params, check_params
+from ..schemas.common import ErrorOut
+from ..schemas.systems import DerivationOut, SubstituteIn, SubstituteOut, SystemOut
+from .dynamics import check_params
 
 router = APIRouter(prefix="/systems", tags=["systems"])
 
@@ -58,53 +58,6 @@ async def get_derivation(spec: SystemDep, derivations: DerivationsDep) -> dict[s
     if done is not None:
         return done
     return await run_in_threadpool(derivations.get, spec)
-
-
-Digits = integer(2, 8)
-
-
-class SubstituteIn(BaseModel):
-    """Parameter values to put into the equations."""
-
-    model_config = ConfigDict(extra="forbid")
-    params: Params | None = Field(
-        None, description="parameter values by name; missing ones take their defaults"
-    )
-    digits: Digits = Field(4, description="significant digits of the numbers, 2 … 8")
-
-
-class SubstitutedResult(BaseModel):
-    latex: str | None = Field(description="LaTeX with the numbers in; None if not substituted")
-    substituted: int = Field(description="entries (rows, for the equations) substituted")
-    total: int = Field(description="entries in all")
-    note: str | None = None
-
-
-class ThetaValues(BaseModel):
-    values: list[float] = Field(description="θ_j evaluated at the parameters, in θ's order")
-    latex: list[str] = Field(description="the same numbers as LaTeX, rounded to `digits`")
-
-
-class SubstitutedResults(BaseModel):
-    mass_matrix: SubstitutedResult
-    coriolis_matrix: SubstitutedResult
-    gravity: SubstitutedResult
-    input_matrix: SubstitutedResult
-    equations: SubstitutedResult
-
-
-class SubstituteOut(BaseModel):
-    system: str
-    params: dict[str, float] = Field(description="every parameter's value used")
-    digits: int
-    results: SubstitutedResults
-    parameter_vector: ThetaValues | None = Field(
-        description="θ of the regressor Y θ = τ (derivation results.regressor.theta)"
-    )
-    base_parameters: ThetaValues | None = Field(
-        description="the base parameters (derivation results.base_parameters)"
-    )
-    notes: list[str] = Field(description="what was left out, e.g. entries too large")
 
 
 _DERIVED: dict[str, Derivation] = {}
