@@ -42,13 +42,12 @@ from starlette.middleware.gzip import GZipMiddleware
 from uvicorn.middleware.proxy_headers import ProxyHeadersMiddleware
 
 from . import __version__
-from .api.deps import DerivationStore, HeavyGate, load_available
+from .api.deps import DerivationStore, HeavyGate, get_course, load_available
 from .api.errors import install_error_handlers
 from .api.guards import BodyLimit, PageGuard, inline_script_hashes
 from .api.main import api_router
 from .api.ratelimit import RateLimiter
 from .api.routes import devreload
-from .api.routes.lessons import get_course
 from .exercises.attempts import AttemptStore, default_attempts_url
 from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
@@ -76,7 +75,7 @@ def _warm_lessons(app: FastAPI, stop: threading.Event) -> None:
     """Build every lesson once (derivations are warm by now), so that the first student
     does not wait and ``GET /api/lessons`` lists the lessons broken beyond their front
     matter too. A broken lesson is logged and kept with its error."""
-    from .api.routes.lessons import course_of
+    from .api.deps import course_of
     from .systems.yaml_loader import ContentError
 
     course = course_of(app)

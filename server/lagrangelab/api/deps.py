@@ -1,5 +1,6 @@
 """Dependencies of the routes: the system named in the path, the shared derivation store,
-who the client is and the gate of the heavy computations.
+the course, the checker's sandbox and the attempts, who the client is and the gate of the
+heavy computations.
 
 ``SystemDep`` turns ``{system_id}`` into a :class:`~lagrangelab.mechanics.spec.SystemSpec`
 (or a 404 that lists the known ids); ``DerivationsDep`` is the app's
@@ -23,9 +24,12 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Annotated, Any
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, FastAPI, HTTPException, Request
 from starlette.requests import HTTPConnection
 
+from ..content.course import Course
+from ..exercises.attempts import AttemptStore
+from ..exercises.sandbox import SandboxPool
 from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
 from ..systems import UnknownSystem, load_system, system_ids
@@ -37,12 +41,19 @@ from .ratelimit import RateLimiter, retry_after
 log = logging.getLogger(__name__)
 
 __all__ = [
+    "AttemptsDep",
+    "CourseDep",
     "DerivationStore",
     "DerivationsDep",
     "HeavyGate",
+    "SandboxDep",
     "SystemDep",
     "client_of",
+    "course_of",
+    "get_attempts",
+    "get_course",
     "get_derivations",
+    "get_sandbox",
     "get_system",
     "heavy_work",
     "load_available",
@@ -146,6 +157,33 @@ def get_derivations(request: Request) -> DerivationStore:
 
 SystemDep = Annotated[SystemSpec, Depends(get_system)]
 DerivationsDep = Annotated[DerivationStore, Depends(get_derivations)]
+
+
+# --- the course, the checker's workers and the attempts -------------------------------------------
+def course_of(app: FastAPI) -> Course:
+    """The app's course (``app.state.course``; made from ``$LAGRANGELAB_LESSONS`` or the
+    repository's ``lessons/`` on first use)."""
+    course = getattr(app.state, "course", None)
+    if course is None:
+        course = app.state.course = Course()
+    return course
+
+
+def get_course(request: Request) -> Course:
+    return course_of(request.app)
+
+
+def get_sandbox(request: Request) -> SandboxPool:
+    return request.app.state.sandbox
+
+
+def get_attempts(request: Request) -> AttemptStore:
+    return request.app.state.attempts
+
+
+CourseDep = Annotated[Course, Depends(get_course)]
+SandboxDep = Annotated[SandboxPool, Depends(get_sandbox)]
+AttemptsDep = Annotated[AttemptStore, Depends(get_attempts)]
 
 
 # --- clients and the heavy computations ---------------------------------------------------------

@@ -34,7 +34,8 @@ from ..schemas.action import (
     ActionOut,
 )
 from ..schemas.common import ErrorOut
-from .dynamics import MODELS, check_params, check_vector
+from ..services.models import MODELS
+from ..services.validation import check_params, check_vector
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 

@@ -27,7 +27,7 @@ from fastapi.responses import StreamingResponse
 from ...content.course import Course
 from ...content.watch import ContentWatch
 from ...systems.yaml_loader import relative, yaml_id
-from .lessons import course_of
+from ..deps import course_of
 
 __all__ = ["POLL", "affected", "router"]
 

@@ -12,15 +12,13 @@ double is a 422 (never a 500).
 from __future__ import annotations
 
 import math
-import threading
 from typing import Any
 
 import numpy as np
 from fastapi import APIRouter, Request
 
-from ...mechanics import SystemSpec, derive
 from ...numeric.inputs import InputError, make_input
-from ...numeric.model import CompiledModel, SingularMassMatrix, compile_model
+from ...numeric.model import CompiledModel, SingularMassMatrix
 from ...numeric.simulate import simulate
 from ..deps import HeavyDep, SystemDep
 from ..errors import invalid_body
@@ -34,69 +32,12 @@ from ..schemas.dynamics import (
     SimulateIn,
     SimulateOut,
 )
+from ..services.models import MODELS
+from ..services.validation import check_params, check_vector
 
 router = APIRouter(prefix="/systems", tags=["dynamics"])
 
 
-_error = invalid_body
-"""Kept under its old name for the routes that import it from here (sessions.py); write
-``errors.invalid_body`` in new code."""
-
-
-def check_params(spec: SystemSpec, params: dict[str, float] | None) -> dict[str, float]:
-    """Unknown names, values outside [min, max] and non-positive masses → 422."""
-    out = spec.defaults()
-    for name, value in (params or {}).items():
-        try:
-            p = spec.parameter(name)
-        except KeyError:
-            known = ", ".join(x.name for x in spec.parameters)
-            raise invalid_body(
-                ["params", name], f"unknown parameter {name!r}; known: {known}"
-            ) from None
-        if not p.min <= value <= p.max or (p.positive and value <= 0):
-            unit = f" {p.unit}" if p.unit else ""
-            raise invalid_body(
-                ["params", name],
-                f"{name} must be in [{p.min:g}, {p.max:g}]{unit}"
-                + (" and > 0" if p.positive else "")
-                + f"; got {value:g}",
-            )
-        out[name] = float(value)
-    return out
-
-
-def check_vector(name: str, value: list[float] | None, size: int, what: str) -> np.ndarray | None:
-    if value is None:
-        return None
-    if len(value) != size:
-        raise invalid_body([name], f"{name} must have {size} entries ({what}); got {len(value)}")
-    return np.asarray(value, float)
-
-
-class ModelStore:
-    """One compiled model per system (derivations come from the disk cache)."""
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._locks: dict[str, threading.Lock] = {}
-        self._models: dict[str, CompiledModel] = {}
-
-    def get(self, spec: SystemSpec) -> CompiledModel:
-        model = self._models.get(spec.id)
-        if model is not None and model.der.spec is spec:
-            return model
-        with self._lock:
-            lock = self._locks.setdefault(spec.id, threading.Lock())
-        with lock:
-            model = self._models.get(spec.id)
-            if model is None or model.der.spec is not spec:
-                model = compile_model(derive(spec))
-                self._models[spec.id] = model
-            return model
-
-
-MODELS = ModelStore()
 ERRORS = {
     404: {"model": ErrorOut, "description": "unknown system id"},
     422: {"description": "a field is missing, has the wrong length or is out of range"},

@@ -47,14 +47,12 @@ from fastapi import (
 from fastapi.responses import StreamingResponse
 from starlette.concurrency import run_in_threadpool
 
-from ...content.course import Course, UnknownExercise
+from ...content.course import Course
 from ...content.markdown import feedback_html
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
-from ...exercises.sandbox import SandboxPool
-from ...systems.yaml_loader import ContentError
-from ..deps import client_of
-from ..errors import ContentMistake, invalid_body
+from ..deps import AttemptsDep, CourseDep, SandboxDep, client_of
+from ..errors import invalid_body
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas.common import ErrorOut
 from ..schemas.exercises import (
@@ -65,97 +63,15 @@ from ..schemas.exercises import (
     InterpretOut,
     SummaryOut,
 )
-from .lessons import CourseDep
+from ..services import checks
 
 log = logging.getLogger(__name__)
 
 router = APIRouter(tags=["exercises"])
 
 
-# --- dependencies ------------------------------------------------------------------------------
-def get_sandbox(request: Request) -> SandboxPool:
-    return request.app.state.sandbox
-
-
-def get_attempts(request: Request) -> AttemptStore:
-    return request.app.state.attempts
-
-
-SandboxDep = Annotated[SandboxPool, Depends(get_sandbox)]
-AttemptsDep = Annotated[AttemptStore, Depends(get_attempts)]
-
-
-def _who(request: Request, student: str | None) -> tuple[str, str]:
-    """The client of a check: its address and browser id, or the ``student`` it names
-    when it sends no cookie (a script, an API client)."""
-    address, bid = client_of(request)
-    return address, bid or (student or "")
-
-
-def _rate_limit(request: Request, who: tuple[str, str], kind: str) -> None:
-    limiter: RateLimiter = request.app.state.check_limiter
-    wait = limiter.hit(*who, kind)
-    if wait is not None:
-        seconds = retry_after(wait)
-        what = "checks" if kind == "check" else "previews"
-        per = limiter.limit * limiter.factors.get(kind, 1)
-        raise HTTPException(
-            status_code=429,
-            detail=f"Too many {what}: at most {per} every {limiter.window:g} s "
-            f"(a slow check counts as several). Try again in {seconds} s.",
-            headers={"Retry-After": seconds},
-        )
-
-
-def _charge(request: Request, who: tuple[str, str], kind: str, seconds: float) -> None:
-    """Charge the worker time beyond the first token: ``seconds / check_cost`` tokens."""
-    cost = request.app.state.settings.check_cost
-    limiter: RateLimiter = request.app.state.check_limiter
-    limiter.charge(*who, kind, tokens=seconds / cost - 1.0)
-
-
-def _one_at_a_time(reply: dict[str, Any]) -> None:
-    """429 for a client whose previous check is still queued or running."""
-    if reply.get("diagnosis") == "concurrent":
-        raise HTTPException(
-            status_code=429,
-            detail="Your previous answer is still being checked: one check at a time. "
-            "Wait for its result, then try again.",
-            headers={"Retry-After": "1"},
-        )
-
-
-def _attempt_quota(request: Request, who: tuple[str, str], exercise_id: str) -> None:
-    limiter: RateLimiter = request.app.state.attempt_limiter
-    wait = limiter.hit(*who, f"attempt:{exercise_id}")
-    if wait is not None:
-        raise HTTPException(
-            status_code=429,
-            detail=f"You have sent {limiter.limit} answers to this exercise in the last "
-            f"24 hours, the most that are kept. Try again in {retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
-        )
-
-
-def _sandbox_key(who: tuple[str, str], kind: str) -> str:
-    # the preview runs while the student types: its own place in line, so it never
-    # makes the student's "Check" wait
-    return f"{who[0]}|{who[1]}|{kind}"
-
-
 def _exercise_job(course: Course, exercise_id: str, answer: str, fmt: str):
     return course.exercise(exercise_id).job(answer, fmt)
-
-
-async def _job(course: Course, exercise_id: str, answer: str, fmt: str):
-    """The exercise's GradeJob for ``answer``; 404 / 422 as the module doc says."""
-    try:
-        # May build the lesson (and derive its system) on first use: not on the event loop.
-        return await run_in_threadpool(_exercise_job, course, exercise_id, answer, fmt)
-    except UnknownExercise as exc:
-        raise HTTPException(status_code=404, detail=str(exc)) from exc
-    except ContentError as exc:
-        raise ContentMistake("the lesson of this exercise", exc) from exc
 
 
 def _with_html(reply: dict[str, Any]) -> dict[str, Any]:
@@ -203,13 +119,12 @@ async def check_answer(
     declared ranges, with specific feedback (sign, factor, a missing term, the wrong
     symbols …). Runs in a sandboxed worker; an answer that takes too long is stopped
     (`status: invalid`, `diagnosis: timeout`). The attempt is recorded."""
-    who = _who(request, body.student)
-    _rate_limit(request, who, "check")
-    job = await _job(course, exercise_id, body.answer, body.format)
-    _attempt_quota(request, who, exercise_id)
-    reply, seconds = await sandbox.run_timed(job, client=_sandbox_key(who, "check"))
-    _one_at_a_time(reply)
-    _charge(request, who, "check", seconds)
+    who = checks.admit(request, body.student, "check")
+    job = await checks.in_course(_exercise_job, course, exercise_id, body.answer, body.format)
+    checks.attempt_quota(request, who, exercise_id)
+    reply, seconds = await sandbox.run_timed(job, client=checks.sandbox_key(who, "check"))
+    checks.one_at_a_time(reply.get("diagnosis"))
+    checks.charge(request, who, "check", seconds)
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
         background.add_task(_record, attempts, exercise_id, body, reply)
     return _with_html(reply)
@@ -226,11 +141,10 @@ async def interpret_answer(
 ) -> dict[str, Any]:
     """Parse the answer only, for the "we read your answer as …" line: its LaTeX, or the
     problem and its column. Not recorded."""
-    who = _who(request, body.student)
-    _rate_limit(request, who, "interpret")
-    job = await _job(course, exercise_id, body.answer, body.format)
-    reply = await sandbox.interpret(job, client=_sandbox_key(who, "interpret"))
-    _one_at_a_time(reply)
+    who = checks.admit(request, body.student, "interpret")
+    job = await checks.in_course(_exercise_job, course, exercise_id, body.answer, body.format)
+    reply = await sandbox.interpret(job, client=checks.sandbox_key(who, "interpret"))
+    checks.one_at_a_time(reply.get("diagnosis"))
     return reply
 
 
@@ -250,13 +164,12 @@ async def check_authoring(
         if not low < high:
             msg = f"the range of {name} must have low < high; got [{low:g}, {high:g}]"
             raise invalid_body(["symbols", name], msg)
-    who = _who(request, None)
-    _rate_limit(request, who, "check")
+    who = checks.admit(request, None, "check")
     ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in body.symbols.items()}
     job = AuthoringJob(body.expected, body.answer, ranges, body.format)
-    reply, seconds = await sandbox.run_timed(job, client=_sandbox_key(who, "check"))
-    _one_at_a_time(reply)
-    _charge(request, who, "check", seconds)
+    reply, seconds = await sandbox.run_timed(job, client=checks.sandbox_key(who, "check"))
+    checks.one_at_a_time(reply.get("diagnosis"))
+    checks.charge(request, who, "check", seconds)
     return _with_html(reply)
 
 

@@ -36,7 +36,7 @@ from ..schemas.grasp import (
     GraspModelOut,
     GraspOut,
 )
-from .dynamics import check_params
+from ..services.validation import check_params
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 

@@ -7,14 +7,15 @@ is derived, disk-cached) in a worker thread.
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Any
 
-from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request
+from fastapi import APIRouter, HTTPException
 from starlette.concurrency import run_in_threadpool
 
 from ...content.course import Course, UnknownLesson
 from ...simulation.answer_motion import offers_motion
 from ...systems.yaml_loader import ContentError
+from ..deps import CourseDep
 from ..schemas.common import ErrorOut
 from ..schemas.lessons import (
     LessonOut,
@@ -22,22 +23,6 @@ from ..schemas.lessons import (
 )
 
 router = APIRouter(prefix="/lessons", tags=["lessons"])
-
-
-def course_of(app: FastAPI) -> Course:
-    """The app's course (``app.state.course``; made from ``$LAGRANGELAB_LESSONS`` or the
-    repository's ``lessons/`` on first use)."""
-    course = getattr(app.state, "course", None)
-    if course is None:
-        course = app.state.course = Course()
-    return course
-
-
-def get_course(request: Request) -> Course:
-    return course_of(request.app)
-
-
-CourseDep = Annotated[Course, Depends(get_course)]
 
 
 @router.get("", response_model=list[LessonSummaryOut], summary="List the lessons")

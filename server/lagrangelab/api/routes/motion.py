@@ -17,27 +17,19 @@ import logging
 from typing import Any
 
 from fastapi import APIRouter, HTTPException, Request
-from starlette.concurrency import run_in_threadpool
 
-from ...content.course import Course, UnknownExercise
+from ...content.course import Course
 from ...content.markdown import feedback_html
 from ...exercises.sandbox import FAILURES
 from ...simulation import answer_motion as motion
-from ...systems.yaml_loader import ContentError
-from ..errors import ContentMistake, InvalidInput
+from ..deps import CourseDep, SandboxDep
+from ..errors import InvalidInput
 from ..schemas.common import ErrorOut
 from ..schemas.motion import (
     MotionIn,
     MotionOut,
 )
-from .exercises import (
-    SandboxDep,
-    _charge,
-    _rate_limit,
-    _sandbox_key,
-    _who,
-)
-from .lessons import CourseDep
+from ..services import checks
 
 log = logging.getLogger(__name__)
 
@@ -91,23 +83,11 @@ async def answer_motion(
     both from the same state, and read the difference: energy drift, a flipped restoring
     term, a moved rest pose, a D that is not positive definite, when the motions part.
     Runs in a sandboxed worker under the check's limits. Not recorded."""
-    who = _who(request, body.student)
-    _rate_limit(request, who, "check")
-    try:
-        job = await run_in_threadpool(_motion_job, course, exercise_id, body)
-    except UnknownExercise as exc:
-        raise HTTPException(status_code=404, detail=str(exc)) from exc
-    except ContentError as exc:
-        raise ContentMistake("the lesson of this exercise", exc) from exc
-    outcome = await sandbox.call(motion.run, job, client=_sandbox_key(who, "check"))
-    if outcome.kind == "concurrent":
-        raise HTTPException(
-            status_code=429,
-            detail="Your previous answer is still being checked: one check at a time. "
-            "Wait for its result, then try again.",
-            headers={"Retry-After": "1"},
-        )
-    _charge(request, who, "check", outcome.seconds)
+    who = checks.admit(request, body.student, "check")
+    job = await checks.in_course(_motion_job, course, exercise_id, body)
+    outcome = await sandbox.call(motion.run, job, client=checks.sandbox_key(who, "check"))
+    checks.one_at_a_time(outcome.kind)
+    checks.charge(request, who, "check", outcome.seconds)
     if outcome.kind in ("busy", "closed"):
         raise HTTPException(status_code=503, detail=FAILURES[outcome.kind])
     if outcome.kind != "ok":  # timeout, memory, crash, error: the answer's trouble

@@ -43,7 +43,8 @@ from ..schemas.puma import (
     GravityIn,
     GravityOut,
 )
-from .dynamics import MODELS, check_params
+from ..services.models import MODELS
+from ..services.validation import check_params
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 

@@ -40,6 +40,7 @@ from ...simulation.manager import SessionLimit, SessionManager
 from ...simulation.session import Session, SessionError
 from ...viewer import viewer_url
 from ..deps import client_of, get_system
+from ..errors import InvalidInput, invalid_body
 from ..guards import origin_allowed
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas.sessions import (
@@ -50,12 +51,8 @@ from ..schemas.sessions import (
     SessionState,
     TickerOut,
 )
-from .dynamics import (
-    MODELS,
-    _error,
-    check_params,
-    check_vector,
-)
+from ..services.models import MODELS
+from ..services.validation import check_params, check_vector
 
 log = logging.getLogger(__name__)
 
@@ -87,7 +84,7 @@ def _names(s: Session, velocities: bool = False) -> str:
 def _check_q0(model, q0) -> np.ndarray | None:
     q = check_vector("q0", q0, model.nq, ", ".join(model.coordinate_names))
     if q is not None and model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
-        raise _error(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
+        raise invalid_body(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
     return q
 
 
@@ -99,20 +96,20 @@ def _check_resume(model, r: ResumeIn) -> tuple[np.ndarray, np.ndarray, float]:
         ("qd", r.qd, model.n, model.velocity_names),
     ):
         if len(value) != size:
-            raise _error(
+            raise invalid_body(
                 ["resume", key],
                 f"resume.{key} must have {size} entries ({', '.join(names)}); got {len(value)}",
             )
     q = np.asarray(r.q, float)
     if model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
-        raise _error(["resume", "q"], "the quaternion (qw, qx, qy, qz) must not be zero")
+        raise invalid_body(["resume", "q"], "the quaternion (qw, qx, qy, qz) must not be zero")
     return q, np.asarray(r.qd, float), float(r.t)
 
 
-def _input_error(exc: Exception) -> HTTPException:
+def _input_error(exc: Exception) -> InvalidInput:
     if isinstance(exc, InputError):
-        return _error(["input", exc.field], str(exc))
-    return _error(["input"], f"malformed input: {exc}")
+        return invalid_body(["input", exc.field], str(exc))
+    return invalid_body(["input"], f"malformed input: {exc}")
 
 
 @router.post(
@@ -152,7 +149,7 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     except SessionLimit as exc:
         raise HTTPException(429, str(exc)) from exc
     except SessionError as exc:
-        raise _error([exc.field], str(exc)) from exc
+        raise invalid_body([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
         raise _input_error(exc) from exc
     if resume is not None:
@@ -160,7 +157,7 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
             s.resume(*resume)
         except SessionError as exc:
             manager.delete(s.id)
-            raise _error(["resume"], str(exc)) from exc
+            raise invalid_body(["resume"], str(exc)) from exc
         if body.running:
             s.configure(running=True)
     out = s.details()
@@ -217,7 +214,7 @@ def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> d
             speed=body.speed,
         )
     except SessionError as exc:
-        raise _error([exc.field], str(exc)) from exc
+        raise invalid_body([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
         raise _input_error(exc) from exc
     return s.details()

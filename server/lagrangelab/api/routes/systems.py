@@ -20,7 +20,7 @@ from ...mechanics import Derivation, SystemSpec, derive
 from ..deps import DerivationsDep, SystemDep, load_available
 from ..schemas.common import ErrorOut
 from ..schemas.systems import DerivationOut, SubstituteIn, SubstituteOut, SystemOut
-from .dynamics import check_params
+from ..services.validation import check_params
 
 router = APIRouter(prefix="/systems", tags=["systems"])
 
