@@ -16,7 +16,7 @@ from ..mathtext import ParseError, Parser
 from .puma_constants import PumaConstants
 from .puma_tables import FORMULAS, NAMES, PRINTED
 
-__all__ = ["ConstantRow", "comparison"]
+__all__ = ["ConstantRow", "assumptions", "comparison", "implied_gravity"]
 
 
 # --- the comparison with Table A3 ---------------------------------------------------------
@@ -170,3 +170,27 @@ def comparison(
             )
         )
     return rows
+
+
+# --- what the comparison assumes ----------------------------------------------------------
+def implied_gravity(rows: list[ConstantRow], g: float) -> float:
+    """The g that Table A3's printed g1 implies with AKB's own data: g · g1_printed / g1_AKB
+    (every gravitational constant is proportional to g)."""
+    g1 = next(r for r in rows if r.name == "g1")
+    return g * g1.printed / g1.akb
+
+
+def assumptions(constants: PumaConstants, g: float, implied: float) -> list[str]:
+    """The assumptions under which the constants were matched, one sentence each, as the
+    widget lists them below its method: the lecture's angle convention, the parameters set
+    to zero, link 6's symmetry, the motors' armature, and the g used (beside the g the
+    printed g1 implies, :func:`implied_gravity`)."""
+    zero = sorted(k for k, v in constants.assumptions.items() if v == 0)
+    return [
+        "The lecture's q2 and q3 are the engine's minus π (its ready pose (0, −90°, 90°) "
+        "is the engine's (0, 90°, −90°)); q1 enters neither D nor g.",
+        f"Parameters that are zero in the data are set to zero: {', '.join(zero)}.",
+        "Link 6 is symmetric about its axis (Iyy6 = Ixx6), as AKB assume.",
+        "Im_i is the motor's armature Jm_i·G_i² on the diagonal of D.",
+        f"g = {g:g} m/s² (Table A3's g1 with AKB's data implies g ≈ {implied:.2f} m/s²).",
+    ]
