@@ -19,14 +19,11 @@ their ranges.
 from __future__ import annotations
 
 import math
-import threading
 from typing import Any
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 
-from ...mechanics.grasp import GraspError, grasp_model
-from ...mechanics.spec import SystemSpec
-from ...numeric.grasp import CompiledGrasp, analyse, balancing_forces, compile_grasp
+from ...numeric.grasp import TOLERANCE, analyse, balancing_forces
 from ..deps import SystemDep
 from ..errors import invalid_body
 from ..schemas.common import ErrorOut
@@ -36,33 +33,12 @@ from ..schemas.grasp import (
     GraspModelOut,
     GraspOut,
 )
+from ..services.grasp import compiled_grasp
 from ..services.validation import check_params
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
 
 
-class _Store:
-    """One compiled grasp per system (the spec object is the key: a changed YAML file
-    gives a new spec and a new entry)."""
-
-    def __init__(self):
-        self._lock = threading.Lock()
-        self._done: dict[str, tuple[SystemSpec, CompiledGrasp]] = {}
-
-    def get(self, spec: SystemSpec) -> CompiledGrasp:
-        hit = self._done.get(spec.id)
-        if hit is not None and hit[0] is spec:
-            return hit[1]
-        with self._lock:
-            try:
-                compiled = compile_grasp(grasp_model(spec))
-            except GraspError as exc:
-                raise HTTPException(status_code=404, detail=str(exc)) from exc
-            self._done[spec.id] = (spec, compiled)
-            return compiled
-
-
-STORE = _Store()
 NOT_A_GRASP = {404: {"model": ErrorOut, "description": "unknown id, or no fingertips"}}
 
 
@@ -75,9 +51,7 @@ NOT_A_GRASP = {404: {"model": ErrorOut, "description": "unknown id, or no finger
 def get_grasp(spec: SystemDep) -> dict[str, Any]:
     """Each finger's tip position, Jacobian, τ = Jᵀ F and F = J^{-T} τ, derived with
     sympy from the fingertip positions the system declares."""
-    from ...numeric.grasp import TOLERANCE
-
-    return {**STORE.get(spec).model.latex(), "tolerance": TOLERANCE}
+    return {**compiled_grasp(spec).model.latex(), "tolerance": TOLERANCE}
 
 
 @router.post(
@@ -89,7 +63,7 @@ def get_grasp(spec: SystemDep) -> dict[str, Any]:
 def post_grasp(spec: SystemDep, body: GraspIn) -> dict[str, Any]:
     """F_i = J_i^{-T} τ_i at the pose, the net force and moment on the box, the friction
     cones, held / slips / accelerates, and the torques that would hold the box."""
-    grasp = STORE.get(spec)
+    grasp = compiled_grasp(spec)
     n = len(spec.q)
     names = ", ".join(c.name for c in spec.coordinates)
     for field, values in (("q", body.q), ("tau", body.tau)):

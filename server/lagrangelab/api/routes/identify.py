@@ -14,16 +14,13 @@ generalized forces (B = I) and that have a symbolic regressor.
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
 from typing import Any
 
 import numpy as np
 import sympy as sp
 from fastapi import APIRouter
 
-from ...numeric.identify import Experiment, excite, forms_of, identify
-from ...numeric.model import CompiledModel
+from ...numeric.identify import forms_of, identify
 from ..deps import HeavyDep, SystemDep
 from ..errors import InvalidInput
 from ..schemas.common import ErrorOut
@@ -34,64 +31,10 @@ from ..schemas.identify import (
     IdentifyIn,
     IdentifyOut,
 )
-from ..services.models import MODELS
+from ..services.identify import experiment, identifiable_model, relations, size, titles
 from ..services.validation import check_params, check_vector
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
-
-
-def _titles(model: CompiledModel) -> dict[str, str]:
-    der = model.der
-    out = {"base": "the minimal base set", "monomials": "every product of parameters"}
-    out.update({f.name: f.title for f in der.regressor_forms})
-    return out
-
-
-def _size(model: CompiledModel, form: str) -> int:
-    der = model.der
-    if form == "base":
-        return len(der.base.theta)
-    if form == "monomials":
-        return len(der.regressor.theta)
-    return next(len(f.theta) for f in der.regressor_forms if f.name == form)
-
-
-def _model(spec) -> CompiledModel:
-    if spec.kind != "lagrangian":
-        raise InvalidInput(["path", "system_id"], f"{spec.id} has no regressor in coordinates")
-    model = MODELS.get(spec)
-    B = sp.Matrix(model.der.input_matrix)
-    if B.shape != (model.n, model.n) or B != sp.eye(model.n):
-        raise InvalidInput(
-            ["path", "system_id"],
-            f"{spec.id}: identification needs one torque or force per joint (B = I)",
-        )
-    if not forms_of(model):
-        raise InvalidInput(["path", "system_id"], f"{spec.id} has no symbolic regressor")
-    return model
-
-
-def _relations(der, names: dict) -> list[str]:
-    """The base set's merges as LaTeX: "m_2 ℓ_1² and I_1 multiply the same column of Y"."""
-    base, full = der.base, der.regressor
-    if base is None or full is None:
-        return []
-    out = []
-    for b, th in enumerate(full.theta):
-        if b in base.kept:
-            continue
-        combo = [(base.K[a, b], full.theta[base.kept[a]]) for a in range(len(base.kept))]
-        combo = [(k, t) for k, t in combo if k != 0]
-        tb = sp.latex(th, symbol_names=names)
-        if len(combo) == 1 and combo[0][0] == 1:
-            other = sp.latex(combo[0][1], symbol_names=names)
-            out.append(rf"{tb}\ \text{{and}}\ {other}\ \text{{multiply the same column of }} Y")
-        else:
-            rhs = " + ".join(
-                rf"{sp.latex(k)}\,y_{{{sp.latex(t, symbol_names=names)}}}" for k, t in combo
-            )
-            out.append(rf"y_{{{tb}}} = {rhs or '0'}")
-    return out
 
 
 @router.get(
@@ -102,33 +45,14 @@ def _relations(der, names: dict) -> list[str]:
 )
 def identify_forms(spec: SystemDep) -> dict[str, Any]:
     """``base`` (the minimal base set), ``monomials`` and the system's declared forms."""
-    model = _model(spec)
-    titles = _titles(model)
+    model = identifiable_model(spec)
+    named = titles(model)
     return {
         "system": spec.id,
         "forms": [
-            {"name": f, "title": titles.get(f, f), "size": _size(model, f)} for f in forms_of(model)
+            {"name": f, "title": named.get(f, f), "size": size(model, f)} for f in forms_of(model)
         ],
     }
-
-
-_EXPERIMENTS: OrderedDict = OrderedDict()
-_EXPERIMENTS_LOCK = threading.Lock()
-
-
-def _experiment(model, key, **kwargs) -> Experiment:
-    """The same experiment is simulated once (moving the noise slider re-uses it)."""
-    with _EXPERIMENTS_LOCK:
-        hit = _EXPERIMENTS.get(key)
-        if hit is not None:
-            _EXPERIMENTS.move_to_end(key)
-            return hit
-    data = excite(model, **kwargs)
-    with _EXPERIMENTS_LOCK:
-        _EXPERIMENTS[key] = data
-        while len(_EXPERIMENTS) > 16:
-            _EXPERIMENTS.popitem(last=False)
-    return data
 
 
 @router.post(
@@ -148,7 +72,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
     estimate and standard error, whether it is identifiable, the rank and singular values
     of W, the fit residual and (at most 600 samples of) the measured and fitted torques.
     Under a second for 30 s of data."""
-    model = _model(spec)
+    model = identifiable_model(spec)
     params = check_params(spec, body.params)
     forms = forms_of(model)
     if body.form not in forms:
@@ -173,7 +97,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
         tuple(q_star.tolist()),
     )
     try:
-        data = _experiment(
+        data = experiment(
             model,
             key,
             duration=body.duration,
@@ -193,7 +117,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
     return {
         "system": spec.id,
         "form": body.form,
-        "title": _titles(model).get(body.form, body.form),
+        "title": titles(model).get(body.form, body.form),
         "theta": [
             {
                 "latex": tex,
@@ -220,7 +144,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
         "residual_rms": fit.residual_rms,
         "relative_residual": fit.relative_residual,
         "samples": len(data.t),
-        "relations": _relations(model.der, latex_names),
+        "relations": relations(model.der, latex_names),
         "t": data.t[::step].tolist(),
         "tau_measured": fit.tau_measured[::step].tolist(),
         "tau_fit": fit.tau_fit[::step].tolist(),
