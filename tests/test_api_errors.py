@@ -8,7 +8,16 @@ from pathlib import Path
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 
-from lagrangelab.api.errors import ApiError, InvalidInput, install_error_handlers, invalid_body
+from lagrangelab.api.errors import (
+    ApiError,
+    InvalidInput,
+    NotFound,
+    TooManyRequests,
+    Unauthorized,
+    Unavailable,
+    install_error_handlers,
+    invalid_body,
+)
 from lagrangelab.app import Settings, create_app
 
 API = Path(__file__).resolve().parents[1] / "server" / "lagrangelab" / "api"
@@ -28,6 +37,56 @@ def test_no_route_writes_its_own_422():
                 if any(isinstance(c, ast.Constant) and c.value == 422 for c in codes):
                     found.append(f"{path.name}:{node.lineno}: HTTPException(status_code=422)")
     assert not found, found
+
+
+def test_routes_services_and_dependencies_raise_no_httpexception():
+    """A refusal is an ``ApiError`` (its status and headers in errors.py), not an
+    ``HTTPException`` spelled out at the call."""
+    found = []
+    for path in [
+        API / "deps.py",
+        *sorted((API / "routes").glob("*.py")),
+        *sorted((API / "services").glob("*.py")),
+    ]:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "HTTPException":
+                found.append(f"{path.relative_to(API)}:{node.lineno}")
+    assert not found, found
+
+
+def _raising(exc: Exception):
+    def route():
+        raise exc
+
+    return route
+
+
+def test_an_api_error_answers_with_its_headers():
+    app = FastAPI()
+    install_error_handlers(app)
+    refusals = {
+        "/limited": TooManyRequests("slow down", 7),
+        "/limited-unknown": TooManyRequests("slow down"),
+        "/token": Unauthorized("a token is needed"),
+        "/busy": Unavailable("busy", retry_after=5),
+        "/gone": NotFound("no such session"),
+    }
+    for path, exc in refusals.items():
+        app.add_api_route(path, _raising(exc))
+    with TestClient(app) as c:
+        r = c.get("/limited")
+        assert (r.status_code, r.headers.get("retry-after"), r.json()) == (
+            429,
+            "7",
+            {"detail": "slow down"},
+        )
+        assert "retry-after" not in c.get("/limited-unknown").headers
+        r = c.get("/token")
+        assert (r.status_code, r.headers.get("www-authenticate")) == (401, "Bearer")
+        r = c.get("/busy")
+        assert (r.status_code, r.headers.get("retry-after")) == (503, "5")
+        r = c.get("/gone")
+        assert (r.status_code, r.json()) == (404, {"detail": "no such session"})
 
 
 def test_every_api_error_is_answered_with_its_status_and_detail():

@@ -24,7 +24,7 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Annotated, Any
 
-from fastapi import Depends, FastAPI, HTTPException, Request
+from fastapi import Depends, FastAPI, Request
 from starlette.requests import HTTPConnection
 
 from ..content.course import Course
@@ -34,7 +34,7 @@ from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
 from ..systems import UnknownSystem, load_system, system_ids
 from ..systems.yaml_loader import ContentError
-from .errors import ContentMistake
+from .errors import ContentMistake, NotFound, TooManyRequests, Unavailable
 from .guards import browser_id
 from .ratelimit import RateLimiter, retry_after
 
@@ -65,7 +65,7 @@ def get_system(system_id: str) -> SystemSpec:
     try:
         return load_system(system_id)
     except UnknownSystem as exc:
-        raise HTTPException(status_code=404, detail=str(exc)) from exc
+        raise NotFound(str(exc)) from exc
     except ContentError as exc:  # an instructor's YAML system with a mistake: say where
         raise ContentMistake("the system file", exc) from exc
 
@@ -207,7 +207,7 @@ class HeavyGate:
     ...     try:
     ...         with gate.slot():
     ...             pass
-    ...     except HTTPException as exc:
+    ...     except Unavailable as exc:
     ...         print(exc.status_code)
     503
     """
@@ -220,12 +220,11 @@ class HeavyGate:
         self._lock = threading.Lock()
         self._waiting = 0
 
-    def _busy(self) -> HTTPException:
-        return HTTPException(
-            status_code=503,
-            detail=f"The server is busy with {self.workers} heavy computations; "
+    def _busy(self) -> Unavailable:
+        return Unavailable(
+            f"The server is busy with {self.workers} heavy computations; "
             "try again in a few seconds.",
-            headers={"Retry-After": "5"},
+            retry_after=5,
         )
 
     @contextmanager
@@ -257,11 +256,10 @@ def heavy_work(request: Request) -> Iterator[None]:
     address, bid = client_of(request)
     wait = limiter.hit(address, bid, "heavy")
     if wait is not None:
-        raise HTTPException(
-            status_code=429,
-            detail=f"Too many heavy computations (simulate, action, identify): at most "
+        raise TooManyRequests(
+            f"Too many heavy computations (simulate, action, identify): at most "
             f"{limiter.limit} every {limiter.window:g} s. Try again in {retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
+            retry_after(wait),
         )
     gate: HeavyGate = request.app.state.heavy_gate
     with gate.slot():

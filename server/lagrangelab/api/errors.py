@@ -1,9 +1,12 @@
 """Error responses, in one place: what a route refuses and the JSON that says so.
 
-* :class:`ApiError` is the one hierarchy a route raises for a request it refuses
-  (:class:`InvalidInput`: 422 ``{detail: [{loc, msg, type}]}`` naming the field and the
-  allowed range, as DESIGN.md's contract asks); :func:`install_error_handlers` maps every
-  subclass to its status code. A route writes ``raise invalid_body(["q", 2], "…")``.
+* :class:`ApiError` is the one hierarchy a route, a service or a dependency raises for a
+  request it refuses: :class:`InvalidInput` (422 ``{detail: [{loc, msg, type}]}`` naming the
+  field and the allowed range, as DESIGN.md's contract asks), :class:`ContentMistake` (422,
+  the file and line), :class:`NotFound` (404), :class:`Unauthorized` (401 with its
+  challenge), :class:`TooManyRequests` (429) and :class:`Unavailable` (503), both with
+  ``Retry-After``; :func:`install_error_handlers` maps every subclass to its status code and
+  headers. A route writes ``raise invalid_body(["q", 2], "…")``.
 * FastAPI's own validation answer echoes the offending input; a ``NaN`` or ``Infinity``
   in the request body (Python's JSON parser accepts them) would then make the *error
   response* unserializable and turn a 422 into a 500. Its handler here drops the echo.
@@ -22,7 +25,17 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-__all__ = ["ApiError", "ContentMistake", "InvalidInput", "install_error_handlers", "invalid_body"]
+__all__ = [
+    "ApiError",
+    "ContentMistake",
+    "InvalidInput",
+    "NotFound",
+    "TooManyRequests",
+    "Unauthorized",
+    "Unavailable",
+    "install_error_handlers",
+    "invalid_body",
+]
 
 
 class ApiError(Exception):
@@ -30,9 +43,10 @@ class ApiError(Exception):
 
     status_code = 400
 
-    def __init__(self, detail: Any):
+    def __init__(self, detail: Any, *, headers: dict[str, str] | None = None):
         super().__init__(detail)
         self.detail = detail
+        self.headers = headers
 
 
 class InvalidInput(ApiError):
@@ -58,6 +72,44 @@ class ContentMistake(ApiError):
         super().__init__(f"{what} has a mistake: {exc}")
 
 
+class NotFound(ApiError):
+    """404: no such system, lesson, exercise or session (``detail`` says which exist)."""
+
+    status_code = 404
+
+
+class Unauthorized(ApiError):
+    """401: no or a wrong token; the answer carries the ``WWW-Authenticate`` challenge."""
+
+    status_code = 401
+
+    def __init__(self, detail: str):
+        super().__init__(detail, headers={"WWW-Authenticate": "Bearer"})
+
+
+class TooManyRequests(ApiError):
+    """429: a limit is reached; ``Retry-After`` says when to try again (seconds), where the
+    limit knows it."""
+
+    status_code = 429
+
+    def __init__(self, detail: str, retry_after: str | int | None = None):
+        super().__init__(
+            detail, headers=None if retry_after is None else {"Retry-After": str(retry_after)}
+        )
+
+
+class Unavailable(ApiError):
+    """503: the server is busy or restarting, not the request's fault."""
+
+    status_code = 503
+
+    def __init__(self, detail: str, retry_after: str | int | None = None):
+        super().__init__(
+            detail, headers=None if retry_after is None else {"Retry-After": str(retry_after)}
+        )
+
+
 def invalid_body(loc: Sequence[str | int], msg: str) -> InvalidInput:
     """:class:`InvalidInput` of a field of the request body (``loc`` without ``"body"``)."""
     return InvalidInput(["body", *loc], msg)
@@ -65,7 +117,9 @@ def invalid_body(loc: Sequence[str | int], msg: str) -> InvalidInput:
 
 async def _api_error(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ApiError)
-    return JSONResponse(status_code=exc.status_code, content={"detail": exc.detail})
+    return JSONResponse(
+        status_code=exc.status_code, content={"detail": exc.detail}, headers=exc.headers
+    )
 
 
 async def _validation_error(request: Request, exc: RequestValidationError) -> JSONResponse:

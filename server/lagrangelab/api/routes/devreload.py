@@ -21,13 +21,14 @@ import asyncio
 import json
 from collections.abc import AsyncIterator
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, Request
 from fastapi.responses import StreamingResponse
 
 from ...content.course import Course
 from ...content.watch import ContentWatch
 from ...systems.yaml_loader import relative, yaml_id
 from ..deps import course_of
+from ..errors import NotFound
 
 __all__ = ["POLL", "affected", "router"]
 
@@ -87,9 +88,7 @@ def dev_mode(request: Request) -> dict[str, bool]:
 async def content_events(request: Request) -> StreamingResponse:
     """Changes of the course's files as server-sent events (development mode only)."""
     if not _enabled(request):
-        raise HTTPException(
-            status_code=404, detail="content events need `lagrangelab serve --reload-content`"
-        )
+        raise NotFound("content events need `lagrangelab serve --reload-content`")
     return StreamingResponse(
         _events(request, course_of(request.app)),
         media_type="text/event-stream",

@@ -40,7 +40,6 @@ from fastapi import (
     BackgroundTasks,
     Depends,
     Header,
-    HTTPException,
     Request,
     Response,
 )
@@ -52,7 +51,7 @@ from ...content.markdown import feedback_html
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
 from ..deps import AttemptsDep, CourseDep, SandboxDep, client_of
-from ..errors import invalid_body
+from ..errors import ApiError, TooManyRequests, Unauthorized, invalid_body
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas.common import ErrorOut
 from ..schemas.exercises import (
@@ -183,35 +182,28 @@ def _bearer(authorization: str | None) -> str | None:
 
 def _authorize(request: Request, given: str | None) -> None:
     expected = request.app.state.settings.instructor_token
-    challenge = {"WWW-Authenticate": "Bearer"}
     if "token" in request.query_params:
-        raise HTTPException(
-            status_code=400,
-            detail="The instructor token is not accepted in the URL (it would land in the "
-            "browser's history and the server's logs): send it as Authorization: Bearer ….",
+        raise ApiError(
+            "The instructor token is not accepted in the URL (it would land in the "
+            "browser's history and the server's logs): send it as Authorization: Bearer …."
         )
     limiter: RateLimiter = request.app.state.token_limiter
     address, _ = client_of(request)
     wait = limiter.peek(address, "", "token")
     if wait is not None:  # throttled: not even a right token is compared now
-        raise HTTPException(
-            status_code=429,
-            detail=f"Too many wrong instructor tokens from your address. Try again in "
+        raise TooManyRequests(
+            f"Too many wrong instructor tokens from your address. Try again in "
             f"{retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
+            retry_after(wait),
         )
     if not expected:
-        raise HTTPException(
-            status_code=401,
-            detail="The instructor view is off on this server: start it with "
-            "LAGRANGELAB_INSTRUCTOR_TOKEN set.",
-            headers=challenge,
+        raise Unauthorized(
+            "The instructor view is off on this server: start it with "
+            "LAGRANGELAB_INSTRUCTOR_TOKEN set."
         )
     if not given or not secrets.compare_digest(given.encode(), expected.encode()):
         limiter.hit(address, "", "token")  # a failure costs a token
-        raise HTTPException(
-            status_code=401, detail="A valid instructor token is needed.", headers=challenge
-        )
+        raise Unauthorized("A valid instructor token is needed.")
 
 
 def instructor(request: Request, authorization: Annotated[str | None, Header()] = None) -> None:

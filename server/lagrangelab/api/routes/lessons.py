@@ -9,13 +9,14 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 from starlette.concurrency import run_in_threadpool
 
 from ...content.course import Course, UnknownLesson
 from ...simulation.answer_motion import offers_motion
 from ...systems.yaml_loader import ContentError
 from ..deps import CourseDep
+from ..errors import ContentMistake, NotFound
 from ..schemas.common import ErrorOut
 from ..schemas.lessons import (
     LessonOut,
@@ -58,6 +59,6 @@ async def get_lesson(slug: str, course: CourseDep) -> dict[str, Any]:
         return await run_in_threadpool(_lesson, course, slug)
     except UnknownLesson as exc:
         known = ", ".join(r["slug"] for r in course.summaries())
-        raise HTTPException(404, f"{exc}; lessons: {known}") from exc
+        raise NotFound(f"{exc}; lessons: {known}") from exc
     except ContentError as exc:
-        raise HTTPException(422, str(exc)) from exc
+        raise ContentMistake("this lesson", exc) from exc

@@ -16,14 +16,14 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from fastapi import APIRouter, HTTPException, Request
+from fastapi import APIRouter, Request
 
 from ...content.course import Course
 from ...content.markdown import feedback_html
 from ...exercises.sandbox import FAILURES
 from ...simulation import answer_motion as motion
 from ..deps import CourseDep, SandboxDep
-from ..errors import InvalidInput
+from ..errors import InvalidInput, Unavailable
 from ..schemas.common import ErrorOut
 from ..schemas.motion import (
     MotionIn,
@@ -89,7 +89,7 @@ async def answer_motion(
     checks.one_at_a_time(outcome.kind)
     checks.charge(request, who, "check", outcome.seconds)
     if outcome.kind in ("busy", "closed"):
-        raise HTTPException(status_code=503, detail=FAILURES[outcome.kind])
+        raise Unavailable(FAILURES[outcome.kind])
     if outcome.kind != "ok":  # timeout, memory, crash, error: the answer's trouble
         raise _unprocessable("answer", FAILURES[outcome.kind])
     reply = outcome.value

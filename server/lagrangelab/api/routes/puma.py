@@ -22,10 +22,10 @@ import math
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter, HTTPException
+from fastapi import APIRouter
 
 from ..deps import HeavyDep, SystemDep
-from ..errors import invalid_body
+from ..errors import NotFound, invalid_body
 from ..schemas.common import ErrorOut
 from ..schemas.puma import (
     ConstantsOut,
@@ -40,7 +40,7 @@ router = APIRouter(prefix="/systems", tags=["widgets"])
 
 def _only_puma(spec) -> None:
     if spec.id != "puma560":
-        raise HTTPException(status_code=404, detail="this widget is for the system puma560 only")
+        raise NotFound("this widget is for the system puma560 only")
 
 
 @router.get(

@@ -32,7 +32,7 @@ import logging
 from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Depends, HTTPException, Request, Response, WebSocket
+from fastapi import APIRouter, Depends, Request, Response, WebSocket
 from starlette.websockets import WebSocketDisconnect
 
 from ...numeric.inputs import InputError
@@ -40,7 +40,7 @@ from ...simulation.manager import SessionLimit, SessionManager
 from ...simulation.session import Session, SessionError
 from ...viewer import viewer_url
 from ..deps import client_of, get_system
-from ..errors import InvalidInput, invalid_body
+from ..errors import InvalidInput, NotFound, TooManyRequests, invalid_body
 from ..guards import origin_allowed
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas.sessions import (
@@ -73,7 +73,7 @@ ERRORS = {
 def _session(manager: SessionManager, session_id: str) -> Session:
     s = manager.find(session_id)
     if s is None:
-        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+        raise NotFound(f"no session {session_id!r} (it may have expired)")
     return s
 
 
@@ -121,11 +121,10 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     limiter: RateLimiter = request.app.state.session_limiter
     wait = limiter.hit(*owner, "session")
     if wait is not None:
-        raise HTTPException(
-            429,
+        raise TooManyRequests(
             f"Too many new sessions: at most {limiter.limit} every {limiter.window:g} s. "
             f"Try again in {retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
+            retry_after(wait),
         )
     spec = get_system(body.system)
     model = MODELS.get(spec)
@@ -147,7 +146,7 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
             speed=body.speed,
         )
     except SessionLimit as exc:
-        raise HTTPException(429, str(exc)) from exc
+        raise TooManyRequests(str(exc)) from exc
     except SessionError as exc:
         raise invalid_body([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
@@ -223,7 +222,7 @@ def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> d
 @router.delete("/{session_id}", status_code=204, responses=ERRORS, summary="End one")
 def delete_session(session_id: str, manager: ManagerDep) -> Response:
     if not manager.delete(session_id):
-        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+        raise NotFound(f"no session {session_id!r} (it may have expired)")
     return Response(status_code=204)
 
 

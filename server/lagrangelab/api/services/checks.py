@@ -18,13 +18,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, TypeVar
 
-from fastapi import HTTPException, Request
+from fastapi import Request
 from starlette.concurrency import run_in_threadpool
 
 from ...content.course import Course, UnknownExercise
 from ...systems.yaml_loader import ContentError
 from ..deps import client_of
-from ..errors import ContentMistake
+from ..errors import ContentMistake, NotFound, TooManyRequests
 from ..ratelimit import RateLimiter, retry_after
 
 __all__ = [
@@ -54,11 +54,10 @@ def admit(request: Request, student: str | None, kind: str) -> Client:
         seconds = retry_after(wait)
         what = "checks" if kind == "check" else "previews"
         per = limiter.limit * limiter.factors.get(kind, 1)
-        raise HTTPException(
-            status_code=429,
-            detail=f"Too many {what}: at most {per} every {limiter.window:g} s "
+        raise TooManyRequests(
+            f"Too many {what}: at most {per} every {limiter.window:g} s "
             f"(a slow check counts as several). Try again in {seconds} s.",
-            headers={"Retry-After": seconds},
+            seconds,
         )
     return who
 
@@ -74,11 +73,10 @@ def one_at_a_time(outcome: object) -> None:
     """429 when the pool says ``"concurrent"`` (the reply's ``diagnosis``, or a call's
     ``kind``): the client's previous check is still queued or running."""
     if outcome == "concurrent":
-        raise HTTPException(
-            status_code=429,
-            detail="Your previous answer is still being checked: one check at a time. "
+        raise TooManyRequests(
+            "Your previous answer is still being checked: one check at a time. "
             "Wait for its result, then try again.",
-            headers={"Retry-After": "1"},
+            1,
         )
 
 
@@ -88,11 +86,10 @@ def attempt_quota(request: Request, who: Client, exercise_id: str) -> None:
     limiter: RateLimiter = request.app.state.attempt_limiter
     wait = limiter.hit(*who, f"attempt:{exercise_id}")
     if wait is not None:
-        raise HTTPException(
-            status_code=429,
-            detail=f"You have sent {limiter.limit} answers to this exercise in the last "
+        raise TooManyRequests(
+            f"You have sent {limiter.limit} answers to this exercise in the last "
             f"24 hours, the most that are kept. Try again in {retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
+            retry_after(wait),
         )
 
 
@@ -109,6 +106,6 @@ async def in_course(make: Callable[..., T], course: Course, exercise_id: str, *a
     try:
         return await run_in_threadpool(make, course, exercise_id, *args)
     except UnknownExercise as exc:
-        raise HTTPException(status_code=404, detail=str(exc)) from exc
+        raise NotFound(str(exc)) from exc
     except ContentError as exc:
         raise ContentMistake("the lesson of this exercise", exc) from exc

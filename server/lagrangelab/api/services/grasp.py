@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import threading
 
-from fastapi import HTTPException
-
 from ...mechanics.grasp import GraspError, grasp_model
 from ...mechanics.spec import SystemSpec
 from ...numeric.grasp import CompiledGrasp, compile_grasp
+from ..errors import NotFound
 
 __all__ = ["compiled_grasp"]
 
@@ -30,7 +29,7 @@ class _Store:
             try:
                 compiled = compile_grasp(grasp_model(spec))
             except GraspError as exc:
-                raise HTTPException(status_code=404, detail=str(exc)) from exc
+                raise NotFound(str(exc)) from exc
             self._done[spec.id] = (spec, compiled)
             return compiled
 
