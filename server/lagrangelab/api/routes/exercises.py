@@ -32,14 +32,12 @@ from __future__ import annotations
 
 import html
 import logging
-import secrets
-from typing import Annotated, Any
+from typing import Any
 
 from fastapi import (
     APIRouter,
     BackgroundTasks,
     Depends,
-    Header,
     Request,
     Response,
 )
@@ -50,9 +48,8 @@ from ...content.course import Course
 from ...content.markdown import feedback_html
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
-from ..deps import AttemptsDep, CourseDep, SandboxDep, client_of
-from ..errors import ApiError, TooManyRequests, Unauthorized, invalid_body
-from ..ratelimit import RateLimiter, retry_after
+from ..deps import AttemptsDep, CourseDep, SandboxDep
+from ..errors import invalid_body
 from ..schemas.common import ErrorOut
 from ..schemas.exercises import (
     AuthoringCheckIn,
@@ -62,7 +59,7 @@ from ..schemas.exercises import (
     InterpretOut,
     SummaryOut,
 )
-from ..services import checks
+from ..services import checks, instructor
 
 log = logging.getLogger(__name__)
 
@@ -173,44 +170,6 @@ async def check_authoring(
 
 
 # --- the instructor's view ---------------------------------------------------------------------
-def _bearer(authorization: str | None) -> str | None:
-    if authorization is None:
-        return None
-    scheme, _, value = authorization.partition(" ")
-    return value.strip() if scheme.lower() == "bearer" else None
-
-
-def _authorize(request: Request, given: str | None) -> None:
-    expected = request.app.state.settings.instructor_token
-    if "token" in request.query_params:
-        raise ApiError(
-            "The instructor token is not accepted in the URL (it would land in the "
-            "browser's history and the server's logs): send it as Authorization: Bearer …."
-        )
-    limiter: RateLimiter = request.app.state.token_limiter
-    address, _ = client_of(request)
-    wait = limiter.peek(address, "", "token")
-    if wait is not None:  # throttled: not even a right token is compared now
-        raise TooManyRequests(
-            f"Too many wrong instructor tokens from your address. Try again in "
-            f"{retry_after(wait)} s.",
-            retry_after(wait),
-        )
-    if not expected:
-        raise Unauthorized(
-            "The instructor view is off on this server: start it with "
-            "LAGRANGELAB_INSTRUCTOR_TOKEN set."
-        )
-    if not given or not secrets.compare_digest(given.encode(), expected.encode()):
-        limiter.hit(address, "", "token")  # a failure costs a token
-        raise Unauthorized("A valid instructor token is needed.")
-
-
-def instructor(request: Request, authorization: Annotated[str | None, Header()] = None) -> None:
-    """The instructor token as ``Authorization: Bearer …``; 401 otherwise."""
-    _authorize(request, _bearer(authorization))
-
-
 UNAUTHORIZED = {
     400: {"model": ErrorOut, "description": "the token was sent in the URL (refused)"},
     401: {"model": ErrorOut, "description": "no or a wrong instructor token"},
@@ -223,7 +182,7 @@ NO_STORE = {"Cache-Control": "no-store"}
     "/instructor/summary",
     response_model=SummaryOut,
     responses=UNAUTHORIZED,
-    dependencies=[Depends(instructor)],
+    dependencies=[Depends(instructor.authorize)],
     summary="Attempts per exercise (instructor)",
 )
 async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[str, Any]:
@@ -237,7 +196,7 @@ async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[
 @router.get(
     "/instructor/attempts.csv",
     responses={**UNAUTHORIZED, 200: {"content": {"text/csv": {}}, "description": "CSV"}},
-    dependencies=[Depends(instructor)],
+    dependencies=[Depends(instructor.authorize)],
     response_class=StreamingResponse,
     summary="Every attempt as CSV (instructor)",
 )
