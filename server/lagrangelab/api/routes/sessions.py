@@ -31,7 +31,6 @@ import json
 import logging
 from typing import Annotated, Any
 
-import numpy as np
 from fastapi import APIRouter, Depends, Request, Response, WebSocket
 from starlette.websockets import WebSocketDisconnect
 
@@ -40,11 +39,10 @@ from ...simulation.manager import SessionLimit, SessionManager
 from ...simulation.session import Session, SessionError
 from ...viewer import viewer_url
 from ..deps import client_of, get_system
-from ..errors import InvalidInput, NotFound, TooManyRequests, invalid_body
+from ..errors import NotFound, TooManyRequests, invalid_body
 from ..guards import origin_allowed
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas.sessions import (
-    ResumeIn,
     SessionCreated,
     SessionIn,
     SessionPatch,
@@ -52,7 +50,7 @@ from ..schemas.sessions import (
     TickerOut,
 )
 from ..services.models import MODELS
-from ..services.validation import check_params, check_vector
+from ..services.validation import check_params, check_q0, check_resume, check_vector, input_error
 
 log = logging.getLogger(__name__)
 
@@ -81,37 +79,6 @@ def _names(s: Session, velocities: bool = False) -> str:
     return ", ".join(s.model.velocity_names if velocities else s.model.coordinate_names)
 
 
-def _check_q0(model, q0) -> np.ndarray | None:
-    q = check_vector("q0", q0, model.nq, ", ".join(model.coordinate_names))
-    if q is not None and model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
-        raise invalid_body(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
-    return q
-
-
-def _check_resume(model, r: ResumeIn) -> tuple[np.ndarray, np.ndarray, float]:
-    """The state a rebuilt session carries on from; 422 at ``resume.q`` or ``resume.qd``
-    when a length is wrong (or the quaternion zero)."""
-    for key, value, size, names in (
-        ("q", r.q, model.nq, model.coordinate_names),
-        ("qd", r.qd, model.n, model.velocity_names),
-    ):
-        if len(value) != size:
-            raise invalid_body(
-                ["resume", key],
-                f"resume.{key} must have {size} entries ({', '.join(names)}); got {len(value)}",
-            )
-    q = np.asarray(r.q, float)
-    if model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
-        raise invalid_body(["resume", "q"], "the quaternion (qw, qx, qy, qz) must not be zero")
-    return q, np.asarray(r.qd, float), float(r.t)
-
-
-def _input_error(exc: Exception) -> InvalidInput:
-    if isinstance(exc, InputError):
-        return invalid_body(["input", exc.field], str(exc))
-    return invalid_body(["input"], f"malformed input: {exc}")
-
-
 @router.post(
     "", response_model=SessionCreated, status_code=201, responses=ERRORS, summary="Start one"
 )
@@ -129,9 +96,13 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     spec = get_system(body.system)
     model = MODELS.get(spec)
     params = check_params(spec, body.params)
-    q0 = _check_q0(model, body.q0)
+    q0 = check_q0(model, body.q0)
     qd0 = check_vector("qd0", body.qd0, model.n, ", ".join(model.velocity_names))
-    resume = _check_resume(model, body.resume) if body.resume is not None else None
+    resume = (
+        check_resume(model, body.resume.q, body.resume.qd, body.resume.t)
+        if body.resume is not None
+        else None
+    )
     try:
         s = manager.create(
             model,
@@ -150,7 +121,7 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     except SessionError as exc:
         raise invalid_body([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
-        raise _input_error(exc) from exc
+        raise input_error(exc) from exc
     if resume is not None:
         try:
             s.resume(*resume)
@@ -199,7 +170,7 @@ def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> d
     if body.params:
         checked = check_params(spec, body.params)  # 422 naming the parameter and range
         params = {k: checked[k] for k in body.params}
-    q0 = _check_q0(s.model, body.q0)
+    q0 = check_q0(s.model, body.q0)
     qd0 = check_vector("qd0", body.qd0, s.model.n, _names(s, True))
     fields = body.model_fields_set
     try:
@@ -215,7 +186,7 @@ def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> d
     except SessionError as exc:
         raise invalid_body([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
-        raise _input_error(exc) from exc
+        raise input_error(exc) from exc
     return s.details()
 
 

@@ -1,8 +1,10 @@
 """A request's numbers checked against its system: what a schema cannot know.
 
 The schemas (:mod:`..schemas.common`) bound every number; only the system knows its
-parameters' ranges and how many coordinates it has. Both checks answer 422 naming the
-field (:func:`..errors.invalid_body`).
+parameters' ranges and how many coordinates it has (and that a free body's quaternion
+must not be zero, for a session's start and resumed state). Every check answers 422 naming
+the field (:func:`..errors.invalid_body`), as does :func:`input_error` for an input the
+simulation refused.
 
 >>> from lagrangelab.systems import load_system
 >>> spec = load_system("planar_elbow")
@@ -20,9 +22,11 @@ from __future__ import annotations
 import numpy as np
 
 from ...mechanics import SystemSpec
-from ..errors import invalid_body
+from ...numeric.inputs import InputError
+from ...numeric.model import CompiledModel
+from ..errors import InvalidInput, invalid_body
 
-__all__ = ["check_params", "check_vector"]
+__all__ = ["check_params", "check_q0", "check_resume", "check_vector", "input_error"]
 
 
 def check_params(spec: SystemSpec, params: dict[str, float] | None) -> dict[str, float]:
@@ -57,3 +61,38 @@ def check_vector(name: str, value: list[float] | None, size: int, what: str) -> 
     if len(value) != size:
         raise invalid_body([name], f"{name} must have {size} entries ({what}); got {len(value)}")
     return np.asarray(value, float)
+
+
+def check_q0(model: CompiledModel, q0: list[float] | None) -> np.ndarray | None:
+    """``q0`` of the model's length; for a free body its quaternion not zero; else 422."""
+    q = check_vector("q0", q0, model.nq, ", ".join(model.coordinate_names))
+    if q is not None and model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
+        raise invalid_body(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
+    return q
+
+
+def check_resume(
+    model: CompiledModel, q: list[float], qd: list[float], t: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The state a rebuilt session carries on from; 422 at ``resume.q`` or ``resume.qd``
+    when a length is wrong (or the quaternion zero)."""
+    for key, value, size, names in (
+        ("q", q, model.nq, model.coordinate_names),
+        ("qd", qd, model.n, model.velocity_names),
+    ):
+        if len(value) != size:
+            raise invalid_body(
+                ["resume", key],
+                f"resume.{key} must have {size} entries ({', '.join(names)}); got {len(value)}",
+            )
+    q_arr = np.asarray(q, float)
+    if model.has_pose_map and np.linalg.norm(q_arr[3:7]) < 1e-9:
+        raise invalid_body(["resume", "q"], "the quaternion (qw, qx, qy, qz) must not be zero")
+    return q_arr, np.asarray(qd, float), float(t)
+
+
+def input_error(exc: Exception) -> InvalidInput:
+    """The 422 of an ``input`` the simulation refused: the field it names, or the input."""
+    if isinstance(exc, InputError):
+        return invalid_body(["input", exc.field], str(exc))
+    return invalid_body(["input"], f"malformed input: {exc}")
