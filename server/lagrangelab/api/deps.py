@@ -1,5 +1,6 @@
 """Dependencies of the routes: the system named in the path, the shared derivation store,
-who the client is and the gate of the heavy computations.
+the course, the checker's sandbox and the attempts, who the client is and the gate of the
+heavy computations.
 
 ``SystemDep`` turns ``{system_id}`` into a :class:`~lagrangelab.mechanics.spec.SystemSpec`
 (or a 404 that lists the known ids); ``DerivationsDep`` is the app's
@@ -23,26 +24,36 @@ from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from typing import Annotated, Any
 
-from fastapi import Depends, HTTPException, Request
+from fastapi import Depends, FastAPI, Request
 from starlette.requests import HTTPConnection
 
+from ..content.course import Course
+from ..exercises.attempts import AttemptStore
+from ..exercises.sandbox import SandboxPool
 from ..export import derivation_to_dict
 from ..mechanics import SystemSpec, derive
 from ..systems import UnknownSystem, load_system, system_ids
 from ..systems.yaml_loader import ContentError
-from .errors import ContentMistake
+from .errors import ContentMistake, NotFound, TooManyRequests, Unavailable
 from .guards import browser_id
 from .ratelimit import RateLimiter, retry_after
 
 log = logging.getLogger(__name__)
 
 __all__ = [
+    "AttemptsDep",
+    "CourseDep",
     "DerivationStore",
     "DerivationsDep",
     "HeavyGate",
+    "SandboxDep",
     "SystemDep",
     "client_of",
+    "course_of",
+    "get_attempts",
+    "get_course",
     "get_derivations",
+    "get_sandbox",
     "get_system",
     "heavy_work",
     "load_available",
@@ -54,7 +65,7 @@ def get_system(system_id: str) -> SystemSpec:
     try:
         return load_system(system_id)
     except UnknownSystem as exc:
-        raise HTTPException(status_code=404, detail=str(exc)) from exc
+        raise NotFound(str(exc)) from exc
     except ContentError as exc:  # an instructor's YAML system with a mistake: say where
         raise ContentMistake("the system file", exc) from exc
 
@@ -148,6 +159,33 @@ SystemDep = Annotated[SystemSpec, Depends(get_system)]
 DerivationsDep = Annotated[DerivationStore, Depends(get_derivations)]
 
 
+# --- the course, the checker's workers and the attempts -------------------------------------------
+def course_of(app: FastAPI) -> Course:
+    """The app's course (``app.state.course``; made from ``$LAGRANGELAB_LESSONS`` or the
+    repository's ``lessons/`` on first use)."""
+    course = getattr(app.state, "course", None)
+    if course is None:
+        course = app.state.course = Course()
+    return course
+
+
+def get_course(request: Request) -> Course:
+    return course_of(request.app)
+
+
+def get_sandbox(request: Request) -> SandboxPool:
+    return request.app.state.sandbox
+
+
+def get_attempts(request: Request) -> AttemptStore:
+    return request.app.state.attempts
+
+
+CourseDep = Annotated[Course, Depends(get_course)]
+SandboxDep = Annotated[SandboxPool, Depends(get_sandbox)]
+AttemptsDep = Annotated[AttemptStore, Depends(get_attempts)]
+
+
 # --- clients and the heavy computations ---------------------------------------------------------
 def client_of(conn: HTTPConnection) -> tuple[str, str]:
     """``(address, browser id)`` of a request or websocket (see the module doc); the id is
@@ -169,7 +207,7 @@ class HeavyGate:
     ...     try:
     ...         with gate.slot():
     ...             pass
-    ...     except HTTPException as exc:
+    ...     except Unavailable as exc:
     ...         print(exc.status_code)
     503
     """
@@ -182,12 +220,11 @@ class HeavyGate:
         self._lock = threading.Lock()
         self._waiting = 0
 
-    def _busy(self) -> HTTPException:
-        return HTTPException(
-            status_code=503,
-            detail=f"The server is busy with {self.workers} heavy computations; "
+    def _busy(self) -> Unavailable:
+        return Unavailable(
+            f"The server is busy with {self.workers} heavy computations; "
             "try again in a few seconds.",
-            headers={"Retry-After": "5"},
+            retry_after=5,
         )
 
     @contextmanager
@@ -219,11 +256,10 @@ def heavy_work(request: Request) -> Iterator[None]:
     address, bid = client_of(request)
     wait = limiter.hit(address, bid, "heavy")
     if wait is not None:
-        raise HTTPException(
-            status_code=429,
-            detail=f"Too many heavy computations (simulate, action, identify): at most "
+        raise TooManyRequests(
+            f"Too many heavy computations (simulate, action, identify): at most "
             f"{limiter.limit} every {limiter.window:g} s. Try again in {retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
+            retry_after(wait),
         )
     gate: HeavyGate = request.app.state.heavy_gate
     with gate.slot():

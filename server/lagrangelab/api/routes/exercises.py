@@ -32,239 +32,42 @@ from __future__ import annotations
 
 import html
 import logging
-import secrets
-from typing import Annotated, Any, Literal
+from typing import Any
 
 from fastapi import (
     APIRouter,
     BackgroundTasks,
     Depends,
-    Header,
-    HTTPException,
     Request,
     Response,
 )
 from fastapi.responses import StreamingResponse
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 from starlette.concurrency import run_in_threadpool
 
-from ...content.course import Course, UnknownExercise
+from ...content.course import Course
 from ...content.markdown import feedback_html
 from ...exercises.attempts import AttemptStore
 from ...exercises.grading import AuthoringJob
-from ...exercises.sandbox import SandboxPool
-from ...systems.yaml_loader import ContentError
-from ..deps import client_of
-from ..errors import ContentMistake, invalid_body
-from ..ratelimit import RateLimiter, retry_after
-from ..schemas import ErrorOut, real
-from .lessons import CourseDep
+from ..deps import AttemptsDep, CourseDep, SandboxDep
+from ..errors import invalid_body
+from ..schemas.common import ErrorOut
+from ..schemas.exercises import (
+    AuthoringCheckIn,
+    CheckIn,
+    CheckOut,
+    InterpretIn,
+    InterpretOut,
+    SummaryOut,
+)
+from ..services import checks, instructor
 
 log = logging.getLogger(__name__)
 
 router = APIRouter(tags=["exercises"])
 
-MAX_ANSWER = 4000
-"""Characters of an answer (or an author's expected answer); longer → 422."""
-MAX_SYMBOLS = 30
-
-Answer = Annotated[str, Field(max_length=MAX_ANSWER, description="the answer as typed")]
-Format = Annotated[
-    Literal["text", "latex"],
-    Field(description="`text` (plain input) or `latex` (from the math field)"),
-]
-Student = Annotated[
-    str,
-    StringConstraints(strip_whitespace=True, max_length=100, pattern=r"^[^\x00-\x1f\x7f]*$"),
-    Field(description="an anonymous per-browser id or the name the student typed"),
-]
-SymbolName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z][A-Za-z0-9_]{0,39}$")]
-SymbolBound = real(-1e6, 1e6)
-
-
-class CheckIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    answer: Answer
-    format: Format = "text"
-    student: Student | None = None
-
-
-class InterpretIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-    answer: Answer
-    format: Format = "text"
-    student: Student | None = None
-
-
-class AuthoringCheckIn(BaseModel):
-    """An author trying an expected answer against a test answer."""
-
-    model_config = ConfigDict(extra="forbid")
-    expected: Answer = Field(examples=["m*g*l*cos(theta)"])
-    answer: Answer = Field(examples=["m g l cos(theta)"])
-    symbols: dict[SymbolName, tuple[SymbolBound, SymbolBound]] = Field(
-        min_length=1,
-        max_length=MAX_SYMBOLS,
-        examples=[{"m": [0.5, 3], "g": [9, 10], "l": [0.2, 2], "theta": [-3, 3]}],
-        description=f"every allowed symbol name → its sampling range [low, high] (at most "
-        f"{MAX_SYMBOLS})",
-    )
-    format: Format = "text"
-
-
-class ErrorSpan(BaseModel):
-    """Where an answer could not be read: ``answer[start:end]`` (offsets in characters —
-    Unicode code points — of the answer as sent; ``start == end`` is a place between two
-    characters, e.g. the end of the answer when something is missing there)."""
-
-    start: int = Field(ge=0, description="offset of the first character (0-based)")
-    end: int = Field(ge=0, description="offset just past the last character")
-
-
-class CheckOut(BaseModel):
-    """The verdict on an answer."""
-
-    status: Literal["correct", "incorrect", "invalid"]
-    score: float = Field(ge=0, le=1, description="1 for correct; partial for some mistakes")
-    feedback: str = Field(examples=["Check the sign: your answer is the negative of …"])
-    feedback_html: str = Field(
-        "",
-        description="the feedback as HTML for the page: its `$…$` math as "
-        '`<span class="math inline">`, an instructor\'s message as inline Markdown',
-    )
-    interpreted_latex: str | None = Field(description="how the answer was read (LaTeX)")
-    diagnosis: str = Field(
-        "",
-        description="what the checker found: `sign`, `factor`, `missing-term`, `symbols`, "
-        "`rule`, `parse`, … or why it did not finish: `timeout`, `memory`, `crash`, `busy`",
-    )
-    error_span: ErrorSpan | None = Field(
-        None,
-        description="for an answer that could not be read (`diagnosis: parse`): the part of "
-        "it to highlight, `answer[start:end]`; null otherwise",
-    )
-
-
-class InterpretOut(BaseModel):
-    """How the answer reads, or where it cannot be read."""
-
-    ok: bool
-    latex: str | None = None
-    error: str | None = None
-    column: int | None = Field(None, description="1-based column of the problem")
-    error_span: ErrorSpan | None = Field(
-        None, description="the part of the answer that could not be read, `answer[start:end]`"
-    )
-
-
-class FeedbackCount(BaseModel):
-    feedback: str
-    count: int
-
-
-class ExerciseSummary(BaseModel):
-    exercise_id: str
-    attempts: int
-    students: int = Field(description="distinct students (attempts without a name excluded)")
-    correct: int = Field(description="correct attempts")
-    success_rate: float = Field(description="correct attempts / attempts")
-    mean_score: float
-    solved_by: int = Field(description="distinct students with a correct attempt")
-    last_attempt: str | None = Field(description="ISO 8601, UTC")
-    common_feedback: list[FeedbackCount] = Field(
-        description="the 3 most common feedback messages of the attempts that were not correct"
-    )
-
-
-class SummaryOut(BaseModel):
-    total_attempts: int
-    exercises: list[ExerciseSummary]
-
-
-# --- dependencies ------------------------------------------------------------------------------
-def get_sandbox(request: Request) -> SandboxPool:
-    return request.app.state.sandbox
-
-
-def get_attempts(request: Request) -> AttemptStore:
-    return request.app.state.attempts
-
-
-SandboxDep = Annotated[SandboxPool, Depends(get_sandbox)]
-AttemptsDep = Annotated[AttemptStore, Depends(get_attempts)]
-
-
-def _who(request: Request, student: str | None) -> tuple[str, str]:
-    """The client of a check: its address and browser id, or the ``student`` it names
-    when it sends no cookie (a script, an API client)."""
-    address, bid = client_of(request)
-    return address, bid or (student or "")
-
-
-def _rate_limit(request: Request, who: tuple[str, str], kind: str) -> None:
-    limiter: RateLimiter = request.app.state.check_limiter
-    wait = limiter.hit(*who, kind)
-    if wait is not None:
-        seconds = retry_after(wait)
-        what = "checks" if kind == "check" else "previews"
-        per = limiter.limit * limiter.factors.get(kind, 1)
-        raise HTTPException(
-            status_code=429,
-            detail=f"Too many {what}: at most {per} every {limiter.window:g} s "
-            f"(a slow check counts as several). Try again in {seconds} s.",
-            headers={"Retry-After": seconds},
-        )
-
-
-def _charge(request: Request, who: tuple[str, str], kind: str, seconds: float) -> None:
-    """Charge the worker time beyond the first token: ``seconds / check_cost`` tokens."""
-    cost = request.app.state.settings.check_cost
-    limiter: RateLimiter = request.app.state.check_limiter
-    limiter.charge(*who, kind, tokens=seconds / cost - 1.0)
-
-
-def _one_at_a_time(reply: dict[str, Any]) -> None:
-    """429 for a client whose previous check is still queued or running."""
-    if reply.get("diagnosis") == "concurrent":
-        raise HTTPException(
-            status_code=429,
-            detail="Your previous answer is still being checked: one check at a time. "
-            "Wait for its result, then try again.",
-            headers={"Retry-After": "1"},
-        )
-
-
-def _attempt_quota(request: Request, who: tuple[str, str], exercise_id: str) -> None:
-    limiter: RateLimiter = request.app.state.attempt_limiter
-    wait = limiter.hit(*who, f"attempt:{exercise_id}")
-    if wait is not None:
-        raise HTTPException(
-            status_code=429,
-            detail=f"You have sent {limiter.limit} answers to this exercise in the last "
-            f"24 hours, the most that are kept. Try again in {retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
-        )
-
-
-def _sandbox_key(who: tuple[str, str], kind: str) -> str:
-    # the preview runs while the student types: its own place in line, so it never
-    # makes the student's "Check" wait
-    return f"{who[0]}|{who[1]}|{kind}"
-
 
 def _exercise_job(course: Course, exercise_id: str, answer: str, fmt: str):
     return course.exercise(exercise_id).job(answer, fmt)
-
-
-async def _job(course: Course, exercise_id: str, answer: str, fmt: str):
-    """The exercise's GradeJob for ``answer``; 404 / 422 as the module doc says."""
-    try:
-        # May build the lesson (and derive its system) on first use: not on the event loop.
-        return await run_in_threadpool(_exercise_job, course, exercise_id, answer, fmt)
-    except UnknownExercise as exc:
-        raise HTTPException(status_code=404, detail=str(exc)) from exc
-    except ContentError as exc:
-        raise ContentMistake("the lesson of this exercise", exc) from exc
 
 
 def _with_html(reply: dict[str, Any]) -> dict[str, Any]:
@@ -312,13 +115,12 @@ async def check_answer(
     declared ranges, with specific feedback (sign, factor, a missing term, the wrong
     symbols …). Runs in a sandboxed worker; an answer that takes too long is stopped
     (`status: invalid`, `diagnosis: timeout`). The attempt is recorded."""
-    who = _who(request, body.student)
-    _rate_limit(request, who, "check")
-    job = await _job(course, exercise_id, body.answer, body.format)
-    _attempt_quota(request, who, exercise_id)
-    reply, seconds = await sandbox.run_timed(job, client=_sandbox_key(who, "check"))
-    _one_at_a_time(reply)
-    _charge(request, who, "check", seconds)
+    who = checks.admit(request, body.student, "check")
+    job = await checks.in_course(_exercise_job, course, exercise_id, body.answer, body.format)
+    checks.attempt_quota(request, who, exercise_id)
+    reply, seconds = await sandbox.run_timed(job, client=checks.sandbox_key(who, "check"))
+    checks.one_at_a_time(reply.get("diagnosis"))
+    checks.charge(request, who, "check", seconds)
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
         background.add_task(_record, attempts, exercise_id, body, reply)
     return _with_html(reply)
@@ -335,11 +137,10 @@ async def interpret_answer(
 ) -> dict[str, Any]:
     """Parse the answer only, for the "we read your answer as …" line: its LaTeX, or the
     problem and its column. Not recorded."""
-    who = _who(request, body.student)
-    _rate_limit(request, who, "interpret")
-    job = await _job(course, exercise_id, body.answer, body.format)
-    reply = await sandbox.interpret(job, client=_sandbox_key(who, "interpret"))
-    _one_at_a_time(reply)
+    who = checks.admit(request, body.student, "interpret")
+    job = await checks.in_course(_exercise_job, course, exercise_id, body.answer, body.format)
+    reply = await sandbox.interpret(job, client=checks.sandbox_key(who, "interpret"))
+    checks.one_at_a_time(reply.get("diagnosis"))
     return reply
 
 
@@ -359,62 +160,16 @@ async def check_authoring(
         if not low < high:
             msg = f"the range of {name} must have low < high; got [{low:g}, {high:g}]"
             raise invalid_body(["symbols", name], msg)
-    who = _who(request, None)
-    _rate_limit(request, who, "check")
+    who = checks.admit(request, None, "check")
     ranges = {name: (float(lo), float(hi)) for name, (lo, hi) in body.symbols.items()}
     job = AuthoringJob(body.expected, body.answer, ranges, body.format)
-    reply, seconds = await sandbox.run_timed(job, client=_sandbox_key(who, "check"))
-    _one_at_a_time(reply)
-    _charge(request, who, "check", seconds)
+    reply, seconds = await sandbox.run_timed(job, client=checks.sandbox_key(who, "check"))
+    checks.one_at_a_time(reply.get("diagnosis"))
+    checks.charge(request, who, "check", seconds)
     return _with_html(reply)
 
 
 # --- the instructor's view ---------------------------------------------------------------------
-def _bearer(authorization: str | None) -> str | None:
-    if authorization is None:
-        return None
-    scheme, _, value = authorization.partition(" ")
-    return value.strip() if scheme.lower() == "bearer" else None
-
-
-def _authorize(request: Request, given: str | None) -> None:
-    expected = request.app.state.settings.instructor_token
-    challenge = {"WWW-Authenticate": "Bearer"}
-    if "token" in request.query_params:
-        raise HTTPException(
-            status_code=400,
-            detail="The instructor token is not accepted in the URL (it would land in the "
-            "browser's history and the server's logs): send it as Authorization: Bearer ….",
-        )
-    limiter: RateLimiter = request.app.state.token_limiter
-    address, _ = client_of(request)
-    wait = limiter.peek(address, "", "token")
-    if wait is not None:  # throttled: not even a right token is compared now
-        raise HTTPException(
-            status_code=429,
-            detail=f"Too many wrong instructor tokens from your address. Try again in "
-            f"{retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
-        )
-    if not expected:
-        raise HTTPException(
-            status_code=401,
-            detail="The instructor view is off on this server: start it with "
-            "LAGRANGELAB_INSTRUCTOR_TOKEN set.",
-            headers=challenge,
-        )
-    if not given or not secrets.compare_digest(given.encode(), expected.encode()):
-        limiter.hit(address, "", "token")  # a failure costs a token
-        raise HTTPException(
-            status_code=401, detail="A valid instructor token is needed.", headers=challenge
-        )
-
-
-def instructor(request: Request, authorization: Annotated[str | None, Header()] = None) -> None:
-    """The instructor token as ``Authorization: Bearer …``; 401 otherwise."""
-    _authorize(request, _bearer(authorization))
-
-
 UNAUTHORIZED = {
     400: {"model": ErrorOut, "description": "the token was sent in the URL (refused)"},
     401: {"model": ErrorOut, "description": "no or a wrong instructor token"},
@@ -427,7 +182,7 @@ NO_STORE = {"Cache-Control": "no-store"}
     "/instructor/summary",
     response_model=SummaryOut,
     responses=UNAUTHORIZED,
-    dependencies=[Depends(instructor)],
+    dependencies=[Depends(instructor.authorize)],
     summary="Attempts per exercise (instructor)",
 )
 async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[str, Any]:
@@ -441,7 +196,7 @@ async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[
 @router.get(
     "/instructor/attempts.csv",
     responses={**UNAUTHORIZED, 200: {"content": {"text/csv": {}}, "description": "CSV"}},
-    dependencies=[Depends(instructor)],
+    dependencies=[Depends(instructor.authorize)],
     response_class=StreamingResponse,
     summary="Every attempt as CSV (instructor)",
 )

@@ -14,158 +14,27 @@ generalized forces (B = I) and that have a symbolic regressor.
 
 from __future__ import annotations
 
-import threading
-from collections import OrderedDict
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import sympy as sp
 from fastapi import APIRouter
-from pydantic import BaseModel, ConfigDict, Field
 
-from ...numeric.identify import Experiment, excite, forms_of, identify
-from ...numeric.model import CompiledModel
+from ...numeric.identify import forms_of, identify
 from ..deps import HeavyDep, SystemDep
 from ..errors import InvalidInput
-from ..schemas import ErrorOut, integer, real
-from .dynamics import MODELS, Coordinates, Params, check_params, check_vector
+from ..schemas.common import ErrorOut
+from ..schemas.identify import (
+    MAX_POINTS,
+    MAX_SAMPLES,
+    FormsOut,
+    IdentifyIn,
+    IdentifyOut,
+)
+from ..services.identify import experiment, identifiable_model, relations, size, titles
+from ..services.validation import check_params, check_vector
 
 router = APIRouter(prefix="/systems", tags=["widgets"])
-
-MAX_DURATION = 30.0
-MAX_SAMPLES = 3000
-MAX_POINTS = 600
-"""Samples of the time series returned for plotting (the fit uses all of them)."""
-
-
-Duration = real(1.0, MAX_DURATION, "s")
-Rate = real(20.0, 200.0, "Hz")
-Noise = real(0.0, 0.5)
-Seed = integer(0, 2**31 - 1)
-Amplitude = real(0.05, 1.5, "rad or m")
-
-
-class IdentifyIn(BaseModel):
-    """The experiment (duration, excitation) and the measurement noise."""
-
-    model_config = ConfigDict(extra="forbid")
-    params: Params | None = Field(
-        None, description="the arm's true parameters; missing ones take their defaults"
-    )
-    form: str = Field("base", description="which θ: base, monomials or a regressor form name")
-    duration: Duration = Field(10.0, description="seconds, 1 … 30")
-    rate: Rate = Field(100.0, description="samples per second, 20 … 200")
-    noise: Noise = Field(0.0, description="noise σ as a fraction of the channel's RMS, 0 … 0.5")
-    channel: Literal["tau", "q", "qd", "qdd"] = Field(
-        "tau", description="the measured channel the noise is added to"
-    )
-    seed: Seed = Field(0, description="seed of the noise")
-    amplitude: Amplitude = Field(
-        0.5, description="motion the excitation aims at (rad or m), 0.05 … 1.5"
-    )
-    q_star: Coordinates | None = Field(None, description="the pose the experiment moves around")
-
-
-class FormOut(BaseModel):
-    name: str
-    title: str
-    size: int
-
-
-class FormsOut(BaseModel):
-    system: str
-    forms: list[FormOut]
-
-
-class ThetaOut(BaseModel):
-    latex: str = Field(description="θ_j as an expression of the physical parameters")
-    expr: str = Field(description="the same, sympy str()")
-    true: float
-    estimate: float
-    std_error: float | None = Field(
-        description="standard error from the residual (as if all noise were in τ); "
-        "null when θ_j is not identifiable"
-    )
-    identifiable: bool
-
-
-class IdentifyOut(BaseModel):
-    system: str
-    form: str
-    title: str
-    theta: list[ThetaOut]
-    rank: int = Field(description="rank of the stacked regressor W")
-    size: int = Field(description="number of θ_j")
-    singular_values: list[float] = Field(
-        description="of W with unit-norm columns, descending (zeros: unidentifiable directions)"
-    )
-    condition: float | None = Field(description="σ_max / σ_min of the identifiable part")
-    residual_rms: float = Field(description="RMS of W θ̂ − τ̃")
-    relative_residual: float = Field(description="‖W θ̂ − τ̃‖ / ‖τ̃‖")
-    samples: int
-    relations: list[str] = Field(
-        description="LaTeX sentences: which physical products share a column of Y (the "
-        "reason the base set merges them)"
-    )
-    t: list[float] = Field(description="times of the plotted samples (at most 600)")
-    tau_measured: list[list[float]]
-    tau_fit: list[list[float]]
-    q: list[list[float]]
-    latex: dict[str, str]
-
-
-def _titles(model: CompiledModel) -> dict[str, str]:
-    der = model.der
-    out = {"base": "the minimal base set", "monomials": "every product of parameters"}
-    out.update({f.name: f.title for f in der.regressor_forms})
-    return out
-
-
-def _size(model: CompiledModel, form: str) -> int:
-    der = model.der
-    if form == "base":
-        return len(der.base.theta)
-    if form == "monomials":
-        return len(der.regressor.theta)
-    return next(len(f.theta) for f in der.regressor_forms if f.name == form)
-
-
-def _model(spec) -> CompiledModel:
-    if spec.kind != "lagrangian":
-        raise InvalidInput(["path", "system_id"], f"{spec.id} has no regressor in coordinates")
-    model = MODELS.get(spec)
-    B = sp.Matrix(model.der.input_matrix)
-    if B.shape != (model.n, model.n) or B != sp.eye(model.n):
-        raise InvalidInput(
-            ["path", "system_id"],
-            f"{spec.id}: identification needs one torque or force per joint (B = I)",
-        )
-    if not forms_of(model):
-        raise InvalidInput(["path", "system_id"], f"{spec.id} has no symbolic regressor")
-    return model
-
-
-def _relations(der, names: dict) -> list[str]:
-    """The base set's merges as LaTeX: "m_2 ℓ_1² and I_1 multiply the same column of Y"."""
-    base, full = der.base, der.regressor
-    if base is None or full is None:
-        return []
-    out = []
-    for b, th in enumerate(full.theta):
-        if b in base.kept:
-            continue
-        combo = [(base.K[a, b], full.theta[base.kept[a]]) for a in range(len(base.kept))]
-        combo = [(k, t) for k, t in combo if k != 0]
-        tb = sp.latex(th, symbol_names=names)
-        if len(combo) == 1 and combo[0][0] == 1:
-            other = sp.latex(combo[0][1], symbol_names=names)
-            out.append(rf"{tb}\ \text{{and}}\ {other}\ \text{{multiply the same column of }} Y")
-        else:
-            rhs = " + ".join(
-                rf"{sp.latex(k)}\,y_{{{sp.latex(t, symbol_names=names)}}}" for k, t in combo
-            )
-            out.append(rf"y_{{{tb}}} = {rhs or '0'}")
-    return out
 
 
 @router.get(
@@ -176,33 +45,14 @@ def _relations(der, names: dict) -> list[str]:
 )
 def identify_forms(spec: SystemDep) -> dict[str, Any]:
     """``base`` (the minimal base set), ``monomials`` and the system's declared forms."""
-    model = _model(spec)
-    titles = _titles(model)
+    model = identifiable_model(spec)
+    named = titles(model)
     return {
         "system": spec.id,
         "forms": [
-            {"name": f, "title": titles.get(f, f), "size": _size(model, f)} for f in forms_of(model)
+            {"name": f, "title": named.get(f, f), "size": size(model, f)} for f in forms_of(model)
         ],
     }
-
-
-_EXPERIMENTS: OrderedDict = OrderedDict()
-_EXPERIMENTS_LOCK = threading.Lock()
-
-
-def _experiment(model, key, **kwargs) -> Experiment:
-    """The same experiment is simulated once (moving the noise slider re-uses it)."""
-    with _EXPERIMENTS_LOCK:
-        hit = _EXPERIMENTS.get(key)
-        if hit is not None:
-            _EXPERIMENTS.move_to_end(key)
-            return hit
-    data = excite(model, **kwargs)
-    with _EXPERIMENTS_LOCK:
-        _EXPERIMENTS[key] = data
-        while len(_EXPERIMENTS) > 16:
-            _EXPERIMENTS.popitem(last=False)
-    return data
 
 
 @router.post(
@@ -222,7 +72,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
     estimate and standard error, whether it is identifiable, the rank and singular values
     of W, the fit residual and (at most 600 samples of) the measured and fitted torques.
     Under a second for 30 s of data."""
-    model = _model(spec)
+    model = identifiable_model(spec)
     params = check_params(spec, body.params)
     forms = forms_of(model)
     if body.form not in forms:
@@ -247,7 +97,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
         tuple(q_star.tolist()),
     )
     try:
-        data = _experiment(
+        data = experiment(
             model,
             key,
             duration=body.duration,
@@ -267,7 +117,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
     return {
         "system": spec.id,
         "form": body.form,
-        "title": _titles(model).get(body.form, body.form),
+        "title": titles(model).get(body.form, body.form),
         "theta": [
             {
                 "latex": tex,
@@ -294,7 +144,7 @@ def identify_route(spec: SystemDep, body: IdentifyIn) -> dict[str, Any]:
         "residual_rms": fit.residual_rms,
         "relative_residual": fit.relative_residual,
         "samples": len(data.t),
-        "relations": _relations(model.der, latex_names),
+        "relations": relations(model.der, latex_names),
         "t": data.t[::step].tolist(),
         "tau_measured": fit.tau_measured[::step].tolist(),
         "tau_fit": fit.tau_fit[::step].tolist(),

@@ -29,122 +29,32 @@ import asyncio
 import contextlib
 import json
 import logging
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any
 
-import numpy as np
-from fastapi import APIRouter, Depends, HTTPException, Request, Response, WebSocket
-from pydantic import BaseModel, ConfigDict, Field
+from fastapi import APIRouter, Depends, Request, Response, WebSocket
 from starlette.websockets import WebSocketDisconnect
 
 from ...numeric.inputs import InputError
 from ...simulation.manager import SessionLimit, SessionManager
-from ...simulation.session import MAX_SPEED, MIN_SPEED, Session, SessionError
+from ...simulation.session import Session, SessionError
 from ...viewer import viewer_url
 from ..deps import client_of, get_system
+from ..errors import NotFound, TooManyRequests, invalid_body
 from ..guards import origin_allowed
 from ..ratelimit import RateLimiter, retry_after
-from ..schemas import real
-from .dynamics import (
-    MODELS,
-    Coordinates,
-    Params,
-    Velocities,
-    _error,
-    check_params,
-    check_vector,
+from ..schemas.sessions import (
+    SessionCreated,
+    SessionIn,
+    SessionPatch,
+    SessionState,
+    TickerOut,
 )
+from ..services.models import MODELS
+from ..services.validation import check_params, check_q0, check_resume, check_vector, input_error
 
 log = logging.getLogger(__name__)
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
-
-
-Speed = real(MIN_SPEED, MAX_SPEED)
-ResumeTime = real(0.0, 1e7, "s")
-"""A rebuilt session's clock: any time a page can have reached (~4 months at speed 1)."""
-
-
-class ResumeIn(BaseModel):
-    """Where a rebuilt session carries on (the page's last state of the one it lost)."""
-
-    model_config = ConfigDict(extra="forbid")
-    t: ResumeTime = Field(description="simulated time, s")
-    q: Coordinates = Field(description="coordinates")
-    qd: Velocities = Field(description="velocities")
-
-
-class SessionIn(BaseModel):
-    """A new live simulation."""
-
-    model_config = ConfigDict(extra="forbid")
-    system: str = Field(description="a built-in system id (GET /api/systems)")
-    params: Params | None = Field(None, description="parameters by name")
-    q0: Coordinates | None = Field(None, description="initial coordinates (default: zeros)")
-    qd0: Velocities | None = Field(None, description="initial velocities (default: zeros)")
-    integrator: Literal["rk4", "midpoint", "rk45"] = Field(
-        "rk4", description="rk4 (fixed 1 ms step), midpoint (symplectic), rk45 (adaptive)"
-    )
-    input: dict[str, Any] | None = Field(
-        None, description="{type: none|constant|step|ramp|sine|pd|pd_gravity|…, …}"
-    )
-    running: bool = Field(True, description="start playing at once")
-    speed: Speed = Field(1.0, description="time scale, 0.01 … 10")
-    resume: ResumeIn | None = Field(
-        None,
-        description="carry on from this state and time instead of (q0, qd0), which stay "
-        "the state a reset returns to: how a page rebuilds a session the server lost",
-    )
-
-
-class SessionPatch(BaseModel):
-    """Changes to a live simulation; every field is optional."""
-
-    model_config = ConfigDict(extra="forbid")
-    params: Params | None = Field(None, description="parameters to change")
-    input: dict[str, Any] | None = Field(
-        None, description="the new input ({} or {type: none} removes it)"
-    )
-    q0: Coordinates | None = Field(None, description="new initial coordinates: restarts")
-    qd0: Velocities | None = Field(None, description="new initial velocities: restarts")
-    running: bool | None = Field(None, description="play (true) or pause (false)")
-    reset: bool = Field(False, description="restart from the initial state")
-    speed: Speed | None = Field(None, description="0.01 … 10")
-
-
-class SessionState(BaseModel):
-    id: str
-    system: str
-    t: float = Field(description="simulated time, s")
-    q: list[float]
-    qd: list[float]
-    u: list[float] = Field(description="physical inputs applied now")
-    power: float | None = Field(description="input power P = τᵀ q̇, τ = B(q) u (W)")
-    work: float | None = Field(
-        description="work of the inputs since the last restart, W = ∫ P dt (J); "
-        "E(t) − E(0) = W(t) up to the integrator's error"
-    )
-    kinetic_energy: float | None
-    potential_energy: float | None
-    running: bool
-    warning: str | None
-    speed: float
-    frame: int = Field(description="counts changes of the state")
-    params_version: int = Field(
-        description="counts parameter changes: the energy jumps where it moves"
-    )
-    params: dict[str, float]
-    input: dict[str, Any] | None
-    integrator: str
-    q0: list[float]
-    qd0: list[float]
-    viewers: int = Field(description="3D views attached now")
-    streams: int = Field(description="state streams attached now")
-    scene_updates: int = Field(description="frames drawn in the 3D views so far")
-
-
-class SessionCreated(SessionState):
-    viewer_url: str = Field(description="the 3D view of this session (for an iframe)")
-    stream_url: str = Field(description="websocket of the state at the display rate")
 
 
 def get_manager(request: Request) -> SessionManager:
@@ -161,43 +71,12 @@ ERRORS = {
 def _session(manager: SessionManager, session_id: str) -> Session:
     s = manager.find(session_id)
     if s is None:
-        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+        raise NotFound(f"no session {session_id!r} (it may have expired)")
     return s
 
 
 def _names(s: Session, velocities: bool = False) -> str:
     return ", ".join(s.model.velocity_names if velocities else s.model.coordinate_names)
-
-
-def _check_q0(model, q0) -> np.ndarray | None:
-    q = check_vector("q0", q0, model.nq, ", ".join(model.coordinate_names))
-    if q is not None and model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
-        raise _error(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
-    return q
-
-
-def _check_resume(model, r: ResumeIn) -> tuple[np.ndarray, np.ndarray, float]:
-    """The state a rebuilt session carries on from; 422 at ``resume.q`` or ``resume.qd``
-    when a length is wrong (or the quaternion zero)."""
-    for key, value, size, names in (
-        ("q", r.q, model.nq, model.coordinate_names),
-        ("qd", r.qd, model.n, model.velocity_names),
-    ):
-        if len(value) != size:
-            raise _error(
-                ["resume", key],
-                f"resume.{key} must have {size} entries ({', '.join(names)}); got {len(value)}",
-            )
-    q = np.asarray(r.q, float)
-    if model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
-        raise _error(["resume", "q"], "the quaternion (qw, qx, qy, qz) must not be zero")
-    return q, np.asarray(r.qd, float), float(r.t)
-
-
-def _input_error(exc: Exception) -> HTTPException:
-    if isinstance(exc, InputError):
-        return _error(["input", exc.field], str(exc))
-    return _error(["input"], f"malformed input: {exc}")
 
 
 @router.post(
@@ -209,18 +88,21 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     limiter: RateLimiter = request.app.state.session_limiter
     wait = limiter.hit(*owner, "session")
     if wait is not None:
-        raise HTTPException(
-            429,
+        raise TooManyRequests(
             f"Too many new sessions: at most {limiter.limit} every {limiter.window:g} s. "
             f"Try again in {retry_after(wait)} s.",
-            headers={"Retry-After": retry_after(wait)},
+            retry_after(wait),
         )
     spec = get_system(body.system)
     model = MODELS.get(spec)
     params = check_params(spec, body.params)
-    q0 = _check_q0(model, body.q0)
+    q0 = check_q0(model, body.q0)
     qd0 = check_vector("qd0", body.qd0, model.n, ", ".join(model.velocity_names))
-    resume = _check_resume(model, body.resume) if body.resume is not None else None
+    resume = (
+        check_resume(model, body.resume.q, body.resume.qd, body.resume.t)
+        if body.resume is not None
+        else None
+    )
     try:
         s = manager.create(
             model,
@@ -235,17 +117,17 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
             speed=body.speed,
         )
     except SessionLimit as exc:
-        raise HTTPException(429, str(exc)) from exc
+        raise TooManyRequests(str(exc)) from exc
     except SessionError as exc:
-        raise _error([exc.field], str(exc)) from exc
+        raise invalid_body([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
-        raise _input_error(exc) from exc
+        raise input_error(exc) from exc
     if resume is not None:
         try:
             s.resume(*resume)
         except SessionError as exc:
             manager.delete(s.id)
-            raise _error(["resume"], str(exc)) from exc
+            raise invalid_body(["resume"], str(exc)) from exc
         if body.running:
             s.configure(running=True)
     out = s.details()
@@ -253,21 +135,6 @@ def create_session(body: SessionIn, request: Request, manager: ManagerDep) -> di
     base = str(request.base_url).rstrip("/").replace("http", "ws", 1)
     out["stream_url"] = f"{base}/api/sessions/{s.id}/stream"
     return out
-
-
-class TickerOut(BaseModel):
-    sessions: int = Field(description="live sessions")
-    frames: int = Field(description="display frames run since start")
-    late: int = Field(description="frames that ended after their deadline")
-    late_fraction: float
-    mean_tick_ms: float = Field(description="mean time one frame of all sessions took")
-    worst_tick_ms: float
-    busy_seconds: float = Field(description="time the frames took, in all")
-    cpu_seconds: float = Field(description="CPU time of the ticker's thread in them")
-    recent_ms: dict[str, float] = Field(
-        description="the last 10 s of frames: p50, p99 and max of their time (ms), and the "
-        "CPU time of the slowest"
-    )
 
 
 @router.get("", response_model=TickerOut, summary="How the session ticker keeps up")
@@ -303,7 +170,7 @@ def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> d
     if body.params:
         checked = check_params(spec, body.params)  # 422 naming the parameter and range
         params = {k: checked[k] for k in body.params}
-    q0 = _check_q0(s.model, body.q0)
+    q0 = check_q0(s.model, body.q0)
     qd0 = check_vector("qd0", body.qd0, s.model.n, _names(s, True))
     fields = body.model_fields_set
     try:
@@ -317,16 +184,16 @@ def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> d
             speed=body.speed,
         )
     except SessionError as exc:
-        raise _error([exc.field], str(exc)) from exc
+        raise invalid_body([exc.field], str(exc)) from exc
     except (InputError, TypeError, ValueError) as exc:
-        raise _input_error(exc) from exc
+        raise input_error(exc) from exc
     return s.details()
 
 
 @router.delete("/{session_id}", status_code=204, responses=ERRORS, summary="End one")
 def delete_session(session_id: str, manager: ManagerDep) -> Response:
     if not manager.delete(session_id):
-        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+        raise NotFound(f"no session {session_id!r} (it may have expired)")
     return Response(status_code=204)
 
 
