@@ -370,7 +370,9 @@ def test_the_server_answers_while_a_hostile_check_is_killed():
 
 # --- rate limit --------------------------------------------------------------------------------
 def test_too_many_checks_get_429():
-    with TestClient(make_app(check_limit=3, check_window=60.0)) as c:
+    # one token per check, whatever the machine (`check_cost`: worker time beyond it is
+    # charged as more tokens)
+    with TestClient(make_app(check_limit=3, check_window=60.0, check_cost=60.0)) as c:
         c.get("/api/systems")  # the browser's cookie: from now on this client is bob's browser
         for _ in range(3):
             assert check(c, "pend-v", "m", student="bob").status_code == 200

@@ -89,7 +89,9 @@ def test_an_unknown_exercise_is_404(client):
 
 
 def test_motions_are_charged_to_the_checks_rate_limit():
-    app = make_app(check_limit=2, check_window=600.0)
+    # one token per request, whatever the machine: worker time beyond `check_cost` seconds
+    # is charged as more tokens, and a loaded machine's first motion took more than 0.25 s
+    app = make_app(check_limit=2, check_window=600.0, check_cost=60.0)
     with TestClient(app) as c:
         c.get("/api/systems")  # the browser-id cookie: from now on one client
         codes = [post(c, "pendulum-eom", {"answer": "m g l ="}).status_code for _ in range(3)]
