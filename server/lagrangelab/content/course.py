@@ -80,7 +80,10 @@ class Course:
         self.root = Path(root) if root is not None else lessons_root()
         self.derive_fn = derive_fn
         self._spec_of = spec_of
-        self._lock = threading.RLock()
+        self._lock = threading.RLock()  # guards the dicts below, held only briefly
+        # one lock per lesson file for building it: a lesson being built (its system
+        # derived, its math typeset) keeps no other lesson, list or check waiting
+        self._build_locks: dict[Path, threading.Lock] = {}
         self._sources: dict[Path, tuple[tuple[int, int], LessonSource | ContentError]] = {}
         # path → ((mtime, the system's spec it was built with), lesson or its error)
         self._built: dict[Path, tuple[tuple[tuple[int, int], Any], Lesson | ContentError]] = {}
@@ -191,7 +194,9 @@ class Course:
         for path, src, slug in self.index():
             meta = src.meta if isinstance(src, LessonSource) else {}
             if isinstance(src, LessonSource) and self._cheap(src):
-                self._build(path, src)  # a broken body is listed broken, before anyone opens it
+                # a broken body is listed broken, before anyone opens it (unless somebody
+                # is building it right now: the list does not wait for that)
+                self._build(path, src, wait=False)
             built = self._built.get(path)
             broken = src if isinstance(src, ContentError) else None
             if broken is None and built is not None and isinstance(built[1], ContentError):
@@ -230,12 +235,16 @@ class Course:
             built = self._build(path, src)
             if isinstance(built, ContentError):
                 raise built
+            assert built is not None  # it waited for the build
             return built
         raise UnknownLesson(slug)
 
-    def _build(self, path: Path, src: LessonSource) -> Lesson | ContentError:
+    def _build(
+        self, path: Path, src: LessonSource, *, wait: bool = True
+    ) -> Lesson | ContentError | None:
         """The built lesson of ``path`` (or its error), built again when the file changed
-        or its system did (a YAML system's spec is a new object after an edit)."""
+        or its system did (a YAML system's spec is a new object after an edit). With
+        ``wait`` false, None instead of waiting for another thread's build of it."""
         try:
             spec: SystemSpec | None = self.spec_of(str(src.meta.get("system")))
         except (ContentError, KeyError):
@@ -243,13 +252,25 @@ class Course:
         with self._lock:
             mtime = self._sources[path][0]
             hit = self._built.get(path)
+            build_lock = self._build_locks.setdefault(path, threading.Lock())
+        if hit is not None and hit[0][0] == mtime and hit[0][1] is spec:
+            return hit[1]
+        if not build_lock.acquire(blocking=wait):
+            return None
+        try:  # a second caller waits for the first one's build instead of starting one
+            with self._lock:
+                hit = self._built.get(path)
             if hit is None or hit[0][0] != mtime or hit[0][1] is not spec:
                 try:
                     built: Lesson | ContentError = build_lesson(src, self.spec_of, self.derive_fn)
                 except ContentError as exc:
                     built = exc
                 hit = ((mtime, spec), built)
-                self._built[path] = hit
+                with self._lock:
+                    if self._sources.get(path, (None,))[0] == mtime:  # not edited meanwhile
+                        self._built[path] = hit
+        finally:
+            build_lock.release()
         return hit[1]
 
     def _cheap(self, src: LessonSource) -> bool:
