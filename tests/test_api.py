@@ -12,7 +12,8 @@ from fastapi.testclient import TestClient
 from sympy.parsing.sympy_parser import parse_expr
 
 from lagrangelab import derive, load_system
-from lagrangelab.api.deps import DerivationStore
+from lagrangelab.api.deps import DerivationStore, course_of, load_available
+from lagrangelab.api.services import warmup
 from lagrangelab.app import Settings, create_app
 from lagrangelab.export import RESULT_KEYS
 from lagrangelab.systems import module_ids, system_ids
@@ -287,26 +288,27 @@ def test_settings_from_env():
         Settings.from_env({"LAGRANGELAB_WARM": "maybe"})
 
 
-def test_warm_up_derives_in_the_background(tmp_path, monkeypatch):
+def test_warm_up_goes_in_course_order_in_the_background(tmp_path, monkeypatch):
     monkeypatch.setenv("LAGRANGELAB_CACHE", str(tmp_path))
     seen = []
     done = threading.Event()
 
     def fake_derive(spec, *, cache):
         seen.append(spec.id)
-        if len(seen) == len(system_ids()):
+        if len(seen) == 3:
             done.set()
         return derive(spec, cache=False) if spec.id == "falling_mass" else _raise()
 
     def _raise():
         raise RuntimeError("not derived in this test")
 
-    app = create_app(Settings(warm=True))
+    app = create_app(Settings(warm=True, cache=False))  # cache off: no deriving child
     app.state.derivations = DerivationStore(derive_fn=fake_derive)
     with TestClient(app):
-        assert done.wait(10)
-    assert seen[0] == "falling_mass"  # smallest first (fewest parameters) …
-    if "puma560" in seen:
-        assert seen[-1] == "puma560"  # … the largest last
-    assert set(seen) == set(system_ids())  # the YAML systems too
-    assert set(module_ids()) < set(seen)
+        assert done.wait(60)
+    # the systems of lessons 1, 2 and 3 first (each lesson is built right after its system)
+    assert seen[:3] == ["spring_pendulum", "inverted_pendulum", "falling_mass"]
+    plan = [spec.id for spec, _ in warmup._course_order(app, load_available())]
+    assert set(plan) == set(system_ids())  # every system, the YAML ones too
+    assert set(module_ids()) < set(plan)
+    assert plan[-1] not in {lesson["system"] for lesson in course_of(app).summaries()}

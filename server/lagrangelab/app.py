@@ -30,7 +30,6 @@ every ``LAGRANGELAB_*`` variable, its default and its range are listed in the RE
 from __future__ import annotations
 
 import logging
-import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from html import escape
@@ -42,12 +41,13 @@ from starlette.middleware.gzip import GZipMiddleware
 from uvicorn.middleware.proxy_headers import ProxyHeadersMiddleware
 
 from . import __version__
-from .api.deps import DerivationStore, HeavyGate, get_course, load_available
+from .api.deps import DerivationStore, HeavyGate, get_course
 from .api.errors import install_error_handlers
 from .api.guards import BodyLimit, PageGuard, inline_script_hashes
 from .api.main import api_router
 from .api.ratelimit import RateLimiter
 from .api.routes import devreload
+from .api.services import warmup
 from .exercises.attempts import AttemptStore, default_attempts_url
 from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
@@ -71,55 +71,17 @@ VENDOR_DIRS = {"katex": "katex/dist", "uplot": "uplot/dist", "mathlive": "mathli
 MathLive's: it has no ``dist/``, its build, fonts and sounds sit at the top of the package)."""
 
 
-def _warm_lessons(app: FastAPI, stop: threading.Event) -> None:
-    """Build every lesson once (derivations are warm by now), so that the first student
-    does not wait and ``GET /api/lessons`` lists the lessons broken beyond their front
-    matter too. A broken lesson is logged and kept with its error."""
-    from .api.deps import course_of
-    from .systems.yaml_loader import ContentError
-
-    course = course_of(app)
-    for row in course.summaries():
-        if stop.is_set():
-            return
-        if row["broken"] is None:
-            try:
-                course.lesson(row["slug"])
-            except ContentError as exc:
-                log.warning("lesson %s is broken: %s", row["slug"], exc)
-            except Exception:  # one bad lesson must not stop the others
-                log.exception("lesson %s failed to build", row["slug"])
-    log.info("lessons ready")
-    if stop.is_set():
-        return
-    try:  # the PUMA lesson's table of constants: ~15 s the first time, then disk-cached
-        from .mechanics import derive
-        from .mechanics.puma_constants import puma_constants
-        from .systems import load_system
-
-        puma_constants(derive(load_system("puma560")))
-        log.info("PUMA 560 constants ready")
-    except Exception:
-        log.exception("the PUMA 560 constants could not be computed")
-
-
 def _lifespan(settings: Settings):
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        stop = threading.Event()
-        thread = None
+        warming = None
         if settings.warm:
-            # A daemon thread: a derivation cannot be interrupted, and a long one (PUMA)
-            # must not keep the process alive after Ctrl-C.
-            store: DerivationStore = app.state.derivations
-
-            def warm() -> None:
-                store.warm(load_available(), stop)
-                _warm_lessons(app, stop)  # the list then shows every broken lesson
-
-            thread = threading.Thread(target=warm, name="lagrangelab-warm", daemon=True)
-            log.info("warming the derivation cache in the background")
-            thread.start()
+            # What the disk cache misses is derived by a child process at low priority;
+            # a thread loads it and builds the lessons in course order, yielding to
+            # requests (api/services/warmup.py).
+            warming = warmup.Warmup(app, cache=settings.cache, quiet=app.state.in_flight)
+            log.info("warming the derivations and lessons in the background")
+            warming.start()
         sessions: SessionManager = app.state.sessions
         sessions.start()
         hub: ViewerHub = app.state.viewer
@@ -131,7 +93,8 @@ def _lifespan(settings: Settings):
         try:
             yield
         finally:
-            stop.set()
+            if warming is not None:
+                warming.stop()
             hub.stop()
             sessions.stop()
             await sandbox.aclose()
@@ -181,6 +144,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         PageGuard, script_hashes=inline_script_hashes(sorted(settings.web_dir.glob("*.html")))
     )
     app.add_middleware(ProxyHeadersMiddleware, trusted_hosts=settings.forwarded_allow_ips)
+    # requests in flight: the warm-up waits for a quiet moment between its steps
+    app.state.in_flight = warmup.InFlight()
+    app.add_middleware(warmup.CountRequests, counter=app.state.in_flight)
     install_error_handlers(app)
     app.include_router(api_router)
     app.include_router(devreload.router, prefix="/api")  # its stream: --reload-content only

@@ -89,8 +89,9 @@ class DerivationStore:
     """Derivation dicts (:func:`lagrangelab.export.derivation_to_dict`) by system, built once.
 
     ``get(spec)`` blocks: call it from a worker thread (the route uses a threadpool, the
-    warm-up its own thread). One lock per system id makes a second caller wait for the
-    derivation the first one started; different systems derive in parallel.
+    warm-up its own thread: api/services/warmup.py). One lock per system id makes a second
+    caller wait for the derivation the first one started; different systems derive in
+    parallel.
     """
 
     def __init__(self, *, cache: bool = True, derive_fn: Callable[..., Any] | None = None):
@@ -126,28 +127,6 @@ class DerivationStore:
             self._done[spec.id] = (spec, result)
             log.info("derivation of %s ready in %.2f s", spec.id, time.perf_counter() - start)
             return result
-
-    def warm(self, specs: Iterable[SystemSpec], stop: threading.Event | None = None) -> None:
-        """Derive ``specs`` one after another, smallest first, logging progress.
-
-        Size is the number of parameters, then of coordinates — a fair proxy for the size
-        of the expressions: the textbook systems are ready within a second or two, the PUMA
-        560 (78 parameters) last. ``stop`` ends the loop between two systems (a running
-        derivation cannot be interrupted).
-        """
-        order = sorted(specs, key=lambda s: (len(s.parameters), s.n))
-        total = len(order)
-        start = time.perf_counter()
-        for k, spec in enumerate(order, 1):
-            if stop is not None and stop.is_set():
-                log.info("warm-up stopped after %d of %d systems", k - 1, total)
-                return
-            log.info("warm-up %d/%d: %s", k, total, spec.id)
-            try:
-                self.get(spec)
-            except Exception:  # one broken system must not stop the others
-                log.exception("warm-up: derivation of %s failed", spec.id)
-        log.info("warm-up done: %d systems in %.1f s", total, time.perf_counter() - start)
 
 
 def get_derivations(request: Request) -> DerivationStore:
