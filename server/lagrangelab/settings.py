@@ -99,9 +99,11 @@ class SettingsError(ValueError):
 class Settings(BaseSettings):
     """How the app runs. Immutable; build one directly or with :meth:`from_env`.
 
-    ``warm`` derives every built-in system in a background thread at startup, so the first
-    student to open the PUMA 560 does not wait; ``cache`` uses the disk cache of
-    derivations (off only for benchmarks and tests of the engine itself).
+    ``warm`` gets every lesson and system ready in the background at startup, in course
+    order (lesson 1 first), yielding to requests, with what the disk cache misses derived
+    by a child process at low priority (``api/services/warmup.py``), so a class opening
+    its lessons together does not wait; ``cache`` uses the disk cache of derivations (off
+    only for benchmarks and tests of the engine itself).
     """
 
     model_config = SettingsConfigDict(
