@@ -1,7 +1,7 @@
 """The check endpoints, the attempts they record and the instructor's view of them.
 
-Most tests use a small fake course (the contract of ``Course.exercise(id).job(answer,
-fmt)``); one uses a real :class:`~lagrangelab.content.course.Course` on a lesson file.
+Most tests use a small fake course (the contract of ``Course.exercise(id).at(variant)
+.job(answer, fmt)``); one uses a real :class:`~lagrangelab.content.course.Course` on a lesson file.
 The hostile check that has to be killed is a real one: ``(m + g + l + q)^100 = 0`` against
 an equation makes the checker expand a sum to the 100th power (minutes of sympy).
 """
@@ -33,8 +33,14 @@ HOSTILE = "(m + g + l + theta)^100 = 0"
 
 
 class FakeExercise:
+    variants: dict = {}  # noqa: RUF012 — no variants: every student's exercise is this one
+    variant: dict = {}  # noqa: RUF012
+
     def __init__(self, exercise_id: str, expected):
         self.id, self.expected = exercise_id, expected
+
+    def at(self, values) -> FakeExercise:
+        return self
 
     def job(self, answer: str, fmt: str = "text") -> GradeJob:
         return GradeJob(answer, self.expected, RANGES, (), fmt, {"theta": r"\theta"})
@@ -470,6 +476,7 @@ def test_instructor_summary_and_csv(client):
             "feedback",
             "answer",
             "format",
+            "variant",
         ]
         assert rows[3]["diagnosis"] == "factor" and rows[3]["student"] == "bob (unverified)"
         assert rows[0]["time"].endswith("+00:00")

@@ -214,7 +214,8 @@ export interface paths {
         };
         /**
          * One lesson
-         * @description The lesson's metadata, its body as HTML and its exercises (without the answers).
+         * @description The lesson's metadata, its body as HTML and its exercises (without the answers),
+         *     each exercise with `variants:` at the student's variant.
          */
         get: operations["get_lesson_api_lessons__slug__get"];
         put?: never;
@@ -301,11 +302,34 @@ export interface paths {
         /**
          * Attempts per exercise (instructor)
          * @description Per exercise: attempts, distinct students, success rate, mean score, and the most
-         *     common feedback of the attempts that were not correct.
+         *     common feedback of the attempts that were not correct; and each student's variant of
+         *     each exercise with variants (as their latest attempt was checked).
          */
         get: operations["instructor_summary_api_instructor_summary_get"];
         put?: never;
         post?: never;
+        delete?: never;
+        options?: never;
+        head?: never;
+        patch?: never;
+        trace?: never;
+    };
+    "/api/instructor/reseed": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        get?: never;
+        put?: never;
+        /**
+         * Give one student or the whole course new variants (instructor)
+         * @description Draw a new seed: for `student` only (their variants of every exercise change), or,
+         *     without `student`, for the course (every student's change). The attempts made before
+         *     keep the variant they were checked against.
+         */
+        post: operations["instructor_reseed_api_instructor_reseed_post"];
         delete?: never;
         options?: never;
         head?: never;
@@ -322,7 +346,8 @@ export interface paths {
         /**
          * Every attempt as CSV (instructor)
          * @description One row per attempt, oldest first: time (ISO 8601, UTC), exercise_id, student,
-         *     status, score, diagnosis, feedback, answer, format. Text that a spreadsheet would run
+         *     status, score, diagnosis, feedback, answer, format, variant (JSON, empty for an
+         *     exercise without variants). Text that a spreadsheet would run
          *     as a formula (starting with `=`, `+`, `-`, `@`) is prefixed with `'`.
          */
         get: operations["instructor_csv_api_instructor_attempts_csv_get"];
@@ -1306,6 +1331,13 @@ export interface components {
              * @default false
              */
             motion?: boolean;
+            /**
+             * Variant
+             * @description the student's variant (`variants:`): each name's value, already shown in the prompt, hints and solution and used by the check; empty without variants
+             */
+            variant?: {
+                [key: string]: number;
+            };
         };
         /** ExerciseSummary */
         ExerciseSummary: {
@@ -1770,7 +1802,10 @@ export interface components {
              * @description HTML, one per objective
              */
             objectives: string[];
-            /** Params */
+            /**
+             * Params
+             * @description the sliders' starting values: the lesson's, with the student's variant of its exercises (the first exercise naming a parameter sets it)
+             */
             params: {
                 [key: string]: number;
             } | null;
@@ -2053,6 +2088,24 @@ export interface components {
             theta_latex?: string[];
         } & {
             [key: string]: unknown;
+        };
+        /**
+         * ReseedIn
+         * @description Whose variants to draw again: one student, or (no `student`) the whole course.
+         */
+        ReseedIn: {
+            /** Student */
+            student?: string | null;
+        };
+        /** ReseedOut */
+        ReseedOut: {
+            /**
+             * Scope
+             * @enum {string}
+             */
+            scope: "student" | "course";
+            /** Student */
+            student?: string | null;
         };
         /**
          * Result
@@ -2531,6 +2584,33 @@ export interface components {
             text: string;
         };
         /**
+         * StudentVariant
+         * @description One student's variant of one exercise, as their latest attempt was checked.
+         */
+        StudentVariant: {
+            /** Exercise Id */
+            exercise_id: string;
+            /**
+             * Student
+             * @description as sent (what `POST /api/instructor/reseed` takes)
+             */
+            student: string;
+            /**
+             * Shown
+             * @description as the CSV shows it: a typed name marked (unverified)
+             */
+            shown: string;
+            /**
+             * Variant
+             * @description the variant's value of each name
+             */
+            variant: {
+                [key: string]: number;
+            };
+            /** Attempts */
+            attempts: number;
+        };
+        /**
          * SubstituteIn
          * @description Parameter values to put into the equations.
          */
@@ -2607,6 +2687,11 @@ export interface components {
             total_attempts: number;
             /** Exercises */
             exercises: components["schemas"]["ExerciseSummary"][];
+            /**
+             * Variants
+             * @description each student's variant of the exercises with variants
+             */
+            variants?: components["schemas"]["StudentVariant"][];
         };
         /** SweepOut */
         SweepOut: {
@@ -3191,7 +3276,10 @@ export interface operations {
     };
     get_lesson_api_lessons__slug__get: {
         parameters: {
-            query?: never;
+            query?: {
+                /** @description who is reading (as the check's `student`): their variants */
+                student?: string | null;
+            };
             header?: never;
             path: {
                 slug: string;
@@ -3389,6 +3477,68 @@ export interface operations {
                 };
                 content: {
                     "application/json": components["schemas"]["SummaryOut"];
+                };
+            };
+            /** @description the token was sent in the URL (refused) */
+            400: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description no or a wrong instructor token */
+            401: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+            /** @description Validation Error */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["HTTPValidationError"];
+                };
+            };
+            /** @description too many wrong tokens from this address */
+            429: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ErrorOut"];
+                };
+            };
+        };
+    };
+    instructor_reseed_api_instructor_reseed_post: {
+        parameters: {
+            query?: never;
+            header?: {
+                authorization?: string | null;
+            };
+            path?: never;
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["ReseedIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["ReseedOut"];
                 };
             };
             /** @description the token was sent in the URL (refused) */

@@ -31,6 +31,8 @@
  * @typedef {Schemas["MotionIn"]} MotionRequest
  * @typedef {Schemas["MotionOut"]} MotionReply
  * @typedef {Schemas["SummaryOut"]} InstructorSummary
+ * @typedef {Schemas["ReseedIn"]} ReseedRequest
+ * @typedef {Schemas["ReseedOut"]} ReseedReply
  * @typedef {Schemas["ActionIn"]} ActionRequest
  * @typedef {Schemas["ActionOut"]} ActionReply
  * @typedef {Schemas["FormsOut"]} IdentifyForms
@@ -279,11 +281,16 @@ export function listLessons(options) {
 }
 
 /**
- * One lesson: text, objectives and exercises as HTML, parameters, steps, prev / next.
- * @param {string} slug @param {CallOptions} [options] @returns {Promise<Lesson>}
+ * One lesson: text, objectives and exercises as HTML, parameters, steps, prev / next;
+ * with `student`, its exercises with `variants:` at that student's numbers (and the
+ * sliders' `params` there too).
+ * @param {string} slug @param {CallOptions & {student?: string}} [options]
+ * @returns {Promise<Lesson>}
  */
-export function getLesson(slug, options) {
-  return request(`${API}/lessons/${encodeURIComponent(slug)}`, options);
+export function getLesson(slug, options = {}) {
+  const { student, ...rest } = options;
+  const query = student ? `?student=${encodeURIComponent(student)}` : "";
+  return request(`${API}/lessons/${encodeURIComponent(slug)}${query}`, rest);
 }
 
 function exerciseUrl(id) {
@@ -390,6 +397,14 @@ export function postGrasp(id, body, options) {
  */
 export function getInstructorSummary(token) {
   return request(`${API}/instructor/summary`, { token });
+}
+
+/**
+ * New variants for one student (`{student}`) or, with `{}`, for the whole course.
+ * @param {string} token @param {ReseedRequest} body @returns {Promise<ReseedReply>}
+ */
+export function postReseed(token, body) {
+  return request(`${API}/instructor/reseed`, { token, method: "POST", body });
 }
 
 /**

@@ -1,11 +1,13 @@
 // The instructor page: asks for the instructor token, keeps it in this tab (sessionStorage),
-// and shows the attempts per exercise with a CSV download.
+// and shows the attempts per exercise with a CSV download, each student's variant of the
+// exercises with `variants:`, and the buttons that draw new variants (one student, or the
+// whole course).
 //
 // The CSV is fetched with the token in the Authorization header and saved from a blob: a
 // `?token=` link would put the token in the browser history and in the server's access log,
 // so the server refuses it (400; docs/security.md).
 
-import { ApiError, getAttemptsCsv, getInstructorSummary } from "./api.js";
+import { ApiError, getAttemptsCsv, getInstructorSummary, postReseed } from "./api.js";
 import { el } from "./dom.js";
 import { tex } from "./tex.js";
 
@@ -18,6 +20,7 @@ const results = /** @type {HTMLElement} */ (document.getElementById("results"));
 const rows = /** @type {HTMLElement} */ (document.getElementById("rows"));
 const total = /** @type {HTMLElement} */ (document.getElementById("total"));
 const csvLink = /** @type {HTMLAnchorElement} */ (document.getElementById("csv"));
+const variantRows = /** @type {HTMLElement} */ (document.getElementById("variant-rows"));
 
 /** @returns {string} */
 function token() {
@@ -93,6 +96,47 @@ function row(s) {
   );
 }
 
+/** @typedef {import("./api.js").InstructorSummary["variants"][number]} StudentVariant */
+
+/**
+ * Draw new variants for `student` (or, with "", the whole course), then show them.
+ * @param {string} student
+ */
+async function reseed(student) {
+  const whom = student ? `student ${student}` : "the whole course";
+  if (!window.confirm(`Give ${whom} new numbers in every exercise with variants?`)) return;
+  try {
+    await postReseed(token(), student ? { student } : {});
+    await load();
+    say(`New variants drawn for ${whom}.`);
+  } catch (err) {
+    say(failure(err), "error");
+  }
+}
+
+/** @param {StudentVariant} v */
+function variantRow(v) {
+  const numbers = Object.entries(v.variant)
+    .map(([name, value]) => `${name} = ${value}`)
+    .join(", ");
+  const button = el("button", {
+    type: "button",
+    class: "reseed",
+    text: "New variant",
+    title: `New numbers for ${v.shown} in every exercise`,
+  });
+  button.addEventListener("click", () => reseed(v.student));
+  return el(
+    "tr",
+    {},
+    el("td", {}, el("code", { text: v.exercise_id })),
+    el("td", { text: v.shown }),
+    el("td", { class: "variant", text: numbers }),
+    el("td", { class: "num", text: String(v.attempts) }),
+    el("td", {}, button),
+  );
+}
+
 async function load() {
   if (!token()) {
     results.hidden = true;
@@ -106,6 +150,12 @@ async function load() {
     rows.replaceChildren(...summary.exercises.map(row));
     if (!summary.exercises.length) {
       rows.append(el("tr", {}, el("td", { colspan: "6", text: "No attempts yet." })));
+    }
+    variantRows.replaceChildren(...(summary.variants ?? []).map(variantRow));
+    if (!summary.variants?.length) {
+      variantRows.append(
+        el("tr", {}, el("td", { colspan: "5", text: "No attempts at exercises with variants." })),
+      );
     }
     const n = summary.exercises.length;
     total.textContent = `${summary.total_attempts} attempts at ${n} exercise${n === 1 ? "" : "s"}`;
@@ -145,6 +195,7 @@ document.getElementById("forget")?.addEventListener("click", () => {
   load();
 });
 document.getElementById("refresh")?.addEventListener("click", () => load());
+document.getElementById("reseed-course")?.addEventListener("click", () => reseed(""));
 csvLink.addEventListener("click", (event) => {
   event.preventDefault();
   downloadCsv();

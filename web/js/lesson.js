@@ -16,7 +16,13 @@ import { el } from "./dom.js";
 import { mountExercise } from "./exercise.js";
 import { mountLive } from "./live.js";
 import { setLessonHtml } from "./markdown.js";
-import { lessonProgress, noteLessonOpened, setStudentName, studentName } from "./progress.js";
+import {
+  lessonProgress,
+  noteLessonOpened,
+  setStudentName,
+  studentId,
+  studentName,
+} from "./progress.js";
 import { readShared } from "./share.js";
 import { mountWidgets } from "./widgets/index.js";
 
@@ -111,10 +117,18 @@ function showNav(lesson) {
   );
 }
 
-function nameField() {
+/**
+ * The name field. A lesson with per-student variants is opened again under the new name:
+ * its numbers (prompts, sliders, the answers checked) belong to who is answering.
+ * @param {() => boolean} hasVariants
+ */
+function nameField(hasVariants) {
   const input = /** @type {HTMLInputElement} */ ($("student-name"));
   input.value = studentName();
-  input.addEventListener("change", () => setStudentName(input.value));
+  input.addEventListener("change", () => {
+    setStudentName(input.value);
+    if (hasVariants()) location.reload();
+  });
 }
 
 /**
@@ -201,12 +215,12 @@ async function showLive(lesson, derivationP, systemP) {
 }
 
 async function main() {
-  nameField();
-  const slug = slugFromPath();
-  /** @type {Lesson} */
+  /** @type {Lesson | undefined} */
   let lesson;
+  nameField(() => Boolean(lesson?.exercises.some((e) => Object.keys(e.variant ?? {}).length)));
+  const slug = slugFromPath();
   try {
-    lesson = await getLesson(slug);
+    lesson = await getLesson(slug, { student: studentId() });
   } catch (err) {
     const back = el("p", {}, el("a", { href: "/", text: "Back to all lessons" }));
     if (err instanceof ApiError && err.status === 404) {

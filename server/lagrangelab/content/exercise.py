@@ -2,25 +2,35 @@
 
 The expected answer is parsed (or resolved from the derivation), its type checked, its
 symbols and their sampling ranges fixed, the author's feedback rules and test answers
-read; the further options (``accept:``, rounding, ``motion:``) are
+read; the further options (``accept:``, rounding, ``motion:``, ``variants:``) are
 :mod:`~lagrangelab.content.exercise_options`. :meth:`Exercise.job` is what the sandboxed
-checker runs; :meth:`Exercise.run_tests` runs the author's test answers through it.
+checker runs; :meth:`Exercise.run_tests` runs the author's test answers through it (for
+an exercise with variants, at the default values and at every corner of the ranges).
+:meth:`Exercise.at` is the exercise one student sees: their variant's numbers substituted.
 """
 
 from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import sympy as sp
 
-from ..exercises.checker import FeedbackRule
+from ..exercises.checker import Checker, FeedbackRule
 from ..exercises.grading import GradeJob, asked_quantities, grade
 from ..systems.yaml_loader import ContentError, relative
-from .exercise_options import accepted_answers, convention_rules, motion_of, rounding_of
+from . import variants as var
+from .exercise_options import (
+    accepted_answers,
+    convention_rules,
+    motion_of,
+    placeholder_problems,
+    rounding_of,
+    variants_of,
+)
 from .expressions import Expressions, kind_of
 from .markdown import render_markdown
 from .source import clean, line_of
@@ -30,7 +40,7 @@ __all__ = ["ANSWER_TYPES", "EXERCISE_KEYS", "OUTCOMES", "Exercise", "TestAnswer"
 ANSWER_TYPES = ("expression", "equation", "vector", "matrix")
 OUTCOMES = ("correct", "incorrect", "invalid")
 EXERCISE_KEYS = {"id", "prompt", "type", "answer", "symbols", "hints", "solution", "feedback"}
-EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs", "motion"}
+EXERCISE_KEYS |= {"tests", "accept", "tolerance", "atol", "sigfigs", "motion", "variants"}
 
 
 @dataclass(frozen=True)
@@ -68,6 +78,41 @@ class Exercise:
     atol: float | None = None  # absolute, for numeric answers (``atol:``)
     sigfigs: int | None = None  # significant figures a numeric answer agrees to
     motion: Any = None  # False: no "see your answer move"; or {q0, qd0, duration} of it
+    # ``variants:``: each name → the values it may take; ``defaults``: the lesson's own
+    # values of those names (where the author's numbers usually are)
+    variants: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
+    defaults: Mapping[str, float] = field(default_factory=dict)
+    variant: Mapping[str, float] = field(default_factory=dict)  # the values of :meth:`at`
+
+    def at(self, values: Mapping[str, float]) -> Exercise:
+        """The exercise of one variant: ``values`` substituted into the expected answer,
+        the accepted answers and the feedback rules (the engine's answer at those numbers,
+        right by construction), shown in the ``{{name}}`` of the prompt, hints, solution
+        and messages; those names are no longer symbols a student may use. An exercise
+        without ``variants:`` is itself."""
+        if not self.variants:
+            return self
+        numbers = {sp.Symbol(n): sp.Rational(var.number_text(v)) for n, v in values.items()}
+
+        def sub(e: Any) -> Any:
+            return e.xreplace(numbers) if isinstance(e, sp.Basic) else e
+
+        return replace(
+            self,
+            prompt=var.fill(self.prompt, values),
+            expected=sub(self.expected),
+            ranges={n: r for n, r in self.ranges.items() if n not in values},
+            latex_names={n: t for n, t in self.latex_names.items() if n not in values},
+            hints=tuple(var.fill(h, values) for h in self.hints),
+            solution=var.fill(self.solution, values),
+            rules=tuple(
+                replace(r, answer=sub(r.answer), message=var.fill(r.message, values))
+                for r in self.rules
+            ),
+            state=tuple(n for n in self.state if n not in values),
+            variants={},
+            variant=dict(values),
+        )
 
     def job(self, answer: str, fmt: str = "text") -> GradeJob:
         """The :class:`GradeJob` that checks ``answer`` (run it in a sandboxed worker)."""
@@ -90,22 +135,86 @@ class Exercise:
         """Run the declared test answers; the list of failures as ``file:line: message``
         (the file relative to the course folder ``root``, if given)."""
         name = relative(self.path, root) if root is not None else Path(self.path).name
+        if self.variants:
+            return self._run_variants(name)
         failures = []
         for t in self.tests:
-            reply = grade(self.job(t.answer))
-            problems = []
-            if reply["status"] != t.outcome:
-                problems.append(f"gives {reply['status']} ({reply['feedback']})")
-            if t.score is not None and abs(reply["score"] - t.score) > 1e-6:
-                problems.append(f"scores {reply['score']}, not {t.score}")
-            if t.diagnosis is not None and reply["diagnosis"] != t.diagnosis:
-                problems.append(f"is diagnosed {reply['diagnosis']!r}, not {t.diagnosis!r}")
+            problems = self._test_problems(self, t, t.answer)
             if problems:
                 failures.append(
                     f"{name}:{t.line}: exercise {self.id!r}: test answer "
                     f"{t.answer!r} (declared {t.outcome}) " + "; ".join(problems)
                 )
         return failures
+
+    @staticmethod
+    def _test_problems(ex: Exercise, t: TestAnswer, answer: str) -> list[str]:
+        reply = grade(ex.job(answer))
+        problems = []
+        if reply["status"] != t.outcome:
+            problems.append(f"gives {reply['status']} ({reply['feedback']})")
+        if t.score is not None and abs(reply["score"] - t.score) > 1e-6:
+            problems.append(f"scores {reply['score']}, not {t.score}")
+        if t.diagnosis is not None and reply["diagnosis"] != t.diagnosis:
+            problems.append(f"is diagnosed {reply['diagnosis']!r}, not {t.diagnosis!r}")
+        return problems
+
+    def _run_variants(self, name: str) -> list[str]:
+        """The answer, every ``accept:`` entry, every feedback rule and every test answer
+        at the lesson's values and at each corner of the variant ranges (at most
+        :data:`~.variants.MAX_CORNERS`), as STACK runs its question tests on each deployed
+        variant: the answer and accepted answers must be defined there, a feedback rule
+        must not coincide with the answer (a student making that mistake would be told
+        "Correct"), and each test answer (its ``{{name}}`` filled in) must give its
+        declared outcome. One message per problem, naming the first variant it shows at."""
+        points = [("the lesson's values", dict(self.defaults))]
+        points += [("the corner", c) for c in var.corners(self.variants)]
+        found: dict[tuple[int, str], tuple[str, int]] = {}  # (line, what) → (first, count)
+
+        def note(line: int, what: str, where: str) -> None:
+            first, n = found.get((line, what), (where, 0))
+            found[(line, what)] = (first, n + 1)
+
+        for label, values in points:
+            where = f"{label} " + ", ".join(
+                f"{n} = {var.number_text(v)}" for n, v in values.items()
+            )
+            ex = self.at(values)
+            checker = Checker(ex.ranges, state=ex.state)
+            if not checker.compare(ex.expected, ex.expected).correct:
+                note(self.line, "the answer cannot be evaluated (undefined or infinite)", where)
+            elif isinstance(ex.expected, sp.Expr) and not ex.expected.free_symbols:
+                value = complex(sp.N(ex.expected, 15))
+                if abs(value.imag) > 1e-12 * max(1.0, abs(value)):
+                    note(self.line, f"the answer is not a real number ({value:.6g})", where)
+            for rule in ex.rules:
+                text = str(rule.answer)
+                if rule.score >= 1 and rule.diagnosis != "accepted":
+                    continue  # a rule that scores 1 is a right answer too
+                if rule.diagnosis == "accepted":
+                    if not checker.compare(rule.answer, rule.answer).correct:
+                        note(self.line, f"the accept: entry {text} cannot be evaluated", where)
+                elif checker.compare(rule.answer, ex.expected).correct:
+                    note(
+                        self.line,
+                        f"the feedback rule {text} equals the answer (a student making this "
+                        "mistake would be told Correct)",
+                        where,
+                    )
+            for t in self.tests:
+                answer = var.fill(t.answer, values)
+                problems = self._test_problems(ex, t, answer)
+                if problems:
+                    note(
+                        t.line,
+                        f"test answer {t.answer!r} (declared {t.outcome}) " + "; ".join(problems),
+                        where,
+                    )
+        out = []
+        for (line, what), (first, n) in found.items():
+            more = f" (and {n - 1} more of the {len(points)} checked)" if n > 1 else ""
+            out.append(f"{name}:{line}: exercise {self.id!r}: {what} at {first}{more}")
+        return out
 
     def public(self) -> dict[str, Any]:
         """What the page gets (no expected answer, no rules)."""
@@ -116,6 +225,7 @@ class Exercise:
             "symbols": [{"name": n, "latex": self.latex_names.get(n, n)} for n in self.ranges],
             "hints": list(self.hints),
             "solution": self.solution,
+            "variant": dict(self.variant),
         }
 
 
@@ -128,7 +238,11 @@ def _str_list(path: Path, d: dict, key: str) -> list[str]:
     return value
 
 
-def build_exercise(x: Expressions, slug: str, data: dict, first: int) -> Exercise:
+def build_exercise(
+    x: Expressions, slug: str, data: dict, first: int, params: Mapping[str, float] | None = None
+) -> Exercise:
+    """The exercise of the block ``data`` (starting on line ``first``); ``params`` are the
+    lesson's parameter values (the defaults of a variant's names)."""
     path = x.path
     unknown = [k for k in data if not k.startswith("__") and k not in EXERCISE_KEYS]
     if unknown:
@@ -211,8 +325,14 @@ def build_exercise(x: Expressions, slug: str, data: dict, first: int) -> Exercis
         )
     rules[:0] = accepted_answers(x, data, ranges, kind)  # further right answers come first
     rules.extend(convention_rules(x, str(data["answer"]), ranges))
-    rounding = rounding_of(path, data, expected)
-    motion_settings = motion_of(path, data, len(x.der.q))
+    space, defaults = variants_of(x, data, ranges, params or {})
+    placeholder_problems(path, data, space)
+    at_defaults = expected.xreplace(
+        {sp.Symbol(n): sp.Rational(var.number_text(v)) for n, v in defaults.items()}
+    )
+    rounding = rounding_of(path, data, at_defaults)
+    # the motion of an answer runs the lesson's model, not a variant's numbers
+    motion_settings = False if space else motion_of(path, data, len(x.der.q))
     tests = []
     for t in data.get("tests", []) or []:
         if not isinstance(t, dict) or "answer" not in t or t.get("outcome") not in OUTCOMES:
@@ -253,5 +373,7 @@ def build_exercise(x: Expressions, slug: str, data: dict, first: int) -> Exercis
         path=str(path),
         line=first,
         motion=motion_settings,
+        variants=space,
+        defaults=defaults,
         **rounding,
     )

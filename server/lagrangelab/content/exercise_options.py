@@ -1,6 +1,7 @@
 """The options of an exercise beyond its answer: further accepted answers (``accept:``),
 the rounding of a numeric answer (``tolerance:``, ``atol:``, ``sigfigs:``), where its
-answer moves (``motion:``), and the typical mistake of a Christoffel symbol read in the
+answer moves (``motion:``), a variant per student (``variants:``, with the ``{{name}}``
+placeholders that show it), and the typical mistake of a Christoffel symbol read in the
 other convention (a feedback rule added without being asked).
 """
 
@@ -16,8 +17,17 @@ from ..exercises.checker import FeedbackRule
 from ..systems.yaml_loader import ContentError
 from .expressions import Expressions, kind_of, resolve
 from .source import clean, line_of
+from .variants import VariantError, placeholders, values_of
 
-__all__ = ["MOTION_KEYS", "accepted_answers", "convention_rules", "motion_of", "rounding_of"]
+__all__ = [
+    "MOTION_KEYS",
+    "accepted_answers",
+    "convention_rules",
+    "motion_of",
+    "placeholder_problems",
+    "rounding_of",
+    "variants_of",
+]
 
 # ``motion:`` of an exercise: where its answer moves (simulation/answer_motion/)
 MOTION_KEYS = {"q0", "qd0", "duration"}
@@ -155,3 +165,84 @@ def convention_rules(x: Expressions, answer: str, ranges) -> list[FeedbackRule]:
         "$\\Gamma_{ijk}$ multiplies $\\dot\\theta_j \\dot\\theta_k$ in equation $i$."
     )
     return [FeedbackRule(value, message, 0.0)]
+
+
+def variants_of(
+    x: Expressions, data: dict, ranges, params: dict
+) -> tuple[dict[str, tuple[float, ...]], dict[str, float]]:
+    """``variants:`` of an exercise: each name (a parameter of the lesson's system or a
+    symbol of the exercise) → its values (:func:`~.variants.values_of`), and the lesson's
+    own value of each name (``params:``, else the parameter's default, else the middle
+    value of its list). A parameter's values stay inside its slider range."""
+    if "variants" not in data:
+        return {}, {}
+    raw, line = data["variants"], line_of(data, "variants")
+    spec = x.der.spec
+    parameters = {p.name: p for p in spec.parameters}
+    allowed = sorted(set(parameters) | set(ranges))
+    if not isinstance(raw, dict) or not clean(raw):
+        raise ContentError(
+            x.path,
+            line,
+            "'variants' maps names to a range [low, high, step] or a list of values, "
+            "e.g. {m2: [0.5, 2.0, 0.1], l1: [0.8, 1.0, 1.2]}",
+        )
+    space: dict[str, tuple[float, ...]] = {}
+    defaults: dict[str, float] = {}
+    for name, entry in clean(raw).items():
+        where = line_of(raw, name, line)
+        if name not in allowed:
+            raise ContentError(
+                x.path,
+                where,
+                f"variants.{name}: not a parameter of {spec.id} or a symbol of this "
+                f"exercise; allowed: {', '.join(allowed)}",
+            )
+        try:
+            values = values_of(entry)
+        except VariantError as exc:
+            raise ContentError(x.path, where, f"variants.{name}: {exc}") from None
+        p = parameters.get(name)
+        if p is not None:
+            outside = [v for v in values if not p.min <= v <= p.max or (p.positive and v <= 0)]
+            if outside:
+                raise ContentError(
+                    x.path,
+                    where,
+                    f"variants.{name}: {outside[0]:g} is outside the range of {name}, "
+                    f"[{p.min:g}, {p.max:g}]",
+                )
+            defaults[name] = float(params.get(name, p.default))
+        else:
+            defaults[name] = values[len(values) // 2]
+        space[name] = values
+    return space, defaults
+
+
+def placeholder_problems(path: Path, data: dict, space: dict) -> None:
+    """Every ``{{name}}`` in the prompt, hints, solution, feedback messages and test
+    answers names a variant of this exercise (ContentError at its line otherwise)."""
+    texts: list[tuple[str, Any, int]] = []
+    for key in ("prompt", "solution"):
+        if key in data:
+            texts.append((key, data[key], line_of(data, key)))
+    hints = data.get("hints")
+    for h in hints if isinstance(hints, list) else [hints] if hints else []:
+        texts.append(("a hint", h, line_of(data, "hints")))
+    for rule in data.get("feedback") or []:
+        if isinstance(rule, dict):
+            texts.append(("a feedback message", rule.get("message"), line_of(rule, "message")))
+    for t in data.get("tests") or []:
+        if isinstance(t, dict):
+            texts.append(("a test answer", t.get("answer"), line_of(t)))
+    for what, text, line in texts:
+        for name in placeholders(str(text or "")):
+            if name in space:
+                continue
+            declared = ", ".join(space) if space else "none: add 'variants:'"
+            raise ContentError(
+                path,
+                line,
+                f"{{{{{name}}}}} in {what}: {name} is not a variant of this exercise "
+                f"(variants: {declared})",
+            )

@@ -72,7 +72,7 @@ def build_lesson(source: LessonSource, spec_of: Callable[[str], SystemSpec], der
     exercises, comparisons = [], []
     for k, name, data, first in source.blocks:
         if name == "exercise":
-            ex = build_exercise(x, slug, data, first)
+            ex = build_exercise(x, slug, data, first, clean.get("params"))
             exercises.append(ex)
             content = f'<div class="exercise" data-exercise="{html.escape(ex.id)}"></div>'
         elif name == "compare":

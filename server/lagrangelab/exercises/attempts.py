@@ -1,8 +1,15 @@
 """Students' attempts at exercises, kept in a database (SQLAlchemy Core).
 
 One row per check: the exercise, the student (an anonymous per-browser id or the name the
-student typed), the answer as typed, the outcome (status, score, diagnosis, feedback) and
-the time (UTC). The instructor view reads a summary per exercise and a CSV export.
+student typed), the answer as typed, the outcome (status, score, diagnosis, feedback), the
+student's variant of the exercise (its numbers as JSON, ``{"R": 0.45, "w": 7.5}``; ``""``
+for an exercise without ``variants:``) and the time (UTC). The instructor view reads a
+summary per exercise, each student's variant and a CSV export.
+
+The seeds of the variants are kept here too (``variant_seeds``: one row per course with
+``student = ""``, and one per student the instructor re-seeded); a course or student
+without a row has the default seed. An existing database file from before variants gets
+its ``variant`` column added when it is opened (:func:`_add_missing_columns`).
 
 The default database is an SQLite file in the per-user data folder
 (:func:`default_attempts_url`: ``$XDG_DATA_HOME/lagrangelab/attempts.sqlite``, i.e.
@@ -35,8 +42,10 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import os
 import re
+import secrets
 import stat
 import threading
 from collections.abc import Iterator, Mapping
@@ -64,6 +73,17 @@ attempts = sa.Table(
     sa.Column("score", sa.Float, nullable=False),
     sa.Column("diagnosis", sa.String(40), nullable=False, default=""),
     sa.Column("feedback", sa.Text, nullable=False, default=""),
+    # the student's variant: JSON {name: value}, "" for an exercise without variants
+    sa.Column("variant", sa.Text, nullable=False, default="", server_default=""),
+)
+
+variant_seeds = sa.Table(
+    "variant_seeds",
+    metadata,
+    sa.Column("course", sa.String(200), primary_key=True),
+    sa.Column("student", sa.String(100), primary_key=True),  # "" = the course's own seed
+    sa.Column("seed", sa.String(64), nullable=False),
+    sa.Column("updated_at", sa.DateTime(timezone=True), nullable=False),
 )
 
 CSV_COLUMNS = (
@@ -76,6 +96,7 @@ CSV_COLUMNS = (
     "feedback",
     "answer",
     "format",
+    "variant",
 )
 """Columns of :meth:`AttemptStore.csv_lines`, in order."""
 
@@ -157,6 +178,26 @@ def _csv_cell(value: Any) -> Any:
     return value
 
 
+def _add_missing_columns(engine: sa.Engine) -> None:
+    """Columns added since a database was made, added to it (the one schema change before
+    migrations: ``attempts.variant``)."""
+    columns = {c["name"] for c in sa.inspect(engine).get_columns("attempts")}
+    if "variant" not in columns:
+        with engine.begin() as conn:
+            conn.execute(
+                sa.text("ALTER TABLE attempts ADD COLUMN variant TEXT NOT NULL DEFAULT ''")
+            )
+
+
+def variant_text(variant: Mapping[str, float] | None) -> str:
+    """A variant as the ``variant`` column keeps it (JSON, keys sorted; ``""`` for none).
+
+    >>> variant_text({"w": 7.5, "R": 0.45}), variant_text(None)
+    ('{"R": 0.45, "w": 7.5}', '')
+    """
+    return json.dumps(dict(sorted(variant.items()))) if variant else ""
+
+
 class AttemptStore:
     """The attempts table behind ``url`` (any SQLAlchemy URL; see the module doc)."""
 
@@ -171,6 +212,7 @@ class AttemptStore:
             if self._engine is None:
                 engine = _engine(self.url)
                 metadata.create_all(engine)
+                _add_missing_columns(engine)
                 self._engine = engine
             return self._engine
 
@@ -189,8 +231,10 @@ class AttemptStore:
         *,
         fmt: str = "text",
         when: datetime | None = None,
+        variant: Mapping[str, float] | None = None,
     ) -> None:
-        """Store one check: ``reply`` is the check's reply (status, score, feedback, …)."""
+        """Store one check: ``reply`` is the check's reply (status, score, feedback, …),
+        ``variant`` the numbers of the student's variant it was checked against."""
         row = {
             "created_at": when or datetime.now(UTC),
             "exercise_id": exercise_id,
@@ -201,9 +245,71 @@ class AttemptStore:
             "score": float(reply.get("score") or 0.0),
             "diagnosis": reply.get("diagnosis") or "",
             "feedback": reply.get("feedback") or "",
+            "variant": variant_text(variant),
         }
         with self.engine.begin() as conn:
             conn.execute(attempts.insert(), row)
+
+    # --- the seeds of the variants ---------------------------------------------------------
+    def seed_of(self, course: str, student: str = "") -> str | None:
+        """The stored seed of ``course`` (``student = ""``) or of one of its students;
+        ``None`` when nobody re-seeded it."""
+        s = variant_seeds.c
+        query = sa.select(s.seed).where(s.course == course, s.student == student)
+        with self.engine.connect() as conn:
+            return conn.execute(query).scalar()
+
+    def reseed(self, course: str, student: str = "") -> str:
+        """Draw a new seed for ``course`` (every student's variants change) or for one
+        ``student`` of it (only theirs); the new seed."""
+        seed = secrets.token_hex(8)
+        s = variant_seeds.c
+        with self.engine.begin() as conn:
+            conn.execute(variant_seeds.delete().where(s.course == course, s.student == student))
+            conn.execute(
+                variant_seeds.insert(),
+                {
+                    "course": course,
+                    "student": student,
+                    "seed": seed,
+                    "updated_at": datetime.now(UTC),
+                },
+            )
+        return seed
+
+    def variants(self) -> list[dict[str, Any]]:
+        """Each student's variant of each exercise with variants, as their latest attempt
+        was checked against: ``[{exercise_id, student, variant, attempts}]`` by exercise,
+        then student (``student`` as :func:`shown_name` shows it; ``variant`` the dict)."""
+        t = attempts.c
+        latest = (
+            sa.select(
+                t.exercise_id,
+                t.student,
+                sa.func.max(t.id).label("last"),
+                sa.func.count().label("attempts"),
+            )
+            .where(t.variant != "")
+            .group_by(t.exercise_id, t.student)
+            .subquery()
+        )
+        query = (
+            sa.select(latest.c.exercise_id, latest.c.student, latest.c.attempts, t.variant)
+            .join(attempts, attempts.c.id == latest.c.last)
+            .order_by(latest.c.exercise_id, latest.c.student)
+        )
+        with self.engine.connect() as conn:
+            rows = conn.execute(query).mappings().all()
+        return [
+            {
+                "exercise_id": r["exercise_id"],
+                "student": r["student"],
+                "shown": shown_name(r["student"]),
+                "variant": json.loads(r["variant"]),
+                "attempts": int(r["attempts"]),
+            }
+            for r in rows
+        ]
 
     def summary(self) -> list[dict[str, Any]]:
         """Per exercise (by id): attempts, distinct students, correct attempts, success
@@ -289,6 +395,7 @@ class AttemptStore:
             t.feedback,
             t.answer,
             t.format,
+            t.variant,
         ).order_by(t.id)
         with self.engine.connect() as conn:
             result = conn.execution_options(yield_per=batch).execute(query)

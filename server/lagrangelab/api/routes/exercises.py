@@ -2,8 +2,10 @@
 
 * ``POST /api/exercises/{id}/check {answer, format, student?}`` → ``{status, score,
   feedback, feedback_html, interpreted_latex, diagnosis, error_span}``; the attempt is
-  recorded after the check. ``error_span`` ``{start, end}`` marks the part of the answer
-  that could not be read (``status: invalid``, ``diagnosis: parse``).
+  recorded after the check, with the student's variant. An exercise with ``variants:``
+  is checked against the student's own numbers (:mod:`..services.variants`).
+  ``error_span`` ``{start, end}`` marks the part of the answer that could not be read
+  (``status: invalid``, ``diagnosis: parse``).
 * ``POST /api/exercises/{id}/interpret {answer, format}`` → ``{ok, latex}`` or
   ``{ok: false, error, column, error_span}`` — the "we read your answer as …" line, before
   checking.
@@ -14,7 +16,9 @@
   instructor token as ``Authorization: Bearer …`` only (a ``?token=…`` is refused: a URL
   lands in the browser's history and the access logs). After
   ``Settings.token_failures`` wrong tokens from one address in ``token_window`` seconds,
-  every try from it answers 429 until the window has passed.
+  every try from it answers 429 until the window has passed. The summary lists each
+  student's variant; ``POST /api/instructor/reseed {student?}`` (same token) draws a new
+  seed for one student or, without ``student``, for the whole course.
 
 Every check runs in the app's :class:`~lagrangelab.exercises.sandbox.SandboxPool` (never in
 the server process: the answer is untrusted) under the client's name (address and browser
@@ -47,7 +51,7 @@ from starlette.concurrency import run_in_threadpool
 from ...content.course import Course
 from ...content.markdown import feedback_html
 from ...exercises.attempts import AttemptStore
-from ...exercises.grading import AuthoringJob
+from ...exercises.grading import AuthoringJob, GradeJob
 from ..deps import AttemptsDep, CourseDep, SandboxDep
 from ..errors import invalid_body
 from ..schemas.common import ErrorOut
@@ -57,17 +61,28 @@ from ..schemas.exercises import (
     CheckOut,
     InterpretIn,
     InterpretOut,
+    ReseedIn,
+    ReseedOut,
     SummaryOut,
 )
-from ..services import checks, instructor
+from ..services import checks, instructor, variants
 
 log = logging.getLogger(__name__)
 
 router = APIRouter(tags=["exercises"])
 
 
-def _exercise_job(course: Course, exercise_id: str, answer: str, fmt: str):
-    return course.exercise(exercise_id).job(answer, fmt)
+def _exercise_job(
+    course: Course,
+    exercise_id: str,
+    answer: str,
+    fmt: str,
+    attempts: AttemptStore,
+    student: str,
+) -> tuple[GradeJob, dict[str, float]]:
+    """The job that checks ``answer`` against ``student``'s variant, and that variant."""
+    exercise = variants.at_variant(attempts, course.exercise(exercise_id), student)
+    return exercise.job(answer, fmt), dict(exercise.variant)
 
 
 def _with_html(reply: dict[str, Any]) -> dict[str, Any]:
@@ -80,10 +95,18 @@ def _with_html(reply: dict[str, Any]) -> dict[str, Any]:
     return {**reply, "feedback_html": rendered}
 
 
-def _record(store: AttemptStore, exercise_id: str, body: CheckIn, reply: dict[str, Any]) -> None:
+def _record(
+    store: AttemptStore,
+    exercise_id: str,
+    body: CheckIn,
+    reply: dict[str, Any],
+    variant: dict[str, float],
+) -> None:
     # After the response: a database problem must never cost a student the feedback.
     try:
-        store.record(exercise_id, body.student or "", body.answer, reply, fmt=body.format)
+        store.record(
+            exercise_id, body.student or "", body.answer, reply, fmt=body.format, variant=variant
+        )
     except Exception:
         log.exception("could not record an attempt at %s", exercise_id)
 
@@ -116,13 +139,16 @@ async def check_answer(
     symbols …). Runs in a sandboxed worker; an answer that takes too long is stopped
     (`status: invalid`, `diagnosis: timeout`). The attempt is recorded."""
     who = checks.admit(request, body.student, "check")
-    job = await checks.in_course(_exercise_job, course, exercise_id, body.answer, body.format)
+    student = variants.student_of(request, body.student)
+    job, variant = await checks.in_course(
+        _exercise_job, course, exercise_id, body.answer, body.format, attempts, student
+    )
     checks.attempt_quota(request, who, exercise_id)
     reply, seconds = await sandbox.run_timed(job, client=checks.sandbox_key(who, "check"))
     checks.one_at_a_time(reply.get("diagnosis"))
     checks.charge(request, who, "check", seconds)
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
-        background.add_task(_record, attempts, exercise_id, body, reply)
+        background.add_task(_record, attempts, exercise_id, body, reply, variant)
     return _with_html(reply)
 
 
@@ -133,12 +159,20 @@ async def check_answer(
     summary="Show how an answer is read",
 )
 async def interpret_answer(
-    exercise_id: str, body: InterpretIn, request: Request, course: CourseDep, sandbox: SandboxDep
+    exercise_id: str,
+    body: InterpretIn,
+    request: Request,
+    course: CourseDep,
+    sandbox: SandboxDep,
+    attempts: AttemptsDep,
 ) -> dict[str, Any]:
     """Parse the answer only, for the "we read your answer as …" line: its LaTeX, or the
     problem and its column. Not recorded."""
     who = checks.admit(request, body.student, "interpret")
-    job = await checks.in_course(_exercise_job, course, exercise_id, body.answer, body.format)
+    student = variants.student_of(request, body.student)
+    job, _ = await checks.in_course(
+        _exercise_job, course, exercise_id, body.answer, body.format, attempts, student
+    )
     reply = await sandbox.interpret(job, client=checks.sandbox_key(who, "interpret"))
     checks.one_at_a_time(reply.get("diagnosis"))
     return reply
@@ -187,10 +221,35 @@ NO_STORE = {"Cache-Control": "no-store"}
 )
 async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[str, Any]:
     """Per exercise: attempts, distinct students, success rate, mean score, and the most
-    common feedback of the attempts that were not correct."""
+    common feedback of the attempts that were not correct; and each student's variant of
+    each exercise with variants (as their latest attempt was checked)."""
     exercises = await run_in_threadpool(attempts.summary)
+    shown = await run_in_threadpool(attempts.variants)
     response.headers.update(NO_STORE)
-    return {"total_attempts": sum(e["attempts"] for e in exercises), "exercises": exercises}
+    return {
+        "total_attempts": sum(e["attempts"] for e in exercises),
+        "exercises": exercises,
+        "variants": shown,
+    }
+
+
+@router.post(
+    "/instructor/reseed",
+    response_model=ReseedOut,
+    responses=UNAUTHORIZED,
+    dependencies=[Depends(instructor.authorize)],
+    summary="Give one student or the whole course new variants (instructor)",
+)
+async def instructor_reseed(
+    body: ReseedIn, attempts: AttemptsDep, response: Response
+) -> dict[str, Any]:
+    """Draw a new seed: for `student` only (their variants of every exercise change), or,
+    without `student`, for the course (every student's change). The attempts made before
+    keep the variant they were checked against."""
+    student = body.student or ""
+    await run_in_threadpool(attempts.reseed, variants.STANDALONE_COURSE, student)
+    response.headers.update(NO_STORE)
+    return {"scope": "student" if student else "course", "student": student or None}
 
 
 @router.get(
@@ -202,7 +261,8 @@ async def instructor_summary(attempts: AttemptsDep, response: Response) -> dict[
 )
 def instructor_csv(attempts: AttemptsDep) -> StreamingResponse:
     """One row per attempt, oldest first: time (ISO 8601, UTC), exercise_id, student,
-    status, score, diagnosis, feedback, answer, format. Text that a spreadsheet would run
+    status, score, diagnosis, feedback, answer, format, variant (JSON, empty for an
+    exercise without variants). Text that a spreadsheet would run
     as a formula (starting with `=`, `+`, `-`, `@`) is prefixed with `'`."""
     return StreamingResponse(
         attempts.csv_lines(),

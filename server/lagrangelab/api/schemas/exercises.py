@@ -121,6 +121,31 @@ class ExerciseSummary(BaseModel):
     )
 
 
+class StudentVariant(BaseModel):
+    """One student's variant of one exercise, as their latest attempt was checked."""
+
+    exercise_id: str
+    student: str = Field(description="as sent (what `POST /api/instructor/reseed` takes)")
+    shown: str = Field(description="as the CSV shows it: a typed name marked (unverified)")
+    variant: dict[str, float] = Field(description="the variant's value of each name")
+    attempts: int
+
+
 class SummaryOut(BaseModel):
     total_attempts: int
     exercises: list[ExerciseSummary]
+    variants: list[StudentVariant] = Field(
+        default_factory=list, description="each student's variant of the exercises with variants"
+    )
+
+
+class ReseedIn(BaseModel):
+    """Whose variants to draw again: one student, or (no `student`) the whole course."""
+
+    model_config = ConfigDict(extra="forbid")
+    student: Student | None = None
+
+
+class ReseedOut(BaseModel):
+    scope: Literal["student", "course"]
+    student: str | None = None

@@ -34,6 +34,11 @@ class ExerciseOut(BaseModel):
     motion: bool = Field(
         False, description="the answer is a piece of a model: POST …/motion can show it move"
     )
+    variant: dict[str, float] = Field(
+        default_factory=dict,
+        description="the student's variant (`variants:`): each name's value, already shown "
+        "in the prompt, hints and solution and used by the check; empty without variants",
+    )
 
 
 class NeighbourOut(BaseModel):
@@ -50,7 +55,10 @@ class LessonOut(BaseModel):
     summary: str
     system: str
     objectives: list[str] = Field(description="HTML, one per objective")
-    params: dict[str, float] | None
+    params: dict[str, float] | None = Field(
+        description="the sliders' starting values: the lesson's, with the student's variant "
+        "of its exercises (the first exercise naming a parameter sets it)"
+    )
     q0: list[float] | None
     qd0: list[float] | None
     input: dict[str, Any] | None

@@ -8,6 +8,7 @@ the engine, and shapes the answer; it imports no other route.
 * :mod:`.checks`: the gate every answer check passes (who asks, the rate limit, the worker
   time charged, one check at a time) and the exercise a check is about;
 * :mod:`.instructor`: the instructor token that opens the instructor's view;
+* :mod:`.variants`: each student's variant of an exercise, from the stored seeds;
 * the widgets': :mod:`.action` (its formulas), :mod:`.grasp` (the compiled grasps),
   :mod:`.identify` (the identifiable model, its forms, the experiments kept) and
   :mod:`.puma` (the PUMA 560's constants and gravity torques).
