@@ -43,6 +43,8 @@ def _exercise_with_answers():
     for summary in LESSONS:
         lesson = COURSE.lesson(summary["slug"])
         for exercise in lesson.exercises:
+            if exercise.variants:  # its test answers are templates ({{R}})
+                continue
             right = [t for t in exercise.tests if t.outcome == "correct"]
             wrong = [t for t in exercise.tests if t.outcome == "incorrect"]
             if right and wrong:
@@ -264,7 +266,13 @@ def test_lesson_page_renders(base_url: str, browser, slug: str) -> None:
             assert page.locator("#live iframe.viewer-frame").count() == 1
         else:
             assert page.locator("#live .no-webgl").is_visible()
-        for name, value in (data["params"] or {}).items():
+        # the sliders start at the lesson's values, with this browser's variants of its
+        # exercises (the page asks for its anonymous student's lesson)
+        student = page.evaluate("() => localStorage.getItem('lagrangelab.anonymous-id')")
+        mine = httpx.get(
+            f"{base_url}/api/lessons/{slug}", params={"student": student}, timeout=120
+        ).json()
+        for name, value in (mine["params"] or {}).items():
             assert float(page.locator(f"#param-{name}").get_attribute("data-value")) == value
         share = page.locator("#share-link").get_attribute("href")
         assert share.startswith(f"{base_url}/lessons/{slug}"), share

@@ -28,12 +28,19 @@ import pytest
 from browsing import NO_WEBGL, artifact, needs_browser, needs_npm
 from course import COURSE  # the app's own course, shared by the test modules
 
+
+def _typed(exercise) -> tuple:
+    """The test answers a student could type as they are: an exercise with variants has
+    templates (``{{R}}``), filled in per variant by ``lessons check`` (test_variants.py)."""
+    return () if exercise.variants else exercise.tests
+
+
 LESSONS = [
     s["slug"]
     for s in COURSE.summaries()
-    if s["broken"] is None and any(e.tests for e in COURSE.lesson(s["slug"]).exercises)
+    if s["broken"] is None and any(_typed(e) for e in COURSE.lesson(s["slug"]).exercises)
 ]
-ANSWERS = sum(len(e.tests) for slug in LESSONS for e in COURSE.lesson(slug).exercises)
+ANSWERS = sum(len(_typed(e)) for slug in LESSONS for e in COURSE.lesson(slug).exercises)
 VERDICTS = ("correct", "incorrect", "invalid")
 DONE = (*VERDICTS, "error")  # what the feedback box shows once a check is answered
 
@@ -42,7 +49,7 @@ def _first_test(outcome: str, pattern: str = r".") -> tuple[str, str, str]:
     """(lesson slug, exercise id, answer) of the first test answer with ``outcome``."""
     for slug in LESSONS:
         for exercise in COURSE.lesson(slug).exercises:
-            for t in exercise.tests:
+            for t in _typed(exercise):
                 if t.outcome == outcome and re.search(pattern, t.answer):
                     return slug, exercise.id, t.answer
     pytest.skip(f"no test answer is {outcome} and matches {pattern!r}")
@@ -133,7 +140,7 @@ def test_every_test_answer_typed_into_the_default_input_grades_as_the_api(
     rows = []
     try:
         for exercise in lesson.exercises:
-            if not exercise.tests:
+            if not _typed(exercise):
                 continue
             # a name per exercise, typed in the page's name field: each exercise's checks
             # are a client of their own for the rate limit (10 at once), as for a class
@@ -142,7 +149,7 @@ def test_every_test_answer_typed_into_the_default_input_grades_as_the_api(
             page.locator("#student-name").dispatch_event("change")
             box = page.locator(f".exercise[data-exercise='{exercise.id}']")
             box.scroll_into_view_if_needed()
-            for t in exercise.tests:
+            for t in _typed(exercise):
                 rows.append((exercise.id, t.answer, _page_check(page, box, t.answer)))
         mismatches: list[str] = []
         for exercise_id, answer, (body, reply, (status, score, text)) in rows:
@@ -158,7 +165,7 @@ def test_every_test_answer_typed_into_the_default_input_grades_as_the_api(
             if problems:
                 mismatches.append(f"{exercise_id}: {answer!r}: " + "; ".join(problems))
         typed = len(rows)
-        assert typed == sum(len(e.tests) for e in lesson.exercises)
+        assert typed == sum(len(_typed(e)) for e in lesson.exercises)
         assert not mismatches, (
             f"{len(mismatches)} of {typed} typed answers grade otherwise than the API:\n"
             + "\n".join(mismatches)

@@ -117,17 +117,43 @@ function showNav(lesson) {
   );
 }
 
+/** @param {import("./api.js").Exercise} exercise */
+const hasVariant = (exercise) => Object.keys(exercise.variant ?? {}).length > 0;
+
 /**
- * The name field. A lesson with per-student variants is opened again under the new name:
- * its numbers (prompts, sliders, the answers checked) belong to who is answering.
- * @param {() => boolean} hasVariants
+ * The exercises with per-student variants, mounted again with the numbers of whoever
+ * answers now (the name field changed): the checks are against their numbers. The
+ * sliders stay where they are.
+ * @param {string} slug @param {() => void} onProgress
  */
-function nameField(hasVariants) {
+async function remountVariants(slug, onProgress) {
+  const fresh = await getLesson(slug, { student: studentId() });
+  fresh.exercises.forEach((exercise, i) => {
+    if (!hasVariant(exercise)) return;
+    const old = document.querySelector(`.exercise[data-exercise="${CSS.escape(exercise.id)}"]`);
+    if (!old) return;
+    const box = el("div", { class: "exercise", "data-exercise": exercise.id });
+    old.replaceWith(box);
+    mountExercise(box, exercise, { number: i + 1, onProgress });
+  });
+}
+
+/**
+ * The name field. The exercises with per-student variants follow the name: their numbers
+ * belong to who is answering.
+ * @param {() => Lesson | undefined} current
+ */
+function nameField(current) {
   const input = /** @type {HTMLInputElement} */ ($("student-name"));
   input.value = studentName();
   input.addEventListener("change", () => {
     setStudentName(input.value);
-    if (hasVariants()) location.reload();
+    const lesson = current();
+    if (lesson?.exercises.some(hasVariant)) {
+      remountVariants(lesson.slug, () => showProgress(lesson.slug)).catch((err) =>
+        fail("Could not load your numbers.", err.message),
+      );
+    }
   });
 }
 
@@ -217,7 +243,7 @@ async function showLive(lesson, derivationP, systemP) {
 async function main() {
   /** @type {Lesson | undefined} */
   let lesson;
-  nameField(() => Boolean(lesson?.exercises.some((e) => Object.keys(e.variant ?? {}).length)));
+  nameField(() => lesson);
   const slug = slugFromPath();
   try {
     lesson = await getLesson(slug, { student: studentId() });

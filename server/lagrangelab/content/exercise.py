@@ -169,51 +169,65 @@ class Exercise:
         declared outcome. One message per problem, naming the first variant it shows at."""
         points = [("the lesson's values", dict(self.defaults))]
         points += [("the corner", c) for c in var.corners(self.variants)]
-        found: dict[tuple[int, str], tuple[str, int]] = {}  # (line, what) → (first, count)
+        # (line, what is checked) → (the first problem and where, how many variants)
+        found: dict[tuple[int, str], tuple[str, int]] = {}
 
-        def note(line: int, what: str, where: str) -> None:
-            first, n = found.get((line, what), (where, 0))
-            found[(line, what)] = (first, n + 1)
+        def note(line: int, key: str, problem: str) -> None:
+            first, n = found.get((line, key), (problem, 0))
+            found[(line, key)] = (first, n + 1)
 
         for label, values in points:
-            where = f"{label} " + ", ".join(
+            where = f" at {label} " + ", ".join(
                 f"{n} = {var.number_text(v)}" for n, v in values.items()
             )
             ex = self.at(values)
             checker = Checker(ex.ranges, state=ex.state)
             if not checker.compare(ex.expected, ex.expected).correct:
-                note(self.line, "the answer cannot be evaluated (undefined or infinite)", where)
+                note(
+                    self.line,
+                    "answer",
+                    "the answer cannot be evaluated (undefined or infinite)" + where,
+                )
             elif isinstance(ex.expected, sp.Expr) and not ex.expected.free_symbols:
                 value = complex(sp.N(ex.expected, 15))
                 if abs(value.imag) > 1e-12 * max(1.0, abs(value)):
-                    note(self.line, f"the answer is not a real number ({value:.6g})", where)
-            for rule in ex.rules:
-                text = str(rule.answer)
+                    note(
+                        self.line,
+                        "answer",
+                        f"the answer is not a real number ({value:.6g})" + where,
+                    )
+            for k, (rule, written) in enumerate(zip(ex.rules, self.rules, strict=True)):
+                text = str(written.answer)  # as written, before the numbers went in
                 if rule.score >= 1 and rule.diagnosis != "accepted":
                     continue  # a rule that scores 1 is a right answer too
                 if rule.diagnosis == "accepted":
                     if not checker.compare(rule.answer, rule.answer).correct:
-                        note(self.line, f"the accept: entry {text} cannot be evaluated", where)
+                        note(
+                            self.line,
+                            f"rule {k}",
+                            f"the accept: entry {text} cannot be evaluated" + where,
+                        )
                 elif checker.compare(rule.answer, ex.expected).correct:
                     note(
                         self.line,
+                        f"rule {k}",
                         f"the feedback rule {text} equals the answer (a student making this "
-                        "mistake would be told Correct)",
-                        where,
+                        "mistake would be told Correct)" + where,
                     )
-            for t in self.tests:
-                answer = var.fill(t.answer, values)
-                problems = self._test_problems(ex, t, answer)
+            for k, t in enumerate(self.tests):
+                problems = self._test_problems(ex, t, var.fill(t.answer, values))
                 if problems:
                     note(
                         t.line,
-                        f"test answer {t.answer!r} (declared {t.outcome}) " + "; ".join(problems),
-                        where,
+                        f"test {k}",
+                        f"test answer {t.answer!r} (declared {t.outcome}) "
+                        + "; ".join(problems)
+                        + where,
                     )
         out = []
-        for (line, what), (first, n) in found.items():
+        for (line, _), (first, n) in found.items():
             more = f" (and {n - 1} more of the {len(points)} checked)" if n > 1 else ""
-            out.append(f"{name}:{line}: exercise {self.id!r}: {what} at {first}{more}")
+            out.append(f"{name}:{line}: exercise {self.id!r}: {first}{more}")
         return out
 
     def public(self) -> dict[str, Any]:
