@@ -76,3 +76,61 @@ def test_a_refused_token_is_said_and_forgotten(base_url: str, browser) -> None:
         assert page.locator("#results").is_hidden()
     finally:
         page.close()
+
+
+@needs_npm
+@needs_browser
+def test_each_students_variant_is_listed_and_can_be_drawn_again(base_url: str, browser) -> None:
+    summary = {
+        **SUMMARY,
+        "variants": [
+            {
+                "exercise_id": "hoop-rest-angle",
+                "student": "ada",
+                "shown": "ada (unverified)",
+                "variant": {"R": 0.45, "w": 7.5},
+                "attempts": 2,
+            }
+        ],
+    }
+    sent: list[tuple[dict, str]] = []
+
+    def reseed(route):
+        sent.append(
+            (json.loads(route.request.post_data or "{}"), route.request.headers["authorization"])
+        )
+        route.fulfill(
+            status=200,
+            content_type="application/json",
+            body='{"scope": "student", "student": "ada"}',
+        )
+
+    page = browser.new_page()
+    errors = watch(page)
+    page.route(
+        "**/api/instructor/summary*",
+        lambda route: route.fulfill(
+            status=200, content_type="application/json", body=json.dumps(summary)
+        ),
+    )
+    page.route("**/api/instructor/reseed", reseed)
+    page.on("dialog", lambda dialog: dialog.accept())
+    try:
+        page.goto(f"{base_url}/instructor")
+        page.fill("#token", "secret")
+        page.click("#token-form button[type=submit]")
+        row = page.locator("#variant-rows tr").first
+        row.wait_for()
+        assert "R = 0.45, w = 7.5" in row.inner_text() and "ada (unverified)" in row.inner_text()
+        row.locator("button.reseed").click()
+        page.wait_for_function(
+            "() => /New variants drawn/.test(document.getElementById('status').textContent)"
+        )
+        page.click("#reseed-course")
+        page.wait_for_function(
+            "() => /whole course/.test(document.getElementById('status').textContent)"
+        )
+        assert sent == [({"student": "ada"}, "Bearer secret"), ({}, "Bearer secret")]
+        assert not errors, errors
+    finally:
+        page.close()
