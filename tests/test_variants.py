@@ -62,11 +62,14 @@ variants:
   m: [1, 5, 0.5]
   g: [9.7, 9.8, 9.9]
 tolerance: 0.001
+accept:
+  - {answer: -m g, feedback: "Right, with the weight counted negative: up is +h."}
 feedback:
   - answer: m
     message: That is the mass ({{m}} kg); multiply by $g$.
 tests:
   - {answer: "{{m}} {{g}}", outcome: correct}
+  - {answer: "-{{m}} {{g}}", outcome: correct, diagnosis: accepted}
   - {answer: "{{m}}", outcome: incorrect, diagnosis: rule}
 """
 
@@ -131,7 +134,7 @@ def test_the_exercise_of_a_variant_shows_and_expects_its_numbers(tmp_path):
     assert ex.defaults == {"m": 2.0, "g": 9.81}
     mine = ex.at({"m": 3.5, "g": 9.8})
     assert "m = 3.5\\,\\text{kg}" in mine.prompt and "g = 9.8" in mine.prompt
-    assert "{{" not in mine.prompt and mine.rules[0].message.startswith("That is the mass (3.5 kg)")
+    assert "{{" not in mine.prompt and mine.rules[1].message.startswith("That is the mass (3.5 kg)")
     assert float(mine.expected) == pytest.approx(34.3) and not mine.expected.free_symbols
     assert set(mine.ranges) == set() and mine.variant == {"m": 3.5, "g": 9.8}
     from lagrangelab.exercises.grading import grade
@@ -139,6 +142,7 @@ def test_the_exercise_of_a_variant_shows_and_expects_its_numbers(tmp_path):
     assert grade(mine.job("34.3"))["status"] == "correct"  # rounding rules keep working
     assert grade(mine.job("34.4"))["status"] == "incorrect"
     assert grade(mine.job("3.5"))["diagnosis"] == "rule"  # the feedback rule, at my numbers
+    assert grade(mine.job("-34.3"))["diagnosis"] == "accepted"  # the accepted answer too
 
 
 # --- the check route, the attempt, the re-seed -------------------------------------------
