@@ -143,6 +143,10 @@ def test_the_exercise_of_a_variant_shows_and_expects_its_numbers(tmp_path):
     assert grade(mine.job("34.4"))["status"] == "incorrect"
     assert grade(mine.job("3.5"))["diagnosis"] == "rule"  # the feedback rule, at my numbers
     assert grade(mine.job("-34.3"))["diagnosis"] == "accepted"  # the accepted answer too
+    # the varied names are numbers now: typed as names, the student is told theirs
+    reply = grade(mine.job("m g"))
+    assert reply["status"] == "invalid" and reply["error_span"] == {"start": 0, "end": 1}
+    assert reply["feedback"].startswith("m is a number of your exercise, m = 3.5")
 
 
 # --- the check route, the attempt, the re-seed -------------------------------------------

@@ -129,6 +129,7 @@ class Exercise:
             tolerance=self.tolerance,
             atol=self.atol,
             sigfigs=self.sigfigs,
+            given={n: var.number_text(v) for n, v in self.variant.items()},
         )
 
     def run_tests(self, root: Path | str | None = None) -> list[str]:

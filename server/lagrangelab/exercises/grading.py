@@ -77,6 +77,26 @@ class GradeJob:
     """An absolute tolerance for numeric answers (``atol:``), if declared."""
     sigfigs: int | None = None
     """Significant figures a numeric answer must agree to (``sigfigs:``), if declared."""
+    given: Mapping[str, str] = field(default_factory=dict)
+    """Names the student's variant fixes, with their numbers as shown (``{"R": "0.45"}``):
+    typed as a name, the answer is told to use the number."""
+
+
+def _unreadable(exc: ParseError, given: Mapping[str, str]) -> str:
+    """What to say of an answer that does not parse; a name of the student's variant is
+    told its number.
+
+    >>> _unreadable(ParseError("unknown name 'R'", 5), {"R": "0.45"})
+    'R is a number of your exercise, R = 0.45: write the number instead of the name.'
+    """
+    m = re.fullmatch(r"unknown name '([A-Za-z][A-Za-z0-9_]*)'", exc.message)
+    if m and m.group(1) in given:
+        name = m.group(1)
+        return (
+            f"{name} is a number of your exercise, {name} = {given[name]}: write the "
+            "number instead of the name."
+        )
+    return str(exc)
 
 
 def latex_of_answer(value: Any, latex_names: Mapping[str, str]) -> str:
@@ -182,6 +202,8 @@ def grade(job: GradeJob) -> dict[str, Any]:
     try:
         parsed = checker.parser.parse(job.answer)
     except ParseError as exc:
+        if job.given and _unreadable(exc, job.given) != str(exc):
+            return _invalid(_unreadable(exc, job.given), "parse", exc)
         return _invalid(f"I could not read your answer: {exc}", "parse", exc)
     verdict = checker.compare(parsed, job.expected, rules=job.rules, text=job.answer)
     return {
@@ -210,7 +232,8 @@ def interpret(job: GradeJob) -> dict[str, Any]:
     try:
         parsed = parser.parse(job.answer)
     except ParseError as exc:
-        return {"ok": False, "error": str(exc), "column": exc.column, "error_span": exc.span}
+        error = _unreadable(exc, job.given)
+        return {"ok": False, "error": error, "column": exc.column, "error_span": exc.span}
     return {"ok": True, "latex": latex_of_answer(parsed, job.latex_names)}
 
 
