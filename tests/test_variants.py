@@ -390,20 +390,22 @@ def test_the_hoop_lesson_has_a_rounded_numeric_variant_exercise():
         assert float(mine.expected) == pytest.approx(exact, rel=1e-12)
 
 
-def _a_student_off_the_defaults(ex) -> tuple[str, dict]:
+def _a_student_off(ex, numbers: dict) -> tuple[str, dict]:
+    """A student whose every number differs from ``numbers``, and their variant."""
     for k in range(100):
         name = f"Variant {k}"
         v = pick(ex.variants, course="local", student=name, exercise=ex.id)
-        if all(v[n] != ex.defaults[n] for n in v):
+        if all(v[n] != numbers[n] for n in v):
             return name, v
-    raise AssertionError("every student has the lesson's own numbers")
+    raise AssertionError(f"every student has one of the numbers {numbers}")
 
 
 @needs_npm
 @needs_browser
 def test_the_page_shows_the_students_numbers_and_starts_the_sliders_there(base_url, browser):
     ex = COURSE.exercise("hoop-rest-angle")
-    name, v = _a_student_off_the_defaults(ex)
+    name, v = _a_student_off(ex, ex.defaults)
+    other, v2 = _a_student_off(ex, v)
     context = browser.new_context(viewport={"width": 1300, "height": 900})
     page = context.new_page()
     page.add_init_script(NO_WEBGL)
@@ -428,6 +430,14 @@ def test_the_page_shows_the_students_numbers_and_starts_the_sliders_there(base_u
         page.wait_for_function(
             "() => document.querySelector(\"[data-exercise='hoop-rest-angle']\")"
             ".dataset.status === 'correct'"
+        )
+        # another name, another student: the exercise follows with their numbers
+        page.fill("#student-name", other)
+        page.locator("#student-name").dispatch_event("change")
+        page.wait_for_function(
+            "r => document.querySelector(\"[data-exercise='hoop-rest-angle'] .ex-prompt\")"
+            ".textContent.replace(/\\s/g, '').includes(r)",
+            arg=f"R={v2['R']:g}\\,",  # R = 0.45\,\text{m} in the math's source
         )
         sessions = page.evaluate(
             "[...document.querySelectorAll('[data-session]')].map(e => e.dataset.session)"
