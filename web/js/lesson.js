@@ -16,7 +16,13 @@ import { el } from "./dom.js";
 import { mountExercise } from "./exercise.js";
 import { mountLive } from "./live.js";
 import { setLessonHtml } from "./markdown.js";
-import { lessonProgress, noteLessonOpened, setStudentName, studentName } from "./progress.js";
+import {
+  lessonProgress,
+  noteLessonOpened,
+  setStudentName,
+  studentId,
+  studentName,
+} from "./progress.js";
 import { readShared } from "./share.js";
 import { mountWidgets } from "./widgets/index.js";
 
@@ -111,10 +117,44 @@ function showNav(lesson) {
   );
 }
 
-function nameField() {
+/** @param {import("./api.js").Exercise} exercise */
+const hasVariant = (exercise) => Object.keys(exercise.variant ?? {}).length > 0;
+
+/**
+ * The exercises with per-student variants, mounted again with the numbers of whoever
+ * answers now (the name field changed): the checks are against their numbers. The
+ * sliders stay where they are.
+ * @param {string} slug @param {() => void} onProgress
+ */
+async function remountVariants(slug, onProgress) {
+  const fresh = await getLesson(slug, { student: studentId() });
+  fresh.exercises.forEach((exercise, i) => {
+    if (!hasVariant(exercise)) return;
+    const old = document.querySelector(`.exercise[data-exercise="${CSS.escape(exercise.id)}"]`);
+    if (!old) return;
+    const box = el("div", { class: "exercise", "data-exercise": exercise.id });
+    old.replaceWith(box);
+    mountExercise(box, exercise, { number: i + 1, onProgress });
+  });
+}
+
+/**
+ * The name field. The exercises with per-student variants follow the name: their numbers
+ * belong to who is answering.
+ * @param {() => Lesson | undefined} current
+ */
+function nameField(current) {
   const input = /** @type {HTMLInputElement} */ ($("student-name"));
   input.value = studentName();
-  input.addEventListener("change", () => setStudentName(input.value));
+  input.addEventListener("change", () => {
+    setStudentName(input.value);
+    const lesson = current();
+    if (lesson?.exercises.some(hasVariant)) {
+      remountVariants(lesson.slug, () => showProgress(lesson.slug)).catch((err) =>
+        fail("Could not load your numbers.", err.message),
+      );
+    }
+  });
 }
 
 /**
@@ -201,12 +241,12 @@ async function showLive(lesson, derivationP, systemP) {
 }
 
 async function main() {
-  nameField();
-  const slug = slugFromPath();
-  /** @type {Lesson} */
+  /** @type {Lesson | undefined} */
   let lesson;
+  nameField(() => lesson);
+  const slug = slugFromPath();
   try {
-    lesson = await getLesson(slug);
+    lesson = await getLesson(slug, { student: studentId() });
   } catch (err) {
     const back = el("p", {}, el("a", { href: "/", text: "Back to all lessons" }));
     if (err instanceof ApiError && err.status === 404) {
