@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import asyncio
 import threading
+from types import SimpleNamespace
 
 import pytest
 
@@ -102,13 +103,10 @@ def test_two_callers_of_one_lesson_share_one_build(tmp_path):
 def test_the_plan_is_the_course_order_each_lesson_after_its_system(tmp_path):
     write_course(tmp_path, [("b", "cartpole"), ("a", "inverted_pendulum"), ("c", "cartpole")])
 
-    class App:
-        class state:
-            course = Course(tmp_path)
-
+    app = SimpleNamespace(state=SimpleNamespace(course=Course(tmp_path)))
     specs = [ll.load_system(i) for i in ("planar_elbow", "inverted_pendulum", "cartpole")]
     specs.append(ll.load_system("falling_mass"))
-    steps = warmup._course_order(App, specs)
+    steps = warmup._course_order(app, specs)
     assert [(s.id, slug) for s, slug in steps] == [
         ("cartpole", "b"),
         ("inverted_pendulum", "a"),
