@@ -18,7 +18,10 @@ Beyond that natural form: a kinetic energy with parts linear in or free of the r
 gyroscopic ``G q̇`` from T₁, T₀ as the potential −T₀; and a Rayleigh dissipation function
 R adds ``+∂R/∂q̇``. Both appear as their own steps after the matrix form, and the
 equations read ``D q̈ + C q̇ + G q̇ + ∂(V − T₀)/∂q + ∂R/∂q̇ = τ``
-(:attr:`~.results.Derivation.bias`).
+(:attr:`~.results.Derivation.bias`). Where the spec names the time t (a driven support,
+:attr:`~.spec.SystemSpec.time_dependent`), d/dt is the total derivative ``Σ ∂/∂q_i q̇_i +
+Σ ∂/∂q̇_i q̈_i + ∂/∂t``: the equations gain ``∂/∂t (D q̇ + a)`` (``T₁ = aᵀ q̇``), D, g,
+G and the rest may depend on t, and the drive's power on the Jacobi integral is ``−∂L/∂t``.
 
 >>> import sympy as sp
 >>> from lagrangelab.mechanics.spec import SystemSpec, Coordinate, Parameter
@@ -50,7 +53,7 @@ from .properties import run_checks
 from .regressor import base_parameters, regressor, regressor_for
 from .results import Check, Derivation, Step
 from .simplify import collect_by, expands_small, tidy
-from .spec import Body, SpecError, SystemSpec
+from .spec import TIME, Body, SpecError, SystemSpec
 from .steps import beyond_natural_steps, build_steps
 
 log = logging.getLogger(__name__)
@@ -88,11 +91,22 @@ def ddt(
     q: Sequence[sp.Symbol],
     q_dot: Sequence[sp.Symbol],
     q_ddot: Sequence[sp.Symbol],
+    *,
+    time: sp.Symbol | None = None,
 ) -> sp.Expr:
-    """Total time derivative by the chain rule: ``Σ ∂f/∂q_i q̇_i + Σ ∂f/∂q̇_i q̈_i``."""
+    """Total time derivative by the chain rule: ``Σ ∂f/∂q_i q̇_i + Σ ∂f/∂q̇_i q̈_i``, and
+    ``+ ∂f/∂t`` where f names the time explicitly (``time=TIME``).
+
+    >>> import sympy as sp
+    >>> th, th_dot, th_ddot, t, W = sp.symbols("th th_dot th_ddot t W")
+    >>> ddt(sp.cos(W * t) * th_dot, [th], [th_dot], [th_ddot], time=t)
+    -W*th_dot*sin(W*t) + th_ddot*cos(W*t)
+    """
+    explicit = [sp.diff(expr, time)] if time is not None else []
     return sp.Add(
         *[sp.diff(expr, a) * b for a, b in zip(q, q_dot, strict=True)],
         *[sp.diff(expr, a) * b for a, b in zip(q_dot, q_ddot, strict=True)],
+        *explicit,
     )
 
 
@@ -204,6 +218,8 @@ def _energies(
         if spec.potential is not None:
             V += sp.sympify(spec.potential)
         T = None
+        if spec.time_dependent:
+            parts = _moving_body_parts(spec)
     if spec.extra_mass_matrix is not None:
         D += spec.extra_mass_matrix
     small = all(expands_small(e) for e in D)
@@ -219,9 +235,36 @@ def _energies(
             T = collect_by(sp.expand(T), masses)
     if D != D.T:
         raise SpecError(f"{spec.id}: the inertia matrix D(q) is not symmetric")
-    if parts is not None:
+    if parts is not None and spec.kinetic is not None:
         T = sp.sympify(spec.kinetic)
+    elif parts is not None:  # bodies moved by the time: T₂ from D, T₁ and T₀ from ∂p/∂t
+        _, T1, T0 = parts
+        parts = (T, T1, T0) if (T1 != 0 or T0 != 0) else None
+        T = T + T1 + T0 if parts is not None else T
     return T, V, D, small, parts
+
+
+def _moving_body_parts(spec: SystemSpec) -> tuple[sp.Expr, sp.Expr, sp.Expr]:
+    """``(0, T₁, T₀)`` of point masses whose position names the time (a driven pivot):
+    ``v = J q̇ + ∂p/∂t``, so ``½ m v·v = ½ q̇ᵀ (m JᵀJ) q̇ + m (J q̇)·∂p/∂t + ½ m |∂p/∂t|²``;
+    the first part is in D already. A rotation that names t is refused (its ω would
+    gain a term of the time, which the engine does not derive)."""
+    T1, T0 = sp.Integer(0), sp.Integer(0)
+    qd = sp.Matrix(spec.q_dot)
+    for b in spec.bodies:
+        if b.rotation is not None and TIME in b.rotation.free_symbols:
+            raise SpecError(
+                f"{spec.id}: body {b.name!r}: its angle names the time t; only positions "
+                "of bodies may move with t (a rotation driven in time is not derived)"
+            )
+        pos = sp.Matrix(b.position)
+        p_t = pos.diff(TIME)
+        if p_t.is_zero_matrix:
+            continue
+        Jv = b.position_jacobian if b.position_jacobian is not None else pos.jacobian(spec.q)
+        T1 += b.mass * ((Jv * qd).T * p_t)[0]
+        T0 += b.mass * (p_t.T * p_t)[0] / 2
+    return sp.Integer(0), tidy(sp.expand(T1)), tidy(sp.expand(T0))
 
 
 def split_by_degree(
@@ -321,7 +364,9 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
     dL_dqd = D * qd_v
     ddt_dL = D * sp.Matrix(qdd) + Ddot * qd_v
     dL_dq = sp.Matrix([(qd_v.T * dD[k] * qd_v)[0] / 2 - sp.diff(V, q[k]) for k in range(n)])
-    G = t0_force = None
+    G = t0_force = time_force = drive = None
+    timed = spec.time_dependent
+    a = sp.zeros(n, 1)
     if parts is not None:
         # T₁ = aᵀ q̇ adds d/dt ∂T₁/∂q̇ − ∂T₁/∂q = (∂a/∂q − (∂a/∂q)ᵀ) q̇ = G q̇, and T₀ acts as
         # the potential −T₀; ∂L/∂q̇, d/dt and ∂L/∂q of the whole L show the same sum.
@@ -330,8 +375,16 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         Ja = a.jacobian(q)
         G = (Ja - Ja.T).applyfunc(lambda e: sp.factor_terms(sp.expand(e)))
         t0_force = sp.Matrix([-sp.diff(T0, qi) for qi in q]).applyfunc(sp.factor_terms)
+    if timed:
+        # L(q, q̇, t): d/dt ∂L/∂q̇ = d/dt (D q̇ + a) gains the explicit ∂/∂t (D q̇ + a), and
+        # the drive does the work −∂L/∂t on the Jacobi integral (dh/dt = τᵀq̇ − ∂L/∂t).
+        time_force = (sp.diff(D, TIME) * qd_v + sp.diff(a, TIME)).applyfunc(
+            lambda e: sp.factor_terms(sp.expand(e))
+        )
+        drive = sp.factor_terms(sp.expand(-sp.diff(L, TIME)))
+    if parts is not None or timed:
         dL_dqd = sp.Matrix([sp.diff(L, v) for v in qd])
-        ddt_dL = sp.Matrix([ddt(e, q, qd, qdd) for e in dL_dqd])
+        ddt_dL = sp.Matrix([ddt(e, q, qd, qdd, time=TIME if timed else None) for e in dL_dqd])
         dL_dq = sp.Matrix([sp.diff(L, qi) for qi in q])
     if small:
         dL_dqd, ddt_dL, dL_dq = (M.applyfunc(sp.expand) for M in (dL_dqd, ddt_dL, dL_dq))
@@ -360,11 +413,13 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
     extra = sp.zeros(n, 1)  # the terms of the EL equations beyond D q̈ + C q̇ + g
     if G is not None:
         extra = G * qd_v + t0_force
+    if time_force is not None:
+        extra = extra + time_force
     checks = run_checks(spec, D, C, g + extra, dD, ddt_dL - dL_dq, small)
 
     say("regressor", 0.7)
     lhs = D * sp.Matrix(qdd) + C * qd_v + g
-    if parts is not None or damping is not None:
+    if parts is not None or damping is not None or timed:
         lhs = lhs + extra + (damping if damping is not None else sp.zeros(n, 1))
     reg = forms = base = None
     if small:
@@ -397,6 +452,8 @@ def derive_uncached(spec: SystemSpec, *, progress: Progress | None = None) -> De
         rate_free_force=None if t0_force is None else sp.ImmutableMatrix(t0_force),
         dissipation=None if damping is None else sp.sympify(spec.dissipation),
         damping=None if damping is None else sp.ImmutableMatrix(damping),
+        explicit_time=None if time_force is None else sp.ImmutableMatrix(time_force),
+        drive_power=drive,
     )
     steps = build_steps(der)  # the steps quote the results
     extra_steps = beyond_natural_steps(der)

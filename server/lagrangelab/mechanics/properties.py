@@ -30,7 +30,7 @@ import sympy as sp
 
 from .results import Check
 from .simplify import tidy
-from .spec import SystemSpec
+from .spec import TIME, SystemSpec
 
 __all__ = ["evaluate_many", "run_checks"]
 
@@ -115,10 +115,13 @@ def evaluate_many(
 def random_point(
     spec: SystemSpec, rng: random.Random, *, with_params: bool = True
 ) -> dict[sp.Symbol, sp.Float]:
-    """A random state (q, q̇, q̈, u) and, optionally, random parameters inside their ranges."""
+    """A random state (q, q̇, q̈, u), a random time t where the spec names it, and,
+    optionally, random parameters inside their ranges."""
     pt: dict[sp.Symbol, sp.Float] = {}
     for s in (*spec.q, *spec.q_dot, *spec.q_ddot, *spec.u):
         pt[s] = sp.Float(rng.uniform(-1.5, 1.5), 30)
+    if spec.time_dependent:  # a driven system's equations are checked at random times too
+        pt[TIME] = sp.Float(rng.uniform(0.0, 10.0), 30)
     for p in spec.parameters:
         if with_params:
             lo, hi = p.min, p.max

@@ -31,7 +31,7 @@ import sympy as sp
 
 from .properties import evaluate_many
 from .results import BaseParameters, RegressorResult
-from .spec import RegressorForm, SystemSpec
+from .spec import TIME, RegressorForm, SystemSpec
 
 __all__ = ["BaseParameters", "RegressorResult", "base_parameters", "regressor", "regressor_for"]
 
@@ -149,6 +149,8 @@ def base_parameters(
     rng = np.random.default_rng(seed)
     values = {s: rng.uniform(-2, 2, samples) for s in state}
     values |= {p.symbol: np.full(samples, p.default) for p in spec.parameters}
+    if spec.time_dependent:
+        values[TIME] = rng.uniform(0, 10, samples)
     rows, cols = full.Y.shape
     vals = evaluate_many(list(full.Y), values).reshape(rows, cols, samples)
     W = vals.transpose(2, 0, 1).reshape(samples * rows, cols)  # Y stacked at the samples

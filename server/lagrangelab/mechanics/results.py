@@ -135,6 +135,13 @@ class Derivation:
     """Rayleigh's ``R(q, q̇)``, as the spec gives it."""
     damping: sp.ImmutableMatrix | None = None
     """``∂R/∂q̇`` (n×1): the equations carry ``+∂R/∂q̇``; its power q̇ᵀ ∂R/∂q̇ is lost."""
+    # --- explicit time (None where nothing names t) ------------------------------------------
+    explicit_time: sp.ImmutableMatrix | None = None
+    """``∂/∂t (D q̇ + a)`` (n×1), the part of d/dt ∂L/∂q̇ that the time itself makes (a
+    driven pivot's acceleration), with ``T₁ = aᵀ q̇``."""
+    drive_power: sp.Expr | None = None
+    """``−∂L/∂t``: the power of the drive on the Jacobi integral h = T₂ − T₀ + V, which
+    obeys ``dh/dt = τᵀ q̇ − q̇ᵀ ∂R/∂q̇ − ∂L/∂t`` along every motion."""
 
     @property
     def q(self) -> tuple[sp.Symbol, ...]:
@@ -158,7 +165,8 @@ class Derivation:
     @property
     def bias(self) -> sp.Matrix:
         """Everything of the equations but ``D q̈``: ``C q̇ + g`` and, where present, the
-        gyroscopic ``G q̇``, the rate-free part ``−∂T₀/∂q`` and the damping ``∂R/∂q̇``.
+        gyroscopic ``G q̇``, the rate-free part ``−∂T₀/∂q``, the damping ``∂R/∂q̇`` and
+        the explicit-time term ``∂/∂t (D q̇ + a)``.
         The numeric stage solves ``D q̈ = τ − bias``."""
         qd = sp.Matrix(self.q_dot)
         h = self.coriolis_matrix * qd + self.gravity
@@ -168,13 +176,17 @@ class Derivation:
             h += self.rate_free_force
         if self.damping is not None:
             h += self.damping
+        if self.explicit_time is not None:
+            h += self.explicit_time
         return h
 
     @property
     def ledger_energies(self) -> tuple[sp.Expr, sp.Expr]:
         """The kinetic and potential parts of the energy that the ledger balances against
         the inputs' work: ``(T, V)``; where T has parts linear in or free of q̇, the
-        Jacobi integral's ``(T₂, V − T₀)`` (``h = T₂ − T₀ + V`` is conserved, T + V not)."""
+        Jacobi integral's ``(T₂, V − T₀)`` (``h = T₂ − T₀ + V`` is conserved, T + V not).
+        Where L names the time, h is not conserved either: the drive adds
+        :attr:`drive_power` ``−∂L/∂t``, which the ledger counts as work."""
         if self.kinetic_parts is None:
             return self.kinetic_energy, self.potential_energy
         T2, _, T0 = self.kinetic_parts

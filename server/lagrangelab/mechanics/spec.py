@@ -12,7 +12,8 @@ Inputs ``u`` act through the input power ``P(q, q̇, u)``; the generalized force
 force and the coordinate rate are dual, ``τᵀ q̇ = P``).
 
 Symbol conventions (DESIGN.md): coordinates are plain Symbols, velocities and accelerations
-are Symbols named ``<name>_dot`` and ``<name>_ddot``.
+are Symbols named ``<name>_dot`` and ``<name>_ddot``. The time is the Symbol :data:`TIME`
+(``t``); a spec whose expressions name it is :attr:`~SystemSpec.time_dependent`.
 
 >>> import sympy as sp
 >>> th, th_dot = sp.symbols("theta theta_dot")
@@ -49,6 +50,7 @@ __all__ = [
     "RegressorForm",
     "SpecError",
     "SystemSpec",
+    "TIME",
     "Visual",
     "acc_symbol",
     "power_of_force",
@@ -58,6 +60,12 @@ __all__ = [
 
 class SpecError(ValueError):
     """A system specification is malformed; the message names the problem."""
+
+
+TIME = sp.Symbol("t")
+"""The time t, which positions, energies, the dissipation and the input power may name
+(a driven support: a pivot moving as ``A cos(W t)``). Reserved: no coordinate, parameter
+or input may be called ``t``."""
 
 
 def vel_symbol(q: sp.Symbol) -> sp.Symbol:
@@ -323,6 +331,11 @@ class SystemSpec:
         for nm in names:
             if not nm.isidentifier():
                 raise SpecError(f"{self.id}: {nm!r} is not a valid symbol name")
+        if TIME.name in names:
+            raise SpecError(
+                f"{self.id}: the name 't' is the time; call the coordinate, parameter or "
+                "input something else"
+            )
         dup = {nm for nm in names if names.count(nm) > 1}
         if dup:
             raise SpecError(f"{self.id}: names declared twice: {sorted(dup)}")
@@ -355,7 +368,7 @@ class SystemSpec:
                     f"{self.id}: give the kinetic energy either directly (kinetic=…) "
                     "or through bodies, not both and not neither"
                 )
-        allowed = set(self.q) | set(self.q_dot) | set(self.params) | set(self.u)
+        allowed = set(self.q) | set(self.q_dot) | set(self.params) | set(self.u) | {TIME}
         for label, expr in self._expressions():
             free: set[sp.Symbol] = getattr(expr, "free_symbols", set())
             extra = {s for s in free if s not in allowed}
@@ -363,7 +376,7 @@ class SystemSpec:
                 raise SpecError(
                     f"{self.id}: {label} uses undeclared symbol(s) "
                     f"{', '.join(sorted(map(str, extra)))}; declare them as coordinates, "
-                    "parameters or inputs"
+                    "parameters or inputs (t is the time)"
                 )
         qd = set(self.q_dot)
         if self.potential is not None and set(self.potential.free_symbols) & qd:
@@ -383,6 +396,14 @@ class SystemSpec:
                     raise SpecError(
                         f"{self.id}: body {b.name!r}: {label} may depend on q and parameters only"
                     )
+
+    @functools.cached_property
+    def time_dependent(self) -> bool:
+        """Whether any expression names the time t explicitly (a driven support): then
+        ``L = L(q, q̇, t)``, d/dt gains ∂/∂t and the compiled model takes t."""
+        if self.extra_mass_matrix is not None and TIME in self.extra_mass_matrix.free_symbols:
+            return True
+        return any(TIME in getattr(e, "free_symbols", ()) for _, e in self._expressions())
 
     def _expressions(self) -> Iterator[tuple[str, sp.Expr]]:
         if self.kinetic is not None:

@@ -495,7 +495,10 @@ def _build_steps(der: Derivation) -> list[Step]:
         "potential_energy",
         "Potential energy",
         "V = " + latex_of(der.potential_energy, names, label="V"),
-        "Gravity contributes m g h for every mass, h its height; V depends on q only.",
+        "Gravity contributes m g h for every mass, h its height; V depends on q only."
+        if not spec.time_dependent
+        else "Gravity contributes m g h for every mass, h its height; here V depends on q "
+        "and on the time t (a support driven in time moves the masses with it).",
     )
     add(
         "lagrangian",
@@ -522,7 +525,11 @@ def _build_steps(der: Derivation) -> list[Step]:
         "ddt",
         "Time derivatives",
         r"\begin{aligned}" + r" \\ ".join(rows) + r"\end{aligned}",
-        "Take d/dt by the chain rule: each q becomes q̇ and each q̇ becomes q̈ (6.3.4).",
+        "Take d/dt by the chain rule: each q becomes q̇ and each q̇ becomes q̈ (6.3.4)."
+        if not spec.time_dependent
+        else "Take the total time derivative: by the chain rule each q becomes q̇ and each "
+        "q̇ becomes q̈ (6.3.4), and since L names the time t explicitly, ∂/∂t is added too: "
+        "d/dt = Σ q̇ ∂/∂q + Σ q̈ ∂/∂q̇ + ∂/∂t.",
     )
     rows = [
         rf"\frac{{\partial L}}{{\partial {v}}} &= " + latex_of(e, names, label="f")
@@ -677,8 +684,9 @@ def latex_free(expr: sp.Basic) -> str:
 
 def beyond_natural_steps(der: Derivation) -> list[Step]:
     """The steps of the terms beyond ``D q̈ + C q̇ + g = τ``, shown after the matrix form:
-    a kinetic energy with parts linear in or free of q̇ (a moving frame) and Rayleigh's
-    dissipation. Empty for a system in the natural form."""
+    a kinetic energy with parts linear in or free of q̇ (a moving frame), the explicit
+    time of a driven support and Rayleigh's dissipation. Empty for a system in the
+    natural form."""
     spec = der.spec
     names = spec.latex_names()
     steps: list[Step] = []
@@ -712,7 +720,30 @@ def beyond_natural_steps(der: Derivation) -> list[Step]:
                 "force that does no work. T₀ enters like a potential, V − T₀ (the centrifugal "
                 "potential of a rotating frame). The frame's motion can do work, so the energy "
                 "T + V is not conserved; the Jacobi integral h = T₂ − T₀ + V is, without inputs "
-                "and dissipation, and it is the energy the ledger tracks.",
+                "and dissipation, and it is the energy the ledger tracks."
+                if der.drive_power is None
+                else "With T₁ = aᵀq̇, d/dt ∂T₁/∂q̇ − ∂T₁/∂q = G q̇ + ∂a/∂t, with G "
+                "skew-symmetric: a gyroscopic force that does no work, and the explicit-time "
+                "part ∂a/∂t, shown in the next step. T₀ enters like a potential, V − T₀.",
+            )
+        )
+    if der.explicit_time is not None and der.drive_power is not None:
+        steps.append(
+            Step(
+                "explicit_time",
+                "Explicit time: the drive",
+                r"\frac{\partial}{\partial t}\left(D\dot q + a\right) = "
+                + latex_of(der.explicit_time, names, label="e")
+                + r",\quad \frac{dh}{dt} = \tau^T\dot q - \frac{\partial L}{\partial t},"
+                r"\quad -\frac{\partial L}{\partial t} = "
+                + latex_of(der.drive_power, names, label="P"),
+                "The Lagrangian names the time t: the support is moved by a prescribed "
+                "motion. So d/dt ∂L/∂q̇ has the part ∂/∂t(D q̇ + a) that the time itself makes "
+                "(the support's acceleration), moved into the equations. The energy is not "
+                "conserved, because the drive does work on the system; and since ∂L/∂t ≠ 0 "
+                "the Jacobi integral h = T₂ − T₀ + V is not conserved either: along every "
+                "motion dh/dt = τᵀq̇ − ∂L/∂t (− q̇ᵀ∂R/∂q̇ with a damper). The energy ledger "
+                "balances h and counts −∂L/∂t as the work of the drive.",
             )
         )
     if der.damping is not None:

@@ -3,7 +3,8 @@
 A file names the coordinates, the parameters (default, range, unit), the inputs, and
 either the energies ``kinetic`` / ``potential`` as expressions, or ``bodies`` (point masses
 with a ``position`` [x, y, z] and optionally a planar ``angle`` and ``inertia``), plus
-``gravity`` (a parameter name) and ``up``. Every expression goes through
+``gravity`` (a parameter name) and ``up``. Expressions may name the time ``t`` (a support
+driven as ``A cos(W t)``: :data:`~lagrangelab.mechanics.spec.TIME`). Every expression goes through
 :class:`lagrangelab.mathtext.Parser` with exactly the declared names (and the
 coordinates' ``_dot`` rates) allowed; nothing is ever given to ``sympify``.
 
@@ -28,6 +29,7 @@ from ..mathtext import ParseError, Parser
 from ..mechanics.lagrange import derive
 from ..mechanics.spec import (
     INPUT_LIMIT,
+    TIME,
     Body,
     Camera,
     Coordinate,
@@ -417,9 +419,9 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         names[f"{c.name}_dot"] = sp.Symbol(f"{c.name}_dot")
     for x in (*params, *inputs):
         names[x.name] = sp.Symbol(x.name)
-    parser = Parser(names)
-    # only to recognise a driven system: the engine does not derive explicit time yet
-    with_time = Parser({**names, "t": sp.Symbol("t")}) if "t" not in names else None
+    # the time t may appear in every expression (a driven support: A cos(W t)); a name
+    # declared as t is refused by the spec's own check
+    parser = Parser({**names, TIME.name: TIME} if TIME.name not in names else names)
 
     def expr(d: dict, key: str):
         raw = d[key]
@@ -428,14 +430,6 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         try:
             value = parser.parse(str(raw))
         except ParseError as exc:
-            if with_time is not None and _parses(with_time, str(raw)):
-                raise ContentError(
-                    path,
-                    _line(d, key),
-                    f"{key}: the time t appears explicitly (a driven support such as "
-                    "A cos(W t)); the engine derives systems without explicit time only, "
-                    "not yet this one",
-                ) from None
             raise ContentError(path, _line(d, key), f"{key}: {exc}") from None
         if not isinstance(value, sp.Expr):
             raise ContentError(path, _line(d, key), f"'{key}' must be a scalar expression")
@@ -510,14 +504,6 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
         raise ContentError(
             path, _line_of_mistake(data, message) if named else _line(data), message
         ) from None
-
-
-def _parses(parser: Parser, text: str) -> bool:
-    try:
-        parser.parse(text)
-    except ParseError:
-        return False
-    return True
 
 
 # --- finding the systems of a folder ------------------------------------------------------
