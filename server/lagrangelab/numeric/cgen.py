@@ -18,7 +18,9 @@ Generated functions (n = velocities, nq = coordinates, m = inputs, P = parameter
   inputs u. B(q) is evaluated at every stage: holding it at the first state would push
   the inverted pendulum with the force's direction of θ₀ (τ = −f l cos θ) for the whole
   run. The inputs' work ``∫ τᵀ q̇ dt`` is one more state of the same RK4, added to
-  ``*work``. Only for systems with q̇ = v;
+  ``*work``. Only for systems with q̇ = v. For a system that names the time t, t is the
+  last entry of ``p`` (and of every function's parameters): ``rk4`` starts at that time,
+  evaluates each stage at its own and adds the drive's power −∂L/∂t to the work;
 * ``rk4_batch(N, q, v, u, p, P, h, steps, bad, work) -> int`` — the same (τ₀ = 0) for N
   states, each with its own u, parameters and number of steps (the live sessions of one
   system, stepped in one call per display frame).
@@ -93,6 +95,69 @@ def _c_statements(
     return lines
 
 
+_RK4 = """/* `steps` classical RK4 steps of (q, q̇, W), W the inputs' work ∫ τᵀ q̇ dt: with the same
+   weights as q, so ΔW = τᵀ Δq exactly where τ does not move. */
+int rk4(double* q, double* v, const double* tau0, const double* u, const double* p, double h,
+        long steps, double* work) {
+  /* a_k: the stage accelerations; v_k, P_k: the stage velocities and input powers */
+  double a1[N], a2[N], a3[N], a4[N], v2[N], v3[N], v4[N], tq[N];
+  double P1, P2, P3, P4, W = 0.0;
+  int bad = 0;
+  for (long s = 0; s < steps && !bad; s++) {
+    if ((bad = rate(q, v, tau0, u, p, a1, &P1))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v[i]; v2[i] = v[i] + h / 2 * a1[i]; }
+    if ((bad = rate(tq, v2, tau0, u, p, a2, &P2))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v2[i]; v3[i] = v[i] + h / 2 * a2[i]; }
+    if ((bad = rate(tq, v3, tau0, u, p, a3, &P3))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }
+    if ((bad = rate(tq, v4, tau0, u, p, a4, &P4))) break;
+    for (int i = 0; i < N; i++) {
+      q[i] += h / 6.0 * (v[i] + 2 * v2[i] + 2 * v3[i] + v4[i]);
+      v[i] += h / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
+    }
+    W += h / 6.0 * (P1 + 2 * P2 + 2 * P3 + P4);
+  }
+  *work += W;
+  return bad;
+}
+"""
+"""RK4 of a system without explicit time (every stage reads the same p)."""
+
+_RK4_TIMED = """/* `steps` classical RK4 steps of (q, q̇, W) from the time t₀ = p[NP − 1] (the time
+   is the last parameter): each stage is evaluated at its own time t₀ + c h, and W is the
+   work ∫ P dt of the inputs and of the drive (−∂L/∂t), less the dampers'. */
+int rk4(double* q, double* v, const double* tau0, const double* u, const double* p, double h,
+        long steps, double* work) {
+  double a1[N], a2[N], a3[N], a4[N], v2[N], v3[N], v4[N], tq[N], pt[NP];
+  double P1, P2, P3, P4, W = 0.0;
+  const double t0 = p[NP - 1];
+  int bad = 0;
+  for (int i = 0; i < NP; i++) pt[i] = p[i];
+  for (long s = 0; s < steps && !bad; s++) {
+    const double ts = t0 + s * h;  /* not summed step by step: no drift of the clock */
+    pt[NP - 1] = ts;
+    if ((bad = rate(q, v, tau0, u, pt, a1, &P1))) break;
+    pt[NP - 1] = ts + h / 2;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v[i]; v2[i] = v[i] + h / 2 * a1[i]; }
+    if ((bad = rate(tq, v2, tau0, u, pt, a2, &P2))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v2[i]; v3[i] = v[i] + h / 2 * a2[i]; }
+    if ((bad = rate(tq, v3, tau0, u, pt, a3, &P3))) break;
+    pt[NP - 1] = ts + h;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }
+    if ((bad = rate(tq, v4, tau0, u, pt, a4, &P4))) break;
+    for (int i = 0; i < N; i++) {
+      q[i] += h / 6.0 * (v[i] + 2 * v2[i] + 2 * v3[i] + v4[i]);
+      v[i] += h / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
+    }
+    W += h / 6.0 * (P1 + 2 * P2 + 2 * P3 + P4);
+  }
+  *work += W;
+  return bad;
+}
+"""
+"""RK4 of a driven system: the time is p's last entry, set to each stage's own time."""
+
+
 def _c_source(
     D: sp.MatrixBase,
     h: sp.MatrixBase,
@@ -101,10 +166,13 @@ def _c_source(
     v: Sequence[sp.Symbol],
     p: Sequence[sp.Symbol],
     damping: sp.MatrixBase | None = None,
+    drive: sp.Expr | None = None,
 ) -> str:
     """The C source for D(q), h = C(q, q̇) q̇ + g(q) (+ the terms beyond the natural form)
     and the input map τ = B(q) u. With ``damping`` (∂R/∂q̇, already inside h) the RK4
-    ledger's power is τᵀ q̇ − q̇ᵀ ∂R/∂q̇: the work of the inputs and of the dampers."""
+    ledger's power is τᵀ q̇ − q̇ᵀ ∂R/∂q̇: the work of the inputs and of the dampers. With
+    ``drive`` (−∂L/∂t) the system names the time, which is then the last symbol of ``p``:
+    RK4 sets it to each stage's time and its power adds the drive's."""
     n, nq, m = len(v), len(q), B.cols
     upper = [(i, j) for i in range(n) for j in range(i, n)]
     lines = _c_statements(
@@ -136,11 +204,25 @@ def _c_source(
             f"double* lost) {{\n{body_r}\n}}\n"
         )
         damp_use = "  { double lost; dissipated(q, v, p, &lost); s -= lost; }\n"
+    drive_fn = drive_use = np_define = ""
+    if drive is not None:
+        body_d = "\n".join(_c_statements(["*pd"], [drive], (("q", q), ("v", v), ("p", p))))
+        drive_fn = (
+            "/* −∂L/∂t: the power of the drive on the Jacobi integral (t is p[NP − 1]) */\n"
+            "static void driven(const double* q, const double* v, const double* p, "
+            f"double* pd) {{\n{body_d}\n}}\n"
+        )
+        drive_use = "  { double pd; driven(q, v, p, &pd); s += pd; }\n"
+        np_define = f"#define NP {len(p)}\n"
+    rk4_fn = _RK4_TIMED if drive is not None else _RK4
+    dyn = (
+        "static void dyn(const double* q, const double* v, const double* p, double* D, double* hv)"
+    )
     return f"""#include <math.h>
 #define N {n}
 #define NQ {nq}
 #define M {m}
-static void dyn(const double* q, const double* v, const double* p, double* D, double* hv) {{
+{np_define}{dyn} {{
 {body}
 }}
 /* τ += B(q) u: the generalized forces of the physical inputs u */
@@ -208,7 +290,7 @@ int dynamics(const double* q, const double* v, const double* p, double* D, doubl
   dyn(q, v, p, D, hv);
   return 0;
 }}
-{damp_fn}/* The state's rate for RK4: q̈ = D⁻¹(τ − h) and the input power P = τᵀ q̇, where
+{damp_fn}{drive_fn}/* The state's rate for RK4: q̈ = D⁻¹(τ − h) and the input power P = τᵀ q̇, where
    τ = τ₀ + B(q) u is evaluated at the stage's own q. */
 static int rate(const double* q, const double* v, const double* tau0, const double* u,
                 const double* p, double* a, double* power) {{
@@ -217,35 +299,10 @@ static int rate(const double* q, const double* v, const double* tau0, const doub
   force(q, u, p, tau);
   double s = 0.0;
   for (int i = 0; i < N; i++) s += tau[i] * v[i];
-{damp_use}  *power = s;
+{damp_use}{drive_use}  *power = s;
   return fd(q, v, tau, p, a);
 }}
-/* `steps` classical RK4 steps of (q, q̇, W), W the inputs' work ∫ τᵀ q̇ dt: with the same
-   weights as q, so ΔW = τᵀ Δq exactly where τ does not move. */
-int rk4(double* q, double* v, const double* tau0, const double* u, const double* p, double h,
-        long steps, double* work) {{
-  /* a_k: the stage accelerations; v_k, P_k: the stage velocities and input powers */
-  double a1[N], a2[N], a3[N], a4[N], v2[N], v3[N], v4[N], tq[N];
-  double P1, P2, P3, P4, W = 0.0;
-  int bad = 0;
-  for (long s = 0; s < steps && !bad; s++) {{
-    if ((bad = rate(q, v, tau0, u, p, a1, &P1))) break;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h / 2 * v[i]; v2[i] = v[i] + h / 2 * a1[i]; }}
-    if ((bad = rate(tq, v2, tau0, u, p, a2, &P2))) break;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h / 2 * v2[i]; v3[i] = v[i] + h / 2 * a2[i]; }}
-    if ((bad = rate(tq, v3, tau0, u, p, a3, &P3))) break;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }}
-    if ((bad = rate(tq, v4, tau0, u, p, a4, &P4))) break;
-    for (int i = 0; i < N; i++) {{
-      q[i] += h / 6.0 * (v[i] + 2 * v2[i] + 2 * v3[i] + v4[i]);
-      v[i] += h / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
-    }}
-    W += h / 6.0 * (P1 + 2 * P2 + 2 * P3 + P4);
-  }}
-  *work += W;
-  return bad;
-}}
-/* rk4 for many sessions of one system: session s takes steps[s] steps with its own u and
+{rk4_fn}/* rk4 for many sessions of one system: session s takes steps[s] steps with its own u and
    parameters (τ₀ = 0); bad[s] = 1 where D(q) stopped being positive definite. */
 int rk4_batch(long count, double* q, double* v, const double* u, const double* p,
               long p_stride, double h, const long* steps, int* bad, double* work) {{
@@ -466,7 +523,10 @@ def build_c_dynamics(
     if cc is None:
         return None
     D, hv = der.mass_matrix, der.bias
-    src = _c_source(D, hv, der.input_matrix, q, v, p, damping=getattr(der, "damping", None))
+    drive = getattr(der, "drive_power", None)
+    src = _c_source(
+        D, hv, der.input_matrix, q, v, p, damping=getattr(der, "damping", None), drive=drive
+    )
     digest = hashlib.sha256(src.encode()).hexdigest()
     try:
         if cache:

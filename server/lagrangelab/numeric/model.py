@@ -37,6 +37,7 @@ import sympy as sp
 
 from ..mechanics import cache as disk_cache
 from ..mechanics.results import Derivation
+from ..mechanics.spec import TIME
 from .codegen import Kernel, build_kernel, kernel_from_source
 
 if TYPE_CHECKING:
@@ -79,6 +80,13 @@ class CompiledModel:
     """∂g/∂q lambdified on first use (:meth:`gravity_jacobian`)."""
     _dh: Callable[..., Any] | None = field(default=None, repr=False)
     """∂h/∂q, ∂h/∂q̇ at rest, lambdified on first use (:meth:`bias_jacobians`)."""
+    timed: bool = field(init=False, default=False)
+    """Whether the system names the time t (a driven support): then every kernel and the
+    C code take t as one more, last, parameter (:meth:`params_at`) and the methods take
+    ``t=``; for other systems ``t`` is accepted and ignored."""
+
+    def __post_init__(self) -> None:
+        self.timed = self.der.spec.time_dependent
 
     @property
     def n(self) -> int:
@@ -109,6 +117,30 @@ class CompiledModel:
         if arr.shape[-1] != len(self.parameter_names):
             raise ValueError(f"expected {len(self.parameter_names)} parameters, got {arr.shape}")
         return arr
+
+    def params_at(self, params: Params = None, t: npt.ArrayLike = 0.0) -> np.ndarray:
+        """What the kernels and the C code take as their parameters: :meth:`params_array`,
+        and for a driven system (:attr:`timed`) the time t appended as the last entry
+        (t and the parameters broadcast: one time per row of a batch)."""
+        p = self.params_array(params)
+        if not self.timed:
+            return p
+        if p.ndim == 1 and np.ndim(t) == 0:  # one state: the common case, kept cheap
+            out = np.empty(len(p) + 1)
+            out[:-1], out[-1] = p, t
+            return out
+        tt = np.asarray(t, float)
+        shape = np.broadcast_shapes(p.shape[:-1], tt.shape)
+        return np.concatenate(
+            [np.broadcast_to(p, (*shape, p.shape[-1])), np.broadcast_to(tt, shape)[..., None]],
+            axis=-1,
+        )
+
+    @property
+    def kernel_parameters(self) -> tuple[sp.Symbol, ...]:
+        """The symbols of :meth:`params_at`'s entries: the parameters, then t if timed."""
+        params: tuple[sp.Symbol, ...] = self.der.spec.params
+        return (*params, TIME) if self.timed else params
 
     # --- kernels ---------------------------------------------------------------------------
     def kernel(self, name: str) -> Kernel:
@@ -143,7 +175,7 @@ class CompiledModel:
         """Generate kernel ``name`` from the derivation (CSE and code, :mod:`.codegen`)."""
         der, spec = self.der, self.der.spec
         q, v, a = self._symbols()
-        p = spec.params
+        p = self.kernel_parameters
         Q, QV, QVA = (
             (("q", q), ("p", p)),
             (("q", q), ("qd", v), ("p", p)),
@@ -169,6 +201,9 @@ class CompiledModel:
             outputs, args = {"T": T, "V": V}, QV
         elif name == "dissipation":
             power = (vv.T * der.damping)[0] if der.damping is not None else sp.Integer(0)
+            outputs, args = {"P": sp.Matrix([power])}, QV
+        elif name == "drive":  # −∂L/∂t, the drive's power on the Jacobi integral
+            power = der.drive_power if der.drive_power is not None else sp.Integer(0)
             outputs, args = {"P": sp.Matrix([power])}, QV
         elif name == "velocity_map":
             outputs, args = {"J": der.body_form["velocity_map"]}, Q
@@ -204,12 +239,12 @@ class CompiledModel:
         return "velocity_map" in getattr(self.der, "body_form", {})
 
     def position_rate(
-        self, q: npt.ArrayLike, v: npt.ArrayLike, params: Params = None
+        self, q: npt.ArrayLike, v: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
     ) -> np.ndarray:
         """q̇ = J(q) v (the identity for ordinary coordinates)."""
         if not self.has_pose_map:
             return np.asarray(v, float)
-        J = self.kernel("velocity_map")(q, self.params_array(params))["J"]
+        J = self.kernel("velocity_map")(q, self.params_at(params, t))["J"]
         vel = np.asarray(v, float)
         rate: np.ndarray = J @ vel if J.ndim == 2 else np.einsum("...ij,...j->...i", J, vel)
         return rate
@@ -223,30 +258,38 @@ class CompiledModel:
         out[..., 3:7] = quat / np.linalg.norm(quat, axis=-1, keepdims=True)
         return out
 
-    def mass_matrix(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
+    def mass_matrix(
+        self, q: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """D(q), shape (..., n, n)."""
-        return self.kernel("mass_matrix")(q, self.params_array(params))["D"]
+        return self.kernel("mass_matrix")(q, self.params_at(params, t))["D"]
 
     def coriolis_matrix(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
     ) -> np.ndarray:
         """C(q, q̇) built from Christoffel symbols (Spong 6.3.13), shape (..., n, n)."""
-        return self.kernel("coriolis")(q, qd, self.params_array(params))["C"]
+        return self.kernel("coriolis")(q, qd, self.params_at(params, t))["C"]
 
-    def gravity(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
+    def gravity(
+        self, q: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """g(q) = ∂V/∂q, shape (..., n)."""
-        return self.kernel("gravity")(q, self.params_array(params))["g"][..., 0]
+        return self.kernel("gravity")(q, self.params_at(params, t))["g"][..., 0]
 
-    def bias(self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None) -> np.ndarray:
+    def bias(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """C(q, q̇) q̇ + g(q), shape (..., n)."""
-        return self.kernel("dynamics")(q, qd, self.params_array(params))["h"][..., 0]
+        return self.kernel("dynamics")(q, qd, self.params_at(params, t))["h"][..., 0]
 
     @property
     def constant_input_matrix(self) -> bool:
-        """B does not depend on q (joint torques, the cart-pole's [1, 0]ᵀ)."""
-        return not (self.der.input_matrix.free_symbols & set(self.der.q))
+        """B depends neither on q nor on t (joint torques, the cart-pole's [1, 0]ᵀ)."""
+        return not (self.der.input_matrix.free_symbols & {*self.der.q, TIME})
 
-    def gravity_jacobian(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
+    def gravity_jacobian(
+        self, q: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """∂g/∂q at one configuration, shape (n, nq): the stiffness of gravity about an
         equilibrium, for linearizing ẋ = A x + B u there (:func:`..numeric.inputs.linearize`).
 
@@ -256,13 +299,13 @@ class CompiledModel:
         if self._dg_dq is None:
             spec = self.der.spec
             self._dg_dq = sp.lambdify(
-                (spec.q, spec.params), self.der.gravity.jacobian(spec.q), "numpy"
+                (spec.q, self.kernel_parameters), self.der.gravity.jacobian(spec.q), "numpy"
             )
-        p = self.params_array(params)
+        p = self.params_at(params, t)
         return np.asarray(self._dg_dq(list(np.asarray(q, float)), list(p)), float)
 
     def bias_jacobians(
-        self, q: npt.ArrayLike, params: Params = None
+        self, q: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
     ) -> tuple[np.ndarray, np.ndarray]:
         """``(∂h/∂q, ∂h/∂q̇)`` at ``(q, q̇ = 0)`` of the whole bias ``h`` (:attr:`~.Derivation.bias`:
         ``C q̇ + g`` and the gyroscopic, rate-free and damping terms), each (n, n): the
@@ -273,43 +316,51 @@ class CompiledModel:
             at_rest = {v: 0 for v in der.q_dot}
             h = der.bias
             jac = (h.jacobian(spec.q).xreplace(at_rest), h.jacobian(der.q_dot).xreplace(at_rest))
-            self._dh = sp.lambdify((spec.q, spec.params), jac, "numpy")
-        p = self.params_array(params)
+            self._dh = sp.lambdify((spec.q, self.kernel_parameters), jac, "numpy")
+        p = self.params_at(params, t)
         dq, dv = self._dh(list(np.asarray(q, float)), list(p))
         return np.asarray(dq, float), np.asarray(dv, float)
 
-    def input_matrix(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
+    def input_matrix(
+        self, q: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """B(q) with τ = B u, shape (..., n, m)."""
-        B = self.kernel("input_matrix")(q, self.params_array(params))["B"]
+        B = self.kernel("input_matrix")(q, self.params_at(params, t))["B"]
         return B[..., : len(self.input_names)]
 
     def kinetic_energy(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
     ) -> np.ndarray:
-        return self.kernel("energies")(q, qd, self.params_array(params))["T"]
+        return self.kernel("energies")(q, qd, self.params_at(params, t))["T"]
 
     def potential_energy(
-        self, q: npt.ArrayLike, params: Params = None, qd: npt.ArrayLike | None = None
+        self,
+        q: npt.ArrayLike,
+        params: Params = None,
+        qd: npt.ArrayLike | None = None,
+        *,
+        t: npt.ArrayLike = 0.0,
     ) -> np.ndarray:
         qd = np.zeros((*np.shape(q)[:-1], self.n)) if qd is None else qd
-        return self.kernel("energies")(q, qd, self.params_array(params))["V"]
+        return self.kernel("energies")(q, qd, self.params_at(params, t))["V"]
 
     def energies(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
     ) -> tuple[np.ndarray, np.ndarray]:
-        out = self.kernel("energies")(q, qd, self.params_array(params))
+        out = self.kernel("energies")(q, qd, self.params_at(params, t))
         return out["T"], out["V"]
 
     @property
     def natural_form(self) -> bool:
-        """T = ½ q̇ᵀ D q̇ and no damper: what the midpoint rule's Hamiltonian form
-        ``p = D q̇, ṗ = ∂L/∂q + τ`` assumes."""
+        """T = ½ q̇ᵀ D q̇, no damper and no explicit time: what the midpoint rule's
+        Hamiltonian form ``p = D q̇, ṗ = ∂L/∂q + τ`` (and its work ledger) assumes."""
         der = self.der
-        return getattr(der, "kinetic_parts", None) is None and not self.dissipates
+        natural = getattr(der, "kinetic_parts", None) is None and not self.dissipates
+        return natural and not self.timed
 
     MIDPOINT_REFUSAL = (
-        "the midpoint integrator's Hamiltonian form needs T = ½ q̇ᵀ D(q) q̇ and no "
-        "dissipation; use rk4 or rk45 for this system"
+        "the midpoint integrator's Hamiltonian form needs T = ½ q̇ᵀ D(q) q̇, no "
+        "dissipation and no explicit time; use rk4 or rk45 for this system"
     )
 
     @property
@@ -318,48 +369,81 @@ class CompiledModel:
         return getattr(self.der, "damping", None) is not None
 
     def dissipated_power(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
     ) -> np.ndarray:
         """``q̇ᵀ ∂R/∂q̇ ≥ 0``, the power the dampers take out of the energy, shape (...)."""
         if not self.dissipates:
             return np.zeros(np.shape(qd)[:-1])
-        return self.kernel("dissipation")(q, qd, self.params_array(params))["P"][..., 0, 0]
+        return self.kernel("dissipation")(q, qd, self.params_at(params, t))["P"][..., 0, 0]
 
-    def dL_dq(self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None) -> np.ndarray:
+    def drive_power(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
+        """``−∂L/∂t`` at (q, q̇, t), shape (...): the power the drive of a driven system
+        puts into the Jacobi integral h = T₂ − T₀ + V (zero where nothing names t).
+        With it the ledger balances ``h(t) − h(0) = ∫ (τᵀq̇ − q̇ᵀ∂R/∂q̇ − ∂L/∂t) dt``."""
+        if not self.timed:
+            return np.zeros(np.shape(qd)[:-1])
+        return self.kernel("drive")(q, qd, self.params_at(params, t))["P"][..., 0, 0]
+
+    def dL_dq(
+        self, q: npt.ArrayLike, qd: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """∂L/∂q at (q, q̇), shape (..., n) — the force term of the Hamiltonian form."""
-        return self.kernel("dL_dq")(q, qd, self.params_array(params))["dL_dq"][..., 0]
+        return self.kernel("dL_dq")(q, qd, self.params_at(params, t))["dL_dq"][..., 0]
 
-    def christoffel(self, q: npt.ArrayLike, params: Params = None) -> np.ndarray:
+    def christoffel(
+        self, q: npt.ArrayLike, params: Params = None, *, t: npt.ArrayLike = 0.0
+    ) -> np.ndarray:
         """Spong's c_ijk, shape (..., n, n, n) indexed [i, j, k]."""
         n = self.n
-        c = self.kernel("christoffel")(q, self.params_array(params))["c"]
+        c = self.kernel("christoffel")(q, self.params_at(params, t))["c"]
         return c.reshape((*c.shape[:-2], n, n, n))
 
     def regressor(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, params: Params = None
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        qdd: npt.ArrayLike,
+        params: Params = None,
+        *,
+        t: npt.ArrayLike = 0.0,
     ) -> np.ndarray:
         """Y(q, q̇, q̈), shape (..., n, p); ``Y @ theta(params) = τ``."""
-        return self.kernel("regressor")(q, qd, qdd, self.params_array(params))["Y"]
+        return self.kernel("regressor")(q, qd, qdd, self.params_at(params, t))["Y"]
 
-    def theta(self, params: Params = None) -> np.ndarray:
-        return self.kernel("theta")(self.params_array(params))["theta"][..., 0]
+    def theta(self, params: Params = None, *, t: npt.ArrayLike = 0.0) -> np.ndarray:
+        return self.kernel("theta")(self.params_at(params, t))["theta"][..., 0]
 
     def power(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, u: npt.ArrayLike, params: Params = None
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        u: npt.ArrayLike,
+        params: Params = None,
+        *,
+        t: npt.ArrayLike = 0.0,
     ) -> np.ndarray:
         """Input power P = (B u) · q̇."""
-        tau = np.einsum("...ij,...j->...i", self.input_matrix(q, params), np.asarray(u, float))
+        B = self.input_matrix(q, params, t=t)
+        tau = np.einsum("...ij,...j->...i", B, np.asarray(u, float))
         power: np.ndarray = np.einsum("...i,...i->...", tau, np.asarray(qd, float))
         return power
 
     def inverse_dynamics(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, qdd: npt.ArrayLike, params: Params = None
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        qdd: npt.ArrayLike,
+        params: Params = None,
+        *,
+        t: npt.ArrayLike = 0.0,
     ) -> np.ndarray:
         """τ = D(q) q̈ + C(q, q̇) q̇ + g(q) (Spong 6.3.12), shape (..., n)."""
         c = self.c
         if c is not None:
-            return c.inverse_dynamics(q, qd, qdd, self.params_array(params))
-        out = self.kernel("dynamics")(q, qd, self.params_array(params))
+            return c.inverse_dynamics(q, qd, qdd, self.params_at(params, t))
+        out = self.kernel("dynamics")(q, qd, self.params_at(params, t))
         D_qdd = np.einsum("...ij,...j->...i", out["D"], np.asarray(qdd, float))
         tau: np.ndarray = D_qdd + out["h"][..., 0]
         return tau
@@ -374,7 +458,7 @@ class CompiledModel:
                 from .cgen import build_c_dynamics
 
                 q, v, _ = self._symbols()
-                c = build_c_dynamics(self.der, q, v, self.der.spec.params, cache=self.cache)
+                c = build_c_dynamics(self.der, q, v, self.kernel_parameters, cache=self.cache)
                 if c is None and self.backend == "c":
                     raise RuntimeError("backend 'c' requested but no C compiler is available")
             self._kernels["_c"] = c
@@ -382,10 +466,16 @@ class CompiledModel:
         return c_dynamics
 
     def forward_dynamics(
-        self, q: npt.ArrayLike, qd: npt.ArrayLike, tau: npt.ArrayLike, params: Params = None
+        self,
+        q: npt.ArrayLike,
+        qd: npt.ArrayLike,
+        tau: npt.ArrayLike,
+        params: Params = None,
+        *,
+        t: npt.ArrayLike = 0.0,
     ) -> np.ndarray:
         """q̈ = D⁻¹(τ − C q̇ − g), by Cholesky; raises SingularMassMatrix if D is not SPD."""
-        p = self.params_array(params)
+        p = self.params_at(params, t)
         c = self.c
         if c is not None:
             qdd = c.forward_dynamics(q, qd, tau, p)

@@ -108,13 +108,13 @@ def simulate(
         u = ctrl(t, qq, vv)
         if not model.input_names:
             return np.zeros(n), u
-        B = B_const if B_const is not None else model.input_matrix(qq, p)
+        B = B_const if B_const is not None else model.input_matrix(qq, p, t=t)
         return B @ u, u
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
         qq, vv = x[:nq], x[nq:]
         tau, _ = tau_of(t, qq, vv)
-        a = model.forward_dynamics(qq, vv, tau, p)
+        a = model.forward_dynamics(qq, vv, tau, p, t=t)  # a driven system's stage time
         return np.concatenate([rate(qq, vv) if rate else vv, a])
 
     def f_hamilton(t: float, z: np.ndarray) -> np.ndarray:
@@ -132,17 +132,21 @@ def simulate(
     Ts: list[float] = []
     Vs: list[float] = []
     Ps: list[float] = []
+    Ws: list[float] = [0.0]
+    T_max = [-math.inf]
 
     def record(t: float) -> bool:
         """Append the sample at t; False (and nothing appended) where T, V or the power
         overflow: the state is finite but too large for its energy to be."""
         try:
             with np.errstate(over="raise", invalid="raise"):
-                T, V = model.energies(q, v, p)
+                T, V = model.energies(q, v, p, t=t)
                 tau, u = tau_of(t, q, v)
                 P = float(tau @ v)  # the inputs' power, less what the dampers dissipate
                 if model.dissipates:
                     P -= float(model.dissipated_power(q, v, p))
+                if model.timed:  # and the drive's, −∂L/∂t, on the Jacobi integral
+                    P += float(model.drive_power(q, v, p, t=t))
         except (ArithmeticError, ValueError):  # math's overflow and domain errors too
             return False
         if not (math.isfinite(T) and math.isfinite(V) and math.isfinite(P)):
@@ -151,20 +155,25 @@ def simulate(
         qs.append(q.copy())
         vs.append(v.copy())
         us.append(np.asarray(u, float).copy())
+        if ts[:-1]:  # the work so far, by the trapezoid rule over the samples
+            Ws.append(Ws[-1] + (ts[-1] - ts[-2]) * (Ps[-1] + P) / 2)
         Ts.append(float(T))
         Vs.append(float(V))
         Ps.append(P)
+        T_max[0] = max(T_max[0], float(T))  # kept, not recomputed: max(Ts) is O(samples)
         return True
 
     def energy_warning(t: float) -> str | None:
-        """A conservative run whose energy grew by > 10 % has gone unstable."""
-        E, scale = Ts[-1] + Vs[-1], max(abs(E0), max(Ts), 1e-9)
-        if E - E0 <= 0.1 * scale:
+        """A conservative run whose energy grew by > 10 % has gone unstable; a driven one
+        whose energy grew by > 10 % more than the drive's work."""
+        E, scale = Ts[-1] + Vs[-1], max(abs(E0), T_max[0], 1e-9)
+        gain = E - E0 - (Ws[-1] if model.timed else 0.0)
+        if gain <= 0.1 * scale:
             return None
         return (
-            f"stopped at t = {t:.4g} s: the energy grew by {(E - E0) / scale:.0%} "
-            "without any input — the motion is too fast for this dt; reduce dt or use "
-            "'rk45'"
+            f"stopped at t = {t:.4g} s: the energy grew by {gain / scale:.0%} "
+            + ("more than the drive's work" if model.timed else "without any input")
+            + " — the motion is too fast for this dt; reduce dt or use 'rk45'"
         )
 
     if integrator == "midpoint" and rate is not None:
@@ -193,18 +202,21 @@ def simulate(
         h_last = duration - (steps - 1) * dt  # ≤ dt, as the Python loop's last step
 
         def run(
-            q: np.ndarray, v: np.ndarray, count: int, last: bool
+            q: np.ndarray, v: np.ndarray, count: int, last: bool, t0: float
         ) -> tuple[np.ndarray, np.ndarray, float] | None:
-            """``count`` steps of dt, the last of them h_last if ``last``."""
-            res = lib.rk4(q, v, p, dt, count - 1 if last else count, u=u_c)
+            """``count`` steps of dt from the time t0, the last of them h_last if ``last``
+            (a driven system's C code reads t0 as its last parameter)."""
+            n_full = count - 1 if last else count
+            res = lib.rk4(q, v, model.params_at(p, t0), dt, n_full, u=u_c)
             if res is not None and last:
-                res = lib.rk4(res[0], res[1], p, h_last, 1, u=u_c)
+                pt = model.params_at(p, t0 + n_full * dt)
+                res = lib.rk4(res[0], res[1], pt, h_last, 1, u=u_c)
             return res
 
         k = 0
         while k < steps:
             m = min(every, steps - k)
-            res = run(q, v, m, k + m == steps)
+            res = run(q, v, m, k + m == steps, k * dt)
             if res is None:
                 warning = f"stopped at t = {k * dt:.4g} s: D(q) became singular"
                 break

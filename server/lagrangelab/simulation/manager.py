@@ -338,7 +338,7 @@ class SessionManager:
                 [s.q for s, _, _ in batch],
                 [s.v for s, _, _ in batch],
                 [u for _, _, u in batch],
-                [s.p for s, _, _ in batch],
+                [model.params_at(s.p, s.t) for s, _, _ in batch],  # (t last where driven)
                 h,
                 [steps for _, steps, _ in batch],
             )
@@ -362,9 +362,10 @@ class SessionManager:
         q = np.array([s.q for s in moved])
         v = np.array([s.v for s in moved])
         p = np.array([s.p for s in moved])
+        t = np.array([s.t for s in moved])
         try:
             with np.errstate(all="ignore"):
-                T, V = model.energies(q, v, p)
+                T, V = model.energies(q, v, p, t=t)
             T = np.broadcast_to(T, (len(moved),))
             V = np.broadcast_to(V, (len(moved),))
         except Exception:

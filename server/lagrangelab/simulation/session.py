@@ -166,10 +166,12 @@ class Session:
         self.power = 0.0
         """Input power τᵀ q̇ at the current state (W)."""
         self.work = 0.0
-        """Work of the inputs since the last restart, ∫ τᵀ q̇ dt (J)."""
+        """Work of the inputs since the last restart, ∫ τᵀ q̇ dt (J), less the dampers'
+        and, for a driven system, plus the drive's ∫ −∂L/∂t dt."""
         self.kinetic_energy = math.nan
         self.potential_energy = math.nan
         self._E0: float | None = None  # energy reference of the blow-up check
+        self._W0 = 0.0  # the work done when _E0 was taken
         self._energy_frame = -1  # the frame T and V were computed at
         self._debt = 0.0  # simulated time owed to the wall clock, < h
         self.frame = 0
@@ -329,8 +331,9 @@ class Session:
         if not self.model.input_names or self._input.kind == "none":
             return self._no_force
         u = self._input(t, q, v)
-        B = self._B_const if self._B_const is not None else self.model.input_matrix(q, self.p)
-        return B @ u
+        if self._B_const is not None:
+            return self._B_const @ u
+        return self.model.input_matrix(q, self.p, t=t) @ u
 
     def _power_now(self) -> float:
         """P = τᵀ q̇ with τ = B(q) u at the current state (u as applied, see :attr:`u`)."""
@@ -340,23 +343,26 @@ class Session:
             B = (
                 self._B_const
                 if self._B_const is not None
-                else self.model.input_matrix(self.q, self.p)
+                else self.model.input_matrix(self.q, self.p, t=self.t)
             )
             return float((B @ self.u) @ self.v)
         except Exception:  # as _input_now: a strange state shows no power
             return 0.0
 
     def _rhs_work(self, t: float, x: np.ndarray) -> np.ndarray:
-        """d/dt of (q, q̇, W): the equations of motion and the power τᵀ q̇ of the inputs,
-        less the power q̇ᵀ ∂R/∂q̇ that dampers dissipate."""
+        """d/dt of (q, q̇, W): the equations of motion at the time t and the power τᵀ q̇ of
+        the inputs, less the power q̇ᵀ ∂R/∂q̇ that dampers dissipate, plus the drive's
+        −∂L/∂t where the system names the time."""
         m, nq = self.model, self.model.nq
         q, v = x[:nq], x[nq:-1]
         tau = self._tau(t, q, v)
-        a = m.forward_dynamics(q, v, tau, self.p)
+        a = m.forward_dynamics(q, v, tau, self.p, t=t)
         qdot = m.position_rate(q, v, self.p) if m.has_pose_map else v
         power = tau @ v
         if m.dissipates:
             power = power - float(m.dissipated_power(q, v, self.p))
+        if m.timed:
+            power = power + float(m.drive_power(q, v, self.p, t=t))
         return np.concatenate([qdot, a, [power]])
 
     def _steps(self, steps: int) -> None:
@@ -373,7 +379,8 @@ class Session:
                 [(0, steps)] if kind in ("none", "constant") else [(k, 1) for k in range(steps)]
             )
             for k, count in chunks:
-                res = self._c.rk4(q, v, self.p, h, count, u=self._u(t + k * h, q, v))
+                tk = t + k * h  # a driven system's C code reads the time as its last parameter
+                res = self._c.rk4(q, v, m.params_at(self.p, tk), h, count, u=self._u(tk, q, v))
                 if res is None:
                     raise SingularMassMatrix("D(q) became singular")
                 q, v, dw = res
@@ -514,16 +521,23 @@ class Session:
                     self.frame += 1
                 return
             if self._E0 is None:
-                self._E0 = E
+                self._E0, self._W0 = E, self.work
                 return
             if self._input.kind == "none" and self.running:
                 scale = max(abs(self._E0), abs(T), 1e-9)
-                if E - self._E0 > 0.1 * scale:
+                # a drive does work: what may not grow is the energy beyond that work
+                gain = E - self._E0 - (self.work - self._W0 if self.model.timed else 0.0)
+                if gain > 0.1 * scale:
                     self.running = False
                     self.warning = (
                         f"paused at t = {self.t:.4g} s: the energy grew by "
-                        f"{(E - self._E0) / scale:.0%} without any input — the motion is too "
-                        "fast for this step; reset, or slow it down"
+                        f"{gain / scale:.0%} "
+                        + (
+                            "more than the drive's work"
+                            if self.model.timed
+                            else "without any input"
+                        )
+                        + " — the motion is too fast for this step; reset, or slow it down"
                     )
                     self.frame += 1
 
@@ -531,7 +545,7 @@ class Session:
         """T and V of the current state, one state at a time (the ticker batches them)."""
         try:
             with self.lock:
-                T, V = self.model.energies(self.q, self.v, self.p)
+                T, V = self.model.energies(self.q, self.v, self.p, t=self.t)
                 self.set_energies(float(T), float(V))
         except Exception:  # energies of a strange state are not worth a crash
             log.debug("energies failed", exc_info=True)
