@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from ..mechanics.spec import Camera, SystemSpec
+from ..mechanics.spec import TIME, Camera, SystemSpec
 from ..systems import look_of
 from ..systems.look import (
     COM,
@@ -212,7 +212,9 @@ def describe(der) -> SceneDescription:
         q=spec.q,
         v=tuple(der.q_dot),
         u=spec.u,
-        params=spec.params,
+        # a driven system's shapes move with the time: t is their last parameter, as in
+        # the compiled model (CompiledModel.params_at, Session.scene_params)
+        params=(*spec.params, TIME) if spec.time_dependent else spec.params,
         up=spec.up,
         camera=spec.camera,
         units=tuple(c.unit for c in spec.coordinates),

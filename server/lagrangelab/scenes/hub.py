@@ -382,7 +382,7 @@ class ViewerHub:
             return
         compiled = self.compiled(session.model)
         with session.lock:
-            p = session.p.copy()
+            p = session.scene_params()
             version = session.geometry_version
         view = SystemView(client.scene, compiled, p)
         cv = _ClientView(
@@ -508,7 +508,7 @@ class ViewerHub:
         if framing is None or not aspect > 0 or abs(aspect - framing.aspect) <= 0.1 * aspect:
             return
         with cv.session.lock:
-            p = cv.session.p.copy()
+            p = cv.session.scene_params()
         with cv.client.atomic():
             self._frame(cv, p, aspect=aspect)
         cv.client.flush()
@@ -519,7 +519,7 @@ class ViewerHub:
             views = list(self._views.get(session_id, ()))
         for cv in views:
             with cv.session.lock:
-                p = cv.session.p.copy()
+                p = cv.session.scene_params()
             with cv.client.atomic():
                 self._frame(cv, p)
             cv.client.flush()
@@ -559,7 +559,14 @@ class ViewerHub:
         for s, _ in todo:
             with s.lock:
                 states.append(
-                    (s.q.copy(), s.v.copy(), s.u.copy(), s.p.copy(), s.frame, s.geometry_version)
+                    (
+                        s.q.copy(),
+                        s.v.copy(),
+                        s.u.copy(),
+                        s.scene_params(),
+                        s.frame,
+                        s.geometry_version,
+                    )
                 )
         q = np.array([st[0] for st in states])
         v = np.array([st[1] for st in states])
@@ -678,12 +685,12 @@ class ViewerHub:
                 try:
                     if event.phase == "start":
                         s.begin_drag()
-                        centre = R @ compiled.drag_point(shape, s.q, s.p)
+                        centre = R @ compiled.drag_point(shape, s.q, s.scene_params())
                         cv.drag_offset = np.asarray(event.start_position) - centre
                     elif event.phase == "update" and cv.drag_offset is not None:
                         target = R.T @ (np.asarray(event.end_position) - cv.drag_offset)
                         with s.lock:
-                            q, p = s.q.copy(), s.p.copy()
+                            q, p = s.q.copy(), s.scene_params()
                         s.drag_to(compiled.solve_drag(shape, target, q, p))
                     elif event.phase == "end":
                         cv.drag_offset = None

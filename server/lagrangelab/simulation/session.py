@@ -551,6 +551,12 @@ class Session:
             log.debug("energies failed", exc_info=True)
 
     # --- reading ----------------------------------------------------------------------------
+    def scene_params(self) -> np.ndarray:
+        """A copy of the parameters as the 3D view's expressions take them: :attr:`p`, and
+        for a driven system the session's time t last (its pivot moves with t)."""
+        with self.lock:
+            return np.array(self.model.params_at(self.p, self.t), float)
+
     def snapshot(self) -> dict[str, Any]:
         """The state as JSON-ready numbers (non-finite energies become ``None``).
 
