@@ -321,8 +321,20 @@ int rk4_batch(long count, double* q, double* v, const double* u, const double* p
 class CDynamics:
     """ctypes handles of the compiled forward dynamics of one system."""
 
-    def __init__(self, lib: ctypes.CDLL, n: int, nq: int, m: int, held: ctypes.PyDLL | None = None):
+    def __init__(
+        self,
+        lib: ctypes.CDLL,
+        n: int,
+        nq: int,
+        m: int,
+        held: ctypes.PyDLL | None = None,
+        *,
+        n_params: int | None = None,
+    ):
         self.lib, self.n, self.nq, self.m = lib, n, nq, m
+        self.n_params = n_params
+        """How many parameters the C code reads (with a driven system's time, the last):
+        a shorter array would be read past its end, so it is refused."""
         # rk4_batch is the session ticker's: one short call a frame. Called through a
         # PyDLL it keeps the GIL, so the ticker does not queue for it again after each
         # call behind the event loops (a CDLL call lets it go; the others may be long).
@@ -370,6 +382,7 @@ class CDynamics:
         p_in: npt.ArrayLike,
     ) -> np.ndarray | None:
         q, v, x, p = self._c(q_in), self._c(v_in), self._c(x_in), self._c(p_in)
+        self._check_params(p)
         if q.ndim == 1 and v.ndim == 1 and x.ndim == 1:
             out = np.empty(self.n)
             bad = one(q.ctypes.data, v.ctypes.data, x.ctypes.data, p.ctypes.data, out.ctypes.data)
@@ -393,6 +406,13 @@ class CDynamics:
             out.ctypes.data,
         )
         return None if bad else out
+
+    def _check_params(self, p: np.ndarray) -> None:
+        if self.n_params is not None and p.shape[-1] != self.n_params:
+            raise ValueError(
+                f"p has {p.shape[-1]} entries; this system's C code reads {self.n_params} "
+                "(a driven system's time is the last: CompiledModel.params_at)"
+            )
 
     def _inputs(self, u_in: npt.ArrayLike | None, count: int | None = None) -> np.ndarray:
         """u as the C code reads it, shape (m,) or (count, m); a zero of length one
@@ -425,6 +445,7 @@ class CDynamics:
         if tau0.shape != (self.n,):
             raise ValueError(f"tau has shape {tau0.shape}; this system's is ({self.n},)")
         u_c, p = self._inputs(u), self._c(p_in)
+        self._check_params(p)
         work = ctypes.c_double(0.0)
         bad = self.lib.rk4(
             q.ctypes.data,
@@ -452,6 +473,7 @@ class CDynamics:
         of each and whether D went singular (that row is then left part-way)."""
         q, v = np.array(q_in, float, order="C"), np.array(v_in, float, order="C")
         u, p = self._inputs(u_in, len(q)), self._c(p_in)
+        self._check_params(p)
         steps = np.ascontiguousarray(steps_in, dtype=np.int64)  # C long on LP64
         bad = np.zeros(len(q), dtype=np.intc)
         work = np.zeros(len(q))
@@ -542,7 +564,7 @@ def build_c_dynamics(
     try:
         with disk_cache.private_copy(lib, ".so") as path:
             dll, held = ctypes.CDLL(str(path)), ctypes.PyDLL(str(path))
-            return CDynamics(dll, len(v), len(q), der.input_matrix.cols, held=held)
+            return CDynamics(dll, len(v), len(q), der.input_matrix.cols, held=held, n_params=len(p))
     except OSError as exc:
         log.warning("cannot load the C backend of %s (%s); using numpy", der.spec.id, exc)
         return None
