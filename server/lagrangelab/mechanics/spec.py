@@ -42,6 +42,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 __all__ = [
+    "TIME",
     "Body",
     "Coordinate",
     "Input",
@@ -50,7 +51,6 @@ __all__ = [
     "RegressorForm",
     "SpecError",
     "SystemSpec",
-    "TIME",
     "Visual",
     "acc_symbol",
     "power_of_force",
