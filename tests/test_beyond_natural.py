@@ -405,27 +405,6 @@ def test_exported_results_and_substituted_equations_carry_the_damping():
     assert r"0.5 \dot{\theta}" in sub["results"]["equations"]["latex"]
 
 
-def test_explicit_time_is_reported_as_not_yet_derivable(tmp_path):
-    text = (SYSTEMS / "damped_pendulum.yaml").read_text()
-    driven = text.replace(
-        "position: ['l sin(th)', '-l cos(th)']",
-        "position: ['l sin(th)', '-l cos(th) + A cos(W t)']",
-    )
-    assert driven != text
-    line = 1 + next(i for i, s in enumerate(driven.splitlines()) if "cos(W t)" in s)
-    driven = driven.replace(
-        "parameters:\n",
-        "parameters:\n"
-        "  - {name: A, default: 0.1, min: 0, max: 1}\n"
-        "  - {name: W, default: 10, min: 0, max: 100}\n",
-    )
-    with pytest.raises(ContentError, match=rf"sys.yaml:{line + 2}: .*time t appears explicitly"):
-        load_system_yaml(_write(tmp_path, driven))
-    # a name that is merely unknown keeps its own message
-    with pytest.raises(ContentError, match="unknown name 'k2'"):
-        load_system_yaml(_write(tmp_path, text.replace("'1/2 b th_dot^2'", "'1/2 k2 th_dot^2'")))
-
-
 @pytest.mark.browser
 def test_the_bead_on_a_hoop_page_shows_its_steps_and_runs(base_url, browser):
     """The system page of a system beyond the natural form: its own steps render, the

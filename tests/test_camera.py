@@ -55,6 +55,8 @@ def _random_body_points(spec, scene, params, n: int = 400, seed: int = 7) -> np.
 def test_every_body_point_of_the_workspace_is_in_view(system_id, stretch):
     spec, scene = _scene(system_id)
     params = _stretched(spec) if stretch else np.array([p.default for p in spec.parameters])
+    if spec.time_dependent:  # a driven system's shapes take the time t last (here t = 0)
+        params = np.append(params, 0.0)
     points = _random_body_points(spec, scene, params)
     assert len(points) > 100 and np.all(np.isfinite(points))
     for aspect in ASPECTS:

@@ -128,9 +128,10 @@ def test_inverted_pendulum_pushed_sideways_for_three_seconds(models):
 
 @pytest.mark.parametrize("system_id", ALL_IDS)
 def test_c_rk4_step_evaluates_the_input_map_at_every_stage(models, system_id):
-    """One compiled step from random states equals one Python RK4 step of
-    (q, q̇, W) with τ = τ₀ + B(q) u evaluated at each stage, W' = τᵀ q̇ − q̇ᵀ ∂R/∂q̇
-    (the inputs' power less what a damper dissipates; the second term is 0 without one)."""
+    """One compiled step from random states and times equals one Python RK4 step of
+    (q, q̇, W) with τ = τ₀ + B(q) u evaluated at each stage, W' = τᵀ q̇ − q̇ᵀ ∂R/∂q̇ − ∂L/∂t
+    (the inputs' power less what a damper dissipates, plus a drive's; the last two terms
+    are 0 without a damper and without explicit time)."""
     model = models(system_id)
     c = model.c
     if c is None or model.has_pose_map:
@@ -140,16 +141,17 @@ def test_c_rk4_step_evaluates_the_input_map_at_every_stage(models, system_id):
     for _ in range(3):
         q, v = rng.uniform(-1, 1, nq), rng.uniform(-1, 1, n)
         u, tau0 = rng.uniform(-1, 1, m), rng.uniform(-1, 1, n)
+        t0 = rng.uniform(0, 10)
 
-        def f(_t, x, u=u, tau0=tau0):
+        def f(t, x, u=u, tau0=tau0):
             qq, vv = x[:nq], x[nq : nq + n]
-            tau = tau0 + (model.input_matrix(qq, p) @ u if m else 0.0)
-            lost = model.dissipated_power(qq, vv, p)
-            return np.concatenate([vv, model.forward_dynamics(qq, vv, tau, p), [tau @ vv - lost]])
+            tau = tau0 + (model.input_matrix(qq, p, t=t) @ u if m else 0.0)
+            power = tau @ vv - model.dissipated_power(qq, vv, p) + model.drive_power(qq, vv, p, t=t)
+            return np.concatenate([vv, model.forward_dynamics(qq, vv, tau, p, t=t), [power]])
 
         h = 1e-2
-        want = rk4_step(f, 0.0, np.concatenate([q, v, [0.0]]), h)
-        res = c.rk4(q, v, p, h, 1, u=u, tau=tau0)
+        want = rk4_step(f, t0, np.concatenate([q, v, [0.0]]), h)
+        res = c.rk4(q, v, model.params_at(p, t0), h, 1, u=u, tau=tau0)
         assert res is not None
         got_q, got_v, work = res
         scale = 1 + np.abs(want).max()
