@@ -193,7 +193,7 @@ def test_the_hub_reframes_when_the_canvas_changes_shape_and_not_on_an_orbit():
     cv = SimpleNamespace(
         client=SimpleNamespace(camera=camera, atomic=contextlib.nullcontext, flush=lambda: None),
         view=SimpleNamespace(compiled=scene),
-        session=SimpleNamespace(lock=threading.Lock(), p=p),
+        session=SimpleNamespace(lock=threading.Lock(), p=p, scene_params=p.copy),
         framing=None,
         extra={},
     )

@@ -475,7 +475,8 @@ class CompiledModel:
         t: npt.ArrayLike = 0.0,
     ) -> np.ndarray:
         """q̈ = D⁻¹(τ − C q̇ − g), by Cholesky; raises SingularMassMatrix if D is not SPD."""
-        p = self.params_at(params, t)
+        # (the hot path of every simulation: no extra call where nothing names t)
+        p = self.params_at(params, t) if self.timed else self.params_array(params)
         c = self.c
         if c is not None:
             qdd = c.forward_dynamics(q, qd, tau, p)

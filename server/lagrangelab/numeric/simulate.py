@@ -8,6 +8,12 @@ energy growing by more than 10 % without any input — stops and returns what it
 a ``warning``; it never raises for a numerical failure. Only an initial state whose energy
 itself overflows a double raises (a ``ValueError``: there is no first sample to return).
 
+A system that names the time t (a driven support, ``model.timed``) is integrated with every
+stage at its own time, from t = 0; its ``power`` and ``work`` include the drive's −∂L/∂t, so
+that ``energy − energy[0] = work`` balances the Jacobi integral h = T₂ − T₀ + V, which the
+drive changes (``work`` is the trapezoid rule over the samples: sample finely enough for a
+fast drive), and the blow-up check watches the energy beyond that work.
+
 >>> import numpy as np, lagrangelab as ll
 >>> model = ll.compile(ll.derive(ll.load_system("inverted_pendulum"), cache=False))
 >>> tr = simulate(model, [3.1], [0.0], duration=1.0, dt=1e-3)
@@ -207,7 +213,7 @@ def simulate(
             """``count`` steps of dt from the time t0, the last of them h_last if ``last``
             (a driven system's C code reads t0 as its last parameter)."""
             n_full = count - 1 if last else count
-            res = lib.rk4(q, v, model.params_at(p, t0), dt, n_full, u=u_c)
+            res = lib.rk4(q, v, model.params_at(p, t0) if model.timed else p, dt, n_full, u=u_c)
             if res is not None and last:
                 pt = model.params_at(p, t0 + n_full * dt)
                 res = lib.rk4(res[0], res[1], pt, h_last, 1, u=u_c)

@@ -338,7 +338,8 @@ class SessionManager:
                 [s.q for s, _, _ in batch],
                 [s.v for s, _, _ in batch],
                 [u for _, _, u in batch],
-                [model.params_at(s.p, s.t) for s, _, _ in batch],  # (t last where driven)
+                # a driven system's C code reads the session's time as its last parameter
+                [model.params_at(s.p, s.t) if model.timed else s.p for s, _, _ in batch],
                 h,
                 [steps for _, steps, _ in batch],
             )

@@ -21,6 +21,12 @@ one and the Python ones) carry W as one more state of the same integrator; the i
 midpoint rule adds ``τ(z_½)ᵀ Δq``. The residual ``E(t) − E(0) − W(t)`` is then the
 integrator's own energy error.
 
+A driven system (one whose spec names the time t: a pivot moved as ``A cos(W t)``) runs on
+the session's clock :attr:`t`: every Runge–Kutta stage is evaluated at its own time (the C
+code reads t as the last parameter, :meth:`~..numeric.model.CompiledModel.params_at`), a
+reset starts again at t = 0, and :attr:`work` adds the drive's ``∫ −∂L/∂t dt``, which moves
+the Jacobi integral the energies are; :meth:`scene_params` hands the time to the 3D view.
+
 >>> import lagrangelab as ll
 >>> model = ll.compile(ll.derive(ll.load_system("inverted_pendulum")))
 >>> s = Session("demo", model, q0=[0.1], qd0=[0.0])
@@ -379,8 +385,10 @@ class Session:
                 [(0, steps)] if kind in ("none", "constant") else [(k, 1) for k in range(steps)]
             )
             for k, count in chunks:
-                tk = t + k * h  # a driven system's C code reads the time as its last parameter
-                res = self._c.rk4(q, v, m.params_at(self.p, tk), h, count, u=self._u(tk, q, v))
+                tk = t + k * h
+                # a driven system's C code reads the time as its last parameter
+                p = m.params_at(self.p, tk) if m.timed else self.p
+                res = self._c.rk4(q, v, p, h, count, u=self._u(tk, q, v))
                 if res is None:
                     raise SingularMassMatrix("D(q) became singular")
                 q, v, dw = res
