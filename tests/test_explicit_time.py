@@ -356,3 +356,48 @@ def test_a_body_turned_by_the_time_is_refused_with_a_reason(tmp_path):
     )
     with pytest.raises(ContentError, match="angle names the time"):
         load_system_yaml(_write(tmp_path, text), derivable=True)
+
+
+# --- the 3D view ----------------------------------------------------------------------------
+def test_the_3d_view_moves_the_pivot_with_the_sessions_clock(kapitza):
+    from lagrangelab.scenes import compile_scene, describe
+
+    scene = compile_scene(describe(kapitza.der))
+    s = Session("k", kapitza, q0=[math.pi], running=False)
+    p0 = s.scene_params()
+    s.resume([math.pi], [0.0], t=math.pi / 2 / p0[kapitza.parameter_names.index("W")])
+    p1 = s.scene_params()
+    assert p0[-1] == 0.0 and p1[-1] == s.t  # the time rides last, as in the kernels
+    pose = scene.pose([[math.pi], [math.pi]], [[0.0], [0.0]], [[0.0], [0.0]], np.array([p0, p1]))
+    A = p0[kapitza.parameter_names.index("A")]
+    # the pivot (the rod's start) at A cos(W t): up by A at t = 0, at the middle a quarter
+    # period later
+    rod = [sg.name for sg in scene.desc.segments].index("seg1_rod")
+    assert np.allclose(pose.segment_position[rod, :, 1], [A, 0.0], atol=1e-12)
+
+
+@pytest.mark.browser
+def test_the_kapitza_page_shows_the_drive_and_runs(base_url, browser):
+    """The system page of a driven system: its explicit-time step renders, the session's
+    clock runs, and neither the page nor the drive's energy pauses it."""
+    import json
+    import urllib.request
+
+    page = browser.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{base_url}/systems/kapitza_pendulum")
+    page.wait_for_selector("body[data-ready='true']")
+    page.wait_for_selector("#derivation .katex")
+    text = page.inner_text("#derivation")
+    assert "Explicit time: the drive" in text
+    assert "∂/∂t" in text
+    session = page.evaluate("document.body.dataset.session")
+    with urllib.request.urlopen(f"{base_url}/api/sessions/{session}") as r:
+        first = json.load(r)
+    page.wait_for_timeout(800)
+    with urllib.request.urlopen(f"{base_url}/api/sessions/{session}") as r:
+        later = json.load(r)
+    assert later["t"] > first["t"] and later["warning"] is None, later
+    assert errors == []
+    page.close()

@@ -382,7 +382,8 @@ class CDynamics:
         p_in: npt.ArrayLike,
     ) -> np.ndarray | None:
         q, v, x, p = self._c(q_in), self._c(v_in), self._c(x_in), self._c(p_in)
-        self._check_params(p)
+        if p.shape[-1] != self.n_params:  # (inline: this is every single-state call)
+            self._check_params(p)
         if q.ndim == 1 and v.ndim == 1 and x.ndim == 1:
             out = np.empty(self.n)
             bad = one(q.ctypes.data, v.ctypes.data, x.ctypes.data, p.ctypes.data, out.ctypes.data)
@@ -408,7 +409,7 @@ class CDynamics:
         return None if bad else out
 
     def _check_params(self, p: np.ndarray) -> None:
-        if self.n_params is not None and p.shape[-1] != self.n_params:
+        if self.n_params is not None and p.shape[-1] != self.n_params:  # None: unchecked
             raise ValueError(
                 f"p has {p.shape[-1]} entries; this system's C code reads {self.n_params} "
                 "(a driven system's time is the last: CompiledModel.params_at)"
