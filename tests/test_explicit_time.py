@@ -401,3 +401,19 @@ def test_the_kapitza_page_shows_the_drive_and_runs(base_url, browser):
     assert later["t"] > first["t"] and later["warning"] is None, later
     assert errors == []
     page.close()
+
+
+def test_the_exported_and_substituted_equations_carry_the_drive():
+    from lagrangelab.export import derivation_to_dict, substitute_to_dict
+
+    der = ll.derive(load_system_yaml(KAPITZA), cache=False)
+    d = derivation_to_dict(der)
+    assert d["results"]["explicit_time_force"]["expr"] == [str(der.explicit_time[0])]
+    assert "∂/∂t" in d["results"]["equations"]["form"]
+    p = {**der.spec.defaults(), "W": 10.0}
+    sub = substitute_to_dict(der, p, digits=4)
+    drive = p["m"] * p["A"] * p["W"] ** 2 * p["l"]  # the pivot's m A W² l sin θ cos(W t)
+    assert (
+        rf"{drive:g} \sin{{\left(\theta \right)}} \cos{{\left(10 t \right)}}"
+        in (sub["results"]["equations"]["latex"])
+    )

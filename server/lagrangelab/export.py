@@ -347,6 +347,8 @@ def _form(der: Derivation) -> str:
         form += " + g(q)"
     if der.damping is not None:
         form += " + dR/dq_dot"
+    if der.explicit_time is not None:
+        form += " + ∂/∂t (D q_dot + a)"
     return form + " = tau"
 
 
@@ -466,6 +468,9 @@ def _build(der: Derivation) -> dict[str, Any]:
     if der.damping is not None:
         results["dissipation"] = _scalar(der.dissipation, names, "R")
         results["damping_force"] = _matrix(der.damping, names, "r", vector=True)
+    if der.explicit_time is not None and der.drive_power is not None:
+        results["explicit_time_force"] = _matrix(der.explicit_time, names, "e", vector=True)
+        results["drive_power"] = _scalar(der.drive_power, names, "P")
     return {  # without "system": derivation_to_dict adds it fresh
         "steps": [
             {"id": s.id, "title": s.title, "latex": s.latex, "narrow": s.narrow, "text": s.text}
@@ -617,12 +622,15 @@ def _substituted(der: Derivation, values: tuple[tuple[str, float], ...], digits:
 
 
 def _beyond_natural(der: Derivation) -> sp.Matrix | None:
-    """``G q̇ − ∂T₀/∂q + ∂R/∂q̇``: the terms of the equations beyond D q̈ + C q̇ + g, or None."""
+    """``G q̇ − ∂T₀/∂q + ∂R/∂q̇ + ∂/∂t (D q̇ + a)``: the terms of the equations beyond
+    D q̈ + C q̇ + g, or None."""
     terms = []
     if der.gyroscopic is not None:
         terms += [der.gyroscopic * sp.Matrix(der.q_dot), der.rate_free_force]
     if der.damping is not None:
         terms.append(der.damping)
+    if der.explicit_time is not None:
+        terms.append(der.explicit_time)
     if not terms:
         return None
     return sp.Matrix([sp.Add(*[t[k] for t in terms]) for k in range(der.mass_matrix.rows)])

@@ -71,7 +71,8 @@ def action(spec: SystemDep, body: ActionIn) -> dict[str, Any]:
     if not model.natural_form:  # a damper breaks Hamilton's principle; T₁, T₀ its L = T − V
         raise _path_error(
             f"the action is computed for systems with T = ½ q̇ᵀ D(q) q̇ and no dissipation; "
-            f"{spec.id} has a kinetic energy with parts linear in or free of q̇, or a damper"
+            f"{spec.id} has a kinetic energy with parts linear in or free of q̇, a damper, "
+            "or explicit time"
         )
     params = check_params(spec, body.params)
     names = ", ".join(model.coordinate_names)
