@@ -417,3 +417,14 @@ def test_the_exported_and_substituted_equations_carry_the_drive():
         rf"{drive:g} \sin{{\left(\theta \right)}} \cos{{\left(10 t \right)}}"
         in (sub["results"]["equations"]["latex"])
     )
+
+
+def test_see_your_answer_move_is_not_offered_for_a_driven_system():
+    """The lesson's equation of motion is a piece of a model, which would be offered on a
+    system without t; the answer's motion does not carry the time, so it is not offered."""
+    app = create_app(Settings(warm=False, viewer=False, attempts_url="sqlite://"))
+    with TestClient(app) as c:
+        r = c.get("/api/lessons/driven-pivot")
+    app.state.sandbox.close()
+    assert r.status_code == 200, r.text
+    assert [(e["id"], e["motion"]) for e in r.json()["exercises"]] == [("kapitza-eom", False)]

@@ -59,6 +59,8 @@ def offers_motion(
             system = system_of(spec)
             if system.model.has_pose_map:
                 raise NoModel("a free body", "exercise_id")
+            if system.model.timed:  # its models would need the time (not carried here yet)
+                raise NoModel("a system driven in time", "exercise_id")
             find_piece(job, system, system.model.params_array(dict(job.params)))
             _OFFERS[key] = True
         except NoModel:
