@@ -563,6 +563,8 @@ class Session:
         """A copy of the parameters as the 3D view's expressions take them: :attr:`p`, and
         for a driven system the session's time t last (its pivot moves with t)."""
         with self.lock:
+            if not self.model.timed:  # (every viewer's frame: as cheap as p.copy())
+                return self.p.copy()
             return np.array(self.model.params_at(self.p, self.t), float)
 
     def snapshot(self) -> dict[str, Any]:
