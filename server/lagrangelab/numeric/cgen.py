@@ -18,7 +18,9 @@ Generated functions (n = velocities, nq = coordinates, m = inputs, P = parameter
   inputs u. B(q) is evaluated at every stage: holding it at the first state would push
   the inverted pendulum with the force's direction of θ₀ (τ = −f l cos θ) for the whole
   run. The inputs' work ``∫ τᵀ q̇ dt`` is one more state of the same RK4, added to
-  ``*work``. Only for systems with q̇ = v;
+  ``*work``. Only for systems with q̇ = v. For a system that names the time t, t is the
+  last entry of ``p`` (and of every function's parameters): ``rk4`` starts at that time,
+  evaluates each stage at its own and adds the drive's power −∂L/∂t to the work;
 * ``rk4_batch(N, q, v, u, p, P, h, steps, bad, work) -> int`` — the same (τ₀ = 0) for N
   states, each with its own u, parameters and number of steps (the live sessions of one
   system, stepped in one call per display frame).
@@ -93,6 +95,69 @@ def _c_statements(
     return lines
 
 
+_RK4 = """/* `steps` classical RK4 steps of (q, q̇, W), W the inputs' work ∫ τᵀ q̇ dt: with the same
+   weights as q, so ΔW = τᵀ Δq exactly where τ does not move. */
+int rk4(double* q, double* v, const double* tau0, const double* u, const double* p, double h,
+        long steps, double* work) {
+  /* a_k: the stage accelerations; v_k, P_k: the stage velocities and input powers */
+  double a1[N], a2[N], a3[N], a4[N], v2[N], v3[N], v4[N], tq[N];
+  double P1, P2, P3, P4, W = 0.0;
+  int bad = 0;
+  for (long s = 0; s < steps && !bad; s++) {
+    if ((bad = rate(q, v, tau0, u, p, a1, &P1))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v[i]; v2[i] = v[i] + h / 2 * a1[i]; }
+    if ((bad = rate(tq, v2, tau0, u, p, a2, &P2))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v2[i]; v3[i] = v[i] + h / 2 * a2[i]; }
+    if ((bad = rate(tq, v3, tau0, u, p, a3, &P3))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }
+    if ((bad = rate(tq, v4, tau0, u, p, a4, &P4))) break;
+    for (int i = 0; i < N; i++) {
+      q[i] += h / 6.0 * (v[i] + 2 * v2[i] + 2 * v3[i] + v4[i]);
+      v[i] += h / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
+    }
+    W += h / 6.0 * (P1 + 2 * P2 + 2 * P3 + P4);
+  }
+  *work += W;
+  return bad;
+}
+"""
+"""RK4 of a system without explicit time (every stage reads the same p)."""
+
+_RK4_TIMED = """/* `steps` classical RK4 steps of (q, q̇, W) from the time t₀ = p[NP − 1] (the time
+   is the last parameter): each stage is evaluated at its own time t₀ + c h, and W is the
+   work ∫ P dt of the inputs and of the drive (−∂L/∂t), less the dampers'. */
+int rk4(double* q, double* v, const double* tau0, const double* u, const double* p, double h,
+        long steps, double* work) {
+  double a1[N], a2[N], a3[N], a4[N], v2[N], v3[N], v4[N], tq[N], pt[NP];
+  double P1, P2, P3, P4, W = 0.0;
+  const double t0 = p[NP - 1];
+  int bad = 0;
+  for (int i = 0; i < NP; i++) pt[i] = p[i];
+  for (long s = 0; s < steps && !bad; s++) {
+    const double ts = t0 + s * h;  /* not summed step by step: no drift of the clock */
+    pt[NP - 1] = ts;
+    if ((bad = rate(q, v, tau0, u, pt, a1, &P1))) break;
+    pt[NP - 1] = ts + h / 2;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v[i]; v2[i] = v[i] + h / 2 * a1[i]; }
+    if ((bad = rate(tq, v2, tau0, u, pt, a2, &P2))) break;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h / 2 * v2[i]; v3[i] = v[i] + h / 2 * a2[i]; }
+    if ((bad = rate(tq, v3, tau0, u, pt, a3, &P3))) break;
+    pt[NP - 1] = ts + h;
+    for (int i = 0; i < N; i++) { tq[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }
+    if ((bad = rate(tq, v4, tau0, u, pt, a4, &P4))) break;
+    for (int i = 0; i < N; i++) {
+      q[i] += h / 6.0 * (v[i] + 2 * v2[i] + 2 * v3[i] + v4[i]);
+      v[i] += h / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
+    }
+    W += h / 6.0 * (P1 + 2 * P2 + 2 * P3 + P4);
+  }
+  *work += W;
+  return bad;
+}
+"""
+"""RK4 of a driven system: the time is p's last entry, set to each stage's own time."""
+
+
 def _c_source(
     D: sp.MatrixBase,
     h: sp.MatrixBase,
@@ -101,10 +166,13 @@ def _c_source(
     v: Sequence[sp.Symbol],
     p: Sequence[sp.Symbol],
     damping: sp.MatrixBase | None = None,
+    drive: sp.Expr | None = None,
 ) -> str:
     """The C source for D(q), h = C(q, q̇) q̇ + g(q) (+ the terms beyond the natural form)
     and the input map τ = B(q) u. With ``damping`` (∂R/∂q̇, already inside h) the RK4
-    ledger's power is τᵀ q̇ − q̇ᵀ ∂R/∂q̇: the work of the inputs and of the dampers."""
+    ledger's power is τᵀ q̇ − q̇ᵀ ∂R/∂q̇: the work of the inputs and of the dampers. With
+    ``drive`` (−∂L/∂t) the system names the time, which is then the last symbol of ``p``:
+    RK4 sets it to each stage's time and its power adds the drive's."""
     n, nq, m = len(v), len(q), B.cols
     upper = [(i, j) for i in range(n) for j in range(i, n)]
     lines = _c_statements(
@@ -136,11 +204,25 @@ def _c_source(
             f"double* lost) {{\n{body_r}\n}}\n"
         )
         damp_use = "  { double lost; dissipated(q, v, p, &lost); s -= lost; }\n"
+    drive_fn = drive_use = np_define = ""
+    if drive is not None:
+        body_d = "\n".join(_c_statements(["*pd"], [drive], (("q", q), ("v", v), ("p", p))))
+        drive_fn = (
+            "/* −∂L/∂t: the power of the drive on the Jacobi integral (t is p[NP − 1]) */\n"
+            "static void driven(const double* q, const double* v, const double* p, "
+            f"double* pd) {{\n{body_d}\n}}\n"
+        )
+        drive_use = "  { double pd; driven(q, v, p, &pd); s += pd; }\n"
+        np_define = f"#define NP {len(p)}\n"
+    rk4_fn = _RK4_TIMED if drive is not None else _RK4
+    dyn = (
+        "static void dyn(const double* q, const double* v, const double* p, double* D, double* hv)"
+    )
     return f"""#include <math.h>
 #define N {n}
 #define NQ {nq}
 #define M {m}
-static void dyn(const double* q, const double* v, const double* p, double* D, double* hv) {{
+{np_define}{dyn} {{
 {body}
 }}
 /* τ += B(q) u: the generalized forces of the physical inputs u */
@@ -208,7 +290,7 @@ int dynamics(const double* q, const double* v, const double* p, double* D, doubl
   dyn(q, v, p, D, hv);
   return 0;
 }}
-{damp_fn}/* The state's rate for RK4: q̈ = D⁻¹(τ − h) and the input power P = τᵀ q̇, where
+{damp_fn}{drive_fn}/* The state's rate for RK4: q̈ = D⁻¹(τ − h) and the input power P = τᵀ q̇, where
    τ = τ₀ + B(q) u is evaluated at the stage's own q. */
 static int rate(const double* q, const double* v, const double* tau0, const double* u,
                 const double* p, double* a, double* power) {{
@@ -217,35 +299,10 @@ static int rate(const double* q, const double* v, const double* tau0, const doub
   force(q, u, p, tau);
   double s = 0.0;
   for (int i = 0; i < N; i++) s += tau[i] * v[i];
-{damp_use}  *power = s;
+{damp_use}{drive_use}  *power = s;
   return fd(q, v, tau, p, a);
 }}
-/* `steps` classical RK4 steps of (q, q̇, W), W the inputs' work ∫ τᵀ q̇ dt: with the same
-   weights as q, so ΔW = τᵀ Δq exactly where τ does not move. */
-int rk4(double* q, double* v, const double* tau0, const double* u, const double* p, double h,
-        long steps, double* work) {{
-  /* a_k: the stage accelerations; v_k, P_k: the stage velocities and input powers */
-  double a1[N], a2[N], a3[N], a4[N], v2[N], v3[N], v4[N], tq[N];
-  double P1, P2, P3, P4, W = 0.0;
-  int bad = 0;
-  for (long s = 0; s < steps && !bad; s++) {{
-    if ((bad = rate(q, v, tau0, u, p, a1, &P1))) break;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h / 2 * v[i]; v2[i] = v[i] + h / 2 * a1[i]; }}
-    if ((bad = rate(tq, v2, tau0, u, p, a2, &P2))) break;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h / 2 * v2[i]; v3[i] = v[i] + h / 2 * a2[i]; }}
-    if ((bad = rate(tq, v3, tau0, u, p, a3, &P3))) break;
-    for (int i = 0; i < N; i++) {{ tq[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }}
-    if ((bad = rate(tq, v4, tau0, u, p, a4, &P4))) break;
-    for (int i = 0; i < N; i++) {{
-      q[i] += h / 6.0 * (v[i] + 2 * v2[i] + 2 * v3[i] + v4[i]);
-      v[i] += h / 6.0 * (a1[i] + 2 * a2[i] + 2 * a3[i] + a4[i]);
-    }}
-    W += h / 6.0 * (P1 + 2 * P2 + 2 * P3 + P4);
-  }}
-  *work += W;
-  return bad;
-}}
-/* rk4 for many sessions of one system: session s takes steps[s] steps with its own u and
+{rk4_fn}/* rk4 for many sessions of one system: session s takes steps[s] steps with its own u and
    parameters (τ₀ = 0); bad[s] = 1 where D(q) stopped being positive definite. */
 int rk4_batch(long count, double* q, double* v, const double* u, const double* p,
               long p_stride, double h, const long* steps, int* bad, double* work) {{
@@ -264,8 +321,20 @@ int rk4_batch(long count, double* q, double* v, const double* u, const double* p
 class CDynamics:
     """ctypes handles of the compiled forward dynamics of one system."""
 
-    def __init__(self, lib: ctypes.CDLL, n: int, nq: int, m: int, held: ctypes.PyDLL | None = None):
+    def __init__(
+        self,
+        lib: ctypes.CDLL,
+        n: int,
+        nq: int,
+        m: int,
+        held: ctypes.PyDLL | None = None,
+        *,
+        n_params: int | None = None,
+    ):
         self.lib, self.n, self.nq, self.m = lib, n, nq, m
+        self.n_params = n_params
+        """How many parameters the C code reads (with a driven system's time, the last):
+        a shorter array would be read past its end, so it is refused."""
         # rk4_batch is the session ticker's: one short call a frame. Called through a
         # PyDLL it keeps the GIL, so the ticker does not queue for it again after each
         # call behind the event loops (a CDLL call lets it go; the others may be long).
@@ -313,6 +382,8 @@ class CDynamics:
         p_in: npt.ArrayLike,
     ) -> np.ndarray | None:
         q, v, x, p = self._c(q_in), self._c(v_in), self._c(x_in), self._c(p_in)
+        if p.shape[-1] != self.n_params:  # (inline: this is every single-state call)
+            self._check_params(p)
         if q.ndim == 1 and v.ndim == 1 and x.ndim == 1:
             out = np.empty(self.n)
             bad = one(q.ctypes.data, v.ctypes.data, x.ctypes.data, p.ctypes.data, out.ctypes.data)
@@ -336,6 +407,13 @@ class CDynamics:
             out.ctypes.data,
         )
         return None if bad else out
+
+    def _check_params(self, p: np.ndarray) -> None:
+        if self.n_params is not None and p.shape[-1] != self.n_params:  # None: unchecked
+            raise ValueError(
+                f"p has {p.shape[-1]} entries; this system's C code reads {self.n_params} "
+                "(a driven system's time is the last: CompiledModel.params_at)"
+            )
 
     def _inputs(self, u_in: npt.ArrayLike | None, count: int | None = None) -> np.ndarray:
         """u as the C code reads it, shape (m,) or (count, m); a zero of length one
@@ -368,6 +446,7 @@ class CDynamics:
         if tau0.shape != (self.n,):
             raise ValueError(f"tau has shape {tau0.shape}; this system's is ({self.n},)")
         u_c, p = self._inputs(u), self._c(p_in)
+        self._check_params(p)
         work = ctypes.c_double(0.0)
         bad = self.lib.rk4(
             q.ctypes.data,
@@ -395,6 +474,7 @@ class CDynamics:
         of each and whether D went singular (that row is then left part-way)."""
         q, v = np.array(q_in, float, order="C"), np.array(v_in, float, order="C")
         u, p = self._inputs(u_in, len(q)), self._c(p_in)
+        self._check_params(p)
         steps = np.ascontiguousarray(steps_in, dtype=np.int64)  # C long on LP64
         bad = np.zeros(len(q), dtype=np.intc)
         work = np.zeros(len(q))
@@ -466,7 +546,10 @@ def build_c_dynamics(
     if cc is None:
         return None
     D, hv = der.mass_matrix, der.bias
-    src = _c_source(D, hv, der.input_matrix, q, v, p, damping=getattr(der, "damping", None))
+    drive = getattr(der, "drive_power", None)
+    src = _c_source(
+        D, hv, der.input_matrix, q, v, p, damping=getattr(der, "damping", None), drive=drive
+    )
     digest = hashlib.sha256(src.encode()).hexdigest()
     try:
         if cache:
@@ -482,7 +565,7 @@ def build_c_dynamics(
     try:
         with disk_cache.private_copy(lib, ".so") as path:
             dll, held = ctypes.CDLL(str(path)), ctypes.PyDLL(str(path))
-            return CDynamics(dll, len(v), len(q), der.input_matrix.cols, held=held)
+            return CDynamics(dll, len(v), len(q), der.input_matrix.cols, held=held, n_params=len(p))
     except OSError as exc:
         log.warning("cannot load the C backend of %s (%s); using numpy", der.spec.id, exc)
         return None
