@@ -19,6 +19,7 @@ from hypothesis import HealthCheck, settings
 import lagrangelab as ll
 from browsing import CHROMIUM, HANG_MS, browser_missing
 from limits import NO_CLIENT_LIMITS
+from postgres import Cluster, postgres_missing
 
 # One cache folder for every derivation and compiled kernel of the run, never the user's
 # ~/.cache/lagrangelab: the folder `make test` names (LAGRANGELAB_TEST_RUN_CACHE, kept
@@ -30,7 +31,7 @@ os.environ["LAGRANGELAB_CACHE"] = os.environ["LAGRANGELAB_TEST_RUN_CACHE"]
 
 # Tests never write attempts into the user's database: one throw-away SQLite file per run.
 os.environ.setdefault(
-    "LAGRANGELAB_ATTEMPTS_URL",
+    "LAGRANGELAB_DATABASE_URL",
     f"sqlite:///{tempfile.mkdtemp(prefix='lagrangelab-attempts-')}/attempts.sqlite",
 )
 
@@ -96,6 +97,17 @@ def base_url(tmp_path_factory) -> Iterator[str]:
     server.should_exit = True
     thread.join(timeout=15)
     sock.close()
+
+
+@pytest.fixture(scope="session")
+def postgres_url() -> Iterator[str]:
+    """The URL of a throw-away PostgreSQL cluster of this test process (``postgres.py``),
+    deleted at the end; without PostgreSQL every test that asks for it skips."""
+    missing = postgres_missing()
+    if missing:
+        pytest.skip(missing)
+    with Cluster() as pg:
+        yield pg.url
 
 
 @pytest.fixture(scope="session")
@@ -184,10 +196,27 @@ def pytest_collection_modifyitems(config, items) -> None:
             item.add_marker(pytest.mark.browser)
             if skip is not None:
                 item.add_marker(skip)
+    # the same for the tests that need PostgreSQL
+    pg_missing = postgres_missing()
+    for item in items:
+        if "postgres_url" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.postgres)
+            if pg_missing:
+                item.add_marker(pytest.mark.skip(reason=pg_missing))
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
-    """One loud line when browser tests were skipped, saying why and how to run them."""
+    """One loud line when browser (or PostgreSQL) tests were skipped, saying why and how
+    to run them."""
+    pg_missing = postgres_missing()
+    pg_skipped = [r for r in terminalreporter.stats.get("skipped", []) if "postgres" in r.keywords]
+    if pg_missing and pg_skipped:
+        terminalreporter.write_line(
+            f"SKIPPED {len(pg_skipped)} POSTGRESQL TESTS: {pg_missing}. Install Debian's "
+            "PostgreSQL (`apt-get install postgresql`; .ci/run does) to run them.",
+            yellow=True,
+            bold=True,
+        )
     missing = browser_missing()
     if not missing:
         return

@@ -31,10 +31,10 @@ import math
 import os
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal, get_args
 
 from annotated_types import Ge, Gt, Le, Lt
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 from pydantic.fields import FieldInfo
 from pydantic_settings import (
     BaseSettings,
@@ -157,8 +157,16 @@ class Settings(BaseSettings):
     )
     check_limit: int = Field(10, ge=1, description="checks per client in `check_window` s")
     check_window: float = Field(10.0, gt=0, description="seconds of `check_limit`")
+    database_url: str | None = Field(
+        None,
+        repr=False,  # it may hold a password
+        description="the database every worker shares: `postgresql://user:pw@host/db` "
+        "(psycopg 3) or `sqlite:///path` (unset: a SQLite file of this user)",
+    )
     attempts_url: str | None = Field(
-        None, description="SQLAlchemy URL of the attempts (unset: a SQLite file of this user)"
+        None,
+        repr=False,
+        description="deprecated: the old name of `LAGRANGELAB_DATABASE_URL`",
     )
     instructor_token: str | None = Field(
         None, repr=False, description="token of `/instructor` (unset: the view answers 401)"
@@ -216,6 +224,24 @@ class Settings(BaseSettings):
     reload_content: bool = Field(
         False, description="development: open pages reload when their lesson file is saved"
     )
+    log_format: Literal["text", "json"] = Field(
+        "text", description="`json`: one JSON object per log line (time, level, logger, message)"
+    )
+
+    @model_validator(mode="after")
+    def _one_database(self) -> Settings:
+        if self.database_url and self.attempts_url and self.database_url != self.attempts_url:
+            raise ValueError(
+                "LAGRANGELAB_DATABASE_URL and LAGRANGELAB_ATTEMPTS_URL (its deprecated old "
+                "name) name different databases: set only LAGRANGELAB_DATABASE_URL"
+            )
+        return self
+
+    @property
+    def database(self) -> str | None:
+        """The database's URL: ``database_url``, else the deprecated ``attempts_url``
+        (None: :func:`lagrangelab.database.default_database_url`)."""
+        return self.database_url or self.attempts_url
 
     @field_validator("web_dir", "node_modules", mode="after")
     @classmethod
@@ -350,6 +376,8 @@ def _range(info: FieldInfo) -> str:
         elif isinstance(m, Lt):
             high, high_open = m.lt, True
     kind = info.annotation
+    if getattr(kind, "__origin__", None) is Literal:
+        return " / ".join(f"`{v}`" for v in get_args(kind))
     if kind is Path:
         return "a folder"
     if kind is bool:
@@ -377,7 +405,7 @@ def _explain(
         name = str(err["loc"][0]) if err["loc"] else ""
         info = cls.model_fields.get(name)
         if info is None:
-            lines.append(err["msg"])
+            lines.append(err["msg"].removeprefix("Value error, "))
             continue
         var = rate_of.get(name) or _variable(name, info) or name
         text = raw.get(var.lower(), values.get(name)) if name in rate_of else values.get(name)

@@ -4,17 +4,11 @@ One row per check: the exercise, the student (an anonymous per-browser id or the
 student typed), the answer as typed, the outcome (status, score, diagnosis, feedback) and
 the time (UTC). The instructor view reads a summary per exercise and a CSV export.
 
-The default database is an SQLite file in the per-user data folder
-(:func:`default_attempts_url`: ``$XDG_DATA_HOME/lagrangelab/attempts.sqlite``, i.e.
-``~/.local/share/lagrangelab/attempts.sqlite``) — not the cache folder, because deleting a
-cache must not delete a course's attempts. Any SQLAlchemy URL works
-(``postgresql+psycopg://…`` with its driver installed). Every method blocks: call it from a
-worker thread (the routes use the threadpool). Tables are created on first use.
-
-The file holds students' names and answers: its folder is made (or narrowed to) 0700 and
-the file 0600 before SQLite opens it. SQLite creates the ``-wal`` and ``-shm`` files beside
-it with the database file's own permissions, so they are 0600 too (and existing ones are
-narrowed on open).
+The table lives in the app's database (:mod:`lagrangelab.database`: an SQLite file of
+this user by default, or PostgreSQL for several workers), whose schema the migrations
+make; a column added here needs its migration there (a test compares the two). Every
+method blocks: call it from a worker thread (the routes use the threadpool). The first
+use opens the database and migrates it.
 
 Names are typed by the students and not checked by anyone (until the LMS brings real
 identity): the CSV shows a typed name as ``alice (unverified)``; an anonymous per-browser
@@ -35,17 +29,15 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 import re
-import stat
 import threading
 from collections.abc import Iterator, Mapping
 from datetime import UTC, datetime
-from pathlib import Path
 from typing import Any
 
 import sqlalchemy as sa
-from sqlalchemy.pool import StaticPool
+
+from ..database import default_database_url, open_database
 
 __all__ = ["CSV_COLUMNS", "AttemptStore", "default_attempts_url"]
 
@@ -82,55 +74,8 @@ CSV_COLUMNS = (
 TOP_FEEDBACK = 3
 
 
-def default_attempts_url(env: Mapping[str, str] | None = None) -> str:
-    """``$LAGRANGELAB_ATTEMPTS_URL`` if set, else ``sqlite:///…/lagrangelab/attempts.sqlite``
-    in the per-user data folder.
-
-    >>> default_attempts_url({"XDG_DATA_HOME": "/srv/data"})
-    'sqlite:////srv/data/lagrangelab/attempts.sqlite'
-    >>> default_attempts_url({"LAGRANGELAB_ATTEMPTS_URL": "sqlite://"})
-    'sqlite://'
-    """
-    env = os.environ if env is None else env
-    if env.get("LAGRANGELAB_ATTEMPTS_URL"):
-        return env["LAGRANGELAB_ATTEMPTS_URL"]
-    root = Path(env.get("XDG_DATA_HOME") or Path.home() / ".local" / "share")
-    return f"sqlite:///{root / 'lagrangelab' / 'attempts.sqlite'}"
-
-
-def _engine(url: str) -> sa.Engine:
-    parsed = sa.make_url(url)
-    if parsed.get_backend_name() != "sqlite":
-        return sa.create_engine(url, pool_pre_ping=True)
-    if parsed.database in (None, "", ":memory:"):
-        # One connection shared by every thread, or each thread would see its own empty DB.
-        return sa.create_engine(
-            url, poolclass=StaticPool, connect_args={"check_same_thread": False}
-        )
-    _private_file(Path(parsed.database).expanduser())
-    engine = sa.create_engine(url, connect_args={"timeout": 10})
-
-    @sa.event.listens_for(engine, "connect")
-    def _wal(dbapi_conn, _record):  # readers (the instructor view) never block the writers
-        cur = dbapi_conn.cursor()
-        cur.execute("PRAGMA journal_mode=WAL")
-        cur.close()
-
-    return engine
-
-
-def _private_file(path: Path) -> None:
-    """Make ``path``'s folder 0700 and the file (and SQLite's ``-wal``/``-shm``, if any)
-    0600, creating the folder and an empty file when missing."""
-    folder = path.parent
-    folder.mkdir(mode=0o700, parents=True, exist_ok=True)
-    if stat.S_IMODE(folder.stat().st_mode) & 0o077:
-        folder.chmod(0o700)
-    fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o600)  # SQLite takes an empty file as new
-    os.close(fd)
-    for p in (path, path.with_name(path.name + "-wal"), path.with_name(path.name + "-shm")):
-        if p.exists() and stat.S_IMODE(p.stat().st_mode) & 0o077:
-            p.chmod(0o600)
+default_attempts_url = default_database_url
+"""The old name of :func:`lagrangelab.database.default_database_url`."""
 
 
 ANONYMOUS = re.compile(r"^anon-[0-9a-f]{16}$")
@@ -158,7 +103,7 @@ def _csv_cell(value: Any) -> Any:
 
 
 class AttemptStore:
-    """The attempts table behind ``url`` (any SQLAlchemy URL; see the module doc)."""
+    """The attempts table of the database at ``url`` (:mod:`lagrangelab.database`)."""
 
     def __init__(self, url: str):
         self.url = url
@@ -169,9 +114,7 @@ class AttemptStore:
     def engine(self) -> sa.Engine:
         with self._lock:
             if self._engine is None:
-                engine = _engine(self.url)
-                metadata.create_all(engine)
-                self._engine = engine
+                self._engine = open_database(self.url)
             return self._engine
 
     def close(self) -> None:
