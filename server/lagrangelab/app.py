@@ -15,7 +15,9 @@ Routes:
 * ``/viewer/{session}/`` — the live 3D view of a session (viser's client, its websocket
   proxied to the internal viser server, :mod:`lagrangelab.viewer`);
 * ``/instructor`` — ``web/instructor.html``, attempts per exercise and the CSV export (asks
-  for the instructor token).
+  for the instructor token);
+* ``/healthz``, ``/readyz``, ``/metrics`` — the probes and the Prometheus metrics of an
+  operator (:mod:`lagrangelab.api.routes.health`).
 
 Settings come from the environment (:meth:`Settings.from_env`, :mod:`lagrangelab.settings`):
 every ``LAGRANGELAB_*`` variable, its default and its range are listed in the README
@@ -29,6 +31,7 @@ every ``LAGRANGELAB_*`` variable, its default and its range are listed in the RE
 
 from __future__ import annotations
 
+import asyncio
 import logging
 import threading
 from collections.abc import AsyncIterator
@@ -42,13 +45,16 @@ from starlette.middleware.gzip import GZipMiddleware
 from uvicorn.middleware.proxy_headers import ProxyHeadersMiddleware
 
 from . import __version__
+from .api.access_log import RequestLog
 from .api.deps import DerivationStore, HeavyGate, get_course, load_available
 from .api.errors import install_error_handlers
 from .api.guards import BodyLimit, PageGuard, inline_script_hashes
 from .api.main import api_router
 from .api.ratelimit import RateLimiter
-from .api.routes import devreload
-from .exercises.attempts import AttemptStore, default_attempts_url
+from .api.routes import devreload, health
+from .api.services.metrics import AppMetrics
+from .database import default_database_url
+from .exercises.attempts import AttemptStore
 from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
 from .settings import DEFAULT_NODE_MODULES, DEFAULT_WEB_DIR, Settings
@@ -115,6 +121,8 @@ def _lifespan(settings: Settings):
 
             def warm() -> None:
                 store.warm(load_available(), stop)
+                if not stop.is_set():
+                    app.state.warmed.set()  # /readyz: ready for students
                 _warm_lessons(app, stop)  # the list then shows every broken lesson
 
             thread = threading.Thread(target=warm, name="lagrangelab-warm", daemon=True)
@@ -128,6 +136,7 @@ def _lifespan(settings: Settings):
         sandbox: SandboxPool = app.state.sandbox
         if settings.warm:  # else the checker processes start with the first check
             sandbox.start(wait=False)
+        await _open_database(app.state.attempts)
         try:
             yield
         finally:
@@ -138,6 +147,15 @@ def _lifespan(settings: Settings):
             app.state.attempts.close()
 
     return lifespan
+
+
+async def _open_database(store: AttemptStore) -> None:
+    """Open the database and run its migrations before the first request. One that cannot
+    be reached is logged and named by ``/readyz``; the store tries again on its next use."""
+    try:
+        await asyncio.to_thread(lambda: store.engine)
+    except Exception:
+        log.exception("the database cannot be opened; /readyz answers 503 until it can")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -161,11 +179,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.sandbox = SandboxPool(
         settings.check_workers, timeout=settings.check_timeout, memory_mb=settings.check_memory_mb
     )
-    app.state.attempts = AttemptStore(settings.attempts_url or default_attempts_url())
+    if settings.attempts_url and not settings.database_url:
+        log.warning("LAGRANGELAB_ATTEMPTS_URL is deprecated: name it LAGRANGELAB_DATABASE_URL")
+    app.state.attempts = AttemptStore(settings.database or default_database_url())
     app.state.check_limiter = RateLimiter(settings.check_limit, settings.check_window)
     app.state.session_limiter = RateLimiter(settings.session_limit, settings.session_window)
     app.state.heavy_limiter = RateLimiter(settings.heavy_limit, settings.heavy_window)
     app.state.heavy_gate = HeavyGate(settings.heavy_workers, settings.heavy_queue)
+    app.state.metrics = AppMetrics(app.state.sessions, app.state.sandbox)
+    app.state.warmed = threading.Event()  # set when the warm-up has derived every system
     # a class behind one address (NAT) stores many attempts: the address may hold 50×
     app.state.attempt_limiter = RateLimiter(settings.attempts_per_day, 86400.0, ip_factor=50)
     app.state.token_limiter = RateLimiter(
@@ -180,11 +202,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(
         PageGuard, script_hashes=inline_script_hashes(sorted(settings.web_dir.glob("*.html")))
     )
+    # every request's id (and, for JSON logs, its access line), with the client's address
+    app.add_middleware(RequestLog, access=settings.log_format == "json")
     app.add_middleware(ProxyHeadersMiddleware, trusted_hosts=settings.forwarded_allow_ips)
     install_error_handlers(app)
     app.include_router(api_router)
     app.include_router(devreload.router, prefix="/api")  # its stream: --reload-content only
     app.include_router(viewer_router)
+    app.include_router(health.router)  # /healthz, /readyz, /metrics
 
     web = settings.web_dir
     if not (web / "index.html").is_file():

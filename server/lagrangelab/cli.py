@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import logging
 import os
 import sys
 import threading
@@ -293,6 +292,7 @@ def server_config(app, settings, **overrides):
 def _cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn  # only here: `derive` should not pay for the web stack
 
+    from .api.access_log import configure_logging
     from .app import Settings, create_app
 
     base = Settings.from_env(warm_default=True)
@@ -305,8 +305,11 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             "reload_content": args.reload_content or base.reload_content,
         }
     )
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s:     %(name)s: %(message)s")
-    uvicorn.Server(server_config(create_app(settings), settings)).run()
+    configure_logging(settings.log_format)
+    # JSON: uvicorn's loggers write through the root's handler, and the app writes the
+    # access lines (with the request id); text: uvicorn's own lines, as always
+    json_logs = {"log_config": None, "access_log": False} if settings.log_format == "json" else {}
+    uvicorn.Server(server_config(create_app(settings), settings, **json_logs)).run()
     return 0
 
 
@@ -314,8 +317,8 @@ def _cmd_openapi(args: argparse.Namespace) -> int:
     from .app import Settings, create_app  # only here, as for `serve`
 
     # the defaults, not the environment: the schema is the code's, whatever the machine
-    # (an in-memory attempts database, so that nothing is created on disk)
-    schema = create_app(Settings(attempts_url="sqlite://")).openapi()
+    # (an in-memory database, so that nothing is created on disk)
+    schema = create_app(Settings(database_url="sqlite://")).openapi()
     json.dump(schema, sys.stdout, indent=2, ensure_ascii=False)
     sys.stdout.write("\n")
     return 0

@@ -383,6 +383,12 @@ class SandboxPool:
         """:meth:`close` without blocking the event loop."""
         await asyncio.to_thread(self.close)
 
+    @property
+    def queued(self) -> int:
+        """Jobs waiting for a free worker now (the queue's depth)."""
+        with self._lock:
+            return len(self._waiting)
+
     def pids(self) -> list[int]:
         """Process ids of the running workers."""
         with self._lock:

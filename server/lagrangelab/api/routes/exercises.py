@@ -2,7 +2,8 @@
 
 * ``POST /api/exercises/{id}/check {answer, format, student?}`` → ``{status, score,
   feedback, feedback_html, interpreted_latex, diagnosis, error_span}``; the attempt is
-  recorded after the check. ``error_span`` ``{start, end}`` marks the part of the answer
+  committed to the database before the answer is sent (a worker that dies after it loses
+  nothing). ``error_span`` ``{start, end}`` marks the part of the answer
   that could not be read (``status: invalid``, ``diagnosis: parse``).
 * ``POST /api/exercises/{id}/interpret {answer, format}`` → ``{ok, latex}`` or
   ``{ok: false, error, column, error_span}`` — the "we read your answer as …" line, before
@@ -32,11 +33,11 @@ from __future__ import annotations
 
 import html
 import logging
+import time
 from typing import Any
 
 from fastapi import (
     APIRouter,
-    BackgroundTasks,
     Depends,
     Request,
     Response,
@@ -60,6 +61,7 @@ from ..schemas.exercises import (
     SummaryOut,
 )
 from ..services import checks, instructor
+from ..services.metrics import AppMetrics
 
 log = logging.getLogger(__name__)
 
@@ -80,12 +82,14 @@ def _with_html(reply: dict[str, Any]) -> dict[str, Any]:
     return {**reply, "feedback_html": rendered}
 
 
-def _record(store: AttemptStore, exercise_id: str, body: CheckIn, reply: dict[str, Any]) -> None:
-    # After the response: a database problem must never cost a student the feedback.
+def _record(store: AttemptStore, exercise_id: str, body: CheckIn, reply: dict[str, Any]) -> bool:
+    # A database problem must never cost a student the feedback: logged, not raised.
     try:
         store.record(exercise_id, body.student or "", body.answer, reply, fmt=body.format)
     except Exception:
         log.exception("could not record an attempt at %s", exercise_id)
+        return False
+    return True
 
 
 CHECK_ERRORS = {
@@ -106,7 +110,6 @@ async def check_answer(
     exercise_id: str,
     body: CheckIn,
     request: Request,
-    background: BackgroundTasks,
     course: CourseDep,
     sandbox: SandboxDep,
     attempts: AttemptsDep,
@@ -115,14 +118,18 @@ async def check_answer(
     declared ranges, with specific feedback (sign, factor, a missing term, the wrong
     symbols …). Runs in a sandboxed worker; an answer that takes too long is stopped
     (`status: invalid`, `diagnosis: timeout`). The attempt is recorded."""
+    start = time.perf_counter()
     who = checks.admit(request, body.student, "check")
     job = await checks.in_course(_exercise_job, course, exercise_id, body.answer, body.format)
     checks.attempt_quota(request, who, exercise_id)
     reply, seconds = await sandbox.run_timed(job, client=checks.sandbox_key(who, "check"))
     checks.one_at_a_time(reply.get("diagnosis"))
     checks.charge(request, who, "check", seconds)
+    metrics: AppMetrics = request.app.state.metrics
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
-        background.add_task(_record, attempts, exercise_id, body, reply)
+        if await run_in_threadpool(_record, attempts, exercise_id, body, reply):
+            metrics.attempts_stored.inc()
+    metrics.check_seconds.observe(time.perf_counter() - start)
     return _with_html(reply)
 
 
