@@ -42,7 +42,9 @@ def postgres_missing() -> str | None:
     """Why the PostgreSQL tests cannot run here, or None when they can."""
     folder = postgres_bin()
     if folder is None:
-        return "PostgreSQL's initdb is not installed (not on PATH nor in /usr/lib/postgresql)"
+        named = os.environ.get("LAGRANGELAB_POSTGRES_BIN")
+        where = f"LAGRANGELAB_POSTGRES_BIN={named}" if named else "PATH, /usr/lib/postgresql"
+        return f"PostgreSQL's initdb is not installed (looked in {where})"
     for tool in ("pg_ctl", "postgres"):
         if not (folder / tool).is_file():
             return f"PostgreSQL's {tool} is missing from {folder}"

@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 from datetime import UTC, datetime
+from pathlib import Path
 
 import httpx
 import pytest
@@ -277,3 +278,31 @@ def test_a_bad_url_says_so_without_its_password():
     with pytest.raises(DatabaseError) as err:
         open_database("nonsense://lab:hunter2@db")
     assert "hunter2" not in str(err.value)
+
+
+def test_without_postgresql_its_tests_skip_with_one_loud_line(tmp_path):
+    env = {**os.environ, "LAGRANGELAB_POSTGRES_BIN": str(tmp_path / "no-postgresql")}
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-p",
+            "no:cacheprovider",
+            "-p",
+            "no:xdist",
+            "-q",
+            "tests/test_database.py::test_the_attempts_round_trip_through_postgresql",
+        ],
+        cwd=Path(__file__).resolve().parents[1],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    out = run.stdout + run.stderr
+    assert run.returncode == 0, out
+    assert "1 skipped" in out and "error" not in out.lower(), out
+    loud = [line for line in out.splitlines() if line.startswith("SKIPPED 1 POSTGRESQL TESTS")]
+    assert len(loud) == 1, out
+    assert "apt-get install postgresql" in loud[0] and "initdb is not installed" in loud[0]
