@@ -30,7 +30,7 @@ spec:
         prometheus.io/port: "8000"
         prometheus.io/path: /metrics
     spec:
-      terminationGracePeriodSeconds: 20  # SIGTERM drains within 10 s; the rest is margin
+      terminationGracePeriodSeconds: 20  # uvicorn's graceful shutdown; the rest is margin
       securityContext:
         runAsNonRoot: true
         runAsUser: 10001

@@ -12,5 +12,5 @@ metadata:
   namespace: lagrangelab
 type: Opaque
 stringData:
-  LAGRANGELAB_DATABASE_URL: postgresql://lagrangelab:CHANGE-ME@db.example.internal:5432/lagrangelab?sslmode=require
+  LAGRANGELAB_DATABASE_URL: postgresql://lagrangelab:CHANGE-ME@db.example.internal:5432/lagrangelab?sslmode=require&connect_timeout=5
   LAGRANGELAB_INSTRUCTOR_TOKEN: CHANGE-ME
