@@ -153,6 +153,7 @@ def test_json_logs_have_an_access_line_per_request_with_its_id(json_lines):
         r = c.get("/api/systems/cartpole", headers={"X-Request-ID": "nginx-0123456789"})
         assert r.status_code == 200
         assert r.headers["x-request-id"] == "nginx-0123456789"  # the router's id is kept
+        c.get("/healthz")  # a probe: its access line is DEBUG, below the log's level
         r = c.get("/api/systems/nope", headers={"X-Request-ID": 'bad"id\\'})
         assert r.status_code == 404
         new_id = r.headers["x-request-id"]

@@ -12,7 +12,8 @@ log collector (Loki, Cloud Logging, Elasticsearch) reads without a parser of its
 response's ``X-Request-ID`` and, in JSON mode, writes the access line itself:
 ``{"logger": "lagrangelab.access", "message": "GET /api/systems 200", "method": "GET",
 "path": "/api/systems", "status": 200, "duration_ms": 3.1, "request_id": "…",
-"client": "10.0.0.7"}`` (uvicorn's own access line is then off: one line per request).
+"client": "10.0.0.7"}`` (uvicorn's own access line is then off: one line per request; the
+probes' lines, :data:`PROBES`, are DEBUG).
 
 >>> import logging
 >>> record = logging.LogRecord("lagrangelab.x", logging.INFO, "", 0, "ready", None, None)
@@ -52,6 +53,10 @@ _GOOD_ID = re.compile(r"^[A-Za-z0-9._-]{8,64}$")
 
 ACCESS_FIELDS = ("method", "path", "status", "duration_ms", "client")
 """The fields of an access line besides the common ones."""
+
+PROBES = frozenset({"/healthz", "/readyz", "/metrics"})
+"""Paths polled every few seconds by the orchestrator and Prometheus: their access lines are
+DEBUG, not INFO (a pod's log would be mostly probes)."""
 
 
 def request_id() -> str | None:
@@ -127,7 +132,8 @@ class RequestLog:
             if self.access:
                 client = scope.get("client")
                 method = scope.get("method", "WEBSOCKET")
-                self.log.info(
+                self.log.log(
+                    logging.DEBUG if scope.get("path") in PROBES else logging.INFO,
                     "%s %s %s",
                     method,
                     scope.get("path", ""),

@@ -212,7 +212,7 @@ def migrate(engine: sa.Engine) -> None:
                 command.stamp(_config(conn), FIRST_REVISION)
                 current = FIRST_REVISION
         if current != head_revision():
-            log.info("migrating the database from %s to %s", current, head_revision())
+            log.info("migrating the database from %s to %s", current or "empty", head_revision())
             command.upgrade(_config(conn), "head")
         conn.commit()
 
