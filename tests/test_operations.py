@@ -201,6 +201,8 @@ def test_a_line_logged_while_serving_a_request_carries_its_id(json_lines):
 def test_configure_logging_json_writes_one_object_a_line_for_every_logger(capsys):
     root = logging.getLogger()
     saved = root.handlers[:], root.level
+    # as an earlier uvicorn.Config in this process may have left it: its own handler, WARNING
+    logging.getLogger("uvicorn.error").setLevel(logging.WARNING)
     try:
         configure_logging("json")
         logging.getLogger("uvicorn.error").info("Started server process")

@@ -42,6 +42,10 @@ ACCESS_LOGGER = "lagrangelab.access"
 TEXT_FORMAT = "%(levelname)s:     %(name)s: %(message)s"
 """The plain lines of ``serve`` (uvicorn's own look)."""
 
+UVICORN = ("uvicorn", "uvicorn.error", "uvicorn.access", "uvicorn.asgi")
+"""uvicorn's loggers (its ``log_config`` gives them handlers of their own; ``serve`` passes
+none in JSON mode, and text mode's configuration comes after this one's)."""
+
 QUIET = {"alembic": logging.WARNING}
 """Loggers whose INFO lines say nothing to an operator (a migration says so itself)."""
 
@@ -95,6 +99,11 @@ def configure_logging(fmt: str = "text", level: int = logging.INFO) -> None:
         root.removeHandler(old)
     root.addHandler(handler)
     root.setLevel(level)
+    for name in UVICORN:  # whatever configured them before: through the root, at its level
+        logger = logging.getLogger(name)
+        logger.handlers.clear()
+        logger.setLevel(logging.NOTSET)
+        logger.propagate = True
     for name, quiet in QUIET.items():
         logging.getLogger(name).setLevel(quiet)
 
