@@ -7,12 +7,14 @@ from __future__ import annotations
 import io
 import json
 import logging
+import threading
 import time
 
 import pytest
 from fastapi.testclient import TestClient
 
 from lagrangelab.api.access_log import ACCESS_LOGGER, JsonFormatter, configure_logging
+from lagrangelab.api.services import health
 from lagrangelab.app import Settings, create_app
 from limits import NO_CLIENT_LIMITS
 from test_exercise_api import FakeCourse
@@ -67,6 +69,15 @@ def test_readyz_names_a_database_it_cannot_reach_and_the_app_still_starts(caplog
     assert any("database cannot be opened" in m for m in caplog.messages)
 
 
+def test_a_check_is_answered_when_its_attempt_cannot_be_stored():
+    with TestClient(make_app(database_url=DOWN)) as c:
+        r = c.post("/api/exercises/pend-v/check", json={"answer": "m", "student": "ada"})
+        assert r.status_code == 200 and r.json()["status"] == "incorrect", r.text
+        metrics = _metrics(c)
+    assert metrics["lagrangelab_attempts_failed_total"] == 1
+    assert metrics["lagrangelab_attempts_stored_total"] == 0
+
+
 def test_the_probes_are_not_in_the_pages_api_schema():
     paths = make_app().openapi()["paths"]
     assert not {"/healthz", "/readyz", "/metrics"} & set(paths)
@@ -97,6 +108,7 @@ def test_metrics_count_sessions_ticks_checks_and_stored_attempts():
             "lagrangelab_check_queue_depth",
             "lagrangelab_check_seconds_count",
             "lagrangelab_attempts_stored_total",
+            "lagrangelab_attempts_failed_total",
             "process_cpu_seconds_total",
         ):
             assert name in before, name
@@ -219,3 +231,33 @@ def test_configure_logging_json_writes_one_object_a_line_for_every_logger(capsys
         ("lagrangelab.app", "ERROR", "it broke"),
     ]
     assert "ValueError: boom" in lines[1]["exc"]
+
+
+def test_a_database_that_hangs_holds_one_thread_whatever_the_probes(monkeypatch):
+    monkeypatch.setattr(health, "DB_TIMEOUT", 0.05)
+    release, calls = threading.Event(), []
+
+    class Hanging:
+        @property
+        def engine(self):
+            calls.append(1)
+            release.wait(60)  # a database that does not answer
+            raise ConnectionError("gone")
+
+        def close(self) -> None:
+            pass
+
+    app = make_app()
+    with TestClient(app) as c:  # one event loop for every probe, as in a server
+        app.state.attempts = Hanging()
+        for _ in range(3):
+            r = c.get("/readyz")
+            assert r.status_code == 503
+            assert r.json()["reasons"] == ["the database did not answer within 0.05 s"]
+        assert len(calls) == 1  # the later probes wait on the first ping, not on new threads
+        release.set()
+        while not app.state.database_ping.done():
+            time.sleep(0.01)
+        (reason,) = c.get("/readyz").json()["reasons"]
+    assert reason == "the database cannot be reached: ConnectionError: gone"
+    assert len(calls) == 2

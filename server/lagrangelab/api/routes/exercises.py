@@ -127,8 +127,8 @@ async def check_answer(
     checks.charge(request, who, "check", seconds)
     metrics: AppMetrics = request.app.state.metrics
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
-        if await run_in_threadpool(_record, attempts, exercise_id, body, reply):
-            metrics.attempts_stored.inc()
+        stored = await run_in_threadpool(_record, attempts, exercise_id, body, reply)
+        (metrics.attempts_stored if stored else metrics.attempts_failed).inc()
     metrics.check_seconds.observe(time.perf_counter() - start)
     return _with_html(reply)
 

@@ -28,11 +28,25 @@ async def not_ready(app: FastAPI) -> list[str]:
     warmed = app.state.warmed
     if app.state.settings.warm and not warmed.is_set():
         reasons.append("the built-in derivations are still being derived (warm-up)")
-    store: AttemptStore = app.state.attempts
-    try:
-        await asyncio.wait_for(run_in_threadpool(lambda: ping(store.engine)), DB_TIMEOUT)
-    except TimeoutError:
-        reasons.append(f"the database did not answer within {DB_TIMEOUT:g} s")
-    except Exception as exc:
-        reasons.append(f"the database cannot be reached: {type(exc).__name__}: {exc}")
+    database = await _database_problem(app)
+    if database:
+        reasons.append(database)
     return reasons
+
+
+async def _database_problem(app: FastAPI) -> str | None:
+    """Why the database does not answer, or None. One ping at a time: a database that hangs
+    holds one thread of the pool, not one per probe (a thread cannot be interrupted)."""
+    store: AttemptStore = app.state.attempts
+    pending: asyncio.Future | None = getattr(app.state, "database_ping", None)
+    if pending is None or pending.done():
+        pending = asyncio.ensure_future(run_in_threadpool(lambda: ping(store.engine)))
+        pending.add_done_callback(lambda f: f.cancelled() or f.exception())  # retrieved
+        app.state.database_ping = pending
+    try:
+        await asyncio.wait_for(asyncio.shield(pending), DB_TIMEOUT)
+    except TimeoutError:
+        return f"the database did not answer within {DB_TIMEOUT:g} s"
+    except Exception as exc:
+        return f"the database cannot be reached: {type(exc).__name__}: {exc}"
+    return None

@@ -8,7 +8,8 @@
 * ``lagrangelab_check_seconds`` — a histogram of the answer checks' latency (the whole
   request: the queue for a checker, the check, storing the attempt), and
   ``lagrangelab_check_queue_depth`` — checks waiting for a free checker now;
-* ``lagrangelab_attempts_stored_total`` — attempts this process committed;
+* ``lagrangelab_attempts_stored_total`` — attempts this process committed, and
+  ``lagrangelab_attempts_failed_total`` — those the database refused (alert on it);
 * ``process_*`` — CPU, memory and open files of the process.
 
 The registry is the process's own (one per app, so that tests may build many apps): with
@@ -99,6 +100,11 @@ class AppMetrics:
         )
         self.attempts_stored = Counter(
             "lagrangelab_attempts_stored", "attempts committed", registry=self.registry
+        )
+        self.attempts_failed = Counter(
+            "lagrangelab_attempts_failed",
+            "attempts the database refused (the student still got the answer)",
+            registry=self.registry,
         )
 
     def exposition(self) -> bytes:
