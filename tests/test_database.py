@@ -20,6 +20,7 @@ import sqlalchemy as sa
 import uvicorn
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
+from fastapi.testclient import TestClient
 
 from lagrangelab.app import Settings, create_app
 from lagrangelab.database import (
@@ -29,8 +30,10 @@ from lagrangelab.database import (
     head_revision,
     open_database,
     schema_revision,
+    throttle,
 )
-from lagrangelab.exercises.attempts import AttemptStore, metadata
+from lagrangelab.exercises.attempts import AttemptStore
+from lagrangelab.exercises.attempts import metadata as attempts_metadata
 from lagrangelab.settings import SettingsError
 from limits import NO_CLIENT_LIMITS
 from test_exercise_api import FakeCourse
@@ -59,7 +62,10 @@ REPLY = {"status": "incorrect", "score": 0.0, "feedback": "Check the sign.", "di
 
 def _differences(engine: sa.Engine) -> list:
     with engine.connect() as conn:
-        return compare_metadata(MigrationContext.configure(conn), metadata)
+        # every table of the code, against what the migrations made
+        return compare_metadata(
+            MigrationContext.configure(conn), [attempts_metadata, throttle.metadata]
+        )
 
 
 @pytest.fixture
@@ -306,3 +312,40 @@ def test_without_postgresql_its_tests_skip_with_one_loud_line(tmp_path):
     loud = [line for line in out.splitlines() if line.startswith("SKIPPED 1 POSTGRESQL TESTS")]
     assert len(loud) == 1, out
     assert "apt-get install postgresql" in loud[0] and "initdb is not installed" in loud[0]
+
+
+def test_wrong_instructor_tokens_are_counted_across_workers(tmp_path):
+    # two workers (two apps) on one database: the throttle is the database's, not theirs
+    url = f"sqlite:///{tmp_path}/shared.sqlite"
+    settings = Settings(
+        warm=False,
+        viewer=False,
+        database_url=url,
+        instructor_token="right-token-0123456789",
+        token_failures=4,
+        token_window=600.0,
+    )
+    one, two = TestClient(create_app(settings)), TestClient(create_app(settings))
+    codes = [
+        worker.get("/api/instructor/summary", headers={"Authorization": f"Bearer guess{i}"})
+        for i, worker in enumerate([one, two, one, two, one, two])
+    ]
+    assert [r.status_code for r in codes] == [401, 401, 401, 401, 429, 429]
+    assert int(codes[-1].headers["Retry-After"]) > 500  # till the first guess leaves the window
+    right = {"Authorization": "Bearer right-token-0123456789"}
+    assert two.get("/api/instructor/summary", headers=right).status_code == 429
+    other = Settings(**{**settings.model_dump(), "database_url": f"sqlite:///{tmp_path}/b.sqlite"})
+    assert (
+        TestClient(create_app(other)).get("/api/instructor/summary", headers=right).status_code
+        == 200
+    )
+
+
+def test_the_token_failures_round_trip_through_postgresql(pg_engine):
+    log = throttle.FailureLog(open_database(pg_engine))
+    for s in range(3):
+        log.record("203.0.113.7", now=1000.0 + s)
+    assert log.wait("203.0.113.7", limit=3, window=60.0, now=1010.0) == 50.0
+    assert log.wait("203.0.113.7", limit=4, window=60.0, now=1010.0) is None
+    assert log.wait("203.0.113.8", limit=1, window=60.0, now=1010.0) is None
+    log.engine.dispose()

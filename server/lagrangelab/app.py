@@ -190,9 +190,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.warmed = threading.Event()  # set when the warm-up has derived every system
     # a class behind one address (NAT) stores many attempts: the address may hold 50×
     app.state.attempt_limiter = RateLimiter(settings.attempts_per_day, 86400.0, ip_factor=50)
-    app.state.token_limiter = RateLimiter(
-        settings.token_failures, settings.token_window, ip_factor=1
-    )
     # Outermost last: the proxy headers name the client first, then the security headers
     # and the browser id, then the size limit (before any route reads a byte), then gzip.
     # The PUMA 560's derivation is ~6 MB of JSON, mostly repetitive sympy text: gzip ~10×.

@@ -15,8 +15,9 @@ the 3 s timeout costs as much as a dozen quick ones. A bucket may go into debt (
 minus its capacity): the client then waits until it has paid it back.
 
 The app keeps one limiter per purpose (``app.state.check_limiter``, ``session_limiter``,
-``heavy_limiter``, ``attempt_limiter``, ``token_limiter``): answer checks, session
-creation, the heavy computations, stored attempts and failed instructor tokens.
+``heavy_limiter``, ``attempt_limiter``): answer checks, session creation, the heavy
+computations and stored attempts — in each worker's memory (docs/deploy.md). The failed
+instructor tokens are counted in the database instead (:mod:`lagrangelab.database.throttle`).
 
 >>> clock = iter([0.0, 0.0, 0.0, 0.5, 0.5]).__next__
 >>> limits = RateLimiter(2, 1.0, clock=clock)

@@ -16,6 +16,9 @@ Linux). A file made before the migrations existed (the ``attempts`` table withou
 ``alembic_version``) is stamped with the first revision, whose schema it has, and then
 upgraded: no row is lost.
 
+The tables: ``attempts`` (:mod:`lagrangelab.exercises.attempts`) and ``token_failures``
+(:mod:`.throttle`, the instructor token's throttle, shared by every worker).
+
 Adding a column is one new file in ``migrations/versions/`` (``down_revision`` = the
 newest one; ``op.add_column``), plus the column in the table's definition in the code;
 ``tests/test_database.py`` fails when the two differ.

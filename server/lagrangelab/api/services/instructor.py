@@ -2,7 +2,8 @@
 only (a ``?token=…`` is refused: a URL lands in the browser's history and the access
 logs). After ``Settings.token_failures`` wrong tokens from one address in ``token_window``
 seconds, every try from it answers 429 until the window has passed — a right token too,
-which is not even compared then.
+which is not even compared then. The failures are counted in the database
+(:mod:`lagrangelab.database.throttle`), so the throttle holds across every worker.
 
 >>> _bearer("Bearer abc "), _bearer("Basic abc"), _bearer(None)
 ('abc', None, None)
@@ -15,9 +16,10 @@ from typing import Annotated
 
 from fastapi import Header, Request
 
+from ...database.throttle import FailureLog
 from ..deps import client_of
 from ..errors import ApiError, TooManyRequests, Unauthorized
-from ..ratelimit import RateLimiter, retry_after
+from ..ratelimit import retry_after
 
 __all__ = ["authorize"]
 
@@ -36,9 +38,10 @@ def _check(request: Request, given: str | None) -> None:
             "The instructor token is not accepted in the URL (it would land in the "
             "browser's history and the server's logs): send it as Authorization: Bearer …."
         )
-    limiter: RateLimiter = request.app.state.token_limiter
+    settings = request.app.state.settings
+    failures = FailureLog(request.app.state.attempts.engine)  # the app's one database
     address, _ = client_of(request)
-    wait = limiter.peek(address, "", "token")
+    wait = failures.wait(address, settings.token_failures, settings.token_window)
     if wait is not None:  # throttled: not even a right token is compared now
         raise TooManyRequests(
             f"Too many wrong instructor tokens from your address. Try again in "
@@ -51,7 +54,7 @@ def _check(request: Request, given: str | None) -> None:
             "LAGRANGELAB_INSTRUCTOR_TOKEN set."
         )
     if not given or not secrets.compare_digest(given.encode(), expected.encode()):
-        limiter.hit(address, "", "token")  # a failure costs a token
+        failures.record(address)
         raise Unauthorized("A valid instructor token is needed.")
 
 
