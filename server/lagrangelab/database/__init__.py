@@ -20,7 +20,9 @@ The tables: ``attempts`` (:mod:`lagrangelab.exercises.attempts`) and ``token_fai
 (:mod:`.throttle`, the instructor token's throttle, shared by every worker).
 
 Adding a column is one new file in ``migrations/versions/`` (``down_revision`` = the
-newest one; ``op.add_column``), plus the column in the table's definition in the code;
+newest one; ``op.add_column("attempts", sa.Column("variant", sa.String(40),
+nullable=False, server_default=""))`` — a ``NOT NULL`` column needs a ``server_default``
+for the rows already there), plus the column in the table's definition in the code;
 ``tests/test_database.py`` fails when the two differ.
 
 An SQLite file holds students' names and answers: its folder is made (or narrowed to)
