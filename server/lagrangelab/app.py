@@ -15,7 +15,9 @@ Routes:
 * ``/viewer/{session}/`` — the live 3D view of a session (viser's client, its websocket
   proxied to the internal viser server, :mod:`lagrangelab.viewer`);
 * ``/instructor`` — ``web/instructor.html``, attempts per exercise and the CSV export (asks
-  for the instructor token).
+  for the instructor token);
+* ``/healthz``, ``/readyz``, ``/metrics`` — the probes and the Prometheus metrics of an
+  operator (:mod:`lagrangelab.api.routes.health`).
 
 Settings come from the environment (:meth:`Settings.from_env`, :mod:`lagrangelab.settings`):
 every ``LAGRANGELAB_*`` variable, its default and its range are listed in the README
@@ -29,7 +31,9 @@ every ``LAGRANGELAB_*`` variable, its default and its range are listed in the RE
 
 from __future__ import annotations
 
+import asyncio
 import logging
+import threading
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from html import escape
@@ -41,14 +45,17 @@ from starlette.middleware.gzip import GZipMiddleware
 from uvicorn.middleware.proxy_headers import ProxyHeadersMiddleware
 
 from . import __version__
+from .api.access_log import RequestLog
 from .api.deps import DerivationStore, HeavyGate, get_course
 from .api.errors import install_error_handlers
 from .api.guards import BodyLimit, PageGuard, inline_script_hashes
 from .api.main import api_router
 from .api.ratelimit import RateLimiter
-from .api.routes import devreload
+from .api.routes import devreload, health
 from .api.services import warmup
-from .exercises.attempts import AttemptStore, default_attempts_url
+from .api.services.metrics import AppMetrics
+from .database import default_database_url
+from .exercises.attempts import AttemptStore
 from .exercises.sandbox import SandboxPool
 from .scenes.hub import ViewerHub
 from .settings import DEFAULT_NODE_MODULES, DEFAULT_WEB_DIR, Settings
@@ -90,6 +97,7 @@ def _lifespan(settings: Settings):
         sandbox: SandboxPool = app.state.sandbox
         if settings.warm:  # else the checker processes start with the first check
             sandbox.start(wait=False)
+        await _open_database(app.state.attempts)
         try:
             yield
         finally:
@@ -101,6 +109,15 @@ def _lifespan(settings: Settings):
             app.state.attempts.close()
 
     return lifespan
+
+
+async def _open_database(store: AttemptStore) -> None:
+    """Open the database and run its migrations before the first request. One that cannot
+    be reached is logged and named by ``/readyz``; the store tries again on its next use."""
+    try:
+        await asyncio.to_thread(lambda: store.engine)
+    except Exception:
+        log.exception("the database cannot be opened; /readyz answers 503 until it can")
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -124,16 +141,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.sandbox = SandboxPool(
         settings.check_workers, timeout=settings.check_timeout, memory_mb=settings.check_memory_mb
     )
-    app.state.attempts = AttemptStore(settings.attempts_url or default_attempts_url())
+    if settings.attempts_url and not settings.database_url:
+        log.warning("LAGRANGELAB_ATTEMPTS_URL is deprecated: name it LAGRANGELAB_DATABASE_URL")
+    app.state.attempts = AttemptStore(settings.database or default_database_url())
     app.state.check_limiter = RateLimiter(settings.check_limit, settings.check_window)
     app.state.session_limiter = RateLimiter(settings.session_limit, settings.session_window)
     app.state.heavy_limiter = RateLimiter(settings.heavy_limit, settings.heavy_window)
     app.state.heavy_gate = HeavyGate(settings.heavy_workers, settings.heavy_queue)
+    app.state.metrics = AppMetrics(app.state.sessions, app.state.sandbox)
+    app.state.warmed = threading.Event()  # set when the warm-up has every lesson ready
     # a class behind one address (NAT) stores many attempts: the address may hold 50×
     app.state.attempt_limiter = RateLimiter(settings.attempts_per_day, 86400.0, ip_factor=50)
-    app.state.token_limiter = RateLimiter(
-        settings.token_failures, settings.token_window, ip_factor=1
-    )
     # Outermost last: the proxy headers name the client first, then the security headers
     # and the browser id, then the size limit (before any route reads a byte), then gzip.
     # The PUMA 560's derivation is ~6 MB of JSON, mostly repetitive sympy text: gzip ~10×.
@@ -143,6 +161,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(
         PageGuard, script_hashes=inline_script_hashes(sorted(settings.web_dir.glob("*.html")))
     )
+    # every request's id (and, for JSON logs, its access line), with the client's address
+    app.add_middleware(RequestLog, access=settings.log_format == "json")
     app.add_middleware(ProxyHeadersMiddleware, trusted_hosts=settings.forwarded_allow_ips)
     # requests in flight: the warm-up waits for a quiet moment between its steps
     app.state.in_flight = warmup.InFlight()
@@ -151,6 +171,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(api_router)
     app.include_router(devreload.router, prefix="/api")  # its stream: --reload-content only
     app.include_router(viewer_router)
+    app.include_router(health.router)  # /healthz, /readyz, /metrics
 
     web = settings.web_dir
     if not (web / "index.html").is_file():

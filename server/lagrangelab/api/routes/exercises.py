@@ -2,10 +2,11 @@
 
 * ``POST /api/exercises/{id}/check {answer, format, student?}`` → ``{status, score,
   feedback, feedback_html, interpreted_latex, diagnosis, error_span}``; the attempt is
-  recorded after the check, with the student's variant. An exercise with ``variants:``
-  is checked against the student's own numbers (:mod:`..services.variants`).
-  ``error_span`` ``{start, end}`` marks the part of the answer that could not be read
-  (``status: invalid``, ``diagnosis: parse``).
+  committed to the database, with the student's variant, before the answer is sent (a
+  worker that dies after it loses nothing). An exercise with ``variants:`` is checked
+  against the student's own numbers (:mod:`..services.variants`). ``error_span``
+  ``{start, end}`` marks the part of the answer that could not be read (``status:
+  invalid``, ``diagnosis: parse``).
 * ``POST /api/exercises/{id}/interpret {answer, format}`` → ``{ok, latex}`` or
   ``{ok: false, error, column, error_span}`` — the "we read your answer as …" line, before
   checking.
@@ -36,11 +37,11 @@ from __future__ import annotations
 
 import html
 import logging
+import time
 from typing import Any
 
 from fastapi import (
     APIRouter,
-    BackgroundTasks,
     Depends,
     Request,
     Response,
@@ -66,6 +67,7 @@ from ..schemas.exercises import (
     SummaryOut,
 )
 from ..services import checks, instructor, variants
+from ..services.metrics import AppMetrics
 
 log = logging.getLogger(__name__)
 
@@ -101,14 +103,16 @@ def _record(
     body: CheckIn,
     reply: dict[str, Any],
     variant: dict[str, float],
-) -> None:
-    # After the response: a database problem must never cost a student the feedback.
+) -> bool:
+    # A database problem must never cost a student the feedback: logged, not raised.
     try:
         store.record(
             exercise_id, body.student or "", body.answer, reply, fmt=body.format, variant=variant
         )
     except Exception:
         log.exception("could not record an attempt at %s", exercise_id)
+        return False
+    return True
 
 
 CHECK_ERRORS = {
@@ -129,7 +133,6 @@ async def check_answer(
     exercise_id: str,
     body: CheckIn,
     request: Request,
-    background: BackgroundTasks,
     course: CourseDep,
     sandbox: SandboxDep,
     attempts: AttemptsDep,
@@ -138,6 +141,7 @@ async def check_answer(
     declared ranges, with specific feedback (sign, factor, a missing term, the wrong
     symbols …). Runs in a sandboxed worker; an answer that takes too long is stopped
     (`status: invalid`, `diagnosis: timeout`). The attempt is recorded."""
+    start = time.perf_counter()
     who = checks.admit(request, body.student, "check")
     student = variants.student_of(request, body.student)
     job, variant = await checks.in_course(
@@ -147,8 +151,11 @@ async def check_answer(
     reply, seconds = await sandbox.run_timed(job, client=checks.sandbox_key(who, "check"))
     checks.one_at_a_time(reply.get("diagnosis"))
     checks.charge(request, who, "check", seconds)
+    metrics: AppMetrics = request.app.state.metrics
     if reply.get("diagnosis") not in ("busy", "closed"):  # the server's trouble, not theirs
-        background.add_task(_record, attempts, exercise_id, body, reply, variant)
+        stored = await run_in_threadpool(_record, attempts, exercise_id, body, reply, variant)
+        (metrics.attempts_stored if stored else metrics.attempts_failed).inc()
+    metrics.check_seconds.observe(time.perf_counter() - start)
     return _with_html(reply)
 
 

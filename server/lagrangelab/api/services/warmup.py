@@ -232,6 +232,7 @@ class Warmup:
                 if slug is not None and not self._pause():
                     _build(course, slug)
             log.info("warm-up: lessons ready in %.1f s", time.perf_counter() - start)
+            self.app.state.warmed.set()  # /readyz: ready for a class
             for row in course.summaries():  # lessons of systems outside the registry
                 if row["broken"] is None and not self._pause():
                     _build(course, row["slug"])
