@@ -156,6 +156,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         expiry=settings.session_expiry,
         per_client=settings.sessions_per_client,
         per_address=settings.sessions_per_address,
+        id_prefix=settings.worker_id,
     )
     app.state.viewer = ViewerHub(app.state.sessions, port=settings.viewer_port)
     app.state.sandbox = SandboxPool(

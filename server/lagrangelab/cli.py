@@ -3,12 +3,17 @@
 ::
 
     lagrangelab serve [--host 127.0.0.1] [--port 8000] [--no-warm] [--reload-content]
+    lagrangelab serve --workers N [--worker-port PORT] [--runtime-dir PATH] [--no-nginx]
+    lagrangelab nginx-config --workers N [--host H] [--port P] [--worker-port PORT]
     lagrangelab derive planar_elbow [--format text|latex|json] [--no-cache] [--lessons PATH]
     lagrangelab cache clear
     lagrangelab openapi > openapi.json
 
 ``serve`` runs uvicorn with the limits of :func:`server_config` (header and keep-alive
-timeouts, a connection cap, websocket message size; ``docs/security.md``).
+timeouts, a connection cap, websocket message size; ``docs/security.md``); with
+``--workers N`` it supervises N such processes behind nginx (:mod:`lagrangelab.supervisor`,
+``docs/deploy.md``), and ``nginx-config`` prints that nginx's config
+(:mod:`lagrangelab.nginx`).
 ``openapi`` writes the HTTP API's OpenAPI schema (what ``/openapi.json`` serves) on
 stdout; ``make api-types`` turns it into the pages' types, ``web/js/api-types.d.ts``.
 ``derive`` writes the result on stdout and nothing else there; progress (for derivations
@@ -36,6 +41,7 @@ from .export import derivation_to_dict
 from .mechanics import Derivation, derive
 from .mechanics.simplify import is_small
 from .mechanics.steps import LATEX_OPS
+from .nginx import WorkerLayout, nginx_config
 from .systems import UnknownSystem, load_system, module_ids
 from .systems.yaml_loader import ContentError, lessons_root
 
@@ -305,8 +311,95 @@ def _cmd_serve(args: argparse.Namespace) -> int:
             "reload_content": args.reload_content or base.reload_content,
         }
     )
+    if args.workers is not None:
+        return _serve_workers(args, settings)
+    overrides = {}
+    tag = ""
+    if settings.worker_id:  # one of `serve --workers`: its supervisor drains it with SIGTERM
+        from .supervisor import WORKER_GRACE
+
+        overrides["timeout_graceful_shutdown"] = WORKER_GRACE
+        tag = f"[{settings.worker_id}] "
+    logging.basicConfig(level=logging.INFO, format=f"%(levelname)s:     {tag}%(name)s: %(message)s")
+    uvicorn.Server(server_config(create_app(settings), settings, **overrides)).run()
+    return 0
+
+
+def _layout(args: argparse.Namespace, settings) -> WorkerLayout:
+    return WorkerLayout.from_base(
+        args.workers, port=settings.port, worker_port=args.worker_port, host=settings.host
+    )
+
+
+def _nginx_text(layout: WorkerLayout, runtime_dir: Path, settings, *, foreground: bool) -> str:
+    from .api.guards import BROWSER_COOKIE
+    from .app import BODY_LIMITS
+
+    return nginx_config(
+        layout,
+        runtime_dir=runtime_dir,
+        max_body=max([settings.max_body, *(n for _, n in BODY_LIMITS)]),
+        browser_cookie=BROWSER_COOKIE,
+        foreground=foreground,
+    )
+
+
+def _serve_workers(args: argparse.Namespace, settings) -> int:
+    """``serve --workers N``: the supervisor of :mod:`lagrangelab.supervisor`."""
+    from .supervisor import (
+        NginxMissing,
+        Supervisor,
+        default_runtime_dir,
+        find_nginx,
+        worker_command,
+    )
+
     logging.basicConfig(level=logging.INFO, format="%(levelname)s:     %(name)s: %(message)s")
-    uvicorn.Server(server_config(create_app(settings), settings)).run()
+    try:
+        layout = _layout(args, settings)
+        nginx = None if args.no_nginx else find_nginx(args.nginx)
+    except (ValueError, NginxMissing) as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+    runtime = Path(args.runtime_dir) if args.runtime_dir else default_runtime_dir(layout.port)
+    extra = [
+        f
+        for f, on in (("--no-warm", args.no_warm), ("--reload-content", args.reload_content))
+        if on
+    ]
+    supervisor = Supervisor(
+        layout,
+        runtime_dir=runtime,
+        config=_nginx_text(layout, runtime, settings, foreground=True),
+        worker_argv=lambda name, port: worker_command(name, port, extra=extra),
+        worker_env=lambda name: {**os.environ, "LAGRANGELAB_WORKER_ID": name},
+        nginx=nginx,
+    )
+    try:
+        return supervisor.run()
+    except RuntimeError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 1
+
+
+def _cmd_nginx_config(args: argparse.Namespace) -> int:
+    from .app import Settings
+    from .supervisor import default_runtime_dir
+
+    settings = Settings.from_env()
+    settings = settings.model_copy(
+        update={
+            "host": args.host or settings.host,
+            "port": args.port if args.port is not None else settings.port,
+        }
+    )
+    try:
+        layout = _layout(args, settings)
+    except ValueError as exc:
+        print(f"{PROG}: {exc}", file=sys.stderr)
+        return 2
+    runtime = Path(args.runtime_dir) if args.runtime_dir else default_runtime_dir(layout.port)
+    sys.stdout.write(_nginx_text(layout, runtime, settings, foreground=args.foreground))
     return 0
 
 
@@ -375,6 +468,31 @@ def _cmd_lessons(args: argparse.Namespace) -> int:
     return 1 if errors else 0
 
 
+def _worker_options(parser: argparse.ArgumentParser, *, required: bool = False) -> None:
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        required=required,
+        metavar="N",
+        help="N worker processes behind nginx (docs/deploy.md); without it, one process",
+    )
+    parser.add_argument(
+        "--worker-port",
+        type=int,
+        default=None,
+        metavar="PORT",
+        help="the first worker's port on 127.0.0.1, the others follow (default: --port + 1)",
+    )
+    parser.add_argument(
+        "--runtime-dir",
+        default=None,
+        metavar="PATH",
+        help="nginx's config, pid and temp files, the workers' pid files "
+        "(default $XDG_RUNTIME_DIR/lagrangelab-PORT or /tmp/lagrangelab-UID-PORT)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (subcommands ``serve``, ``derive``, ``cache``, ``lessons``,
     ``openapi``)."""
@@ -400,7 +518,28 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="development mode: open pages reload when their lesson or system file is saved",
     )
-    serve.set_defaults(run=_cmd_serve)
+    _worker_options(serve)
+    serve.add_argument(
+        "--no-nginx",
+        action="store_true",
+        help="with --workers: start the workers only (your own nginx runs `nginx-config`'s)",
+    )
+    serve.add_argument("--nginx", default=None, metavar="PATH", help="the nginx binary")
+    serve.set_defaults(run=_cmd_serve, foreground=True)
+
+    front = sub.add_parser(
+        "nginx-config",
+        help="print the nginx config of `serve --workers N` (for an nginx you run yourself)",
+    )
+    front.add_argument("--host", default=None, help="interface nginx listens on")
+    front.add_argument("--port", type=int, default=None, help="port nginx listens on")
+    _worker_options(front, required=True)
+    front.add_argument(
+        "--foreground",
+        action="store_true",
+        help="with `daemon off;` and the error log on stderr (as `serve --workers` runs it)",
+    )
+    front.set_defaults(run=_cmd_nginx_config)
 
     der = sub.add_parser(
         "derive",

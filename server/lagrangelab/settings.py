@@ -216,6 +216,12 @@ class Settings(BaseSettings):
     reload_content: bool = Field(
         False, description="development: open pages reload when their lesson file is saved"
     )
+    worker_id: str | None = Field(
+        None,
+        pattern=r"^w[1-9][0-9]{0,2}$",
+        description="this process's name among `serve --workers` (set by the supervisor: "
+        "`w1`, `w2`, …); it prefixes the ids of the sessions it holds",
+    )
 
     @field_validator("web_dir", "node_modules", mode="after")
     @classmethod

@@ -33,7 +33,7 @@ import { createPlots } from "./plots.js";
 import { createRegressor } from "./regressor.js";
 import { shareUrl } from "./share.js";
 import { parameterSliders, slider } from "./sliders.js";
-import { createRecovery } from "./recovery.js";
+import { createRecovery, sessionGone } from "./recovery.js";
 import { createSubstituted } from "./substituted.js";
 import { controls, createViewer } from "./viewer.js";
 
@@ -280,7 +280,7 @@ export async function mountLive(root, system, options = {}) {
   const numbers = createNumbers(boxes.numbers, system.id);
   const onError = (err) => report("The simulation refused a change", err);
   /**
-   * A change for the current session. A 404 (the session is gone) or no answer (the
+   * A change for the current session. A 404 or 502 (the session is gone) or no answer (the
    * server is away) starts the recovery instead of reporting an error: the change is in
    * the page's record already, and the new session gets it.
    * @param {object} body
@@ -294,8 +294,10 @@ export async function mountLive(root, system, options = {}) {
       if (state?.id === session.id) lastState = { t: state.t, q: state.q, qd: state.qd };
       return state;
     } catch (err) {
-      if (recovery && err instanceof ApiError && (err.status === 404 || err.status === 0)) {
-        recovery.lost(err.status === 404 ? "gone" : "network");
+      // 502, 503, 504: the router in front of the workers found the session's worker
+      // down (or too busy to answer)
+      if (recovery && err instanceof ApiError && (sessionGone(err) || [0, 503, 504].includes(err.status))) {
+        recovery.lost(sessionGone(err) ? "gone" : "network");
         return null;
       }
       throw err;
@@ -545,7 +547,7 @@ export async function mountLive(root, system, options = {}) {
           await getSession(session.id);
           return "alive";
         } catch (err) {
-          if (err instanceof ApiError && err.status === 404) return "gone";
+          if (err instanceof ApiError && sessionGone(err)) return "gone";
           throw err;
         }
       },

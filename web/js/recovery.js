@@ -1,5 +1,6 @@
-// Recovery of a lost live session: the server restarted (or, later, the worker process
-// that held the session died), so the session and everything attached to it are gone.
+// Recovery of a lost live session: the server restarted (or the worker process that held
+// the session died: `serve --workers`), so the session and everything attached to it are
+// gone.
 //
 // The page holds everything needed to rebuild it — its parameters, inputs, speed and the
 // last state it was sent — so it need not lose the student's place:
@@ -13,7 +14,8 @@
 //     onStatus: (kind, text, reason) => {},  // "reconnecting" (and what noticed it),
 //                                            //  "restarted", "reconnected", "failed"
 //   });
-//   recovery.lost("stream");   // whoever notices: a 404, a closed stream or viewer socket
+//   recovery.lost("stream");   // whoever notices: a 404 or 502, a closed stream or viewer
+//                              //  socket
 //
 // One recovery runs at a time (the stream, the viewer and a PATCH usually notice the
 // same outage together). While the server is away it tries again with back-off (0.5 s,
@@ -33,6 +35,17 @@ export const RECONNECTING = "reconnecting…";
 export function transient(err) {
   const status = typeof err?.status === "number" ? err.status : 0;
   return status === 0 || status === 429 || status >= 500;
+}
+
+/**
+ * Whether a failed call about one session says the session is gone: 404 (the server has
+ * no such session), or 502 from the nginx in front of `lagrangelab serve --workers` (the
+ * worker process that held it is down; the session died with it, whether or not the
+ * worker comes back). A new session is then made on a live worker.
+ * @param {any} err
+ */
+export function sessionGone(err) {
+  return err?.status === 404 || err?.status === 502;
 }
 
 /**

@@ -129,7 +129,11 @@ class SessionManager:
         per_client: int | None = None,
         per_address: int | None = None,
         physics_dt: float = 1e-3,
+        id_prefix: str | None = None,
     ):
+        self.id_prefix = id_prefix
+        """``w1``: the session ids are ``w1-…``, so that a router sends each session's
+        requests to the worker process that holds it (``lagrangelab serve --workers``)."""
         self.expiry = float(expiry)
         self.period = 1.0 / float(rate)
         self.max_sessions = int(max_sessions)
@@ -222,6 +226,8 @@ class SessionManager:
         with self._lock:
             self._check_quota(owner)
             sid = secrets.token_urlsafe(12)
+            if self.id_prefix:
+                sid = f"{self.id_prefix}-{sid}"
         session = Session(sid, model, physics_dt=self.physics_dt, **settings)
         with self._lock:
             self._check_quota(owner)  # another request may have taken the last place
