@@ -18,6 +18,7 @@ from hypothesis import HealthCheck, settings
 
 import lagrangelab as ll
 from browsing import CHROMIUM, HANG_MS, browser_missing
+from fronting import NGINX_MISSING
 from limits import NO_CLIENT_LIMITS
 
 # One cache folder for every derivation and compiled kernel of the run, never the user's
@@ -187,7 +188,9 @@ def pytest_collection_modifyitems(config, items) -> None:
 
 
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
-    """One loud line when browser tests were skipped, saying why and how to run them."""
+    """One loud line when browser tests were skipped, saying why and how to run them
+    (and one when the tests with nginx were)."""
+    _nginx_line(terminalreporter)
     missing = browser_missing()
     if not missing:
         return
@@ -196,6 +199,25 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
         terminalreporter.write_line(
             f"SKIPPED {len(skipped)} BROWSER TESTS: {missing}. "
             "Install Debian's Chromium (`apt-get install chromium`; .ci/run does) to run them.",
+            yellow=True,
+            bold=True,
+        )
+
+
+def _nginx_line(terminalreporter) -> None:
+    """``serve --workers`` runs Debian's nginx in front (tests/fronting.py)."""
+    if NGINX_MISSING is None:
+        return
+    skipped = [
+        r
+        for r in terminalreporter.stats.get("skipped", [])
+        if isinstance(r.longrepr, tuple) and NGINX_MISSING in str(r.longrepr[-1])
+    ]
+    if skipped:
+        terminalreporter.write_line(
+            f"SKIPPED {len(skipped)} NGINX TESTS: {NGINX_MISSING}. "
+            "Install Debian's nginx (`apt-get install nginx`; its service need not run) "
+            "to run them.",
             yellow=True,
             bold=True,
         )

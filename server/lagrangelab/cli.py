@@ -376,10 +376,17 @@ def _serve_workers(args: argparse.Namespace, settings) -> int:
         nginx=nginx,
     )
     try:
-        return supervisor.run()
+        status = supervisor.run()
     except RuntimeError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
-        return 1
+        status = 1
+    # Nothing is left to clean up once the children have exited, and the interpreter's
+    # teardown of what this process imported (the app, sympy) took 3 s of the drain's
+    # 10 on a loaded machine: leave at once.
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
 
 
 def _cmd_nginx_config(args: argparse.Namespace) -> int:
