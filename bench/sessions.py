@@ -18,7 +18,14 @@ a browser does, and then read every websocket frame, counting those that move th
    99 % of the ticks arriving at every viewer as scene updates (a ticker on time is not
    enough: when viser's event loop falls behind, it merges frames, and viewers see fewer).
 
+4. **Workers** (``--workers 1,2``): the same through ``lagrangelab serve --workers N`` and
+   its nginx, one browser id per session (nginx spreads the clients over the workers):
+   per N, the sessions with a viewer each held at 60 Hz (< 1 % late frames on *every*
+   worker, ≥ 99 % of the ticks reaching the viewers), the PATCH → frame p95 through nginx,
+   and the CPU of each process (workers, nginx, the fake viewers).
+
     .venv/bin/python bench/sessions.py [--quick]
+    .venv/bin/python bench/sessions.py --workers 1,2 [--quick]
 """
 
 from __future__ import annotations
@@ -27,10 +34,15 @@ import argparse
 import asyncio
 import math
 import os
+import random
+import secrets
+import shutil
+import signal
 import socket
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -47,6 +59,17 @@ Q0 = {  # away from equilibria, so that every frame moves
     "inverted_pendulum": [0.3],
     "planar_elbow": [0.5, 0.3],
     "puma560": [0.1, -0.4, 0.3, 0.2, 0.5, 0.1],
+}
+
+
+BENCH_ENV = {
+    "LAGRANGELAB_EXPIRY": "600",
+    "PYTHONUNBUFFERED": "1",
+    # one machine plays a whole class: the per-client and per-address quotas (4 live
+    # sessions a browser, 100 an address, 10 new ones a minute) would answer 429
+    "LAGRANGELAB_SESSIONS_PER_CLIENT": "10000",
+    "LAGRANGELAB_SESSIONS_PER_ADDRESS": "100000",
+    "LAGRANGELAB_SESSION_RATE": "100000/60",
 }
 
 
@@ -68,7 +91,7 @@ class Server:
     def __init__(self):
         self.port = _free_port()
         self.base = f"http://127.0.0.1:{self.port}"
-        env = dict(os.environ, LAGRANGELAB_EXPIRY="600", PYTHONUNBUFFERED="1")
+        env = dict(os.environ, **BENCH_ENV)
         self.proc = subprocess.Popen(
             [
                 sys.executable, "-m", "uvicorn", "--factory", "lagrangelab.app:create_app",
@@ -307,7 +330,221 @@ async def main(quick: bool) -> None:
         server.close()
 
 
+# --- `serve --workers N`: the same viewers, through nginx ------------------------------------
+
+
+class Front:
+    """``lagrangelab serve --workers N`` (supervisor, nginx, N workers) on free ports.
+
+    Sessions are created by as many browsers (a browser-id cookie each), as a class would
+    create them: nginx spreads the clients over the workers by a hash of the cookie. The
+    ticker counters are read from each worker directly (its own port), the CPU time of
+    every process from ``/proc``."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.port = _free_ports(workers + 1)
+        self.worker_ports = [self.port + 1 + k for k in range(workers)]
+        self.base = f"http://127.0.0.1:{self.port}"
+        self.runtime = Path(tempfile.mkdtemp(prefix="lagrangelab-bench-"))
+        env = dict(
+            os.environ,
+            **BENCH_ENV,
+            LAGRANGELAB_ATTEMPTS_URL=f"sqlite:///{self.runtime / 'attempts.sqlite'}",
+        )
+        self.log = (self.runtime / "supervisor.log").open("w")
+        self.proc = subprocess.Popen(
+            [
+                sys.executable, "-m", "lagrangelab.cli", "serve", "--workers", str(workers),
+                "--port", str(self.port), "--no-warm", "--runtime-dir", str(self.runtime),
+            ],
+            cwd=ROOT, env=env, stdout=self.log, stderr=subprocess.STDOUT,
+        )  # fmt: skip
+        self.http = httpx.Client(base_url=self.base, timeout=120)
+        deadline = time.monotonic() + 120
+        while not all(self._answers(p) for p in self.worker_ports) or not self._answers(self.port):
+            if time.monotonic() > deadline or self.proc.poll() is not None:
+                raise RuntimeError(f"serve --workers did not start; see {self.log.name}")
+            time.sleep(0.2)
+
+    @staticmethod
+    def _answers(port: int) -> bool:
+        try:
+            return httpx.get(f"http://127.0.0.1:{port}/api/sessions", timeout=5).is_success
+        except httpx.HTTPError:
+            return False
+
+    def create(self, system: str, **body) -> str:
+        bid = secrets.token_urlsafe(16)  # a browser of its own
+        r = self.http.post(
+            "/api/sessions",
+            json={"system": system, **body},
+            headers={"Cookie": f"lagrangelab_bid={bid}"},
+        )
+        r.raise_for_status()
+        return r.json()["id"]
+
+    def delete_all(self, ids) -> None:
+        for sid in ids:
+            self.http.delete(f"/api/sessions/{sid}")
+
+    def worker_stats(self) -> list[dict]:
+        return [
+            httpx.get(f"http://127.0.0.1:{p}/api/sessions", timeout=30).json()
+            for p in self.worker_ports
+        ]
+
+    def processes(self) -> dict[str, list[int]]:
+        """``w1``… → its pid; ``nginx`` → its master and worker processes."""
+        out = {
+            f"w{k}": [int((self.runtime / f"w{k}.pid").read_text())]
+            for k in range(1, self.workers + 1)
+        }
+        master = int((self.runtime / "nginx.pid").read_text())
+        children = Path(f"/proc/{master}/task/{master}/children").read_text().split()
+        out["nginx"] = [master, *map(int, children)]
+        return out
+
+    def cpu(self) -> dict[str, float]:
+        return {k: sum(_cpu_seconds(p) for p in ps) for k, ps in self.processes().items()}
+
+    def close(self) -> None:
+        self.http.close()
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+        self.log.close()
+        shutil.rmtree(self.runtime, ignore_errors=True)
+
+
+def _free_ports(n: int) -> int:
+    """The first of ``n`` consecutive free loopback ports."""
+    for _ in range(200):
+        base = random.randrange(20000, 60000)
+        try:
+            socks = []
+            for k in range(n):
+                sock = socket.socket()
+                socks.append(sock)
+                sock.bind(("127.0.0.1", base + k))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise RuntimeError(f"no {n} consecutive free ports")
+
+
+async def held(front: Front, system: str, n: int, window: float) -> dict:
+    """``n`` sessions with a viewer each, through nginx: the worst worker's late frames,
+    the frames each viewer receives, CPU per process (fraction of one core)."""
+    ids = [front.create(system, q0=Q0[system]) for _ in range(n)]
+    try:
+        vs = await _attach(front, ids)  # type: ignore[arg-type]
+    except RuntimeError:
+        front.delete_all(ids)
+        raise
+    await asyncio.sleep(1.5)
+    s0, c0, w0 = front.worker_stats(), front.cpu(), time.perf_counter()
+    m0, b0 = sum(v.poses for v in vs), sum(os.times()[:2])
+    await asyncio.sleep(window)
+    s1, c1, w1 = front.worker_stats(), front.cpu(), time.perf_counter()
+    m1, b1 = sum(v.poses for v in vs), sum(os.times()[:2])
+    for v in vs:
+        await v.close()
+    front.delete_all(ids)
+    dt = w1 - w0
+    late, fps = [], []
+    for a, b in zip(s0, s1, strict=True):
+        frames = b["frames"] - a["frames"]
+        late.append((b["late"] - a["late"]) / frames if frames else 1.0)
+        fps.append(frames / dt)
+    cpu = {k: (c1[k] - c0[k]) / dt for k in c1 if k in c0}
+    cpu["viewers"] = (b1 - b0) / dt
+    return {
+        "late": max(late),
+        "fps": min(fps),
+        "rx": (m1 - m0) / len(vs) / dt,
+        "cpu": cpu,
+        "per_worker": [b["sessions"] for b in s1],
+    }
+
+
+async def main_workers(counts: list[int], quick: bool) -> None:
+    """The table of ``--workers``: for each N, sessions held at 60 Hz through nginx, the
+    PATCH → frame latency, CPU per process."""
+    system = "planar_elbow"
+    window = 3.0 if quick else 5.0
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"{os.cpu_count()} cores; {system}, a fake viewer per session (this process)\n")
+    rows = []
+    for workers in counts:
+        front = Front(workers)
+        try:
+            for sid in [front.create(system) for _ in range(2 * workers)]:  # compile on each
+                front.delete_all([sid])
+            lat = await latency(front, 40 if quick else 100)  # type: ignore[arg-type]
+            print(
+                f"{workers} worker{'s' if workers > 1 else ''}: PATCH → resized link in the "
+                f"viewer, through nginx: p50 {lat['p50']:.1f} ms, p95 {lat['p95']:.1f} ms"
+            )
+            names = [f"w{k}" for k in range(1, workers + 1)]
+            print(
+                f"  {'sessions':>8}{'on each':>12}{'late':>8}{'fps':>6}{'rx/s':>7}"
+                + "".join(f"{n:>7}" for n in names)
+                + f"{'nginx':>7}{'viewers':>8}"
+            )
+            best, best_cpu = 0, {}
+            step = 10 if quick else 5
+            n = 10 * workers
+            while n <= 300:
+                try:
+                    r = await held(front, system, n, window)
+                except RuntimeError as exc:
+                    print(f"  {n:>8}  {exc}")
+                    break
+                cpu = r["cpu"]
+                print(
+                    f"  {n:>8}{'/'.join(map(str, r['per_worker'])):>12}"
+                    f"{100 * r['late']:>7.2f}%{r['fps']:>6.1f}{r['rx']:>7.1f}"
+                    + "".join(f"{100 * cpu[k]:>6.0f}%" for k in names)
+                    + f"{100 * cpu['nginx']:>6.0f}%{100 * cpu['viewers']:>7.0f}%"
+                )
+                if r["late"] >= 0.01 or r["rx"] < 0.99 * r["fps"]:
+                    break
+                best, best_cpu = n, cpu
+                n += step * workers
+            rows.append((workers, best, lat["p95"], best_cpu))
+        finally:
+            front.close()
+        print()
+    print(f"load average after: {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
+    print(
+        "| workers | sessions held at 60 Hz (< 1 % late) | PATCH → frame p95 | CPU at that load |"
+    )
+    print("| --- | --- | --- | --- |")
+    for workers, best, p95, cpu in rows:
+        text = ", ".join(f"{k} {100 * v:.0f} %" for k, v in cpu.items())
+        print(f"| {workers} | {best} | {p95:.1f} ms | {text} |")
+    if len(rows) > 1 and rows[0][1]:
+        print(f"\n{rows[-1][0]} workers hold {rows[-1][1] / rows[0][1]:.2f}× the sessions of 1")
+
+
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shorter windows, fewer points")
-    asyncio.run(main(ap.parse_args().quick))
+    ap.add_argument(
+        "--workers",
+        default=None,
+        metavar="N[,N…]",
+        help="through `serve --workers N` and nginx, for each N (e.g. 1,2); "
+        "without it, one uvicorn process, no nginx",
+    )
+    args = ap.parse_args()
+    if args.workers:
+        asyncio.run(main_workers([int(n) for n in args.workers.split(",")], args.quick))
+    else:
+        asyncio.run(main(args.quick))
