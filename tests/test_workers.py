@@ -10,7 +10,7 @@
 * SIGTERM drains: open streams are closed with 1012 ("service restart"), a computation in
   flight answers, every child exits by itself (none is killed), the supervisor exits 0;
 * in Chromium (one page): the page whose session's worker is killed makes a new session on
-  a live worker and says so in one line.
+  a live worker and says so in one line; when the whole server drains, it says that.
 
 The measured times (kill → the page's notice, SIGTERM → all exited) are printed (``-s``).
 """
@@ -39,6 +39,7 @@ from lagrangelab.scenes.viser_backend import camera_message
 from lagrangelab.supervisor import NginxMissing, find_nginx
 
 RESTARTED = "The simulation restarted (the server was away)."
+SERVER_RESTARTING = "The server is restarting; reconnecting…"
 
 
 def _client() -> httpx.Client:
@@ -310,6 +311,13 @@ def test_the_page_restarts_its_session_on_a_live_worker_after_kill_9(front, brow
             e for e in errors if not any(k in e for k in ("WebSocket", "Failed to load", "502"))
         ]
         assert unexpected == [], unexpected
+
+        # the whole server drains (SIGTERM): the page is told why its view stopped
+        until(lambda: front.answers(owner), f"{owner} to be back")
+        front.stop(signal.SIGTERM)
+        try:
+            page.wait_for_function(f"() => ({status})() === {SERVER_RESTARTING!r}")
+        except Exception as exc:
+            raise AssertionError(f"no drain line: {page.evaluate(status)!r}") from exc
     finally:
         page.close()
-    until(lambda: front.answers(owner), f"{owner} to be back")

@@ -185,6 +185,12 @@ http {{
         location / {{
             proxy_pass http://$lagrangelab_upstream;
         }}
+
+        # the reload events of `--reload-content` (server-sent): passed on as they come
+        location = /api/content-events {{
+            proxy_pass http://$lagrangelab_upstream;
+            proxy_buffering off;
+        }}
     }}
 }}
 """

@@ -47,6 +47,8 @@ const COMPUTED = { duration: 10, dt: 1e-3, samples: 600 };
 const COMPUTE_MS = 300;
 // The longest the column holds back its heavier parts for the 3D view to start (ms).
 const STARTUP_MS = 6000;
+/** What the page says when the server closes the stream on its way down (code 1012). */
+const SERVER_RESTARTING = "The server is restarting; reconnecting…";
 
 /**
  * @typedef {import("./api.js").System} System
@@ -524,6 +526,9 @@ export async function mountLive(root, system, options = {}) {
       if (stream !== mine || closed) return; // replaced, or the page closed it
       stream = null;
       recovery?.lost(event.code === 4404 ? "gone" : "stream");
+      // 1012 "service restart": the server is draining on its way down (whichever of the
+      // stream and the 3D view noticed first, the page says why)
+      if (event.code === 1012 && recovery?.busy) say(SERVER_RESTARTING, "reconnecting");
     });
     stream = mine;
   };
