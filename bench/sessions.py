@@ -529,8 +529,10 @@ async def main_workers(counts: list[int], quick: bool) -> None:
     for workers, best, p95, cpu in rows:
         text = ", ".join(f"{k} {100 * v:.0f} %" for k, v in cpu.items())
         print(f"| {workers} | {best} | {p95:.1f} ms | {text} |")
-    if len(rows) > 1 and rows[0][1]:
-        print(f"\n{rows[-1][0]} workers hold {rows[-1][1] / rows[0][1]:.2f}× the sessions of 1")
+    one = next((best for workers, best, _, _ in rows if workers == 1), 0)
+    for workers, best, _, _ in rows:
+        if workers > 1 and one:
+            print(f"\n{workers} workers hold {best / one:.2f}× the sessions of 1")
 
 
 if __name__ == "__main__":

@@ -532,7 +532,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --workers: start the workers only (your own nginx runs `nginx-config`'s)",
     )
     serve.add_argument("--nginx", default=None, metavar="PATH", help="the nginx binary")
-    serve.set_defaults(run=_cmd_serve, foreground=True)
+    serve.set_defaults(run=_cmd_serve)
 
     front = sub.add_parser(
         "nginx-config",
