@@ -321,3 +321,19 @@ def test_the_page_restarts_its_session_on_a_live_worker_after_kill_9(front, brow
             raise AssertionError(f"no drain line: {page.evaluate(status)!r}") from exc
     finally:
         page.close()
+
+
+def test_a_runtime_folder_others_may_write_is_refused(tmp_path) -> None:
+    """nginx runs the config written there: a folder made by someone else (in /tmp) or
+    writable by others is refused before anything starts."""
+    shared = tmp_path / "run"
+    shared.mkdir()
+    shared.chmod(0o777)
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "server")}
+    run = subprocess.run(
+        [sys.executable, "-m", "lagrangelab.cli", "serve", "--workers", "1", "--no-nginx",
+         "--runtime-dir", str(shared)],
+        capture_output=True, text=True, env=env, timeout=120,
+    )  # fmt: skip
+    assert run.returncode == 1 and "writable by no one else" in run.stderr, run.stderr
+    assert not (shared / "nginx.conf").exists()

@@ -201,6 +201,15 @@ class Supervisor:
         # readable by nginx's worker processes (they are `nobody` when it runs as root: it
         # makes its own temp folders in nginx-temp/ and gives them to that user)
         self.runtime_dir.mkdir(mode=0o755, parents=True, exist_ok=True)
+        # the folder holds the config nginx runs (as root, maybe): in /tmp another user
+        # could have made it first, to write that config
+        st = self.runtime_dir.lstat()
+        if self.runtime_dir.is_symlink() or st.st_uid != os.geteuid() or st.st_mode & 0o022:
+            raise RuntimeError(
+                f"the runtime folder {self.runtime_dir} must be this user's own, writable by "
+                f"no one else (owner uid {st.st_uid}, mode {st.st_mode & 0o777:o}); "
+                "remove it or name another with --runtime-dir"
+            )
         (self.runtime_dir / "nginx-temp").mkdir(mode=0o755, exist_ok=True)
         (self.runtime_dir / "nginx.conf").write_text(self.config)
 
