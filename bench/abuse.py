@@ -158,7 +158,7 @@ def _free_port() -> int:
 
 def body() -> dict:
     port = _free_port()
-    env = {**os.environ, "LAGRANGELAB_VIEWER": "0", "LAGRANGELAB_ATTEMPTS_URL": "sqlite://"}
+    env = {**os.environ, "LAGRANGELAB_VIEWER": "0", "LAGRANGELAB_DATABASE_URL": "sqlite://"}
     proc = _serve(port, env)
     try:
         time.sleep(1.0)

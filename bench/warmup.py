@@ -118,7 +118,7 @@ async def run(args: argparse.Namespace) -> None:
     env = dict(
         os.environ,
         PYTHONUNBUFFERED="1",
-        LAGRANGELAB_ATTEMPTS_URL=f"sqlite:///{db}",
+        LAGRANGELAB_DATABASE_URL=f"sqlite:///{db}",
         LAGRANGELAB_CHECK_LIMIT="100000",
         LAGRANGELAB_ATTEMPTS_PER_DAY="1000000",
     )

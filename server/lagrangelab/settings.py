@@ -230,6 +230,13 @@ class Settings(BaseSettings):
         "text", description="`json`: one JSON object per log line (time, level, logger, message)"
     )
 
+    worker_id: str | None = Field(
+        None,
+        pattern=r"^w[1-9][0-9]{0,2}$",
+        description="this process's name among `serve --workers` (set by the supervisor: "
+        "`w1`, `w2`, …); it prefixes the ids of the sessions it holds",
+    )
+
     @model_validator(mode="after")
     def _one_database(self) -> Settings:
         if self.database_url and self.attempts_url and self.database_url != self.attempts_url:

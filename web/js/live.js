@@ -33,7 +33,7 @@ import { createPlots } from "./plots.js";
 import { createRegressor } from "./regressor.js";
 import { shareUrl } from "./share.js";
 import { parameterSliders, slider } from "./sliders.js";
-import { createRecovery } from "./recovery.js";
+import { createRecovery, sessionGone } from "./recovery.js";
 import { createSubstituted } from "./substituted.js";
 import { controls, createViewer } from "./viewer.js";
 
@@ -47,6 +47,8 @@ const COMPUTED = { duration: 10, dt: 1e-3, samples: 600 };
 const COMPUTE_MS = 300;
 // The longest the column holds back its heavier parts for the 3D view to start (ms).
 const STARTUP_MS = 6000;
+/** What the page says when the server closes the stream on its way down (code 1012). */
+const SERVER_RESTARTING = "The server is restarting; reconnecting…";
 
 /**
  * @typedef {import("./api.js").System} System
@@ -280,7 +282,7 @@ export async function mountLive(root, system, options = {}) {
   const numbers = createNumbers(boxes.numbers, system.id);
   const onError = (err) => report("The simulation refused a change", err);
   /**
-   * A change for the current session. A 404 (the session is gone) or no answer (the
+   * A change for the current session. A 404 or 502 (the session is gone) or no answer (the
    * server is away) starts the recovery instead of reporting an error: the change is in
    * the page's record already, and the new session gets it.
    * @param {object} body
@@ -294,8 +296,10 @@ export async function mountLive(root, system, options = {}) {
       if (state?.id === session.id) lastState = { t: state.t, q: state.q, qd: state.qd };
       return state;
     } catch (err) {
-      if (recovery && err instanceof ApiError && (err.status === 404 || err.status === 0)) {
-        recovery.lost(err.status === 404 ? "gone" : "network");
+      // 502, 503, 504: the router in front of the workers found the session's worker
+      // down (or too busy to answer)
+      if (recovery && err instanceof ApiError && (sessionGone(err) || [0, 503, 504].includes(err.status))) {
+        recovery.lost(sessionGone(err) ? "gone" : "network");
         return null;
       }
       throw err;
@@ -522,6 +526,9 @@ export async function mountLive(root, system, options = {}) {
       if (stream !== mine || closed) return; // replaced, or the page closed it
       stream = null;
       recovery?.lost(event.code === 4404 ? "gone" : "stream");
+      // 1012 "service restart": the server is draining on its way down (whichever of the
+      // stream and the 3D view noticed first, the page says why)
+      if (event.code === 1012 && recovery?.busy) say(SERVER_RESTARTING, "reconnecting");
     });
     stream = mine;
   };
@@ -545,7 +552,7 @@ export async function mountLive(root, system, options = {}) {
           await getSession(session.id);
           return "alive";
         } catch (err) {
-          if (err instanceof ApiError && err.status === 404) return "gone";
+          if (err instanceof ApiError && sessionGone(err)) return "gone";
           throw err;
         }
       },

@@ -89,11 +89,13 @@ class JsonFormatter(logging.Formatter):
         return json.dumps(line, ensure_ascii=False, default=str)
 
 
-def configure_logging(fmt: str = "text", level: int = logging.INFO) -> None:
+def configure_logging(fmt: str = "text", level: int = logging.INFO, *, tag: str = "") -> None:
     """The root logger writes ``fmt`` (``text`` or ``json``) lines on stderr; uvicorn's
-    loggers go through it (``serve`` passes ``log_config=None`` in JSON mode)."""
+    loggers go through it (``serve`` passes ``log_config=None`` in JSON mode). ``tag``
+    starts every text line's message (``[w1] ``: the worker of ``serve --workers``)."""
     handler = logging.StreamHandler()
-    handler.setFormatter(JsonFormatter() if fmt == "json" else logging.Formatter(TEXT_FORMAT))
+    text = TEXT_FORMAT.replace("%(name)s", tag + "%(name)s")
+    handler.setFormatter(JsonFormatter() if fmt == "json" else logging.Formatter(text))
     root = logging.getLogger()
     for old in list(root.handlers):
         root.removeHandler(old)
