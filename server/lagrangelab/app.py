@@ -60,11 +60,11 @@ log = logging.getLogger(__name__)
 
 __all__ = ["BODY_LIMITS", "DEFAULT_NODE_MODULES", "DEFAULT_WEB_DIR", "Settings", "create_app"]
 
-BODY_LIMITS: tuple[tuple[str, int], ...] = ()
+BODY_LIMITS: tuple[tuple[str, int], ...] = ((r"^/api/sessions/[^/]+/playback$", 256 * 1024),)
 """``(path regex, bytes)`` of the routes whose bodies may be larger than
-``Settings.max_body`` (64 KB). None needs more today: the largest body is an author's
-check (two answers of at most 4,000 characters and 30 symbols). A route that takes a
-file would be listed here."""
+``Settings.max_body`` (64 KB): a playback's two motions (at most 512 samples of up to six
+coordinates each, numbers only). Otherwise the largest body is an author's check (two
+answers of at most 4,000 characters and 30 symbols)."""
 
 VENDOR_DIRS = {"katex": "katex/dist", "uplot": "uplot/dist", "mathlive": "mathlive"}
 """``/vendor/<name>`` → the folder of ``node_modules`` it serves (only built files, except

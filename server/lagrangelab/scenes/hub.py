@@ -40,6 +40,14 @@ The camera frames the system's whole reachable workspace at the session's parame
 (:mod:`.framing`) when a viewer connects, again when a length changes enough to need it,
 and on :meth:`ViewerHub.frame` (the page's Frame button).
 
+**Playback with a ghost.** While a session plays back two computed motions ("See your
+answer move", :mod:`~lagrangelab.simulation.playback`), its views show the true system
+along the expected motion — through the same paths as the live one, the state replaced by
+the playback's — and a ghost: a second :class:`SystemView` of the same shapes, in one
+colour at opacity 0.35, posed along the answer's motion at the same time (one ghost per
+view; viser draws it, inside the frame's batch). The page's play/pause and scrubber move
+the playback's time; when it ends the ghost goes and the live motion resumes.
+
 A student can grab a body (viser's scene-node drag): the session pauses, the body follows
 the pointer through damped least squares on the same kinematics
 (:meth:`CompiledScene.solve_drag`), and on release the pose becomes the new initial state
@@ -232,6 +240,11 @@ class _ClientView:
     framing: Framing | None = None
     """The camera the hub last set (None before the first)."""
     extra: dict = field(default_factory=dict)
+    ghost: SystemView | None = None
+    """The translucent copy posed along a student's answer, while the session plays one
+    back (:attr:`Session.playback`); built at the first frame of a playback, removed at
+    the first after it."""
+    ghost_version: int = -1
 
 
 class ViewerHub:
@@ -449,6 +462,8 @@ class ViewerHub:
             views = self._views.pop(session.id, [])
         for cv in views:
             cv.view.remove()  # the page says why (its stream ends) and starts a new one
+            if cv.ghost is not None:
+                cv.ghost.remove()
         with session.lock:
             session.viewers = 0
         if views:
@@ -543,6 +558,12 @@ class ViewerHub:
         with self._lock:
             return len(self._views.get(session_id, ()))
 
+    def ghosts_of(self, session_id: str) -> int:
+        """How many views of a session show a ghost now (built and visible)."""
+        with self._lock:
+            views = list(self._views.get(session_id, ()))
+        return sum(cv.ghost is not None and cv.ghost.visible for cv in views)
+
     # --- per-frame drawing ------------------------------------------------------------------
     def _on_frame(self, model: CompiledModel, group: list[Session]) -> None:
         with self._lock:
@@ -556,11 +577,16 @@ class ViewerHub:
             return
         compiled = self.compiled(model)
         states = []
-        for s, _ in todo:
+        ghosts: dict[int, np.ndarray | None] = {}  # session's row → the answer's q, or None
+        for i, (s, _) in enumerate(todo):
             with s.lock:
-                states.append(
-                    (s.q.copy(), s.v.copy(), s.u.copy(), s.p.copy(), s.frame, s.geometry_version)
-                )
+                pb = s.playback
+                if pb is None:
+                    q_, v_, u_ = s.q.copy(), s.v.copy(), s.u.copy()
+                else:  # the view shows the playback's true motion, at rest, no input
+                    q_, v_, u_ = pb.expected_q(), np.zeros_like(s.v), np.zeros_like(s.u)
+                    ghosts[i] = pb.answer_q()
+                states.append((q_, v_, u_, s.p.copy(), s.frame, s.geometry_version))
         q = np.array([st[0] for st in states])
         v = np.array([st[1] for st in states])
         u = np.array([st[2] for st in states]).reshape(len(states), -1)
@@ -568,13 +594,19 @@ class ViewerHub:
         poses = compiled.pose(q, v, u, p).rounded(VISIBLE_DECIMALS)
         linked = _Linked(poses) if any(cv.link for _, vs in todo for cv in vs) else None
         traces = None if poses.trace is None else poses.trace.tolist()
+        ghost_poses = self._ghost_poses(compiled, ghosts, v, u, p)
         batch = _Batch()
         frames: list[tuple[ViewerLink, bytes]] = []
         try:
             for i, (s, views) in enumerate(todo):
                 frame, version = states[i][4], states[i][5]
+                playing_back = i in ghosts  # then the trace keeps the live motion's path
                 with s.lock:
-                    if traces is not None and all(map(math.isfinite, traces[i])):
+                    if (
+                        not playing_back
+                        and traces is not None
+                        and all(map(math.isfinite, traces[i]))
+                    ):
                         s.trace.append(traces[i])
                     s.scene_updates += 1
                 pose = segments = None
@@ -583,26 +615,61 @@ class ViewerHub:
                         if cv.link is None:  # viser draws it all
                             pose = pose or poses.row(i)
                             batch.draw(self._draw, cv, pose, p[i], frame, version, None)
-                            continue
-                        trace = None
-                        if cv.view.trace is not None and self._trace_due(cv):
-                            if segments is None:
-                                with s.lock:
-                                    segments = s.trace.segments()
-                            trace = segments if len(segments) else None
-                        frames.append((cv.link, cv.encoder.encode(*linked.row(i), trace)))
-                        extras = cv.view.extra_updates(*linked.extras(i))
-                        if extras or self._due(cv, version):
-                            batch.draw(self._draw, cv, None, p[i], frame, version, extras)
                         else:
-                            cv.count += 1
-                            cv.frame = frame
+                            trace = None
+                            if cv.view.trace is not None and self._trace_due(cv):
+                                if segments is None:
+                                    with s.lock:
+                                        segments = s.trace.segments()
+                                trace = segments if len(segments) else None
+                            frames.append((cv.link, cv.encoder.encode(*linked.row(i), trace)))
+                            extras = cv.view.extra_updates(*linked.extras(i))
+                            if extras or self._due(cv, version):
+                                batch.draw(self._draw, cv, None, p[i], frame, version, extras)
+                            else:
+                                cv.count += 1
+                                cv.frame = frame
+                        if playing_back or cv.ghost is not None:
+                            ghost = ghost_poses.get(i) if playing_back else None
+                            batch.draw(self._draw_ghost, cv, playing_back, ghost, p[i], version)
                     except Exception:
                         log.debug(
                             "drawing for client %s failed", cv.client.client_id, exc_info=True
                         )
         finally:
             self._send(frames, batch.release())
+
+    @staticmethod
+    def _ghost_poses(compiled: CompiledScene, ghosts: dict, v, u, p) -> dict[int, Any]:
+        """The ghosts' poses, one batched evaluation: session row → :class:`ScenePose`."""
+        rows = [i for i, qa in ghosts.items() if qa is not None]
+        if not rows:
+            return {}
+        qa = np.array([ghosts[i] for i in rows])
+        batch = compiled.pose(qa, v[rows] * 0, u[rows] * 0, p[rows]).rounded(VISIBLE_DECIMALS)
+        return {i: batch.row(k) for k, i in enumerate(rows)}
+
+    @staticmethod
+    def _draw_ghost(cv: _ClientView, playing_back: bool, pose, p: np.ndarray, version: int):
+        """Queue the ghost of ``cv``: built at a playback's first frame, posed at the
+        answer's state (hidden where it has none), removed once the playback ended.
+        Always urgent: a playback frame is one the student asked for."""
+        if not playing_back:
+            if cv.ghost is not None:
+                cv.ghost.remove()
+                cv.ghost = None
+            return True
+        compiled = cv.view.compiled
+        if cv.ghost is None:
+            cv.ghost = SystemView(cv.client.scene, compiled, p, ghost=True)
+            cv.ghost_version = version
+        elif cv.ghost_version != version:
+            cv.ghost.set_geometry(compiled.geometry(p))
+            cv.ghost_version = version
+        cv.ghost.show(pose is not None)
+        if pose is not None:
+            cv.ghost.set_pose(pose)
+        return True
 
     @staticmethod
     def _send(frames: list[tuple[ViewerLink, bytes]], wake: Callable[[], None] | None) -> None:

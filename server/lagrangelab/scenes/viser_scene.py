@@ -24,9 +24,14 @@ from .description import Shape
 
 log = logging.getLogger(__name__)
 
-__all__ = ["ROOT", "VISIBLE_DECIMALS", "SystemView"]
+__all__ = ["GHOST", "GHOST_COLOR", "GHOST_OPACITY", "ROOT", "VISIBLE_DECIMALS", "SystemView"]
 
 ROOT = "/lagrangelab"
+GHOST = "/lagrangelab_ghost"
+"""The root of a ghost: a second copy of the system, posed along a student's answer."""
+GHOST_COLOR = (216, 87, 59)
+"""The ghost's one colour: the answer's colour of the overlay's plots (#d8573b)."""
+GHOST_OPACITY = 0.35
 VISIBLE_DECIMALS = 5
 """10 µm / 1e-5 rad: finer changes are invisible, and not re-sent."""
 
@@ -51,8 +56,15 @@ class SystemView:
     parameter changes are applied from the same thread.
     """
 
-    def __init__(self, scene: Any, compiled: CompiledScene, params: np.ndarray):
+    def __init__(
+        self, scene: Any, compiled: CompiledScene, params: np.ndarray, *, ghost: bool = False
+    ):
+        """``ghost``: a translucent copy of the system's bodies in one colour, under
+        :data:`GHOST` — no grid, arrows, trace or axes (they would say what the true
+        system does twice) — posed as the true one is (:meth:`set_pose`)."""
         self.scene = scene
+        self.ghost = ghost
+        root = GHOST if ghost else ROOT
         self.compiled = compiled
         desc = compiled.desc
         self._last: dict[str, tuple] = {}
@@ -63,7 +75,21 @@ class SystemView:
         self.frame_handles: dict[str, Any] = {}
         self.arrow_handles: dict[str, Any] = {}
         self._shapes_on: dict[str, list[Shape]] = {}
-        self.root = scene.add_frame(ROOT, show_axes=False, wxyz=desc.root_wxyz)
+        self.root = scene.add_frame(root, show_axes=False, wxyz=desc.root_wxyz)
+        self._root = root
+        for f in desc.frames:
+            self.frame_handles[f.name] = scene.add_frame(f"{root}/{f.name}", show_axes=False)
+        for s in desc.segments:
+            self.frame_handles[s.name] = scene.add_frame(f"{root}/{s.name}", show_axes=False)
+        geometry = compiled.geometry(params)
+        self._geometry = geometry
+        self.trace = None
+        if ghost:
+            for sh in desc.shapes:
+                if sh.kind != "axes":
+                    self.shape_handles[sh.key] = self._add_shape(sh, geometry)
+                    self._shapes_on.setdefault(sh.frame, []).append(sh)
+            return
         r = max(desc.reach, 0.5)
         scene.add_grid(
             f"{ROOT}/grid",
@@ -75,11 +101,6 @@ class SystemView:
             position=(desc.center[0], desc.center[1], -0.002 if not desc.planar else -0.15),
             shadow_opacity=0.0,
         )
-        for f in desc.frames:
-            self.frame_handles[f.name] = scene.add_frame(f"{ROOT}/{f.name}", show_axes=False)
-        for s in desc.segments:
-            self.frame_handles[s.name] = scene.add_frame(f"{ROOT}/{s.name}", show_axes=False)
-        geometry = compiled.geometry(params)
         for sh in desc.shapes:
             self.shape_handles[sh.key] = self._add_shape(sh, geometry)
             self._shapes_on.setdefault(sh.frame, []).append(sh)
@@ -103,35 +124,35 @@ class SystemView:
                 thickness_units="screen",
                 visible=False,
             )
-        self._geometry = geometry
 
     # --- building -------------------------------------------------------------------------
     def _path(self, sh: Shape) -> str:
-        return f"{ROOT}/{sh.frame}/{sh.name}" if sh.frame else f"{ROOT}/fixed/{sh.name}"
+        root = self._root
+        return f"{root}/{sh.frame}/{sh.name}" if sh.frame else f"{root}/fixed/{sh.name}"
 
     def _add_shape(self, sh: Shape, geometry: SceneGeometry):
         size, pos, wxyz = geometry.shapes[sh.key]
         path, scene = self._path(sh), self.scene
         common = dict(position=pos, wxyz=wxyz)
+        color, opacity = (GHOST_COLOR, GHOST_OPACITY) if self.ghost else (sh.color, sh.opacity)
         if sh.kind in ("box", "inertia_box"):
-            return scene.add_box(
-                path, color=sh.color, dimensions=size, opacity=sh.opacity, **common
-            )
+            return scene.add_box(path, color=color, dimensions=size, opacity=opacity, **common)
         if sh.kind == "cylinder":
             return scene.add_cylinder(
-                path, radius=size[0], height=size[1], color=sh.color, opacity=sh.opacity, **common
+                path, radius=size[0], height=size[1], color=color, opacity=opacity, **common
             )
         if sh.kind == "sphere":
             return scene.add_icosphere(
-                path, radius=size[0], color=sh.color, subdivisions=3, opacity=sh.opacity, **common
+                path, radius=size[0], color=color, subdivisions=3, opacity=opacity, **common
             )
         if sh.kind == "axes":
             return scene.add_frame(
                 path, show_axes=True, axes_length=size[0], axes_radius=size[0] * 0.06, **common
             )
         if sh.kind == "rod":  # height and position follow the segment's length
+            extra = dict(opacity=GHOST_OPACITY) if self.ghost else {}
             return scene.add_cylinder(
-                path, radius=size[0], height=1.0, color=sh.color, position=(0, 0, 0.5)
+                path, radius=size[0], height=1.0, color=color, position=(0, 0, 0.5), **extra
             )
         raise ValueError(f"unknown shape kind {sh.kind!r}")
 
@@ -144,7 +165,9 @@ class SystemView:
             if old is not None and old[0] == size and _key(old[1]) == _key(pos):
                 if _key(old[2]) == _key(wxyz):
                     continue
-            h = self.shape_handles[sh.key]
+            h = self.shape_handles.get(sh.key)
+            if h is None:  # a ghost draws no axes
+                continue
             if sh.kind in ("box", "inertia_box"):
                 h.dimensions = size
             elif sh.kind == "cylinder":
@@ -213,6 +236,8 @@ class SystemView:
             if self._rod_length.get(seg.name) != length:
                 out.append(lambda name=seg.name, length=length: self._set_rod(name, length))
         for arrow, ends in zip(d.arrows, arrows, strict=True):
+            if arrow.name not in self.arrow_handles:  # a ghost has none
+                continue
             name, visible = arrow.name, ends is not None
             if self._last.get(name + ".v") != visible:
                 out.append(lambda name=name, visible=visible: self._set_visible(name, visible))
@@ -223,7 +248,7 @@ class SystemView:
     def _set_rod(self, name: str, length: float) -> None:
         self._rod_length[name] = length
         for sh in self._shapes_on.get(name, ()):
-            if sh.kind == "rod":
+            if sh.kind == "rod" and sh.key in self.shape_handles:
                 rod = self.shape_handles[sh.key]
                 rod.height = max(length, 1e-4)
                 rod.position = (0.0, 0.0, length / 2)
@@ -250,6 +275,17 @@ class SystemView:
         if self.trace is not None and self._last.get("trace.v") is not visible:
             self._last["trace.v"] = visible
             self.trace.visible = visible
+
+    @property
+    def visible(self) -> bool:
+        return self._last.get("root.v") is not False
+
+    def show(self, visible: bool) -> None:
+        """Show or hide the whole system (a ghost where the answer's motion has no sample;
+        sent only when that changes)."""
+        if self._last.get("root.v") is not visible:
+            self._last["root.v"] = visible
+            self.root.visible = visible
 
     def remove(self) -> None:
         """Remove everything this view added (children go with the root)."""

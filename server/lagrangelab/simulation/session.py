@@ -44,6 +44,7 @@ import numpy as np
 from ..numeric.inputs import make_input
 from ..numeric.integrators import dopri45, midpoint_step, rk4_step
 from ..numeric.model import CompiledModel, SingularMassMatrix
+from .playback import Playback
 
 log = logging.getLogger(__name__)
 
@@ -186,6 +187,9 @@ class Session:
         self.scene_updates = 0
         """Frames sent to this session's viewers (for tests and the benchmark)."""
         self._drag_running: bool | None = None
+        self.playback: Playback | None = None
+        """Two computed motions the view shows instead of this one (:mod:`.playback`)."""
+        self._playback_running = False  # whether the live motion resumes after it
         self.watchers: list[tuple[Any, Any]] = []
         """``(event_loop, fn)`` pairs, the API's state streams: after a frame that changed
         the state, the ticker has ``fn(snapshot)`` run on ``event_loop``, and
@@ -308,6 +312,46 @@ class Session:
             self.q0, self.qd0 = self.q.copy(), np.zeros(self.model.n)
             self.configure(reset=True, running=was_running)
 
+    # --- playback of two computed motions (the view's ghost) --------------------------------
+    def start_playback(self, playback: Playback) -> None:
+        """Show ``playback`` in the view instead of the live motion, which pauses (one
+        playback per session: a new one replaces the old)."""
+        with self.lock:
+            if self.playback is None:
+                self._playback_running = self.running
+            self.running = False
+            self.playback = playback
+            self.frame += 1
+            self.touch()
+
+    def seek_playback(self, time: float | None, playing: bool | None) -> Playback | None:
+        """Move the playback to ``time`` and/or play or pause it (None: no playback)."""
+        with self.lock:
+            pb = self.playback
+            if pb is not None:
+                pb.seek(pb.time if time is None else time, playing=playing)
+                self.frame += 1
+                self.touch()
+            return pb
+
+    def end_playback(self) -> bool:
+        """Back to the live motion, running again if it was; False if there was none."""
+        with self.lock:
+            if self.playback is None:
+                return False
+            self.playback = None
+            self.running = self._playback_running
+            self.frame += 1
+            self.touch()
+            return True
+
+    def _advance_playback(self, wall_dt: float) -> None:
+        """A display frame of the playback: its time moves with the wall clock, at speed 1
+        as the overlay's own clock does (the live state stays where it paused)."""
+        pb = self.playback
+        if pb is not None and pb.advance(min(max(wall_dt, 0.0), MAX_FRAME)):
+            self.frame += 1
+
     # --- stepping ---------------------------------------------------------------------------
     def _input_now(self) -> np.ndarray:
         if not self.model.input_names:
@@ -424,6 +468,9 @@ class Session:
         batched too.
         """
         with self.lock:
+            if self.playback is not None:
+                self._advance_playback(wall_dt)
+                return 0, self._no_input
             if self._c is None or self._input.kind not in ("none", "constant") or self.h != h:
                 return None
             if not self.running:
@@ -453,6 +500,9 @@ class Session:
     def advance(self, wall_dt: float) -> bool:
         """Integrate ``speed × wall_dt`` seconds (whole steps); True if the state moved."""
         with self.lock:
+            if self.playback is not None:
+                self._advance_playback(wall_dt)
+                return False
             if not self.running:
                 return False
             steps = self._due_steps(wall_dt)
@@ -566,6 +616,7 @@ class Session:
                 "speed": self.speed,
                 "frame": self.frame,
                 "params_version": self.geometry_version,
+                "playback": None if self.playback is None else self.playback.state(),
             }
 
     def details(self) -> dict[str, Any]:

@@ -10,6 +10,11 @@
   speed}``: parameters and inputs change the running motion; ``q0``/``qd0``/``reset``
   restart from the initial state;
 * ``DELETE /api/sessions/{id}``;
+* ``PUT /api/sessions/{id}/playback {t, expected, answer, time?, playing?}``: the view
+  plays back two computed motions — the true system along ``expected``, a translucent
+  ghost along ``answer`` ("See your answer move") — instead of the live one, which waits
+  paused; ``PATCH`` it with ``{time?, playing?}`` (the overlay's play/pause and scrubber),
+  ``GET`` it (``ghosts``: the views drawing the ghost), ``DELETE`` it to resume;
 * ``WS /api/sessions/{id}/stream``: the state as JSON text messages at the display rate.
 
 Validation as in the dynamics API: 422 ``{detail: [{loc, msg}]}`` naming the field and
@@ -36,6 +41,7 @@ from starlette.websockets import WebSocketDisconnect
 
 from ...numeric.inputs import InputError
 from ...simulation.manager import SessionLimit, SessionManager
+from ...simulation.playback import Playback, PlaybackError
 from ...simulation.session import Session, SessionError
 from ...viewer import viewer_url
 from ..deps import client_of, get_system
@@ -43,6 +49,9 @@ from ..errors import NotFound, TooManyRequests, invalid_body
 from ..guards import origin_allowed
 from ..ratelimit import RateLimiter, retry_after
 from ..schemas.sessions import (
+    PlaybackIn,
+    PlaybackOut,
+    PlaybackPatch,
     SessionCreated,
     SessionIn,
     SessionPatch,
@@ -194,6 +203,73 @@ def patch_session(session_id: str, body: SessionPatch, manager: ManagerDep) -> d
 def delete_session(session_id: str, manager: ManagerDep) -> Response:
     if not manager.delete(session_id):
         raise NotFound(f"no session {session_id!r} (it may have expired)")
+    return Response(status_code=204)
+
+
+def _playback_out(request: Request, s: Session, pb: Playback) -> dict[str, Any]:
+    hub = getattr(request.app.state, "viewer", None)
+    ghosts = hub.ghosts_of(s.id) if hub is not None and hub.running else 0
+    with s.lock:
+        return {**pb.state(), "ghosts": ghosts}
+
+
+PLAYBACK_ERRORS = {**ERRORS, 404: {"description": "unknown session, or no playback"}}
+
+
+@router.put(
+    "/{session_id}/playback", response_model=PlaybackOut, responses=ERRORS, summary="Play back"
+)
+def start_playback(
+    session_id: str, body: PlaybackIn, request: Request, manager: ManagerDep
+) -> dict[str, Any]:
+    """Show two computed motions in the session's view — the true one, and the answer's as
+    a ghost — instead of the live motion (which pauses until ``DELETE``). Numbers only;
+    one playback per session (a new one replaces it)."""
+    s = _session(manager, session_id)
+    try:
+        pb = Playback(
+            body.t, body.expected, body.answer, nq=s.model.nq, time=body.time, playing=body.playing
+        )
+    except PlaybackError as exc:
+        raise invalid_body([exc.field], str(exc)) from exc
+    s.start_playback(pb)
+    return _playback_out(request, s, pb)
+
+
+def _playback(s: Session) -> Playback:
+    pb = s.playback
+    if pb is None:
+        raise NotFound(f"session {s.id!r} plays nothing back")
+    return pb
+
+
+@router.get(
+    "/{session_id}/playback", response_model=PlaybackOut, responses=PLAYBACK_ERRORS, summary="Where"
+)
+def read_playback(session_id: str, request: Request, manager: ManagerDep) -> dict[str, Any]:
+    s = _session(manager, session_id)
+    return _playback_out(request, s, _playback(s))
+
+
+@router.patch(
+    "/{session_id}/playback", response_model=PlaybackOut, responses=PLAYBACK_ERRORS, summary="Seek"
+)
+def seek_playback(
+    session_id: str, body: PlaybackPatch, request: Request, manager: ManagerDep
+) -> dict[str, Any]:
+    """Play, pause, or go to a time of the playback (the overlay's controls)."""
+    s = _session(manager, session_id)
+    pb = s.seek_playback(body.time, body.playing)
+    return _playback_out(request, s, _playback(s) if pb is None else pb)
+
+
+@router.delete(
+    "/{session_id}/playback", status_code=204, responses=PLAYBACK_ERRORS, summary="Resume"
+)
+def end_playback(session_id: str, manager: ManagerDep) -> Response:
+    """Back to the live motion (running again if it ran before the playback)."""
+    if not _session(manager, session_id).end_playback():
+        raise NotFound(f"session {session_id!r} plays nothing back")
     return Response(status_code=204)
 
 

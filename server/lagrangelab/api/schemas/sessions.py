@@ -7,6 +7,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from ...simulation.playback import MAX_SAMPLES
 from ...simulation.session import MAX_SPEED, MIN_SPEED
 from .common import Coordinates, Params, Velocities, real
 
@@ -111,3 +112,39 @@ class TickerOut(BaseModel):
         description="the last 10 s of frames: p50, p99 and max of their time (ms), and the "
         "CPU time of the slowest"
     )
+
+
+PlaybackTime = real(0.0, 1e3, "s")
+
+
+class PlaybackIn(BaseModel):
+    """Two motions for the session's view to play back: the true one, and a student's
+    answer as a translucent ghost beside it (``POST …/motion`` computed both)."""
+
+    model_config = ConfigDict(extra="forbid")
+    t: list[PlaybackTime] = Field(
+        max_length=MAX_SAMPLES, description="sample times, strictly increasing (s)"
+    )
+    expected: list[Coordinates] = Field(
+        max_length=MAX_SAMPLES, description="the true motion: q at each time"
+    )
+    answer: list[Coordinates | None] = Field(
+        max_length=MAX_SAMPLES, description="the answer's motion: q at each time, or null"
+    )
+    time: PlaybackTime = Field(0.0, description="where the playback starts (s)")
+    playing: bool = Field(True, description="whether it plays (else it waits at `time`)")
+
+
+class PlaybackPatch(BaseModel):
+    """The overlay's play/pause and time scrubber."""
+
+    model_config = ConfigDict(extra="forbid")
+    time: PlaybackTime | None = Field(None, description="go to this time (s)")
+    playing: bool | None = Field(None, description="play or pause")
+
+
+class PlaybackOut(BaseModel):
+    time: float = Field(description="the playback's time (s)")
+    playing: bool
+    duration: float = Field(description="the last sample's time (s)")
+    ghosts: int = Field(description="3D views of the session showing the answer's ghost now")
