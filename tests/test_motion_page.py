@@ -1,8 +1,10 @@
 """The "See your answer move" overlay in the lesson page (web/js/motion.js), in Chromium:
-on the inverted pendulum lesson, a sign-flipped equation of motion — after its check —
-opens by keyboard to q(t) and energy of both models overlaid and the "falls up" diagnosis,
-on a desktop and on a phone-sized screen; two more lessons' overlays (a D that is not
-positive definite, a T missing its ½). Screenshots go to ``$LAGRANGELAB_ARTIFACTS``
+on the inverted pendulum lesson, a sign-flipped equation of motion — checked by Enter in
+the answer box — opens by itself (the focus stays in the box) to q(t) and energy of both
+models overlaid and the "falls up" diagnosis, on a desktop and on a phone-sized screen,
+and closes and opens again by keyboard; two more lessons' overlays open by keyboard (a D
+that is not positive definite, a T missing its ½: not equations of motion). The ghost in
+the 3D view is ``test_motion_ghost.py``'s. Screenshots go to ``$LAGRANGELAB_ARTIFACTS``
 (``browsing.artifact``); the ones in ``docs/screenshots/`` were copied from there by hand."""
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ def _overlay(
     answer: str = FLIPPED,
     kind: str = "restoring",
     words: str = "falls up",
+    opens: bool = True,
 ) -> None:
     page = browser.new_page(viewport=viewport)
     errors: list[str] = []
@@ -39,16 +42,26 @@ def _overlay(
         box = page.locator(f".exercise[data-exercise='{exercise_id}']")
         motion = box.locator(".ex-motion")
         assert motion.is_hidden()  # offered only after a check
-        box.locator("input.ex-text").fill(answer)
-        box.locator(".ex-check").click()
+        field = box.locator("input.ex-text")
+        field.fill(answer)
+        field.press("Enter")  # checks the answer
         page.wait_for_function(
             "el => el.dataset.status === 'incorrect'",
             arg=box.locator(".ex-feedback").element_handle(),
         )
         button = box.locator(".ex-motion-show")
-        assert button.is_visible() and button.get_attribute("aria-expanded") == "false"
-        button.focus()
-        page.keyboard.press("Enter")  # a real <button>: the keyboard opens it
+        button.wait_for(state="visible")
+        if opens:  # a wrong equation of motion: the overlay opened by itself
+            page.wait_for_function("el => el.dataset.state", arg=motion.element_handle())
+            assert button.get_attribute("aria-expanded") == "true"
+            assert field.evaluate("el => el === document.activeElement")  # focus kept
+            button.focus()
+            page.keyboard.press("Enter")  # a real <button>: the keyboard closes it …
+            assert button.get_attribute("aria-expanded") == "false"
+        else:
+            assert button.get_attribute("aria-expanded") == "false"
+            button.focus()
+        page.keyboard.press("Enter")  # … and opens it
         page.wait_for_function(
             "el => el.dataset.state === 'shown' || el.dataset.state === 'error'",
             arg=motion.element_handle(),
@@ -89,6 +102,7 @@ def test_a_wrong_entry_of_D_is_not_positive_definite(base_url: str, browser) -> 
         answer="m2 (lc2^2 + 2 l1 lc2 cos(q2)) + I2",
         kind="mass-matrix",
         words="not positive definite",
+        opens=False,
     )
 
 
@@ -103,6 +117,7 @@ def test_a_kinetic_energy_missing_its_half_does_not_conserve_energy(base_url: st
         answer="m (r_dot^2 + r^2 theta_dot^2)",
         kind="energy",
         words="does not conserve energy",
+        opens=False,
     )
 
 
@@ -120,8 +135,7 @@ def test_an_answer_that_makes_no_model_says_why_in_the_page(base_url: str, brows
         box.locator("input.ex-text").fill("m g l sin(theta) = -f l cos(theta)")
         box.locator(".ex-check").click()
         motion = box.locator(".ex-motion")
-        motion.wait_for(state="visible")
-        box.locator(".ex-motion-show").click()
+        motion.wait_for(state="visible")  # a wrong equation of motion: it opens by itself
         page.wait_for_function("el => el.dataset.state === 'error'", arg=motion.element_handle())
         status = box.locator(".ex-motion-status").inner_text()
         assert status.startswith("No motion to show: your equation has no acceleration"), status

@@ -185,6 +185,37 @@ export interface paths {
         patch: operations["patch_session_api_sessions__session_id__patch"];
         trace?: never;
     };
+    "/api/sessions/{session_id}/playback": {
+        parameters: {
+            query?: never;
+            header?: never;
+            path?: never;
+            cookie?: never;
+        };
+        /** Where */
+        get: operations["read_playback_api_sessions__session_id__playback_get"];
+        /**
+         * Play back
+         * @description Show two computed motions in the session's view — the true one, and the answer's as
+         *     a ghost — instead of the live motion (which pauses until ``DELETE``). Numbers only;
+         *     one playback per session (a new one replaces it).
+         */
+        put: operations["start_playback_api_sessions__session_id__playback_put"];
+        post?: never;
+        /**
+         * Resume
+         * @description Back to the live motion (running again if it ran before the playback).
+         */
+        delete: operations["end_playback_api_sessions__session_id__playback_delete"];
+        options?: never;
+        head?: never;
+        /**
+         * Seek
+         * @description Play, pause, or go to a time of the playback (the overlay's controls).
+         */
+        patch: operations["seek_playback_api_sessions__session_id__playback_patch"];
+        trace?: never;
+    };
     "/api/lessons": {
         parameters: {
             query?: never;
@@ -1306,6 +1337,12 @@ export interface components {
              * @default false
              */
             motion?: boolean;
+            /**
+             * Motion Opens
+             * @description the answer is an equation of motion or a q̈: the page opens the motion by itself after a wrong check
+             * @default false
+             */
+            motion_opens?: boolean;
         };
         /** ExerciseSummary */
         ExerciseSummary: {
@@ -1958,6 +1995,76 @@ export interface components {
             positive?: boolean;
         };
         /**
+         * PlaybackIn
+         * @description Two motions for the session's view to play back: the true one, and a student's
+         *     answer as a translucent ghost beside it (``POST …/motion`` computed both).
+         */
+        PlaybackIn: {
+            /**
+             * T
+             * @description sample times, strictly increasing (s)
+             */
+            t: number[];
+            /**
+             * Expected
+             * @description the true motion: q at each time
+             */
+            expected: number[][];
+            /**
+             * Answer
+             * @description the answer's motion: q at each time, or null
+             */
+            answer: (number[] | null)[];
+            /**
+             * Time
+             * @description where the playback starts (s)
+             * @default 0
+             */
+            time?: number;
+            /**
+             * Playing
+             * @description whether it plays (else it waits at `time`)
+             * @default true
+             */
+            playing?: boolean;
+        };
+        /** PlaybackOut */
+        PlaybackOut: {
+            /**
+             * Time
+             * @description the playback's time (s)
+             */
+            time: number;
+            /** Playing */
+            playing: boolean;
+            /**
+             * Duration
+             * @description the last sample's time (s)
+             */
+            duration: number;
+            /**
+             * Ghosts
+             * @description 3D views of the session showing the answer's ghost now
+             */
+            ghosts: number;
+        };
+        /**
+         * PlaybackPatch
+         * @description The overlay's play/pause and time scrubber.
+         */
+        PlaybackPatch: {
+            /**
+             * Time
+             * @description go to this time (s)
+             */
+            time?: number | null;
+            /**
+             * Playing
+             * @description play or pause
+             */
+            playing?: boolean | null;
+        };
+        /**
          * RegressorFormsOut
          * @description The hand-chosen parametrizations a lecture writes (e.g. nine or six θ_j).
          */
@@ -2192,6 +2299,16 @@ export interface components {
              * @description counts parameter changes: the energy jumps where it moves
              */
             params_version: number;
+            /**
+             * El Residual
+             * @description |D q̈ + C q̇ + g − τ| along the running motion, q̈ from the integrator's velocities over the last frame (N m or N; null: not moving, or no natural form)
+             */
+            el_residual?: number | null;
+            /**
+             * El Scale
+             * @description the size of the terms the residual balances, |D q̈|+|C q̇|+|g|+|τ|
+             */
+            el_scale?: number | null;
             /** Params */
             params: {
                 [key: string]: number;
@@ -2384,6 +2501,16 @@ export interface components {
              * @description counts parameter changes: the energy jumps where it moves
              */
             params_version: number;
+            /**
+             * El Residual
+             * @description |D q̈ + C q̇ + g − τ| along the running motion, q̈ from the integrator's velocities over the last frame (N m or N; null: not moving, or no natural form)
+             */
+            el_residual?: number | null;
+            /**
+             * El Scale
+             * @description the size of the terms the residual balances, |D q̈|+|C q̇|+|g|+|τ|
+             */
+            el_scale?: number | null;
             /** Params */
             params: {
                 [key: string]: number;
@@ -3154,6 +3281,156 @@ export interface operations {
                 };
             };
             /** @description unknown session or system */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a field has the wrong length or is out of range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    read_playback_api_sessions__session_id__playback_get: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                session_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PlaybackOut"];
+                };
+            };
+            /** @description unknown session, or no playback */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a field has the wrong length or is out of range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    start_playback_api_sessions__session_id__playback_put: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                session_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PlaybackIn"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PlaybackOut"];
+                };
+            };
+            /** @description unknown session or system */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a field has the wrong length or is out of range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    end_playback_api_sessions__session_id__playback_delete: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                session_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody?: never;
+        responses: {
+            /** @description Successful Response */
+            204: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description unknown session, or no playback */
+            404: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+            /** @description a field has the wrong length or is out of range */
+            422: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content?: never;
+            };
+        };
+    };
+    seek_playback_api_sessions__session_id__playback_patch: {
+        parameters: {
+            query?: never;
+            header?: never;
+            path: {
+                session_id: string;
+            };
+            cookie?: never;
+        };
+        requestBody: {
+            content: {
+                "application/json": components["schemas"]["PlaybackPatch"];
+            };
+        };
+        responses: {
+            /** @description Successful Response */
+            200: {
+                headers: {
+                    [name: string]: unknown;
+                };
+                content: {
+                    "application/json": components["schemas"]["PlaybackOut"];
+                };
+            };
+            /** @description unknown session, or no playback */
             404: {
                 headers: {
                     [name: string]: unknown;

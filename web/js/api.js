@@ -21,6 +21,9 @@
  * @typedef {Schemas["SessionCreated"]} SessionCreated
  * @typedef {Schemas["SessionState"]} SessionState
  * @typedef {Schemas["SessionPatch"]} SessionPatch
+ * @typedef {Schemas["PlaybackIn"]} PlaybackRequest
+ * @typedef {Schemas["PlaybackPatch"]} PlaybackPatch
+ * @typedef {Schemas["PlaybackOut"]} Playback
  * @typedef {Schemas["LessonSummaryOut"]} LessonSummary
  * @typedef {Schemas["LessonOut"]} Lesson
  * @typedef {Schemas["ExerciseOut"]} Exercise
@@ -243,6 +246,34 @@ export function frameViewer(id, options) {
  */
 export function patchSession(id, body, options) {
   return request(sessionUrl(id), { ...options, method: "PATCH", body });
+}
+
+/**
+ * Have the session's 3D view play back two motions — the true system along `expected`,
+ * a translucent ghost along `answer` — instead of the live one (which waits, paused).
+ * @param {string} id @param {PlaybackRequest} body @param {CallOptions} [options]
+ * @returns {Promise<Playback>}
+ */
+export function startPlayback(id, body, options) {
+  return request(`${sessionUrl(id)}/playback`, { ...options, method: "PUT", body });
+}
+
+/**
+ * Play, pause or go to a time of the session's playback (`{time?, playing?}`).
+ * @param {string} id @param {PlaybackPatch} body @param {CallOptions} [options]
+ * @returns {Promise<Playback>}
+ */
+export function seekPlayback(id, body, options) {
+  return request(`${sessionUrl(id)}/playback`, { ...options, method: "PATCH", body });
+}
+
+/**
+ * End the session's playback: the live motion resumes (a 404 — none, or no session —
+ * is nothing to report).
+ * @param {string} id
+ */
+export function endPlayback(id) {
+  return request(`${sessionUrl(id)}/playback`, { method: "DELETE" }).catch(() => null);
 }
 
 /**

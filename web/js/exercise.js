@@ -80,9 +80,10 @@ const STATUS_TEXT = {
  * Fill the placeholder `box` (`<div class="exercise" data-exercise="ID">`) with the widget.
  * @param {HTMLElement} box
  * @param {Exercise} exercise
- * @param {{number: number, onProgress?: () => void}} options
+ * @param {{number: number, onProgress?: () => void, session?: () => string | null | undefined}} options
+ *   `session`: the page's live session, whose 3D view shows an answer's motion as a ghost
  */
-export function mountExercise(box, exercise, { number, onProgress }) {
+export function mountExercise(box, exercise, { number, onProgress, session }) {
   const base = `ex-${slugId(exercise.id)}`;
   const saved = exerciseProgress(exercise.id) || {};
   const titleId = `${base}-title`;
@@ -417,7 +418,7 @@ export function mountExercise(box, exercise, { number, onProgress }) {
   });
   let checking = false;
   // "See your answer move", offered after a check on a model-piece exercise (motion.js)
-  const motion = mountMotion(exercise, { base });
+  const motion = mountMotion(exercise, { base, session });
 
   /** @param {CheckReply | {status: string, score?: number, feedback?: string, feedback_html?: string}} reply */
   function showFeedback(reply, { restored = false } = {}) {
@@ -477,7 +478,9 @@ export function mountExercise(box, exercise, { number, onProgress }) {
         showFeedback(reply);
       }
       if (reply.interpreted_latex) showReading(reply.interpreted_latex);
-      if (reply.status !== "invalid") motion.offer(answer, format);
+      if (reply.status !== "invalid") {
+        motion.offer(answer, format, { wrong: reply.status === "incorrect" });
+      }
       const before = exerciseProgress(exercise.id)?.status;
       // a correct answer stays solved in the progress even if a later try is wrong; the
       // last try's own outcome is kept beside it, for the badge and the restored feedback

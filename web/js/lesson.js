@@ -59,8 +59,11 @@ function showHeader(lesson) {
   }
 }
 
-/** Mount each exercise in its placeholder; one without a placeholder goes at the end. */
-function mountExercises(lesson, onProgress) {
+/**
+ * Mount each exercise in its placeholder; one without a placeholder goes at the end.
+ * `session()` names the live column's session (its 3D view shows an answer's ghost).
+ */
+function mountExercises(lesson, onProgress, session) {
   const body = $("lesson-body");
   const extra = $("more-exercises");
   lesson.exercises.forEach((exercise, i) => {
@@ -72,7 +75,7 @@ function mountExercises(lesson, onProgress) {
       extra.append(box);
       extra.hidden = false;
     }
-    mountExercise(box, exercise, { number: i + 1, onProgress });
+    mountExercise(box, exercise, { number: i + 1, onProgress, session });
   });
   // a placeholder naming no exercise of this lesson: say so instead of an empty gap
   for (const node of body.querySelectorAll(".exercise[data-exercise]:not(.exercise-box)")) {
@@ -232,7 +235,13 @@ async function main() {
   // a hook for tests and for measuring: when the lesson's equations became visible
   document.body.dataset.equations = String(Math.round(performance.now()));
   noteLessonOpened(slug, lesson.exercises.map((e) => e.id));
-  mountExercises(lesson, () => showProgress(slug));
+  /** @type {import("./live.js").Live | null | undefined} */
+  let live = null; // the live column, once it has started (it starts after the exercises)
+  mountExercises(
+    lesson,
+    () => showProgress(slug),
+    () => live?.session?.id,
+  );
 
   showProgress(slug);
   showNav(lesson);
@@ -242,6 +251,7 @@ async function main() {
 
   // the live column first, so its session and 3D view start while the steps are typeset
   const liveP = showLive(lesson, derivationP, systemP);
+  liveP.then((shown) => (live = shown)).catch(() => null);
   const derivationShown = showDerivation(lesson, derivationP);
   // interactive parts (the action, identification, …): widgets/index.js imports each;
   // once the 3D view has started (they are further down the lesson than the steps)

@@ -13,7 +13,7 @@ from fastapi import APIRouter
 from starlette.concurrency import run_in_threadpool
 
 from ...content.course import Course, UnknownLesson
-from ...simulation.answer_motion import offers_motion
+from ...simulation.answer_motion import EQUATION_OF_MOTION, motion_piece
 from ...systems.yaml_loader import ContentError
 from ..deps import CourseDep
 from ..errors import ContentMistake, NotFound
@@ -37,7 +37,9 @@ def _lesson(course: Course, slug: str) -> dict[str, Any]:
     out = lesson.public()
     spec = course.spec_of(lesson.meta["system"])
     for shown, exercise in zip(out["exercises"], lesson.exercises, strict=True):
-        shown["motion"] = offers_motion(exercise, spec, lesson.meta.get("params"))
+        piece = motion_piece(exercise, spec, lesson.meta.get("params"))
+        shown["motion"] = piece is not None
+        shown["motion_opens"] = piece in EQUATION_OF_MOTION
     chapter_titles = {r["chapter"]: r["chapter_title"] for r in course.summaries()}
     out["chapter_title"] = chapter_titles.get(out["chapter"], out.get("chapter_title") or "")
     out["prev"], out["next"] = course.neighbours(slug)

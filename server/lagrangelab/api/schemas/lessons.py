@@ -34,6 +34,11 @@ class ExerciseOut(BaseModel):
     motion: bool = Field(
         False, description="the answer is a piece of a model: POST …/motion can show it move"
     )
+    motion_opens: bool = Field(
+        False,
+        description="the answer is an equation of motion or a q̈: the page opens the motion "
+        "by itself after a wrong check",
+    )
 
 
 class NeighbourOut(BaseModel):

@@ -63,13 +63,15 @@ entry point).
 from __future__ import annotations
 
 from .job import MAX_DURATION, MotionJob, NoModel, Piece, piece_of
-from .worker import offers_motion, run
+from .worker import EQUATION_OF_MOTION, motion_piece, offers_motion, run
 
 __all__ = [
+    "EQUATION_OF_MOTION",
     "MAX_DURATION",
     "MotionJob",
     "NoModel",
     "Piece",
+    "motion_piece",
     "offers_motion",
     "piece_of",
     "run",

@@ -20,10 +20,12 @@ from .surgery import surgery_of
 from .words import fmt, pose_text, tex
 
 __all__ = [
+    "EQUATION_OF_MOTION",
     "MAX_SAMPLES",
     "MIN_STEPS_PER_SECOND",
     "OPERATION_BUDGET",
     "PROBE_INPUT",
+    "motion_piece",
     "offers_motion",
     "run",
 ]
@@ -40,7 +42,11 @@ PROBE_INPUT = 1.0
 mistake in its input terms moves too (with no input it would not show)."""
 
 
-_OFFERS: dict[tuple, bool] = {}
+_OFFERS: dict[tuple, str | None] = {}
+
+EQUATION_OF_MOTION = frozenset({"equation", "lhs", "qdd"})
+"""Pieces that are an equation of motion or a q̈: a wrong one opens the motion by itself
+on the page (a wrong entry of D or a wrong T is read better in its own feedback first)."""
 
 
 def offers_motion(
@@ -50,8 +56,16 @@ def offers_motion(
     answer is a piece of a model (a reference, or a typed q̈ recognised by value) and its
     lesson does not turn the motion off (``motion: false``). Trusted content only;
     remembered per exercise, system and parameters."""
+    return motion_piece(exercise, spec, params) is not None
+
+
+def motion_piece(
+    exercise: Any, spec: SystemSpec, params: Mapping[str, float] | None = None
+) -> str | None:
+    """The kind of model piece (:class:`~.job.Piece`) a lesson's exercise answers, or None
+    where the page offers no motion (see :func:`offers_motion`)."""
     if getattr(exercise, "motion", None) is False:
-        return False
+        return None
     key = (spec.id, spec.fingerprint(), exercise.id, exercise.expected_text, repr(params))
     if key not in _OFFERS:
         job = MotionJob.for_exercise(exercise, spec, "", lesson_meta={"params": params or {}})
@@ -59,10 +73,10 @@ def offers_motion(
             system = system_of(spec)
             if system.model.has_pose_map:
                 raise NoModel("a free body", "exercise_id")
-            find_piece(job, system, system.model.params_array(dict(job.params)))
-            _OFFERS[key] = True
+            piece = find_piece(job, system, system.model.params_array(dict(job.params)))
+            _OFFERS[key] = piece.kind
         except NoModel:
-            _OFFERS[key] = False
+            _OFFERS[key] = None
     return _OFFERS[key]
 
 
