@@ -1,7 +1,10 @@
 // Plots with uPlot (npm, served at /vendor/uplot): q(t), the energies T, V, T + V with the
 // energy drift as a number, and — for a system with inputs — the input power P = τᵀq̇ and
 // its work W = ∫P dt beside E − E₀, so the energy balance E(t) − E(0) = W(t) is visible,
-// with its residual as a number. Fed live from the session stream (`push`) or with a
+// with its residual as a number; and, live, the derivation itself checked along the motion:
+// the Euler–Lagrange residual |D q̈ + C q̇ + g − τ| the server evaluates on the integrator's
+// states (q̈ from its velocities, simulation/derivation_check.py), beside the size of the
+// terms it balances. Fed live from the session stream (`push`) or with a
 // whole computed trajectory (`load`, from POST /simulate).
 
 import uPlot from "uplot";
@@ -18,7 +21,7 @@ const COLORS = ["#3b4fd8", "#d8573b", "#2f9e44", "#ae3ec9", "#f08c00", "#1098ad"
 /**
  * @typedef {{t: number, q: number[], kinetic_energy: number | null,
  *   potential_energy: number | null, power?: number | null, work?: number | null,
- *   params_version?: number}} State
+ *   params_version?: number, el_residual?: number | null, el_scale?: number | null}} State
  * @typedef {{t: number[], q: number[][], kinetic_energy: number[], potential_energy: number[],
  *   power?: number[], work?: number[]}} Trajectory
  */
@@ -48,6 +51,25 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
   const energyNow = el("output", { class: "energy-now", id: id("energy-total"), text: "—" });
   const balance = el("output", { class: "balance", id: id("energy-balance"), text: "—" });
   const workNow = el("output", { class: "work-now", id: id("work-total"), text: "—" });
+  const elNow = el("output", { class: "el-residual", id: id("el-residual"), text: "—" });
+  const elScale = el("output", { class: "el-scale", id: id("el-scale"), text: "—" });
+  const elWorst = el("output", { class: "el-worst", id: id("el-worst"), text: "—" });
+  const elRow = el(
+    "p",
+    {
+      class: "drift-row el-row",
+      title:
+        "The derived equation of motion evaluated on the simulation's own states: q̈ from " +
+        "the change of the integrator's q̇ over a frame, not from the formula it integrates",
+    },
+    el("span", { text: "Derivation check |D q̈ + C q̇ + g − τ| = " }),
+    elNow,
+    el("span", { text: " of terms " }),
+    elScale,
+    el("span", { text: " · worst relative since the last change: " }),
+    elWorst,
+  );
+  elRow.hidden = true; // until the stream sends one (a live, natural-form motion)
   // without inputs the power chart and the work row are absent: filtered out, since
   // replaceChildren would insert a null as the text "null"
   const parts = [
@@ -76,6 +98,7 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
           el("span", { text: " J" }),
         )
       : null,
+    elRow,
   ];
   container.replaceChildren(...parts.filter((part) => part !== null));
 
@@ -140,6 +163,7 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
   let w0 = 0;
   let maxT = 0;
   let worst = 0;
+  let elWorstSeen = 0;
   let lastT = -Infinity;
   let version = NaN; // the session's params_version of the last state
   let dirty = false;
@@ -175,6 +199,24 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
     worst = 0;
     drift.textContent = "—";
     balance.textContent = "—";
+    elWorstSeen = 0;
+    elWorst.textContent = "—";
+  }
+
+  /** The server's Euler–Lagrange residual of this frame (none: paused, another form). */
+  function showResidual(/** @type {State} */ state) {
+    const r = state.el_residual;
+    const scale = state.el_scale;
+    if (r === null || r === undefined || scale === null || scale === undefined) return;
+    elRow.hidden = false;
+    const relative = r / Math.max(scale, 1e-12);
+    elWorstSeen = Math.max(elWorstSeen, relative);
+    elNow.textContent = r.toExponential(1);
+    elScale.textContent = formatNumber(scale);
+    elWorst.textContent = elWorstSeen.toExponential(1);
+    elNow.dataset.value = String(r);
+    elNow.dataset.relative = String(relative);
+    elWorst.dataset.value = String(elWorstSeen);
   }
 
   /** Add one sample; returns nothing, the charts redraw on the next animation frame. */
@@ -237,6 +279,7 @@ export function createPlots(container, coordinates, { prefix = "", inputs = fals
         state.power,
         state.work,
       );
+      showResidual(state);
       if (qData[0].length > KEEP) {
         qData = qData.map((s) => s.slice(-KEEP));
         eData = eData.map((s) => s.slice(-KEEP));

@@ -44,6 +44,7 @@ import numpy as np
 from ..numeric.inputs import make_input
 from ..numeric.integrators import dopri45, midpoint_step, rk4_step
 from ..numeric.model import CompiledModel, SingularMassMatrix
+from .derivation_check import checks_derivation, euler_lagrange_residual
 from .playback import Playback
 
 log = logging.getLogger(__name__)
@@ -56,6 +57,9 @@ MAX_FRAME = 0.1
 """Longest wall-clock gap one frame integrates (s): after a stall the motion slows down
 instead of computing seconds of physics in one go."""
 TRACE_SECONDS = 2.0
+EL_EVERY = 6
+"""Frames between two evaluations of the Euler–Lagrange residual (10 Hz at 60 Hz: a
+number to read and a plot's points, not worth D, C and g at every frame)."""
 
 
 class Trace:
@@ -187,6 +191,9 @@ class Session:
         self.scene_updates = 0
         """Frames sent to this session's viewers (for tests and the benchmark)."""
         self._drag_running: bool | None = None
+        self._checks = checks_derivation(model)
+        self._frame_from: tuple | None = None  # (frame, q, v, t) before the last frame's steps
+        self._el: tuple[int, float, float] | None = None  # (frame, residual, scale)
         self.playback: Playback | None = None
         """Two computed motions the view shows instead of this one (:mod:`.playback`)."""
         self._playback_running = False  # whether the live motion resumes after it
@@ -535,6 +542,33 @@ class Session:
         self.u = self._input_now()
         self.power = self._power_now()
         self.frame += 1
+        if self._checks:
+            self._frame_from = (self.frame, q, v, t)
+
+    def _el_residual(self) -> tuple[float, float] | None:
+        """The Euler–Lagrange residual over the last frame's steps and the size of its
+        terms (:mod:`.derivation_check`), every :data:`EL_EVERY` frames; the last one in
+        between; None when the state did not move by the integrator."""
+        last = self._el
+        if last is not None and self.frame - last[0] < EL_EVERY:
+            return last[1], last[2]
+        before = self._frame_from
+        if before is None or before[0] != self.frame or self.t <= before[3]:
+            return None if last is None else (last[1], last[2])
+        _, q0, v0, t0 = before
+        try:
+            qm, vm = (q0 + self.q) / 2, (v0 + self.v) / 2
+            tau = self._tau((t0 + self.t) / 2, qm, vm)
+            with np.errstate(all="ignore"):
+                r = euler_lagrange_residual(
+                    self.model, self.p, q0, v0, self.q, self.v, self.t - t0, tau
+                )
+        except Exception:  # a strange state shows no residual
+            return None
+        if not (math.isfinite(r["residual"]) and math.isfinite(r["scale"])):
+            return None
+        self._el = (self.frame, r["residual"], r["scale"])
+        return r["residual"], r["scale"]
 
     def _stop(self, q, v, t, warning: str) -> None:
         """Pause at the last good state (q, v, t) and say why."""
@@ -600,6 +634,8 @@ class Session:
             def num(x: float) -> float | None:
                 return float(x) if math.isfinite(x) else None
 
+            el = self._el_residual() if self._checks and self.running else None
+
             return {
                 "id": self.id,
                 "system": self.system_id,
@@ -617,6 +653,8 @@ class Session:
                 "frame": self.frame,
                 "params_version": self.geometry_version,
                 "playback": None if self.playback is None else self.playback.state(),
+                "el_residual": None if el is None else el[0],
+                "el_scale": None if el is None else el[1],
             }
 
     def details(self) -> dict[str, Any]:

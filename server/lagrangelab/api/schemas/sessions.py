@@ -84,6 +84,15 @@ class SessionState(BaseModel):
     params_version: int = Field(
         description="counts parameter changes: the energy jumps where it moves"
     )
+    el_residual: float | None = Field(
+        None,
+        description="|D q̈ + C q̇ + g − τ| along the running motion, q̈ from the "
+        "integrator's velocities over the last frame (N m or N; null: not moving, or no "
+        "natural form)",
+    )
+    el_scale: float | None = Field(
+        None, description="the size of the terms the residual balances, |D q̈|+|C q̇|+|g|+|τ|"
+    )
     params: dict[str, float]
     input: dict[str, Any] | None
     integrator: str
