@@ -101,12 +101,12 @@ def test_the_playback_routes_validate_and_answer(client):
     client.delete(f"/api/sessions/{sid}")
 
 
-def _messages(ws, until, seconds=60.0):
-    """Read viser frames from the viewer socket until ``until(messages)`` is true."""
+def _messages(ws, until, seconds=60.0, seen: list[dict] | None = None):
+    """Read viser frames from the viewer socket into ``seen`` until ``until(seen)``."""
     from lagrangelab.scenes.wire import decode
 
     deadline = time.monotonic() + seconds
-    seen: list[dict] = []
+    seen = [] if seen is None else seen
     while time.monotonic() < deadline:
         if until(seen):
             return seen
@@ -152,7 +152,13 @@ def test_the_view_shows_a_ghost_along_the_answer_and_removes_it_after(client):
             bobs = [m["position"] for m in bobs if m["name"] == "/lagrangelab/bob"]
             return bool(bobs) and abs(angle(bobs[-1]) - EXPECTED[-1][0]) < 1e-3
 
-        _messages(ws, lambda ms: true_at_expected(seen + ms))
+        _messages(ws, true_at_expected, seen=seen)
+
+        for _ in range(300):  # the live motion's path is hidden: it is not the one shown
+            if cv.view.trace is not None and cv.view._last.get("trace.v") is False:
+                break
+            time.sleep(0.1)
+        assert cv.view._last.get("trace.v") is False
 
         assert client.delete(url).status_code == 204
         _messages(

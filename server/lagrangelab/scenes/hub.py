@@ -715,14 +715,18 @@ class ViewerHub:
         # a paused session draws only when something changed (reset, drag, PATCH): then
         # the trace and the numbers must follow at once
         still = not cv.session.running
+        # a playback hides the trace: it is the live motion's path, not the one shown
+        live = cv.session.playback is None
         if extras is None:
             cv.view.set_pose(pose)
             if still or cv.count % TRACE_EVERY == 0 or cv.frame < 0:
                 cv.view.set_trace(cv.session.trace.segments())
+            if not live:
+                cv.view.show_trace(False)
         else:
             for update in extras:
                 update()
-            cv.view.show_trace(len(cv.session.trace) > 1)
+            cv.view.show_trace(live and len(cv.session.trace) > 1)
         cv.frame = frame
         # a student's change (a slider, a drag, while paused) goes out at once; the steady
         # motion rides viser's own 1/60 s send window
