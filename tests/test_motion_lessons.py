@@ -133,3 +133,46 @@ def test_lessons_check_refuses_a_correct_answer_that_moves_otherwise(tmp_path, m
     monkeypatch.setattr(motion, "run", tampered)
     _, errors = course_with(tmp_path).check(math=False)
     assert len(errors) == 1 and "does not move as the true model: it drifts" in errors[0]
+
+
+FLIPPED = "m l^2 theta_ddot + m g l sin(theta) = -f l cos(theta)"
+
+
+def test_lessons_check_runs_each_typical_mistake_through_the_motion(tmp_path, monkeypatch):
+    # the declared mistake (a flipped sign) must move otherwise than the true model, and
+    # its motion must not fail: a mistake that shows nothing, or breaks it, is an error
+    real, seen = motion.run, []
+
+    def same(job):
+        seen.append(job.answer)
+        reply = real(job)
+        if job.answer == FLIPPED:
+            reply["diagnoses"] = [{"kind": "same", "message": "moves as the true one"}]
+        return reply
+
+    monkeypatch.setattr(motion, "run", same)
+    _, errors = course_with(tmp_path).check(math=False)
+    assert FLIPPED in seen
+    assert len(errors) == 1 and "typical mistake" in errors[0], errors
+    assert "moves exactly as the true model" in errors[0]
+
+    def broken(job):
+        if job.answer == FLIPPED:
+            raise FloatingPointError("overflow in the answer's model")
+        return real(job)
+
+    monkeypatch.setattr(motion, "run", broken)
+    _, errors = course_with(tmp_path).check(math=False)
+    assert len(errors) == 1, errors
+    assert "the motion failed (FloatingPointError: overflow in the answer's model)" in errors[0]
+    monkeypatch.setattr(motion, "run", real)
+    assert course_with(tmp_path).check(math=False)[1] == []  # the real motion shows it
+
+
+def test_a_wrong_equation_of_motion_opens_the_motion_by_itself(tmp_path):
+    # the page opens the motion after a wrong check of an equation of motion or a q̈ only
+    app = create_app(Settings(warm=False, viewer=False, attempts_url="sqlite://"))
+    app.state.course = course_with(tmp_path)
+    with TestClient(app) as c:
+        shown = c.get("/api/lessons/pendulum").json()["exercises"]
+    assert {e["id"]: e["motion_opens"] for e in shown} == {"pend-eom": True, "pend-hold": False}

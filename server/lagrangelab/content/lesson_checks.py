@@ -73,7 +73,11 @@ def math_spans_of(path: Path, lesson: Lesson, root: Path) -> list[mathcheck.Math
 
 def motion_problems(lesson: Lesson, spec: SystemSpec, root: Path) -> list[str]:
     """Every exercise whose answer is a piece of a model: its correct test answers
-    must build a model that moves as the true one (a short run); an exercise with
+    must build a model that moves as the true model (a short run); each of its typical
+    mistakes (the ``incorrect`` test answers) goes through the motion as a student's
+    would — it must not fail there, and one that builds a model must move otherwise
+    than the true one (else the overlay shows the student nothing; a mistake that makes
+    no model says why in a sentence, which is what the student sees); an exercise with
     ``motion: {…}`` settings must be such a piece."""
     name = relative(Path(lesson.path), root)
     errors = []
@@ -88,22 +92,36 @@ def motion_problems(lesson: Lesson, spec: SystemSpec, root: Path) -> list[str]:
                 )
             continue
         for t in ex.tests:
-            if t.outcome != "correct":
+            if t.outcome == "invalid":  # unreadable: the check says so, no motion is offered
                 continue
             job = motion.MotionJob.for_exercise(
                 ex, spec, t.answer, lesson_meta=lesson.meta, duration=0.5
             )
-            reply = motion.run(job)
-            if not reply["ok"]:
-                problem = reply["reason"]
-            elif [d["kind"] for d in reply["diagnoses"]] != ["same"]:
-                problem = reply["diagnoses"][0]["message"]
-            else:
+            try:
+                reply = motion.run(job)
+            except Exception as exc:  # a bug of the motion, found by an author's answer
+                errors.append(
+                    f"{name}:{t.line}: exercise {ex.id!r}: test answer {t.answer!r}: the "
+                    f"motion failed ({type(exc).__name__}: {exc})"
+                )
                 continue
-            errors.append(
-                f"{name}:{t.line}: exercise {ex.id!r}: test answer {t.answer!r} (declared "
-                f"correct) does not move as the true model: {problem}"
-            )
+            kinds = [d["kind"] for d in reply["diagnoses"]] if reply["ok"] else []
+            if t.outcome == "correct":
+                if not reply["ok"]:
+                    problem = reply["reason"]
+                elif kinds != ["same"]:
+                    problem = reply["diagnoses"][0]["message"]
+                else:
+                    continue
+                errors.append(
+                    f"{name}:{t.line}: exercise {ex.id!r}: test answer {t.answer!r} (declared "
+                    f"correct) does not move as the true model: {problem}"
+                )
+            elif "same" in kinds:
+                errors.append(
+                    f"{name}:{t.line}: exercise {ex.id!r}: typical mistake {t.answer!r} "
+                    "moves exactly as the true model: its motion shows the student nothing"
+                )
     return errors
 
 
