@@ -165,3 +165,23 @@ def test_a_junk_viewer_frame_closes_the_socket_with_one_log_line(client, caplog)
 
 def test_an_oversized_viewer_frame_closes_the_socket(client, caplog):
     assert _viewer_closes_on(client, b"\x00" * (300 * 1024), caplog) == 1009
+
+
+def test_a_playback_takes_numbers_only_and_a_bounded_body():
+    # PUT …/playback is the one session route with a body over 64 KB (256 KB: two motions
+    # of at most 512 samples): beyond that a 413, more samples or text a 422
+    app = create_app(Settings(warm=False, viewer=False, session_limit=100))
+    with TestClient(app) as c:
+        sid = _create(c).json()["id"]
+        url = f"/api/sessions/{sid}/playback"
+        t = [k / 100 for k in range(513)]
+        rows = [[0.1]] * 513
+        assert c.put(url, json={"t": t, "expected": rows, "answer": rows}).status_code == 422
+        text = ["__import__('os').system('true')"] * 2
+        hostile = c.put(url, json={"t": [0, 1], "expected": [[0], [0]], "answer": text})
+        assert hostile.status_code == 422
+        big = b'{"t": [' + b"0.0000000001," * 30_000 + b'0], "expected": [], "answer": []}'
+        r = c.put(url, content=big, headers={"content-type": "application/json"})
+        assert r.status_code == 413, r.text
+        fits = {"t": t[:512], "expected": rows[:512], "answer": rows[:512]}
+        assert c.put(url, json=fits).status_code == 200
