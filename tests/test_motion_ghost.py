@@ -21,15 +21,8 @@ FLIPPED = "m l^2 theta_ddot + m g l sin(theta) = -f l cos(theta)"
 CASES = [
     # lesson, exercise, wrong answer, diagnosis kind and words, opens by itself, shown at t
     ("inverted-pendulum", "pendulum-eom", FLIPPED, "restoring", "falls up", True, 1.0),
-    (
-        "general-form",
-        "arm-d12",
-        "m2 (lc2^2 + 2 l1 lc2 cos(q2)) + I2",
-        "mass-matrix",
-        "not positive definite",
-        False,
-        1.0,
-    ),
+    # the elbow arm's Christoffel symbol Γ_122 with its sign flipped
+    ("general-form", "arm-gamma122", "m2 l1 lc2 sin(q2)", "energy", "conserve energy", False, 1.5),
     (
         "lagranges-equations",
         "lagrange-spring-t",
