@@ -1994,6 +1994,21 @@ export interface components {
              */
             positive?: boolean;
         };
+        /** PlaybackClock */
+        PlaybackClock: {
+            /**
+             * Time
+             * @description the playback's time (s)
+             */
+            time: number;
+            /** Playing */
+            playing: boolean;
+            /**
+             * Duration
+             * @description the last sample's time (s)
+             */
+            duration: number;
+        };
         /**
          * PlaybackIn
          * @description Two motions for the session's view to play back: the true one, and a student's
@@ -2299,6 +2314,8 @@ export interface components {
              * @description counts parameter changes: the energy jumps where it moves
              */
             params_version: number;
+            /** @description two computed motions the 3D view shows instead (PUT …/playback) */
+            playback?: components["schemas"]["PlaybackClock"] | null;
             /**
              * El Residual
              * @description |D q̈ + C q̇ + g − τ| along the running motion, q̈ from the integrator's velocities over the last frame (N m or N; null: not moving, or no natural form)
@@ -2501,6 +2518,8 @@ export interface components {
              * @description counts parameter changes: the energy jumps where it moves
              */
             params_version: number;
+            /** @description two computed motions the 3D view shows instead (PUT …/playback) */
+            playback?: components["schemas"]["PlaybackClock"] | null;
             /**
              * El Residual
              * @description |D q̈ + C q̇ + g − τ| along the running motion, q̈ from the integrator's velocities over the last frame (N m or N; null: not moving, or no natural form)

@@ -63,6 +63,12 @@ class SessionPatch(BaseModel):
     speed: Speed | None = Field(None, description="0.01 … 10")
 
 
+class PlaybackClock(BaseModel):
+    time: float = Field(description="the playback's time (s)")
+    playing: bool
+    duration: float = Field(description="the last sample's time (s)")
+
+
 class SessionState(BaseModel):
     id: str
     system: str
@@ -83,6 +89,9 @@ class SessionState(BaseModel):
     frame: int = Field(description="counts changes of the state")
     params_version: int = Field(
         description="counts parameter changes: the energy jumps where it moves"
+    )
+    playback: PlaybackClock | None = Field(
+        None, description="two computed motions the 3D view shows instead (PUT …/playback)"
     )
     el_residual: float | None = Field(
         None,
@@ -152,8 +161,5 @@ class PlaybackPatch(BaseModel):
     playing: bool | None = Field(None, description="play or pause")
 
 
-class PlaybackOut(BaseModel):
-    time: float = Field(description="the playback's time (s)")
-    playing: bool
-    duration: float = Field(description="the last sample's time (s)")
+class PlaybackOut(PlaybackClock):
     ghosts: int = Field(description="3D views of the session showing the answer's ghost now")
