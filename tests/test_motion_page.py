@@ -67,6 +67,9 @@ def _overlay(
             arg=motion.element_handle(),
         )
         assert motion.get_attribute("data-state") == "shown", motion.inner_text()
+        # no WebGL here: no 3D view, so no ghost is asked for (test_motion_ghost.py's)
+        assert motion.get_attribute("data-ghost") == "off"
+        assert box.locator(".ex-motion-ghost").is_hidden()
         assert button.get_attribute("aria-expanded") == "true"
         said = box.locator(f".ex-motion-diagnoses li[data-kind='{kind}']")
         assert said.count() == 1 and words in said.inner_text()

@@ -313,6 +313,14 @@ def test_input_slider_range_power_work_and_share_link_round_trip(base_url: str, 
         balance = float(page.locator("#energy-balance").get_attribute("data-value"))
         work = float(page.locator("#work-total").get_attribute("data-value"))
         assert abs(balance) < 1e-6 * max(1.0, work), (balance, work)
+        # and the derivation holds along the motion: |D q̈ + C q̇ + g − τ| from the
+        # integrator's states, small beside the terms it balances
+        page.wait_for_function(
+            "() => document.getElementById('el-residual').dataset.relative !== undefined"
+        )
+        assert page.locator("#el-residual").is_visible()
+        relative = float(page.locator("#el-residual").get_attribute("data-relative"))
+        assert 0 <= relative < 1e-2, relative
         state = httpx.get(f"{base_url}/api/sessions/{p.session}", timeout=10).json()
         assert state["input"] == {"type": "constant", "values": [3.0]} and state["speed"] == 0.5
 

@@ -240,7 +240,7 @@ async function main() {
   mountExercises(
     lesson,
     () => showProgress(slug),
-    () => live?.session?.id,
+    () => (live?.viewing ? live.session?.id : null), // a ghost needs a 3D view to be in
   );
 
   showProgress(slug);

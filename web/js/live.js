@@ -62,7 +62,7 @@ const STARTUP_MS = 6000;
  *   derivation?: object | Promise<object>,
  *   onError?: (where: string, err: Error) => void,
  * }} LiveOptions
- * @typedef {{session: any, started: Promise<unknown>, close: () => void}} Live
+ * @typedef {{session: any, viewing: boolean, started: Promise<unknown>, close: () => void}} Live
  */
 
 /** Range of an initial-state slider from the coordinate's unit. */
@@ -591,6 +591,10 @@ export async function mountLive(root, system, options = {}) {
   return {
     get session() {
       return session;
+    },
+    /** Whether the 3D view shows the session now (connected, with WebGL). */
+    get viewing() {
+      return viewerOpen;
     },
     started,
     close,
