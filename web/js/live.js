@@ -64,7 +64,7 @@ const SERVER_RESTARTING = "The server is restarting; reconnecting…";
  *   derivation?: object | Promise<object>,
  *   onError?: (where: string, err: Error) => void,
  * }} LiveOptions
- * @typedef {{session: any, started: Promise<unknown>, close: () => void}} Live
+ * @typedef {{session: any, viewing: boolean, started: Promise<unknown>, close: () => void}} Live
  */
 
 /** Range of an initial-state slider from the coordinate's unit. */
@@ -598,6 +598,10 @@ export async function mountLive(root, system, options = {}) {
   return {
     get session() {
       return session;
+    },
+    /** Whether the 3D view shows the session now (connected, with WebGL). */
+    get viewing() {
+      return viewerOpen;
     },
     started,
     close,

@@ -50,6 +50,8 @@ import numpy as np
 from ..numeric.inputs import make_input
 from ..numeric.integrators import dopri45, midpoint_step, rk4_step
 from ..numeric.model import CompiledModel, SingularMassMatrix
+from .derivation_check import checks_derivation, euler_lagrange_residual
+from .playback import Playback
 
 log = logging.getLogger(__name__)
 
@@ -61,6 +63,9 @@ MAX_FRAME = 0.1
 """Longest wall-clock gap one frame integrates (s): after a stall the motion slows down
 instead of computing seconds of physics in one go."""
 TRACE_SECONDS = 2.0
+EL_EVERY = 6
+"""Frames between two evaluations of the Euler–Lagrange residual (10 Hz at 60 Hz: a
+number to read and a plot's points, not worth D, C and g at every frame)."""
 
 
 class Trace:
@@ -194,6 +199,12 @@ class Session:
         self.scene_updates = 0
         """Frames sent to this session's viewers (for tests and the benchmark)."""
         self._drag_running: bool | None = None
+        self._checks = checks_derivation(model)
+        self._frame_from: tuple | None = None  # (frame, q, v, t) before the last frame's steps
+        self._el: tuple[int, float, float] | None = None  # (frame, residual, scale)
+        self.playback: Playback | None = None
+        """Two computed motions the view shows instead of this one (:mod:`.playback`)."""
+        self._playback_running = False  # whether the live motion resumes after it
         self.watchers: list[tuple[Any, Any]] = []
         """``(event_loop, fn)`` pairs, the API's state streams: after a frame that changed
         the state, the ticker has ``fn(snapshot)`` run on ``event_loop``, and
@@ -315,6 +326,46 @@ class Session:
             self._drag_running = None
             self.q0, self.qd0 = self.q.copy(), np.zeros(self.model.n)
             self.configure(reset=True, running=was_running)
+
+    # --- playback of two computed motions (the view's ghost) --------------------------------
+    def start_playback(self, playback: Playback) -> None:
+        """Show ``playback`` in the view instead of the live motion, which pauses (one
+        playback per session: a new one replaces the old)."""
+        with self.lock:
+            if self.playback is None:
+                self._playback_running = self.running
+            self.running = False
+            self.playback = playback
+            self.frame += 1
+            self.touch()
+
+    def seek_playback(self, time: float | None, playing: bool | None) -> Playback | None:
+        """Move the playback to ``time`` and/or play or pause it (None: no playback)."""
+        with self.lock:
+            pb = self.playback
+            if pb is not None:
+                pb.seek(pb.time if time is None else time, playing=playing)
+                self.frame += 1
+                self.touch()
+            return pb
+
+    def end_playback(self) -> bool:
+        """Back to the live motion, running again if it was; False if there was none."""
+        with self.lock:
+            if self.playback is None:
+                return False
+            self.playback = None
+            self.running = self._playback_running
+            self.frame += 1
+            self.touch()
+            return True
+
+    def _advance_playback(self, wall_dt: float) -> None:
+        """A display frame of the playback: its time moves with the wall clock, at speed 1
+        as the overlay's own clock does (the live state stays where it paused)."""
+        pb = self.playback
+        if pb is not None and pb.advance(min(max(wall_dt, 0.0), MAX_FRAME)):
+            self.frame += 1
 
     # --- stepping ---------------------------------------------------------------------------
     def _input_now(self) -> np.ndarray:
@@ -439,6 +490,9 @@ class Session:
         batched too.
         """
         with self.lock:
+            if self.playback is not None:
+                self._advance_playback(wall_dt)
+                return 0, self._no_input
             if self._c is None or self._input.kind not in ("none", "constant") or self.h != h:
                 return None
             if not self.running:
@@ -468,6 +522,9 @@ class Session:
     def advance(self, wall_dt: float) -> bool:
         """Integrate ``speed × wall_dt`` seconds (whole steps); True if the state moved."""
         with self.lock:
+            if self.playback is not None:
+                self._advance_playback(wall_dt)
+                return False
             if not self.running:
                 return False
             steps = self._due_steps(wall_dt)
@@ -500,6 +557,33 @@ class Session:
         self.u = self._input_now()
         self.power = self._power_now()
         self.frame += 1
+        if self._checks:
+            self._frame_from = (self.frame, q, v, t)
+
+    def _el_residual(self) -> tuple[float, float] | None:
+        """The Euler–Lagrange residual over the last frame's steps and the size of its
+        terms (:mod:`.derivation_check`), every :data:`EL_EVERY` frames; the last one in
+        between; None when the state did not move by the integrator."""
+        last = self._el
+        if last is not None and self.frame - last[0] < EL_EVERY:
+            return last[1], last[2]
+        before = self._frame_from
+        if before is None or before[0] != self.frame or self.t <= before[3]:
+            return None if last is None else (last[1], last[2])
+        _, q0, v0, t0 = before
+        try:
+            qm, vm = (q0 + self.q) / 2, (v0 + self.v) / 2
+            tau = self._tau((t0 + self.t) / 2, qm, vm)
+            with np.errstate(all="ignore"):
+                r = euler_lagrange_residual(
+                    self.model, self.p, q0, v0, self.q, self.v, self.t - t0, tau
+                )
+        except Exception:  # a strange state shows no residual
+            return None
+        if not (math.isfinite(r["residual"]) and math.isfinite(r["scale"])):
+            return None
+        self._el = (self.frame, r["residual"], r["scale"])
+        return r["residual"], r["scale"]
 
     def _stop(self, q, v, t, warning: str) -> None:
         """Pause at the last good state (q, v, t) and say why."""
@@ -580,6 +664,8 @@ class Session:
             def num(x: float) -> float | None:
                 return float(x) if math.isfinite(x) else None
 
+            el = self._el_residual() if self._checks and self.running else None
+
             return {
                 "id": self.id,
                 "system": self.system_id,
@@ -596,6 +682,9 @@ class Session:
                 "speed": self.speed,
                 "frame": self.frame,
                 "params_version": self.geometry_version,
+                "playback": None if self.playback is None else self.playback.state(),
+                "el_residual": None if el is None else el[0],
+                "el_scale": None if el is None else el[1],
             }
 
     def details(self) -> dict[str, Any]:

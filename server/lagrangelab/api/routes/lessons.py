@@ -17,7 +17,7 @@ from starlette.concurrency import run_in_threadpool
 
 from ...content.course import Course, UnknownLesson
 from ...exercises.attempts import AttemptStore
-from ...simulation.answer_motion import offers_motion
+from ...simulation.answer_motion import EQUATION_OF_MOTION, motion_piece
 from ...systems.yaml_loader import ContentError
 from ..deps import AttemptsDep, CourseDep
 from ..errors import ContentMistake, NotFound
@@ -52,7 +52,9 @@ def _lesson(course: Course, slug: str, attempts: AttemptStore, student: str) -> 
                 if name in names and name not in varied:  # the first exercise sets it
                     start[name] = value
                     varied.add(name)
-        out["exercises"][k]["motion"] = offers_motion(exercise, spec, lesson.meta.get("params"))
+        piece = motion_piece(exercise, spec, lesson.meta.get("params"))
+        out["exercises"][k]["motion"] = piece is not None
+        out["exercises"][k]["motion_opens"] = piece in EQUATION_OF_MOTION
     out["params"] = start or lesson.meta.get("params")
     chapter_titles = {r["chapter"]: r["chapter_title"] for r in course.summaries()}
     out["chapter_title"] = chapter_titles.get(out["chapter"], out.get("chapter_title") or "")

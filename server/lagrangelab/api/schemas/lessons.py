@@ -39,6 +39,11 @@ class ExerciseOut(BaseModel):
         description="the student's variant (`variants:`): each name's value, already shown "
         "in the prompt, hints and solution and used by the check; empty without variants",
     )
+    motion_opens: bool = Field(
+        False,
+        description="the answer is an equation of motion or a q̈: the page opens the motion "
+        "by itself after a wrong check",
+    )
 
 
 class NeighbourOut(BaseModel):
