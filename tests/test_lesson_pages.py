@@ -505,8 +505,8 @@ def test_broken_lesson_and_rate_limit_are_said_in_the_page(base_url: str, browse
     lesson, exercise, right, _ = _exercise_with_answers()
     detail = "lessons/5-manipulators/10-planar-elbow.md:12: unknown step 'kinetic'"
     page = browser.new_page()
-    page.route(
-        f"**/api/lessons/{lesson.slug}",
+    page.route(  # with or without the ?student= of the page's variants
+        re.compile(rf"/api/lessons/{re.escape(lesson.slug)}(\?.*)?$"),
         lambda route: route.fulfill(status=422, json={"detail": detail}),
     )
     try:

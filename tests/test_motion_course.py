@@ -41,7 +41,11 @@ def test_the_motion_of_every_model_piece_exercise(exercise_id):
     first = _move(exercise, lesson, spec, correct[0].answer)
     if not first["ok"] and first["field"] == "exercise_id":
         # not a model piece: then no answer to it has motion
-        assert piece_of(exercise.expected_text) is None or spec.id == "free_body", first
+        assert (
+            piece_of(exercise.expected_text) is None
+            or spec.id == "free_body"
+            or system_of(spec).model.timed  # a system driven in time: not shown either
+        ), first
         return
     for t in correct:
         reply = first if t is correct[0] else _move(exercise, lesson, spec, t.answer)

@@ -72,7 +72,7 @@ def _open(browser, url: str, *, viewport=None):
     page.on(
         "console",
         lambda m: (
-            errors.append(m.text)
+            errors.append(f"{m.text} ({m.location.get('url', '')})")  # which request
             if m.type == "error" and not m.location.get("url", "").endswith("/api/sessions")
             else None
         ),

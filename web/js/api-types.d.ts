@@ -2053,16 +2053,41 @@ export interface components {
             /**
              * T
              * @description sample times, strictly increasing (s)
+             * @example [
+             *       0,
+             *       0.5,
+             *       1
+             *     ]
              */
             t: number[];
             /**
              * Expected
              * @description the true motion: q at each time
+             * @example [
+             *       [
+             *         0.3
+             *       ],
+             *       [
+             *         0.6
+             *       ],
+             *       [
+             *         1.2
+             *       ]
+             *     ]
              */
             expected: number[][];
             /**
              * Answer
              * @description the answer's motion: q at each time, or null
+             * @example [
+             *       [
+             *         0.3
+             *       ],
+             *       [
+             *         0.2
+             *       ],
+             *       null
+             *     ]
              */
             answer: (number[] | null)[];
             /**

@@ -85,7 +85,9 @@ async def answer_motion(
     Runs in a sandboxed worker under the check's limits. Not recorded."""
     who = checks.admit(request, body.student, "check")
     job = await checks.in_course(_motion_job, course, exercise_id, body)
-    outcome = await sandbox.call(motion.run, job, client=checks.sandbox_key(who, "check"))
+    # its own place in the fair queue (one motion at a time per client): the motion that
+    # opens by itself after a wrong check never makes the student's next check a 429
+    outcome = await sandbox.call(motion.run, job, client=checks.sandbox_key(who, "motion"))
     checks.one_at_a_time(outcome.kind)
     checks.charge(request, who, "check", outcome.seconds)
     if outcome.kind in ("busy", "closed"):

@@ -141,13 +141,19 @@ class PlaybackIn(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     t: list[PlaybackTime] = Field(
-        max_length=MAX_SAMPLES, description="sample times, strictly increasing (s)"
+        max_length=MAX_SAMPLES,
+        description="sample times, strictly increasing (s)",
+        examples=[[0.0, 0.5, 1.0]],
     )
     expected: list[Coordinates] = Field(
-        max_length=MAX_SAMPLES, description="the true motion: q at each time"
+        max_length=MAX_SAMPLES,
+        description="the true motion: q at each time",
+        examples=[[[0.3], [0.6], [1.2]]],  # a pendulum (one coordinate) falling
     )
     answer: list[Coordinates | None] = Field(
-        max_length=MAX_SAMPLES, description="the answer's motion: q at each time, or null"
+        max_length=MAX_SAMPLES,
+        description="the answer's motion: q at each time, or null",
+        examples=[[[0.3], [0.2], None]],
     )
     time: PlaybackTime = Field(0.0, description="where the playback starts (s)")
     playing: bool = Field(True, description="whether it plays (else it waits at `time`)")

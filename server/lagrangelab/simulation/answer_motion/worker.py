@@ -101,6 +101,8 @@ def _run(job: MotionJob) -> dict[str, Any]:
     system = system_of(job.spec)
     if system.model.has_pose_map:
         raise NoModel("the motion of a free body's answers is not shown", "exercise_id")
+    if system.model.timed:  # as offers_motion: the answers' models would need the time
+        raise NoModel("the motion of a system driven in time is not shown", "exercise_id")
     n = system.n
     if len(job.q0) != n or len(job.qd0) != n:
         raise NoModel(f"the start state needs {n} values for q0 and for qd0", "q0")
