@@ -33,7 +33,7 @@ serve: $(STAMP) $(NPM_STAMP)
 
 # ruff, the import contracts of pyproject.toml ([tool.importlinter]: the pipeline's layers,
 # function-level imports included) and mypy on the engine ([tool.mypy]: mechanics/,
-# numeric/, mathtext.py, scenes/viser_backend.py)
+# numeric/, mathtext/, scenes/viser_backend.py)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .

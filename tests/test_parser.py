@@ -13,15 +13,10 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lagrangelab.mathtext import (
-    MAX_EXPONENT,
-    MAX_LENGTH,
-    MAX_NUMBER_DIGITS,
-    MAX_POWER_OF_TEN,
-    ParseError,
-    Parser,
-    tokenize,
-)
+from lagrangelab.mathtext.bounds import MAX_EXPONENT, MAX_NUMBER_DIGITS
+from lagrangelab.mathtext.errors import ParseError
+from lagrangelab.mathtext.parser import Parser
+from lagrangelab.mathtext.tokens import MAX_LENGTH, MAX_POWER_OF_TEN, tokenize
 
 NAMES = [
     "q1",
@@ -214,7 +209,8 @@ def test_tiny_inputs_with_huge_numbers_are_refused_before_the_number_is_built():
     results = in_a_child(
         f"""
         import json, sympy as sp
-        from lagrangelab.mathtext import Parser, ParseError
+        from lagrangelab.mathtext.errors import ParseError
+        from lagrangelab.mathtext.parser import Parser
         p = Parser({{"q1": sp.Symbol("q1")}})
         out = []
         for text in {[t for t, _ in TINY_BUT_HUGE]!r}:

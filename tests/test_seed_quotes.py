@@ -41,7 +41,8 @@ import lagrangelab as ll
 from lagrangelab.content.expressions import Expressions
 from lagrangelab.content.source import read_source
 from lagrangelab.exercises.checker import Checker
-from lagrangelab.mathtext import ParseError, Parser
+from lagrangelab.mathtext.errors import ParseError
+from lagrangelab.mathtext.parser import Parser
 from lagrangelab.systems.yaml_loader import LESSONS
 
 ROOT = Path(__file__).resolve().parents[1]

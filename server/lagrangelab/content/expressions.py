@@ -16,7 +16,8 @@ from typing import Any
 import sympy as sp
 
 from ..exercises.grading import latex_of_answer
-from ..mathtext import ParseError, Parser
+from ..mathtext.errors import ParseError
+from ..mathtext.parser import Parser
 from ..mechanics.results import Derivation
 from ..mechanics.spec import SystemSpec
 from ..systems.yaml_loader import ContentError

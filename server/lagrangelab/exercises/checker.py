@@ -39,7 +39,8 @@ from dataclasses import dataclass, field, replace
 
 import sympy as sp
 
-from ..mathtext import ParseError, Parser
+from ..mathtext.errors import ParseError
+from ..mathtext.parser import Parser
 
 __all__ = ["Checker", "FeedbackRule", "Verdict", "significant_figures"]
 

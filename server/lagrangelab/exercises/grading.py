@@ -35,7 +35,8 @@ from typing import Any
 
 import sympy as sp
 
-from ..mathtext import ParseError, Parser
+from ..mathtext.errors import ParseError
+from ..mathtext.parser import Parser
 from .checker import Checker, FeedbackRule
 
 __all__ = [

@@ -103,7 +103,7 @@ KERNELS = Kind("kernels", ("mechanics", "numeric"), ".json")
 CDYNAMICS = Kind("cdynamics", ("mechanics", "numeric"), ".so")
 EXPORTS = Kind("exports", ("mechanics", "export.py"), ".json")
 # a lesson's {compare} verdicts: the checker's comparison of two parsed formulas
-COMPARES = Kind("compares", ("mathtext.py", "exercises"), ".json")
+COMPARES = Kind("compares", ("mathtext", "exercises"), ".json")
 KINDS: tuple[Kind, ...] = (DERIVATIONS, PUMA_CONSTANTS, KERNELS, CDYNAMICS, EXPORTS, COMPARES)
 
 # folders of earlier layouts, emptied by clear() (their entries are never read)

@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..mathtext import ParseError, Parser
+from ..mathtext.errors import ParseError
+from ..mathtext.parser import Parser
 from .puma_constants import PumaConstants
 from .puma_tables import FORMULAS, NAMES, PRINTED
 

@@ -4,7 +4,7 @@ A file names the coordinates, the parameters (default, range, unit), the inputs,
 either the energies ``kinetic`` / ``potential`` as expressions, or ``bodies`` (point masses
 with a ``position`` [x, y, z] and optionally a planar ``angle`` and ``inertia``), plus
 ``gravity`` (a parameter name) and ``up``. Every expression goes through
-:class:`lagrangelab.mathtext.Parser` with exactly the declared names (and the
+:class:`lagrangelab.mathtext.parser.Parser` with exactly the declared names (and the
 coordinates' ``_dot`` rates) allowed; nothing is ever given to ``sympify``.
 
 Errors name the file and line: ``spring_pendulum.yaml:14: potential: unknown name 'k2' …``.
@@ -24,7 +24,8 @@ from typing import Any
 import sympy as sp
 import yaml
 
-from ..mathtext import ParseError, Parser
+from ..mathtext.errors import ParseError
+from ..mathtext.parser import Parser
 from ..mechanics.lagrange import derive
 from ..mechanics.spec import (
     INPUT_LIMIT,

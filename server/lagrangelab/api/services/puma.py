@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ...mathtext import ParseError, Parser
+from ...mathtext.errors import ParseError
+from ...mathtext.parser import Parser
 from ...mechanics import SystemSpec, derive
 from ...mechanics.puma_akb import akb_names_values, akb_parameters
 from ...mechanics.puma_comparison import assumptions, comparison, implied_gravity

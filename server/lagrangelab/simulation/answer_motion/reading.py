@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from ...mathtext import ParseError, Parser
+from ...mathtext.errors import ParseError
+from ...mathtext.parser import Parser
 from ...numeric.codegen import build_kernel
 from .job import MotionJob, NoModel, Piece, piece_of
 from .models import TrueSystem
