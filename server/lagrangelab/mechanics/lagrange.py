@@ -44,7 +44,7 @@ from dataclasses import replace
 import sympy as sp
 
 from .cache import load_or_derive
-from .free_body import derive_free_body
+from .free_body.derivation import derive_free_body
 from .kinematics import Chain, mass_matrix_body_jacobians
 from .properties import run_checks
 from .regressor import base_parameters, regressor, regressor_for

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..mechanics.free_body import body_velocity_latex
+from ..mechanics.free_body.pose import body_velocity_latex
 from ..mechanics.results import Derivation
 from ..mechanics.spec import Coordinate, Input, Parameter, SystemSpec
 from ._common import gravity, inertia, mass
