@@ -41,16 +41,32 @@ def test_no_route_writes_its_own_422():
 
 def test_routes_services_and_dependencies_raise_no_httpexception():
     """A refusal is an ``ApiError`` (its status and headers in errors.py), not an
-    ``HTTPException`` spelled out at the call."""
+    ``HTTPException`` spelled out at the call, raised or subclassed: in the routes, the
+    services and the dependencies, the guards' middleware, the viewer and the app's pages."""
     found = []
     for path in [
         API / "deps.py",
+        API / "guards.py",
+        API.parent / "viewer.py",
+        API.parent / "app.py",
         *sorted((API / "routes").glob("*.py")),
         *sorted((API / "services").glob("*.py")),
     ]:
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "HTTPException":
-                found.append(f"{path.relative_to(API)}:{node.lineno}")
+            named = []
+            if isinstance(node, ast.Call):
+                named = [node.func]
+            elif isinstance(node, ast.ClassDef):
+                named = node.bases
+            elif isinstance(node, ast.ImportFrom):
+                found += [
+                    f"{path.relative_to(API.parent)}:{node.lineno}: imports HTTPException"
+                    for alias in node.names
+                    if alias.name == "HTTPException"
+                ]
+            for name in named:
+                if getattr(name, "id", getattr(name, "attr", "")) == "HTTPException":
+                    found.append(f"{path.relative_to(API.parent)}:{node.lineno}")
     assert not found, found
 
 

@@ -35,7 +35,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from html import escape
 
-from fastapi import FastAPI, HTTPException, Request
+from fastapi import FastAPI, Request
 from fastapi.responses import FileResponse, HTMLResponse
 from fastapi.staticfiles import StaticFiles
 from starlette.middleware.gzip import GZipMiddleware
@@ -43,7 +43,7 @@ from uvicorn.middleware.proxy_headers import ProxyHeadersMiddleware
 
 from . import __version__
 from .api.deps import DerivationStore, HeavyGate, get_course, load_available
-from .api.errors import install_error_handlers
+from .api.errors import NotFound, install_error_handlers
 from .api.guards import BodyLimit, PageGuard, inline_script_hashes
 from .api.main import api_router
 from .api.ratelimit import RateLimiter
@@ -194,7 +194,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     def home() -> FileResponse:
         index = web / "index.html"
         if not index.is_file():
-            raise HTTPException(404, f"no web/index.html at {web}; set LAGRANGELAB_WEB")
+            raise NotFound(f"no web/index.html at {web}; set LAGRANGELAB_WEB")
         return FileResponse(index)
 
     @app.get("/systems/{system_id}", include_in_schema=False, response_model=None)
@@ -205,7 +205,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return HTMLResponse(_not_found_page(system_id), status_code=404)
         page = web / "system.html"
         if not page.is_file():
-            raise HTTPException(404, f"no web/system.html at {web}; set LAGRANGELAB_WEB")
+            raise NotFound(f"no web/system.html at {web}; set LAGRANGELAB_WEB")
         return FileResponse(page)
 
     @app.get("/lessons/{slug}", include_in_schema=False, response_model=None)
@@ -218,14 +218,14 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             return HTMLResponse(_lesson_not_found_page(slug, lessons), status_code=404)
         page = web / "lesson.html"
         if not page.is_file():
-            raise HTTPException(404, f"no web/lesson.html at {web}; set LAGRANGELAB_WEB")
+            raise NotFound(f"no web/lesson.html at {web}; set LAGRANGELAB_WEB")
         return FileResponse(page)
 
     @app.get("/instructor", include_in_schema=False)
     def instructor_page() -> FileResponse:
         page = web / "instructor.html"
         if not page.is_file():
-            raise HTTPException(404, f"no web/instructor.html at {web}; set LAGRANGELAB_WEB")
+            raise NotFound(f"no web/instructor.html at {web}; set LAGRANGELAB_WEB")
         return FileResponse(page)
 
     if not (settings.node_modules / "katex").is_dir():

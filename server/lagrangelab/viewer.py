@@ -44,10 +44,11 @@ import logging
 import re
 from functools import cache
 
-from fastapi import APIRouter, HTTPException, Request, WebSocket
+from fastapi import APIRouter, Request, WebSocket
 from fastapi.responses import HTMLResponse, RedirectResponse, Response
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 
+from .api.errors import NotFound, Unavailable
 from .api.guards import origin_allowed
 
 log = logging.getLogger(__name__)
@@ -104,7 +105,7 @@ def _page(request: Request) -> HTMLResponse:
                 raise
             html = embedded_html(hub.port)
     except OSError as exc:
-        raise HTTPException(503, f"viser's web client is not installed: {exc}") from exc
+        raise Unavailable(f"viser's web client is not installed: {exc}") from exc
     # the page is the same for every session; the URL carries the session
     return HTMLResponse(html, headers={"Cache-Control": "public, max-age=3600"})
 
@@ -128,7 +129,7 @@ def frame_views(session_id: str, request: Request) -> Response:
     hub = getattr(request.app.state, "viewer", None)
     sessions = getattr(request.app.state, "sessions", None)
     if hub is None or sessions is None or sessions.find(session_id) is None:
-        raise HTTPException(404, f"no session {session_id!r} (it may have expired)")
+        raise NotFound(f"no session {session_id!r} (it may have expired)")
     if hub.running:
         hub.frame(session_id)
     return Response(status_code=204)

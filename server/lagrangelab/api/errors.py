@@ -4,9 +4,10 @@
   request it refuses: :class:`InvalidInput` (422 ``{detail: [{loc, msg, type}]}`` naming the
   field and the allowed range, as DESIGN.md's contract asks), :class:`ContentMistake` (422,
   the file and line), :class:`NotFound` (404), :class:`Unauthorized` (401 with its
-  challenge), :class:`TooManyRequests` (429) and :class:`Unavailable` (503), both with
-  ``Retry-After``; :func:`install_error_handlers` maps every subclass to its status code and
-  headers. A route writes ``raise invalid_body(["q", 2], "…")``.
+  challenge), :class:`BodyTooLarge` (413), :class:`TooManyRequests` (429) and
+  :class:`Unavailable` (503), both with ``Retry-After``; :func:`install_error_handlers`
+  maps every subclass to its status code and headers. A route writes
+  ``raise invalid_body(["q", 2], "…")``.
 * FastAPI's own validation answer echoes the offending input; a ``NaN`` or ``Infinity``
   in the request body (Python's JSON parser accepts them) would then make the *error
   response* unserializable and turn a 422 into a 500. Its handler here drops the echo.
@@ -27,6 +28,7 @@ from fastapi.responses import JSONResponse
 
 __all__ = [
     "ApiError",
+    "BodyTooLarge",
     "ContentMistake",
     "InvalidInput",
     "NotFound",
@@ -85,6 +87,16 @@ class Unauthorized(ApiError):
 
     def __init__(self, detail: str):
         super().__init__(detail, headers={"WWW-Authenticate": "Bearer"})
+
+
+class BodyTooLarge(ApiError):
+    """413: a request body over its route's limit (``api/guards.BodyLimit`` raises it from
+    ``receive`` while the body streams)."""
+
+    status_code = 413
+
+    def __init__(self, limit: int):
+        super().__init__(f"The request body is larger than this route's limit of {limit} bytes.")
 
 
 class TooManyRequests(ApiError):

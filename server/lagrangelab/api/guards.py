@@ -41,8 +41,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from urllib.parse import urlsplit
 
-from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from .errors import BodyTooLarge
 
 __all__ = [
     "BROWSER_COOKIE",
@@ -192,16 +193,6 @@ class PageGuard:
         await self.app(scope, receive, guarded_send)
 
 
-class BodyTooLarge(HTTPException):
-    """A request body over its limit (413); raised from ``receive`` while it streams."""
-
-    def __init__(self, limit: int):
-        super().__init__(
-            status_code=413,
-            detail=f"The request body is larger than this route's limit of {limit} bytes.",
-        )
-
-
 class BodyLimit:
     """413 for a request body over its route's limit (see the module doc).
 
@@ -237,29 +228,35 @@ class BodyLimit:
                 await _refuse(send, 413, BodyTooLarge(limit).detail)
                 return
         seen = 0
-        started = False
+        started = over = False
 
         async def counted_receive() -> Message:
-            nonlocal seen
+            nonlocal seen, over
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
                 if seen > limit:
+                    over = True
                     raise BodyTooLarge(limit)
             return message
 
         async def tracked_send(message: Message) -> None:
             nonlocal started
+            if over and not started:
+                # the app's answer to its failed read (FastAPI turns an exception from the
+                # body into a 400 "error parsing the body"): the answer is the 413 below
+                return
             if message["type"] == "http.response.start":
                 started = True
             await send(message)
 
         try:
             await self.app(scope, counted_receive, tracked_send)
-        except BodyTooLarge as exc:  # read outside FastAPI's handlers (e.g. a raw route)
-            if started:
+        except Exception:
+            if not over or started:
                 raise
-            await _refuse(send, 413, exc.detail)
+        if over and not started:
+            await _refuse(send, 413, BodyTooLarge(limit).detail)
 
 
 async def _refuse(send: Send, status: int, detail: str) -> None:
