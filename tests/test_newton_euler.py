@@ -98,18 +98,18 @@ def elbow_chain(convention: str) -> Chain:
     J1, J2 = sp.diag(0, 0, I1), sp.diag(0, 0, I2)
     if convention == "dh":
         links = (
-            Link(DH(a=l1), mass=m1, com=(lc1 - l1, 0, 0), inertia=J1),
-            Link(DH(a=l2), mass=m2, com=(lc2 - l2, 0, 0), inertia=J2),
+            Link.of(DH(a=l1), mass=m1, com=(lc1 - l1, 0, 0), inertia=J1),
+            Link.of(DH(a=l2), mass=m2, com=(lc2 - l2, 0, 0), inertia=J2),
         )
     elif convention == "mdh":
         links = (
-            Link(ModifiedDH(), mass=m1, com=(lc1, 0, 0), inertia=J1),
-            Link(ModifiedDH(a=l1), mass=m2, com=(lc2, 0, 0), inertia=J2),
+            Link.of(ModifiedDH(), mass=m1, com=(lc1, 0, 0), inertia=J1),
+            Link.of(ModifiedDH(a=l1), mass=m2, com=(lc2, 0, 0), inertia=J2),
         )
     else:
         links = (
-            Link(Screw((0, 0, 1), (0, 0, 0), trans(lc1, 0, 0)), mass=m1, inertia=J1),
-            Link(Screw((0, 0, 1), (l1, 0, 0), trans(l1 + lc2, 0, 0)), mass=m2, inertia=J2),
+            Link.of(Screw.of((0, 0, 1), (0, 0, 0), trans(lc1, 0, 0)), mass=m1, inertia=J1),
+            Link.of(Screw.of((0, 0, 1), (l1, 0, 0), trans(l1 + lc2, 0, 0)), mass=m2, inertia=J2),
         )
     return Chain((q1, q2), links)
 
@@ -142,7 +142,7 @@ def cartesian_chain(convention: str) -> Chain:
     if convention == "dh":  # z1 = +x0: θ1 = π/2 then α1 = π/2
         links = (Link(DH(theta=sp.pi / 2, alpha=sp.pi / 2), "P", a), Link(DH(), "P", b))
     else:
-        links = (Link(Screw((0, 0, 1)), "P", a), Link(Screw((1, 0, 0)), "P", b))
+        links = (Link(Screw.of((0, 0, 1)), "P", a), Link(Screw.of((1, 0, 0)), "P", b))
     return Chain((c1, c2), links)
 
 

@@ -40,8 +40,9 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cache
+from typing import TypeAlias
 
 import sympy as sp
 
@@ -205,13 +206,45 @@ def exp_twist(
 
 
 # --- chain description ------------------------------------------------------------------
-def _imm(M: sp.MatrixBase | Sequence[Sequence[sp.Expr | float]]) -> sp.ImmutableMatrix:
+MatrixLike: TypeAlias = "sp.MatrixBase | Sequence[Sequence[sp.Expr | float]]"
+_EYE4 = sp.ImmutableMatrix(sp.eye(4))
+_ZERO33 = sp.ImmutableMatrix.zeros(3, 3)
+
+
+def _imm(M: MatrixLike) -> sp.ImmutableMatrix:
     return sp.ImmutableMatrix(M)
 
 
 def _vec(v: Sequence[sp.Expr | float]) -> Vec3:
     x, y, z = (sp.sympify(c) for c in v)
     return (x, y, z)
+
+
+def _require(
+    obj: object,
+    *,
+    vectors: Sequence[str] = (),
+    matrices: Sequence[str] = (),
+    scalars: Sequence[str] = (),
+    tuples: Sequence[str] = (),
+) -> None:
+    """Refuse a field that is not in its normal form (the constructor stores what it is
+    given; the ``of`` factories normalize): sympy scalars, 3-tuples of them, immutable
+    matrices, tuples."""
+    name = type(obj).__name__
+    for f in vectors:
+        v = getattr(obj, f)
+        if not (isinstance(v, tuple) and len(v) == 3 and all(isinstance(c, sp.Basic) for c in v)):
+            raise TypeError(f"{name}.{f} is {v!r}, not 3 sympy scalars: use {name}.of(…)")
+    for f in matrices:
+        if not isinstance(getattr(obj, f), sp.ImmutableMatrix):
+            raise TypeError(f"{name}.{f} is not an ImmutableMatrix: use {name}.of(…)")
+    for f in scalars:
+        if not isinstance(getattr(obj, f), sp.Basic):
+            raise TypeError(f"{name}.{f} is {getattr(obj, f)!r}, not sympy: use {name}.of(…)")
+    for f in tuples:
+        if not isinstance(getattr(obj, f), tuple):
+            raise TypeError(f"{name}.{f} is not a tuple: use {name}.of(…)")
 
 
 @dataclass(frozen=True)
@@ -256,16 +289,26 @@ class ModifiedDH:
 @dataclass(frozen=True)
 class Screw:
     """A product-of-exponentials joint: unit ``axis`` ω and a ``point`` on it, both in the base
-    frame at q = 0, and ``home`` = T_base_link at q = 0 (MLS 3.3: g_st(0))."""
+    frame at q = 0, and ``home`` = T_base_link at q = 0 (MLS 3.3: g_st(0)).
+
+    :meth:`of` takes any sequences and matrix and normalizes them; the constructor takes
+    the normal form only (3-tuples of sympy scalars, an ImmutableMatrix)."""
 
     axis: Vec3
     point: Vec3 = _ORIGIN
-    home: sp.ImmutableMatrix = field(default_factory=lambda: sp.ImmutableMatrix(sp.eye(4)))
+    home: sp.ImmutableMatrix = _EYE4
+
+    @classmethod
+    def of(
+        cls,
+        axis: Sequence[sp.Expr | float],
+        point: Sequence[sp.Expr | float] = _ORIGIN,
+        home: MatrixLike = _EYE4,
+    ) -> Screw:
+        return cls(_vec(axis), _vec(point), _imm(home))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "axis", _vec(self.axis))
-        object.__setattr__(self, "point", _vec(self.point))
-        object.__setattr__(self, "home", _imm(self.home))
+        _require(self, vectors=("axis", "point"), matrices=("home",))
 
 
 @dataclass(frozen=True)
@@ -274,23 +317,37 @@ class Link:
 
     ``com`` is the centre of mass in the link frame; ``inertia`` the inertia tensor about the
     COM in link-frame axes; ``armature`` a reflected motor inertia added to ``D_ii``.
+    :meth:`of` normalizes numbers, sequences and matrices; the constructor takes sympy
+    scalars, a 3-tuple of them and an ImmutableMatrix.
     """
 
     joint: DH | ModifiedDH | Screw
     kind: str = "R"
     mass: sp.Expr = _ZERO
     com: Vec3 = _ORIGIN
-    inertia: sp.ImmutableMatrix = field(default_factory=lambda: sp.ImmutableMatrix.zeros(3, 3))
+    inertia: sp.ImmutableMatrix = _ZERO33
     armature: sp.Expr = _ZERO
     name: str = ""
+
+    @classmethod
+    def of(
+        cls,
+        joint: DH | ModifiedDH | Screw,
+        kind: str = "R",
+        mass: sp.Expr | float = _ZERO,
+        com: Sequence[sp.Expr | float] = _ORIGIN,
+        inertia: MatrixLike = _ZERO33,
+        armature: sp.Expr | float = _ZERO,
+        name: str = "",
+    ) -> Link:
+        return cls(
+            joint, kind, sp.sympify(mass), _vec(com), _imm(inertia), sp.sympify(armature), name
+        )
 
     def __post_init__(self) -> None:
         if self.kind not in ("R", "P"):
             raise ValueError(f"joint kind is 'R' (revolute) or 'P' (prismatic), not {self.kind!r}")
-        object.__setattr__(self, "com", _vec(self.com))
-        object.__setattr__(self, "inertia", _imm(self.inertia))
-        object.__setattr__(self, "mass", sp.sympify(self.mass))
-        object.__setattr__(self, "armature", sp.sympify(self.armature))
+        _require(self, vectors=("com",), matrices=("inertia",), scalars=("mass", "armature"))
 
 
 @dataclass(frozen=True)
@@ -298,17 +355,20 @@ class Chain:
     """A serial chain: joint variables ``q`` (one per link) and the links, base to tip.
 
     ``base`` is ``T_world_base`` (4×4). All links use the same description (DH, modified DH
-    or Screw).
+    or Screw). :meth:`of` takes any sequences and matrix; the constructor tuples and an
+    ImmutableMatrix.
     """
 
     q: tuple[sp.Symbol, ...]
     links: tuple[Link, ...]
-    base: sp.ImmutableMatrix = field(default_factory=lambda: sp.ImmutableMatrix(sp.eye(4)))
+    base: sp.ImmutableMatrix = _EYE4
+
+    @classmethod
+    def of(cls, q: Sequence[sp.Symbol], links: Sequence[Link], base: MatrixLike = _EYE4) -> Chain:
+        return cls(tuple(q), tuple(links), _imm(base))
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "q", tuple(self.q))
-        object.__setattr__(self, "links", tuple(self.links))
-        object.__setattr__(self, "base", _imm(self.base))
+        _require(self, tuples=("q", "links"), matrices=("base",))
         if len(self.q) != len(self.links):
             raise ValueError(f"{len(self.q)} joint variables for {len(self.links)} links")
         kinds = {type(lk.joint) for lk in self.links}
@@ -353,7 +413,7 @@ def link_frames(chain: Chain) -> tuple[sp.Matrix, ...]:
 
     >>> th = sp.symbols("t1 t2")
     >>> l1 = sp.Symbol("l1")
-    >>> arm = Chain(th, (Link(Screw((0, 0, 1))), Link(Screw((0, 0, 1), (l1, 0, 0),
+    >>> arm = Chain(th, (Link(Screw.of((0, 0, 1))), Link(Screw.of((0, 0, 1), (l1, 0, 0),
     ...                                                    transform(None, (l1, 0, 0))))))
     >>> link_frames(arm)[1][:2, 3].T
     Matrix([[l1*cos(t1), l1*sin(t1)]])

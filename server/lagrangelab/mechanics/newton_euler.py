@@ -28,7 +28,7 @@ description, independently of the sympy Jacobians, so comparing τ with
 >>> import sympy as sp
 >>> from lagrangelab.mechanics.kinematics import DH, Chain, Link
 >>> q, l, m = sp.symbols("q l m")
->>> pendulum = Chain((q,), (Link(DH(a=l), mass=m, com=(0, 0, 0)),))   # point mass at the tip
+>>> pendulum = Chain((q,), (Link.of(DH(a=l), mass=m, com=(0, 0, 0)),))   # point mass at the tip
 >>> nc = numeric_chain(pendulum, {"l": 2.0, "m": 3.0})
 >>> round(float(rnea(nc, [0.0], [0.0], [1.0], gravity=(0, 0, 0))[0]), 9)   # m l² q̈
 12.0

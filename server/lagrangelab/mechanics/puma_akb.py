@@ -33,7 +33,7 @@ def akb_chain(data: Mapping[str, Any]) -> Chain:
         Ixx, Iyy, Izz, Ixy, Iyz, Ixz = (_num(v) for v in rows["I"][i])
         inertia = sp.Matrix([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]])
         links.append(
-            Link(
+            Link.of(
                 ModifiedDH(alpha=alpha, a=_num(rows["a"][i]), d=_num(rows["d"][i])),
                 "R",
                 _num(rows["m"][i]),

@@ -34,12 +34,12 @@ def arm_chain() -> Chain:
     z = sp.Integer(0)
     # axis ω_i and a point q_i on it, at θ = 0 (MLS Example 3.?: ω1 = e_z, ω2 = ω3 = −e_x)
     joints = (
-        Screw((0, 0, 1), (0, 0, 0), trans(z, z, r0)),
-        Screw((-1, 0, 0), (0, 0, l0), trans(z, r1, l0)),
-        Screw((-1, 0, 0), (0, l1, l0), trans(z, l1 + r2, l0)),
+        Screw.of((0, 0, 1), (0, 0, 0), trans(z, z, r0)),
+        Screw.of((-1, 0, 0), (0, 0, l0), trans(z, r1, l0)),
+        Screw.of((-1, 0, 0), (0, l1, l0), trans(z, l1 + r2, l0)),
     )
     links = tuple(
-        Link(j, "R", m, (0, 0, 0), In, name=f"link{k + 1}")
+        Link.of(j, "R", m, (0, 0, 0), In, name=f"link{k + 1}")
         for k, (j, m, In) in enumerate(zip(joints, (m1, m2, m3), I, strict=True))
     )
     return Chain(th, links)

@@ -65,7 +65,7 @@ def puma_chain() -> Chain:
         Ixx, Iyy, Izz, Ixy, Iyz, Ixz = sp.symbols([f"{k}{i}" for k in INERTIA_KEYS])
         Jm, G = sp.symbols(f"Jm{i} G{i}")
         inertia = sp.Matrix([[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]])
-        links.append(Link(row, "R", m, (rx, ry, rz), inertia, Jm * G**2, name=f"link{i}"))
+        links.append(Link.of(row, "R", m, (rx, ry, rz), inertia, Jm * G**2, name=f"link{i}"))
     return Chain(q, tuple(links))
 
 
