@@ -33,7 +33,7 @@ from ..schemas.dynamics import (
     SimulateOut,
 )
 from ..services.models import MODELS
-from ..services.validation import check_params, check_vector
+from ..services.validation import check_integrator, check_params, check_q0, check_vector
 
 router = APIRouter(prefix="/systems", tags=["dynamics"])
 
@@ -119,15 +119,9 @@ def simulate_route(spec: SystemDep, body: SimulateIn, request: Request) -> dict[
     says so in ``warning``."""
     model = MODELS.get(spec)
     params = check_params(spec, body.params)
-    q0 = check_vector("q0", body.q0, model.nq, _names(model))
+    q0 = model.normalize(check_q0(model, body.q0))
     qd0 = check_vector("qd0", body.qd0, model.n, _names(model, True))
-    if model.has_pose_map and np.linalg.norm(q0[3:7]) < 1e-9:
-        raise invalid_body(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
-    q0 = model.normalize(q0)
-    if model.has_pose_map and body.integrator == "midpoint":
-        raise invalid_body(["integrator"], "the free body is integrated on SO(3): use rk4 or rk45")
-    if body.integrator == "midpoint" and not model.natural_form:
-        raise invalid_body(["integrator"], model.MIDPOINT_REFUSAL)
+    check_integrator(model, body.integrator)
     steps = math.ceil(body.duration / body.dt - 1e-9)
     if steps > MAX_STEPS:
         raise invalid_body(

@@ -1,10 +1,11 @@
 """A request's numbers checked against its system: what a schema cannot know.
 
 The schemas (:mod:`..schemas.common`) bound every number; only the system knows its
-parameters' ranges and how many coordinates it has (and that a free body's quaternion
-must not be zero, for a session's start and resumed state). Every check answers 422 naming
-the field (:func:`..errors.invalid_body`), as does :func:`input_error` for an input the
-simulation refused.
+parameters' ranges and how many coordinates it has, and what its declaration implies: a
+model with a pose map (the free body, ``has_pose_map``) has a quaternion in q that must not
+be zero, and is integrated on SO(3), never by the midpoint rule. Every check answers 422
+naming the field (:func:`..errors.invalid_body`), as does :func:`input_error` for an input
+the simulation refused.
 
 >>> from lagrangelab.systems import load_system
 >>> spec = load_system("planar_elbow")
@@ -26,7 +27,14 @@ from ...numeric.inputs import InputError
 from ...numeric.model import CompiledModel
 from ..errors import InvalidInput, invalid_body
 
-__all__ = ["check_params", "check_q0", "check_resume", "check_vector", "input_error"]
+__all__ = [
+    "check_integrator",
+    "check_params",
+    "check_q0",
+    "check_resume",
+    "check_vector",
+    "input_error",
+]
 
 
 def check_params(spec: SystemSpec, params: dict[str, float] | None) -> dict[str, float]:
@@ -63,12 +71,30 @@ def check_vector(name: str, value: list[float] | None, size: int, what: str) -> 
     return np.asarray(value, float)
 
 
+def _check_quaternion(model: CompiledModel, q: np.ndarray, loc: list[str]) -> None:
+    """422 at ``loc`` when the model has a pose map and its quaternion (q after the COM
+    position p, as ``CompiledModel.normalize`` reads it) is zero: it has no direction."""
+    if model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
+        raise invalid_body(loc, "the quaternion (qw, qx, qy, qz) must not be zero")
+
+
 def check_q0(model: CompiledModel, q0: list[float] | None) -> np.ndarray | None:
     """``q0`` of the model's length; for a free body its quaternion not zero; else 422."""
     q = check_vector("q0", q0, model.nq, ", ".join(model.coordinate_names))
-    if q is not None and model.has_pose_map and np.linalg.norm(q[3:7]) < 1e-9:
-        raise invalid_body(["q0"], "the quaternion (qw, qx, qy, qz) must not be zero")
+    if q is not None:
+        _check_quaternion(model, q, ["q0"])
     return q
+
+
+def check_integrator(model: CompiledModel, integrator: str) -> None:
+    """422 at ``integrator`` for the midpoint rule where it does not apply: a model with a
+    pose map (integrated on SO(3)) or one not in the natural form."""
+    if integrator != "midpoint":
+        return
+    if model.has_pose_map:
+        raise invalid_body(["integrator"], "the free body is integrated on SO(3): use rk4 or rk45")
+    if not model.natural_form:
+        raise invalid_body(["integrator"], model.MIDPOINT_REFUSAL)
 
 
 def check_resume(
@@ -86,8 +112,7 @@ def check_resume(
                 f"resume.{key} must have {size} entries ({', '.join(names)}); got {len(value)}",
             )
     q_arr = np.asarray(q, float)
-    if model.has_pose_map and np.linalg.norm(q_arr[3:7]) < 1e-9:
-        raise invalid_body(["resume", "q"], "the quaternion (qw, qx, qy, qz) must not be zero")
+    _check_quaternion(model, q_arr, ["resume", "q"])
     return q_arr, np.asarray(qd, float), float(t)
 
 
