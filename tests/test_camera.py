@@ -43,7 +43,7 @@ def _random_body_points(spec, scene, params, n: int = 400, seed: int = 7) -> np.
     pts = [pose.frame_position.reshape(-1, 3), pose.segment_position.reshape(-1, 3)]
     if pose.trace is not None:
         pts.append(pose.trace)
-    for k in range(len(d.segments)):  # the far end of each segment, from its own formula
+    for k in range(len(d.look.segments)):  # the far end of each segment, from its own formula
         w, x, y, z = np.moveaxis(pose.segment_wxyz[k], -1, 0)
         axis = np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], -1)
         pts.append(pose.segment_position[k] + axis * pose.segment_length[k][:, None])

@@ -209,8 +209,8 @@ def test_its_scene_is_drawn_from_its_own_look(folder):
     spec = load_system("double_pendulum")
     der = ll.derive(spec, cache=False)
     desc = describe(der)
-    assert desc.system_id == "double_pendulum" and desc.planar
-    assert [s.key for s in desc.shapes] == [
+    assert desc.system_id == "double_pendulum" and desc.look.planar
+    assert [s.key for s in desc.look.shapes] == [
         "pivot",
         "rod1/rod",
         "rod2/rod",

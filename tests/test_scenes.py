@@ -40,7 +40,7 @@ def test_every_builtin_system_has_a_finite_scene(system_id):
     for p, w in pose.frames.values():
         assert np.all(np.isfinite(p)) and math.isclose(np.linalg.norm(w), 1.0, rel_tol=1e-9)
     geometry = scene.geometry(_defaults(spec))
-    assert {sh.key for sh in scene.desc.shapes} == set(geometry.shapes)
+    assert {sh.key for sh in scene.desc.look.shapes} == set(geometry.shapes)
     for size, pos, _ in geometry.shapes.values():
         assert all(s > 0 for s in size) and np.all(np.isfinite(pos))
 
@@ -78,7 +78,7 @@ def test_puma_frames_come_from_the_dh_chain():
     wrist = [d["a2"] + d["a3"], -d["d3"], d["d1"] + d["d4"]]
     assert np.allclose(pose.frames["link6"][0], wrist, atol=1e-12)
     assert np.allclose(pose.frames["link1"][0], [0, 0, d["d1"]], atol=1e-12)
-    parts = {sh.key for sh in scene.desc.shapes}
+    parts = {sh.key for sh in scene.desc.look.shapes}
     assert {"base/d1", "link2/a2", "link2/d3", "link3/a3", "link3/d4"} <= parts
 
 

@@ -112,7 +112,7 @@ def test_declared_visuals_and_initial_state_reach_the_scene_and_the_session():
     assert spec.initial_q == (1.2, 0.6)
     der = ll.derive(spec)
     desc = describe(der)
-    kinds = {sh.name: sh.kind for sh in desc.shapes}
+    kinds = {sh.name: sh.kind for sh in desc.look.shapes}
     assert kinds == {"spring": "rod", "pivot": "box", "ball": "sphere"}
     params = np.array([spec.defaults()[p.name] for p in spec.parameters])
     pose = compile_scene(desc).pose(np.array(spec.initial_q), np.zeros(2), [], params).row(0)

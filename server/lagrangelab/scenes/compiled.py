@@ -136,20 +136,20 @@ class CompiledScene:
     def __post_init__(self) -> None:
         d = self.desc
         pose_exprs: list[sp.Expr] = []
-        for f in d.frames:
+        for f in d.look.frames:
             pose_exprs += list(f.position)
             R = f.rotation if f.rotation is not None else sp.eye(3)
             pose_exprs += [R[i, j] for i in range(3) for j in range(3)]
-        for s in d.segments:
+        for s in d.look.segments:
             pose_exprs += [*s.start, *s.end]
-        for a in d.arrows:
+        for a in d.look.arrows:
             pose_exprs += [*a.origin, *a.vector]
-        if d.trace is not None:
-            pose_exprs += list(d.trace)
+        if d.look.trace is not None:
+            pose_exprs += list(d.look.trace)
         args = (*d.q, *d.v, *d.u, *d.params)
         self._pose_fn = sp.lambdify(args, pose_exprs, modules="numpy", cse=True, dummify=True)
         geom_exprs: list[sp.Expr] = []
-        for sh in d.shapes:
+        for sh in d.look.shapes:
             geom_exprs += [*sh.size, *sh.position, *sh.axis]
         self._geom_fn = sp.lambdify(d.params, geom_exprs, modules="numpy", cse=True, dummify=True)
 
@@ -157,7 +157,10 @@ class CompiledScene:
     def n_pose_entries(self) -> int:
         d = self.desc
         return (
-            12 * len(d.frames) + 6 * len(d.segments) + 6 * len(d.arrows) + 3 * (d.trace is not None)
+            12 * len(d.look.frames)
+            + 6 * len(d.look.segments)
+            + 6 * len(d.look.arrows)
+            + 3 * (d.look.trace is not None)
         )
 
     def pose(self, q, v, u, params) -> BatchPose:
@@ -175,7 +178,7 @@ class CompiledScene:
             vals = self._pose_fn(*q.T, *v.T, *u.T, *p.T)  # type: ignore[operator]
         E = _stack(vals, N)
         k = 0
-        F = len(d.frames)
+        F = len(d.look.frames)
         fp = np.empty((F, N, 3))
         R = np.empty((F, N, 3, 3))
         for i in range(F):
@@ -183,7 +186,7 @@ class CompiledScene:
             R[i] = E[k + 3 : k + 12].T.reshape(N, 3, 3)
             k += 12
         fw = quat_from_matrix(R) if F else np.empty((0, N, 4))  # all frames in one go
-        S = len(d.segments)
+        S = len(d.look.segments)
         sp_, sw, sl = np.empty((S, N, 3)), np.empty((S, N, 4)), np.empty((S, N))
         for i in range(S):
             a, b = E[k : k + 3].T, E[k + 3 : k + 6].T
@@ -193,23 +196,23 @@ class CompiledScene:
             direction[length <= 1e-12] = (0.0, 0.0, 1.0)
             sp_[i], sw[i], sl[i] = a, quat_from_z(direction), length
             k += 6
-        A = len(d.arrows)
+        A = len(d.look.arrows)
         ast, aen, avis = np.empty((A, N, 3)), np.empty((A, N, 3)), np.empty((A, N), bool)
-        for i, arrow in enumerate(d.arrows):
+        for i, arrow in enumerate(d.look.arrows):
             o, vec = E[k : k + 3].T, E[k + 3 : k + 6].T * arrow.scale
             ast[i], aen[i] = o, o + vec
             avis[i] = np.linalg.norm(vec, axis=-1) > 1e-3
             k += 6
-        trace = E[k : k + 3].T.copy() if d.trace is not None else None
+        trace = E[k : k + 3].T.copy() if d.look.trace is not None else None
         return BatchPose(
-            tuple(f.name for f in d.frames),
+            tuple(f.name for f in d.look.frames),
             fp,
             fw,
-            tuple(s.name for s in d.segments),
+            tuple(s.name for s in d.look.segments),
             sp_,
             sw,
             sl,
-            tuple(a.name for a in d.arrows),
+            tuple(a.name for a in d.look.arrows),
             ast,
             aen,
             avis,
@@ -222,7 +225,7 @@ class CompiledScene:
         vals = [float(x) for x in self._geom_fn(*p)]  # type: ignore[operator]
         out = {}
         k = 0
-        for sh in self.desc.shapes:
+        for sh in self.desc.look.shapes:
             n = len(sh.size)
             size = tuple(vals[k : k + n])
             pos = np.array(vals[k + n : k + n + 3])
@@ -247,7 +250,7 @@ class CompiledScene:
         d = self.desc
         out = {}
         args = (*d.q, *d.params)
-        for drag in d.drags:
+        for drag in d.look.drags:
             point = sp.Matrix(drag.point)
             J = point.jacobian([d.q[i] for i in drag.coordinates])
             f = sp.lambdify(args, list(point), modules="numpy", cse=True, dummify=True)
@@ -256,7 +259,7 @@ class CompiledScene:
         return out
 
     def draggable(self, shape: str) -> bool:
-        return any(dr.shape == shape for dr in self.desc.drags)
+        return any(dr.shape == shape for dr in self.desc.look.drags)
 
     def drag_point(self, shape: str, q, params) -> np.ndarray:
         f, _, _ = self._drag_fns[shape]

@@ -15,7 +15,7 @@ system's own coordinates; ``root_wxyz`` turns them so that the system's ``up`` i
 
 >>> import lagrangelab as ll
 >>> desc = describe(ll.derive(ll.load_system("inverted_pendulum")))
->>> desc.system_id, [f.name for f in desc.frames], desc.planar
+>>> desc.system_id, [f.name for f in desc.look.frames], desc.look.planar
 ('inverted_pendulum', ['bob'], True)
 """
 
@@ -38,7 +38,6 @@ from ..systems.look import (
     Arrow,
     ChainLook,
     Drag,
-    Expr3,
     FrameSpec,
     Look,
     SegmentSpec,
@@ -72,18 +71,8 @@ class SceneDescription:
     u: tuple[sp.Symbol, ...]
     params: tuple[sp.Symbol, ...]
     up: tuple[float, float, float]
-    frames: tuple[FrameSpec, ...] = ()
-    segments: tuple[SegmentSpec, ...] = ()
-    shapes: tuple[Shape, ...] = ()
-    arrows: tuple[Arrow, ...] = ()
-    trace: Expr3 | None = None
-    drags: tuple[Drag, ...] = ()
-    reach: float = 1.0
-    """Size of the scene in metres at the default parameters (camera distance, grid)."""
-    center: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    """Where the camera looks, in system coordinates."""
-    planar: bool = False
-    """Motion in the system's xy plane: the camera looks along −z of the system."""
+    look: Look
+    """What to draw: the system's declared look, or its generic drawing."""
     camera: Camera | None = None
     """The camera the system declares (YAML ``camera:``); the view uses it if present."""
     units: tuple[str, ...] = ()
@@ -95,7 +84,7 @@ class SceneDescription:
         return quat_from_z(np.asarray(self.up, float))[0] * np.array([1, -1, -1, -1])
 
     def frame_names(self) -> set[str]:
-        return {f.name for f in self.frames} | {s.name for s in self.segments}
+        return {f.name for f in self.look.frames} | {s.name for s in self.look.segments}
 
 
 # --- the generic drawings -------------------------------------------------------------------
@@ -216,13 +205,5 @@ def describe(der) -> SceneDescription:
         up=spec.up,
         camera=spec.camera,
         units=tuple(c.unit for c in spec.coordinates),
-        frames=look.frames,
-        segments=look.segments,
-        shapes=look.shapes,
-        arrows=look.arrows,
-        trace=look.trace,
-        drags=look.drags,
-        reach=look.reach,
-        center=look.center,
-        planar=look.planar,
+        look=look,
     )

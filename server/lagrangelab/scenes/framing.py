@@ -122,7 +122,7 @@ def workspace_points(
     pose = scene.pose(q, np.zeros((N, len(d.v))), np.zeros((N, len(d.u))), params)
     parts = [np.zeros((1, 3))]
     parts += [pose.frame_position.reshape(-1, 3), pose.segment_position.reshape(-1, 3)]
-    if len(d.segments):  # the segments' far ends: start + length · its z axis
+    if len(d.look.segments):  # the segments' far ends: start + length · its z axis
         z = rotation_matrix(np.moveaxis(pose.segment_wxyz, -1, 0))[:, 2]
         ends = pose.segment_position + np.moveaxis(z, 0, -1) * pose.segment_length[..., None]
         parts.append(ends.reshape(-1, 3))
@@ -197,7 +197,7 @@ def frame(
     d = scene.desc
     root = rotation_matrix(d.root_wxyz)
     world = workspace_points(scene, params, units) @ root.T
-    back = np.asarray(PLANAR_FROM if d.planar else SPATIAL_FROM, float)
+    back = np.asarray(PLANAR_FROM if d.look.planar else SPATIAL_FROM, float)
     f = -back / np.linalg.norm(back)  # the viewing direction
     right = np.cross(f, (0.0, 0.0, 1.0))
     right /= np.linalg.norm(right)

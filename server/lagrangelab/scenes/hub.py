@@ -666,7 +666,7 @@ class ViewerHub:
         compiled = cv.view.compiled
         R = rotation_matrix(compiled.desc.root_wxyz)
         s = cv.session
-        for drag in compiled.desc.drags:
+        for drag in compiled.desc.look.drags:
             handle = cv.view.shape_handles.get(drag.shape)
             if handle is None or not hasattr(handle, "on_drag"):
                 continue

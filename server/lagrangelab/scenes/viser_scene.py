@@ -64,7 +64,7 @@ class SystemView:
         self.arrow_handles: dict[str, Any] = {}
         self._shapes_on: dict[str, list[Shape]] = {}
         self.root = scene.add_frame(ROOT, show_axes=False, wxyz=desc.root_wxyz)
-        r = max(desc.reach, 0.5)
+        r = max(desc.look.reach, 0.5)
         scene.add_grid(
             f"{ROOT}/grid",
             width=2 * r,
@@ -72,18 +72,22 @@ class SystemView:
             plane="xy",
             cell_size=0.1 if r < 2.5 else 0.25,
             section_size=0.5 if r < 2.5 else 1.0,
-            position=(desc.center[0], desc.center[1], -0.002 if not desc.planar else -0.15),
+            position=(
+                desc.look.center[0],
+                desc.look.center[1],
+                -0.002 if not desc.look.planar else -0.15,
+            ),
             shadow_opacity=0.0,
         )
-        for f in desc.frames:
+        for f in desc.look.frames:
             self.frame_handles[f.name] = scene.add_frame(f"{ROOT}/{f.name}", show_axes=False)
-        for s in desc.segments:
+        for s in desc.look.segments:
             self.frame_handles[s.name] = scene.add_frame(f"{ROOT}/{s.name}", show_axes=False)
         geometry = compiled.geometry(params)
-        for sh in desc.shapes:
+        for sh in desc.look.shapes:
             self.shape_handles[sh.key] = self._add_shape(sh, geometry)
             self._shapes_on.setdefault(sh.frame, []).append(sh)
-        for a in desc.arrows:
+        for a in desc.look.arrows:
             self.arrow_handles[a.name] = scene.add_arrows(
                 f"{ROOT}/arrows/{a.name}",
                 points=np.array([[[0.0, 0.0, 0.0], [0.0, 0.0, 1e-3]]]),
@@ -94,7 +98,7 @@ class SystemView:
                 visible=False,
             )
         self.trace = None
-        if desc.trace is not None:
+        if desc.look.trace is not None:
             self.trace = scene.add_line_segments(
                 f"{ROOT}/trace",
                 points=np.zeros((1, 2, 3)),
@@ -138,7 +142,7 @@ class SystemView:
     # --- updates --------------------------------------------------------------------------
     def set_geometry(self, geometry: SceneGeometry) -> None:
         """Resize and re-place the shapes for new parameters (only those that changed)."""
-        for sh in self.compiled.desc.shapes:
+        for sh in self.compiled.desc.look.shapes:
             size, pos, wxyz = geometry.shapes[sh.key]
             old = self._geometry.shapes.get(sh.key)
             if old is not None and old[0] == size and _key(old[1]) == _key(pos):
@@ -174,7 +178,7 @@ class SystemView:
         d = self.compiled.desc
         return [
             self.frame_handles[n].name
-            for n in (*(f.name for f in d.frames), *(s.name for s in d.segments))
+            for n in (*(f.name for f in d.look.frames), *(s.name for s in d.look.segments))
         ]
 
     def set_pose(self, pose: ScenePose) -> None:
@@ -209,10 +213,10 @@ class SystemView:
         self._extras = (lengths, arrows)
         d = self.compiled.desc
         out = []
-        for seg, length in zip(d.segments, lengths, strict=True):
+        for seg, length in zip(d.look.segments, lengths, strict=True):
             if self._rod_length.get(seg.name) != length:
                 out.append(lambda name=seg.name, length=length: self._set_rod(name, length))
-        for arrow, ends in zip(d.arrows, arrows, strict=True):
+        for arrow, ends in zip(d.look.arrows, arrows, strict=True):
             name, visible = arrow.name, ends is not None
             if self._last.get(name + ".v") != visible:
                 out.append(lambda name=name, visible=visible: self._set_visible(name, visible))
