@@ -372,7 +372,7 @@ def test_the_3d_view_moves_the_pivot_with_the_sessions_clock(kapitza):
     A = p0[kapitza.parameter_names.index("A")]
     # the pivot (the rod's start) at A cos(W t): up by A at t = 0, at the middle a quarter
     # period later
-    rod = [sg.name for sg in scene.desc.segments].index("seg1_rod")
+    rod = [sg.name for sg in scene.desc.look.segments].index("seg1_rod")
     assert np.allclose(pose.segment_position[rod, :, 1], [A, 0.0], atol=1e-12)
 
 
