@@ -316,8 +316,7 @@ class ViewerHub:
             self._link_of_client.clear()
             self._unplaced.clear()
         for v in views:
-            with v.session.lock:
-                v.session.viewers = max(0, v.session.viewers - 1)
+            v.session.viewer_left()
 
     # --- links to the proxy ------------------------------------------------------------------
     def open_link(
@@ -424,10 +423,7 @@ class ViewerHub:
             link.watching = False  # viser sends it all; the proxy needs to read nothing
         with self._lock:
             self._views.setdefault(session.id, []).append(cv)
-        with session.lock:
-            session.viewers += 1
-            session.touch()
-            session.frame += 1  # draw it at the next tick even when paused
+        session.viewer_joined()  # drawn at the next tick even when paused
         # A viewer's scene and viser's state for it are long-lived objects. The collector's
         # full and middle collections walk every such object, holding the GIL: with 50
         # viewers they took 50–150 ms, a stall of every session (3–9 late frames). Moved
@@ -451,10 +447,7 @@ class ViewerHub:
                 if not self._views[found[0]]:
                     del self._views[found[0]]
         if found is not None:
-            s = found[1].session
-            with s.lock:
-                s.viewers = max(0, s.viewers - 1)
-                s.touch()
+            found[1].session.viewer_left()
             self._reclaim(1)
 
     def _on_removed(self, session: Session) -> None:
@@ -464,8 +457,7 @@ class ViewerHub:
             cv.view.remove()  # the page says why (its stream ends) and starts a new one
             if cv.ghost is not None:
                 cv.ghost.remove()
-        with session.lock:
-            session.viewers = 0
+        session.viewer_left(all_of_them=True)
         if views:
             self._reclaim(len(views))
 
@@ -601,14 +593,8 @@ class ViewerHub:
             for i, (s, views) in enumerate(todo):
                 frame, version = states[i][4], states[i][5]
                 playing_back = i in ghosts  # then the trace keeps the live motion's path
-                with s.lock:
-                    if (
-                        not playing_back
-                        and traces is not None
-                        and all(map(math.isfinite, traces[i]))
-                    ):
-                        s.trace.append(traces[i])
-                    s.scene_updates += 1
+                shown = None if playing_back or traces is None else traces[i]
+                s.frame_shown(shown if shown and all(map(math.isfinite, shown)) else None)
                 pose = segments = None
                 for cv in views:
                     try:

@@ -38,11 +38,12 @@ the Jacobi integral the energies are; :meth:`scene_params` hands the time to the
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -300,6 +301,43 @@ class Session:
     def touch(self) -> None:
         """Mark the session as in use (it does not expire while touched)."""
         self.last_active = time.monotonic()
+
+    # --- who watches it (the viewer hub, the API's state streams) ----------------------------
+    def viewer_joined(self) -> None:
+        """A 3D view attached: counted, the session in use, and its frame drawn at the
+        next tick even when paused."""
+        with self.lock:
+            self.viewers += 1
+            self.touch()
+            self.frame += 1
+
+    def viewer_left(self, *, all_of_them: bool = False) -> None:
+        """A 3D view (or, the session ending, every one) went away."""
+        with self.lock:
+            self.viewers = 0 if all_of_them else max(0, self.viewers - 1)
+            self.touch()
+
+    def stream_opened(self, watcher: tuple[Any, Any]) -> None:
+        """A state stream of the API started watching (``watcher``: see ``watchers``)."""
+        self.watchers.append(watcher)
+        with self.lock:
+            self.streams += 1
+            self.touch()
+
+    def stream_closed(self, watcher: tuple[Any, Any]) -> None:
+        with contextlib.suppress(ValueError):
+            self.watchers.remove(watcher)
+        with self.lock:
+            self.streams = max(0, self.streams - 1)
+            self.touch()
+
+    def frame_shown(self, trace_point: Sequence[float] | None) -> None:
+        """The hub sent a frame to this session's viewers; ``trace_point`` extends the
+        trace (None: nothing to add, e.g. while a playback is shown)."""
+        with self.lock:
+            if trace_point is not None:
+                self.trace.append(trace_point)
+            self.scene_updates += 1
 
     # --- dragging (the viewer) ---------------------------------------------------------------
     def begin_drag(self) -> None:

@@ -298,10 +298,7 @@ async def stream_session(ws: WebSocket, session_id: str) -> None:
         wake.set()
 
     watcher = (asyncio.get_running_loop(), on_state)
-    s.watchers.append(watcher)
-    with s.lock:
-        s.streams += 1
-        s.touch()
+    s.stream_opened(watcher)
 
     async def drain() -> None:  # the browser may send nothing; this sees it leave
         while True:
@@ -334,8 +331,4 @@ async def stream_session(ws: WebSocket, session_id: str) -> None:
         reader.cancel()
         with contextlib.suppress(asyncio.CancelledError, WebSocketDisconnect, Exception):
             await reader
-        with contextlib.suppress(ValueError):
-            s.watchers.remove(watcher)
-        with s.lock:
-            s.streams = max(0, s.streams - 1)
-            s.touch()
+        s.stream_closed(watcher)
