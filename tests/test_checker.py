@@ -200,7 +200,17 @@ def test_a_rounded_number_is_called_rounded_not_off_by_a_factor(course):
     c = Checker({})
     v = c.check("3.14133", sp.pi)
     assert v.diagnosis == "rounded" and v.message.startswith("Close, but rounded"), v
-    assert c.check("6.4", sp.Integer(6)).diagnosis == "factor"  # not close: a factor
+    # a wrong number is wrong: 6.4 for 6 is not "16/15 times", 1.17 for acos(0.4004) not
+    # "201927093/200000000 times" (a new instructor's trial); a lost ½ or 2 is named
+    assert c.check("6.4", sp.Integer(6)).diagnosis == "wrong"
+    v = Checker({}, sigfigs=3).check("1.17", sp.acos(sp.Rational(981, 2450)))
+    assert not v.correct and v.diagnosis == "wrong" and "frac" not in v.message, v
+    v = c.check("12", sp.Integer(6))
+    assert v.diagnosis == "factor" and "$2$ times" in v.message, v
+    # a symbolic answer off by an odd constant: the factor as a decimal, no long fraction
+    m = sp.Symbol("m")
+    v = Checker({"m": (1, 2)}).check("0.731 m", m)
+    assert v.diagnosis == "factor" and "$0.731$ times" in v.message, v
     # an exercise that declares a tolerance accepts the rounded value
     assert Checker({}, tolerance=1e-3).check("3.1416", sp.pi).correct
     assert not Checker({}, tolerance=1e-3).check("3.15", sp.pi).correct

@@ -428,3 +428,35 @@ def test_see_your_answer_move_is_not_offered_for_a_driven_system():
     app.state.sandbox.close()
     assert r.status_code == 200, r.text
     assert [(e["id"], e["motion"]) for e in r.json()["exercises"]] == [("kapitza-eom", False)]
+
+
+def test_t_in_a_shape_of_a_system_not_driven_in_time_is_a_mistake_at_its_line(tmp_path):
+    # a new instructor's trial: the bead's hoop drawn turning with t, its physics in the
+    # turning frame (no t): every frame of the page failed with NameError 't', and the
+    # checker said nothing
+    f = tmp_path / "hoop.yaml"
+    f.write_text(
+        """id: turning_hoop
+title: Bead on a turning hoop
+coordinates:
+  - {name: th, latex: '\\\\theta', unit: rad}
+parameters:
+  - {name: m, default: 0.1, min: 0.01, max: 2, unit: kg, positive: true}
+  - {name: R, default: 0.5, min: 0.1, max: 2, unit: m, positive: true}
+  - {name: w, default: 7, min: 0, max: 20, unit: rad/s}
+  - {name: g, default: 9.81, min: 0, max: 30, unit: m/s^2}
+kinetic: '1/2 m R^2 (th_dot^2 + w^2 sin(th)^2)'
+potential: '-m g R cos(th)'
+visual:
+  - {name: axis, shape: rod, from: [0, -1, 0], to: [0, 1, 0], radius: 0.01}
+  - {name: bead, shape: sphere, radius: 0.04,
+     at: ['R sin(th) cos(w t)', '-R cos(th)', 'R sin(th) sin(w t)']}
+""",
+        encoding="utf-8",
+    )
+    with pytest.raises(ContentError) as caught:
+        load_system_yaml(f)
+    assert caught.value.line == 14 and "'bead' names the time t" in str(caught.value)
+    # the same shape in the system's own coordinates is fine
+    f.write_text(f.read_text().replace("cos(w t)", "1").replace("R sin(th) sin(w t)", "0"))
+    assert load_system_yaml(f).id == "turning_hoop"

@@ -49,6 +49,11 @@ RTOL = 1e-9
 ROUNDED = 1e-3
 """A pure number within this relative error (but not within the tolerance) is "close,
 but rounded" (3.1416 for π), not "off by a factor 3927/3125"."""
+MAX_FACTOR = 12
+"""A constant factor is named as a fraction when its numerator and denominator are at
+most this (a lost ½ or 2, a 3/2); a wrong pure number with another ratio (1.17 for
+1.159, 201927093/200000000) is just wrong, and a symbolic answer's factor is given as a
+decimal."""
 MAX_TERMS = 30
 """The term diagnoses look at expected sums of 2 to this many terms."""
 MAX_INDEX_TRIES = 300
@@ -456,13 +461,21 @@ class Checker:
                     "is close, but a number in it is rounded",
                 )
             if abs(c.imag) < 1e-12 and 1e-6 < abs(c.real) < 1e6:
-                factor = sp.latex(sp.nsimplify(round(c.real, 9), rational=True))
-                return Finding(
-                    "factor",
-                    0.0,
-                    f"Off by a constant factor: your answer is ${factor}$ times the expected one.",
-                    f"is ${factor}$ times the expected one",
-                )
+                ratio = sp.nsimplify(round(c.real, 9), rational=True)
+                if abs(ratio.p) <= MAX_FACTOR and ratio.q <= MAX_FACTOR:  # ½, 2, 3/2, −4 …
+                    factor = sp.latex(ratio)
+                elif a.free_symbols:  # a factor, but no slip of a ½: say its size
+                    factor = f"{c.real:.3g}"
+                else:  # a wrong number: its ratio to the answer is no diagnosis (and a clue)
+                    factor = None
+                if factor is not None:
+                    return Finding(
+                        "factor",
+                        0.0,
+                        f"Off by a constant factor: your answer is ${factor}$ times the "
+                        "expected one.",
+                        f"is ${factor}$ times the expected one",
+                    )
         term = self._term_slip(a, e, va, ve, same, equation=equation)
         if term is not None:
             return term

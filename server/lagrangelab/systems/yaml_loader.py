@@ -489,7 +489,7 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
     if "camera" in data:
         kw["camera"] = _camera(path, data)
     try:
-        return SystemSpec(
+        spec = SystemSpec(
             id=sid,
             title=title,
             description=str(data.get("description", "")),
@@ -499,12 +499,33 @@ def _build(path: Path, data: dict[str, Any]) -> SystemSpec:
             source=str(path.name),
             **kw,
         )
+        _time_in_drawing_only(path, data, spec)
+        return spec
     except SpecError as exc:
         message = str(exc)
         named = any(w in message for w in ("dissipation", "input power"))
         raise ContentError(
             path, _line_of_mistake(data, message) if named else _line(data), message
         ) from None
+
+
+def _time_in_drawing_only(path: Path, data: dict, spec: SystemSpec) -> None:
+    """A visual that names the time t in a system whose physics does not: its 3D view
+    takes t only where the model does (a system driven in time), so say so here, at the
+    shape's line, rather than fail on every frame of the page."""
+    if spec.time_dependent:
+        return
+    for k, v in enumerate(spec.visual):
+        exprs = [*(v.at or ()), *(v.start or ()), *(v.end or ()), *v.size, v.angle]
+        if any(TIME in getattr(e, "free_symbols", ()) for e in exprs if e is not None):
+            raise ContentError(
+                path,
+                _line(data["visual"][k]) if isinstance(data["visual"][k], dict) else 1,
+                f"visual {v.name!r} names the time t, but nothing of the system's physics "
+                "does (its energies and bodies do not name t): the 3D view follows the "
+                "model, so t may only move a shape of a system driven in time. Draw the "
+                "shape in the coordinates of the system instead.",
+            )
 
 
 # --- finding the systems of a folder ------------------------------------------------------
