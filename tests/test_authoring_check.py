@@ -228,3 +228,19 @@ def test_a_bad_camera_names_its_line(tmp_path, camera, message):
         load_system_yaml(write(tmp_path, "slider.yaml", SYSTEM + camera + "\n"))
     assert message in str(err.value)
     assert err.value.line == 10
+
+
+def test_a_course_folder_is_checked_with_its_own_systems_as_the_server_serves_it(
+    course_dir, capsys
+):
+    # a new instructor's trial: `lessons check COURSE` said ok for `system: bead_on_hoop`
+    # (a YAML system of the repository's lessons/ folder), and the server started with
+    # LAGRANGELAB_LESSONS=COURSE listed the lesson as broken: unknown system
+    write(course_dir, "01-a.md", LESSON.format(system="bead_on_hoop", body="Text."))
+    before = os.environ.get("LAGRANGELAB_LESSONS")
+    assert main(["lessons", "check", str(course_dir)]) == 1
+    assert "unknown system 'bead_on_hoop'" in capsys.readouterr().out
+    assert os.environ.get("LAGRANGELAB_LESSONS") == before  # main() leaves it as it was
+    # the built-in (Python) systems are found whatever the folder
+    write(course_dir, "01-a.md", LESSON.format(system="falling_mass", body="Text."))
+    assert main(["lessons", "check", str(course_dir)]) == 0

@@ -448,9 +448,26 @@ def _cmd_cache(args: argparse.Namespace) -> int:
 
 
 def _cmd_lessons(args: argparse.Namespace) -> int:
+
+    if args.path is not None and Path(args.path).is_dir():
+        # the course's systems as the server finds them with LAGRANGELAB_LESSONS=PATH: its
+        # own YAML files, not those of the repository's lessons/ folder
+        before = os.environ.get("LAGRANGELAB_LESSONS")
+        os.environ["LAGRANGELAB_LESSONS"] = str(Path(args.path).resolve())
+        try:
+            return _check_lessons(args.path)
+        finally:  # (main() is also called in-process, by tests)
+            if before is None:
+                os.environ.pop("LAGRANGELAB_LESSONS", None)
+            else:
+                os.environ["LAGRANGELAB_LESSONS"] = before
+    return _check_lessons(args.path)
+
+
+def _check_lessons(path: str | None) -> int:
     from .content.course import Course
 
-    course = Course(args.path)
+    course = Course(path)
     if not course.files() and not course.system_files():
         print(f"{PROG}: no lesson files (*.md) under {course.root}", file=sys.stderr)
         return 2
