@@ -71,10 +71,7 @@ def motion_piece(
         job = MotionJob.for_exercise(exercise, spec, "", lesson_meta={"params": params or {}})
         try:
             system = system_of(spec)
-            if system.model.has_pose_map:
-                raise NoModel("a free body", "exercise_id")
-            if system.model.timed:  # its models would need the time (not carried here yet)
-                raise NoModel("a system driven in time", "exercise_id")
+            _refuse_unshown(system)
             piece = find_piece(job, system, system.model.params_array(dict(job.params)))
             _OFFERS[key] = piece.kind
         except NoModel:
@@ -95,14 +92,20 @@ def run(job: MotionJob) -> dict[str, Any]:
         return {"ok": False, "reason": str(exc), "field": exc.field}
 
 
+def _refuse_unshown(system: Any) -> None:
+    """The systems whose answers get no motion, for the offer and the run alike: a free
+    body (its pose map), and a system driven in time (its models would need the time)."""
+    if system.model.has_pose_map:
+        raise NoModel("the motion of a free body's answers is not shown", "exercise_id")
+    if system.model.timed:
+        raise NoModel("the motion of a system driven in time is not shown", "exercise_id")
+
+
 def _run(job: MotionJob) -> dict[str, Any]:
     if not 0 < job.duration <= MAX_DURATION:
         raise NoModel(f"the duration must be in (0, {MAX_DURATION:g}] s", "duration")
     system = system_of(job.spec)
-    if system.model.has_pose_map:
-        raise NoModel("the motion of a free body's answers is not shown", "exercise_id")
-    if system.model.timed:  # as offers_motion: the answers' models would need the time
-        raise NoModel("the motion of a system driven in time is not shown", "exercise_id")
+    _refuse_unshown(system)
     n = system.n
     if len(job.q0) != n or len(job.qd0) != n:
         raise NoModel(f"the start state needs {n} values for q0 and for qd0", "q0")
